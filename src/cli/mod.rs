@@ -1,0 +1,45 @@
+//! Command-line interface: argument parsing and the subcommands.
+
+mod bench;
+mod common;
+mod step;
+
+use clap::{Parser, Subcommand};
+
+/// Planning contact-rich robot manipulation.
+#[derive(Parser, Debug)]
+#[command(name = "contactplan", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// One quasi-dynamic step (exact or smoothed), optionally with the gradients A and B.
+    Step(step::StepArgs),
+    /// Measures the step operations on this machine (single-threaded).
+    Bench(bench::BenchArgs),
+}
+
+/// Runs the CLI; returns the process exit code.
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    let result = match cli.command {
+        Command::Step(a) => step::run(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            1
+        }
+    }
+}

@@ -1,0 +1,112 @@
+//! The exact step with Clarabel: a QP (pyramid) or SOCP (icecream).
+
+use super::problem::CostMatrix;
+use super::status::StepStatus;
+use crate::math::DenseMat;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+
+/// Result of a Clarabel solve.
+#[derive(Clone, Debug)]
+pub struct ClarabelOutcome {
+    /// Mapped status.
+    pub status: StepStatus,
+    /// Interior-point iterations.
+    pub iterations: usize,
+    /// Primal solution.
+    pub v: Vec<f64>,
+    /// Duals (impulses) per row.
+    pub z: Vec<f64>,
+}
+
+fn csc_dense(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64, upper_only: bool) -> CscMatrix<f64> {
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for j in 0..cols {
+        for i in 0..rows {
+            if upper_only && i > j {
+                break;
+            }
+            let x = at(i, j);
+            if x != 0.0 {
+                rowval.push(i);
+                nzval.push(x);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(rows, cols, colptr, rowval, nzval)
+}
+
+/// Maps Clarabel's status.
+pub fn map_status(s: SolverStatus) -> StepStatus {
+    match s {
+        SolverStatus::Solved => StepStatus::Solved,
+        SolverStatus::AlmostSolved => StepStatus::AlmostSolved,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => StepStatus::Infeasible,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => StepStatus::IterationLimit,
+        _ => StepStatus::NumericalError,
+    }
+}
+
+/// Solves `min 1/2 v'Qv - tau'v` s.t. `G v + c >= 0` (`cone_dim == 0`) or each block of
+/// `cone_dim` rows of `G v + c` in a Lorentz cone.
+pub fn solve(
+    cost: &CostMatrix,
+    tau: &[f64],
+    g: &DenseMat,
+    c: &[f64],
+    cone_dim: usize,
+    tol: f64,
+    max_iter: usize,
+) -> ClarabelOutcome {
+    let n = cost.n_v;
+    let p = csc_dense(n, n, |i, j| cost.q[i * n + j], true);
+    let a = csc_dense(g.rows, n, |i, j| -g.at(i, j), false);
+    let q: Vec<f64> = tau.iter().map(|t| -t).collect();
+    let cones: Vec<SupportedConeT<f64>> = match g.rows.checked_div(cone_dim) {
+        None => vec![SupportedConeT::NonnegativeConeT(g.rows)],
+        Some(blocks) => (0..blocks).map(|_| SupportedConeT::SecondOrderConeT(cone_dim)).collect(),
+    };
+    let tol = tol.max(1e-12);
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(max_iter as u32)
+        .tol_gap_abs(tol)
+        .tol_gap_rel(tol)
+        .tol_feas(tol)
+        .build();
+    let settings = match settings {
+        Ok(s) => s,
+        Err(_) => {
+            return ClarabelOutcome {
+                status: StepStatus::NumericalError,
+                iterations: 0,
+                v: vec![0.0; n],
+                z: vec![0.0; g.rows],
+            };
+        }
+    };
+    let mut solver = match DefaultSolver::new(&p, &q, &a, c, &cones, settings) {
+        Ok(s) => s,
+        Err(_) => {
+            return ClarabelOutcome {
+                status: StepStatus::NumericalError,
+                iterations: 0,
+                v: vec![0.0; n],
+                z: vec![0.0; g.rows],
+            };
+        }
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    let status = map_status(sol.status);
+    let finite = sol.x.iter().all(|x| x.is_finite());
+    ClarabelOutcome {
+        status: if finite { status } else { StepStatus::NumericalError },
+        iterations: sol.iterations as usize,
+        v: sol.x.clone(),
+        z: sol.z.clone(),
+    }
+}

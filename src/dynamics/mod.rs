@@ -1,0 +1,24 @@
+//! Quasi-dynamic contact dynamics (CQDC, Anitescu relaxation): the exact step (a QP or SOCP), the
+//! log-barrier smoothed step (damped Newton), contact forces, and the gradients `A = dq+/dq`,
+//! `B = dq+/du` by the implicit function theorem; rollouts and batched evaluation.
+
+mod batch;
+mod constraints;
+mod dense_qp;
+mod exact_clarabel;
+mod problem;
+mod rollout;
+mod settings;
+mod smoothed;
+mod status;
+mod step;
+
+pub use batch::batch_steps;
+pub use constraints::{Constraints, Contact};
+pub use problem::CostMatrix;
+pub use rollout::{RolloutOutcome, rollout};
+pub use settings::{DynamicsSettings, ExactSolver, FrictionCone};
+pub use status::StepStatus;
+pub use step::{
+    ContactReport, Gradients, Mode, Simulator, StepInputError, StepOutput, StepRequest, check_inputs,
+};

@@ -1,0 +1,155 @@
+//! The numerical data of one step: `min 1/2 v'Qv - tau'v` subject to the contact constraints.
+
+use crate::math::{DenseMat, cholesky_in_place};
+
+/// Cost data that depends only on the model and `h` (constant across steps): `Q` and its
+/// Cholesky factor.
+#[derive(Clone, Debug)]
+pub struct CostMatrix {
+    /// Number of velocity coordinates.
+    pub n_v: usize,
+    /// `Q = blkdiag(M_u, h^2 K_a)` (row-major).
+    pub q: Vec<f64>,
+    /// Lower Cholesky factor of `Q` (row-major).
+    pub q_chol: Vec<f64>,
+}
+
+impl CostMatrix {
+    /// Builds `Q` for a model and time step.
+    pub fn new(model: &crate::model::Model, h: f64) -> CostMatrix {
+        let n = model.n_v;
+        let nu = model.n_u_obj;
+        let mut q = vec![0.0; n * n];
+        for r in 0..nu {
+            for c in 0..nu {
+                q[r * n + c] = model.mass_matrix[r * nu + c];
+            }
+        }
+        for (k, kp) in model.kp.iter().enumerate() {
+            let i = nu + k;
+            q[i * n + i] = h * h * kp;
+        }
+        let mut q_chol = q.clone();
+        let ok = cholesky_in_place(&mut q_chol, n);
+        assert!(ok, "Q is positive definite by construction (masses, inertias, kp > 0)");
+        CostMatrix { n_v: n, q, q_chol }
+    }
+}
+
+/// Fills `tau = [h tau_u_ext; h K_a (u - q_a)]`.
+pub fn fill_tau(model: &crate::model::Model, h: f64, q: &[f64], u: &[f64], tau: &mut Vec<f64>) {
+    tau.clear();
+    tau.extend(model.gravity_force.iter().map(|g| h * g));
+    for (k, kp) in model.kp.iter().enumerate() {
+        tau.push(h * kp * (u[k] - q[model.n_u_obj + k]));
+    }
+}
+
+/// `y = M x` for a row-major square matrix.
+#[inline]
+pub fn mat_vec(m: &[f64], n: usize, x: &[f64], y: &mut [f64]) {
+    for i in 0..n {
+        y[i] = crate::math::dot(&m[i * n..(i + 1) * n], x);
+    }
+}
+
+/// Which columns of each constraint row can be non-zero (rows of one contact share the pair's
+/// structural columns); lets the Hessian updates skip the zeros.
+#[derive(Clone, Debug, Default)]
+pub struct RowPattern {
+    /// `start[r]..start[r + 1]` indexes `idx` for row `r`.
+    pub start: Vec<usize>,
+    /// Column indices, ascending within each row.
+    pub idx: Vec<usize>,
+}
+
+impl RowPattern {
+    /// Rebuilds the pattern: `rows_per_contact` rows for each contact's pair columns.
+    pub fn rebuild<'a>(&mut self, contacts: impl Iterator<Item = &'a [usize]>, rows_per_contact: usize) {
+        self.start.clear();
+        self.idx.clear();
+        self.start.push(0);
+        for cols in contacts {
+            for _ in 0..rows_per_contact {
+                self.idx.extend_from_slice(cols);
+                self.start.push(self.idx.len());
+            }
+        }
+    }
+    /// Columns of row `r`.
+    #[inline(always)]
+    pub fn row(&self, r: usize) -> &[usize] {
+        &self.idx[self.start[r]..self.start[r + 1]]
+    }
+}
+
+/// `H += G' diag(d) G` on the lower triangle, visiting only the pattern's columns.
+#[inline]
+pub fn add_gtdg_sparse(g: &DenseMat, pattern: &RowPattern, d: &[f64], h: &mut [f64]) {
+    let n = g.cols;
+    for r in 0..g.rows {
+        let row = g.row(r);
+        let idx = pattern.row(r);
+        let dr = d[r];
+        for (p, &i) in idx.iter().enumerate() {
+            let a = dr * row[i];
+            let hi = &mut h[i * n..i * n + n];
+            for &j in &idx[..=p] {
+                hi[j] += a * row[j];
+            }
+        }
+    }
+}
+
+/// `out = G' w`, visiting only the pattern's columns.
+#[inline]
+pub fn tr_mul_sparse(g: &DenseMat, pattern: &RowPattern, w: &[f64], out: &mut [f64]) {
+    out.iter_mut().for_each(|x| *x = 0.0);
+    for r in 0..g.rows {
+        let row = g.row(r);
+        let wr = w[r];
+        for &i in pattern.row(r) {
+            out[i] += wr * row[i];
+        }
+    }
+}
+
+/// The linear log-barrier's contribution at arguments `s`, in one pass over the rows:
+/// `grad -= G' (1 / s)` and `H += G' diag(1 / s^2) G` (lower triangle), visiting only the
+/// pattern's columns.
+#[inline]
+pub fn add_log_barrier(g: &DenseMat, pattern: &RowPattern, s: &[f64], grad: &mut [f64], h: &mut [f64]) {
+    let n = g.cols;
+    let mut vals = [0.0f64; 64];
+    for (r, &sr) in s.iter().enumerate().take(g.rows) {
+        let row = g.row(r);
+        let idx = pattern.row(r);
+        let inv = 1.0 / sr;
+        let d = inv * inv;
+        let k = idx.len();
+        if k > vals.len() {
+            // Very wide rows (more than 64 coordinates): plain loops.
+            for (p, &i) in idx.iter().enumerate() {
+                grad[i] -= inv * row[i];
+                let a = d * row[i];
+                for &j in &idx[..=p] {
+                    h[i * n + j] += a * row[j];
+                }
+            }
+            continue;
+        }
+        for (v, &i) in vals.iter_mut().zip(idx) {
+            *v = row[i];
+        }
+        for p in 0..k {
+            let i = idx[p];
+            let gi = vals[p];
+            grad[i] -= inv * gi;
+            let a = d * gi;
+            let hrow = &mut h[i * n..i * n + n];
+            for (&j, &gj) in idx[..=p].iter().zip(&vals[..=p]) {
+                hrow[j] += a * gj;
+            }
+        }
+    }
+}

@@ -1,0 +1,525 @@
+//! One quasi-dynamic step, exact or smoothed, with contact forces and the gradients `A`, `B`.
+
+use super::constraints::Constraints;
+use super::dense_qp::{self, QpWorkspace};
+use super::exact_clarabel;
+use super::problem::{CostMatrix, fill_tau};
+use super::settings::{DynamicsSettings, ExactSolver, FrictionCone};
+use super::smoothed::{self, BarrierData, NewtonWorkspace};
+use super::status::StepStatus;
+use crate::math::{DenseMat, Dual, LANES, Real, cholesky_solve_in_place, dot};
+use crate::model::Model;
+
+/// Which problem a step solves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mode {
+    /// The exact (non-smooth) contact step.
+    Exact,
+    /// The log-barrier smoothed step with weight `kappa` (> 0).
+    Smoothed {
+        /// Barrier weight (velocity units).
+        kappa: f64,
+    },
+}
+
+/// Which gradients a smoothed step computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Gradients {
+    /// None.
+    None,
+    /// `B = dq+/du` only (one back-substitution per robot coordinate).
+    B,
+    /// `A = dq+/dq` and `B`.
+    AB,
+}
+
+/// What to compute.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRequest {
+    /// Exact or smoothed.
+    pub mode: Mode,
+    /// Gradients (smoothed steps only).
+    pub gradients: Gradients,
+    /// Whether to fill [`StepOutput::contacts`].
+    pub contacts: bool,
+}
+
+impl StepRequest {
+    /// A smoothed step with the given gradients and no contact report.
+    pub fn smoothed(kappa: f64, gradients: Gradients) -> Self {
+        StepRequest { mode: Mode::Smoothed { kappa }, gradients, contacts: false }
+    }
+    /// An exact step without contact report.
+    pub fn exact() -> Self {
+        StepRequest { mode: Mode::Exact, gradients: Gradients::None, contacts: false }
+    }
+}
+
+/// One contact of a step's report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactReport {
+    /// Index of the pair in `Model::pairs`.
+    pub pair: usize,
+    /// Signed distance at the start of the step (m).
+    pub phi: f64,
+    /// Unit normal from B to A (world).
+    pub normal: [f64; 3],
+    /// Contact force on A from B (N, world; impulse / h).
+    pub force: [f64; 3],
+    /// Witness point on A (world).
+    pub p_a: [f64; 3],
+    /// Witness point on B (world).
+    pub p_b: [f64; 3],
+}
+
+/// Result of a step (buffers reused by [`Simulator::step_into`]).
+#[derive(Clone, Debug, Default)]
+pub struct StepOutput {
+    /// Next configuration (length `n_q`).
+    pub q_next: Vec<f64>,
+    /// Velocity solution (length `n_v`).
+    pub v: Vec<f64>,
+    /// How the solve ended.
+    pub status: Option<StepStatus>,
+    /// Newton or interior-point iterations (phase 1 not included).
+    pub iterations: usize,
+    /// Contacts (when requested).
+    pub contacts: Vec<ContactReport>,
+    /// `A = dq+/dq` (`n_q x n_q`), when requested.
+    pub a: Option<DenseMat>,
+    /// `B = dq+/du` (`n_q x n_a`), when requested.
+    pub b: Option<DenseMat>,
+}
+
+impl StepOutput {
+    /// The status (a finished step always has one).
+    pub fn status(&self) -> StepStatus {
+        self.status.unwrap_or(StepStatus::NumericalError)
+    }
+}
+
+/// Bad arguments to a step (wrong lengths, non-finite values, unsupported requests).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field} = {value}: {reason}")]
+pub struct StepInputError {
+    /// Argument name (`q`, `u`, `kappa`, ...).
+    pub field: String,
+    /// Its value.
+    pub value: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+fn input_error(field: &str, value: impl std::fmt::Debug, reason: impl Into<String>) -> StepInputError {
+    StepInputError { field: field.into(), value: format!("{value:?}"), reason: reason.into() }
+}
+
+/// Checks that `q`, `u` have the model's lengths and finite values.
+pub fn check_inputs(model: &Model, q: &[f64], u: &[f64]) -> Result<(), StepInputError> {
+    if q.len() != model.n_q {
+        return Err(input_error(
+            "q",
+            q,
+            format!(
+                "expected {} values ({}), got {}",
+                model.n_q,
+                model.coordinate_names().join(", "),
+                q.len()
+            ),
+        ));
+    }
+    if u.len() != model.n_a {
+        return Err(input_error(
+            "u",
+            u,
+            format!("expected {} values (one per robot coordinate), got {}", model.n_a, u.len()),
+        ));
+    }
+    if !q.iter().all(|x| x.is_finite()) {
+        return Err(input_error("q", q, "every value must be finite"));
+    }
+    if !u.iter().all(|x| x.is_finite()) {
+        return Err(input_error("u", u, "every value must be finite"));
+    }
+    Ok(())
+}
+
+/// Steps one model; owns all the buffers so repeated steps do not allocate. One per thread.
+#[derive(Clone, Debug)]
+pub struct Simulator<'m> {
+    model: &'m Model,
+    settings: DynamicsSettings,
+    cost: CostMatrix,
+    cons: Constraints<f64>,
+    cons_dual: Constraints<Dual>,
+    bar: BarrierData,
+    newton: NewtonWorkspace,
+    qp: QpWorkspace,
+    tau: Vec<f64>,
+    lambda: Vec<f64>,
+    q_dual: Vec<Dual>,
+    grad_dual: Vec<Dual>,
+    col: Vec<f64>,
+}
+
+impl<'m> Simulator<'m> {
+    /// A simulator for `model` with validated `settings`.
+    pub fn new(model: &'m Model, settings: DynamicsSettings) -> Self {
+        let cost = CostMatrix::new(model, settings.h);
+        Simulator {
+            model,
+            settings,
+            cost,
+            cons: Constraints::default(),
+            cons_dual: Constraints::default(),
+            bar: BarrierData::default(),
+            newton: NewtonWorkspace::default(),
+            qp: QpWorkspace::default(),
+            tau: Vec::new(),
+            lambda: Vec::new(),
+            q_dual: Vec::new(),
+            grad_dual: Vec::new(),
+            col: Vec::new(),
+        }
+    }
+
+    /// The model.
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &DynamicsSettings {
+        &self.settings
+    }
+
+    /// One step from `q` under command `u`.
+    pub fn step(&mut self, q: &[f64], u: &[f64], req: &StepRequest) -> Result<StepOutput, StepInputError> {
+        let mut out = StepOutput::default();
+        self.step_into(q, u, req, &mut out)?;
+        Ok(out)
+    }
+
+    /// One step into `out`, reusing its buffers.
+    pub fn step_into(
+        &mut self,
+        q: &[f64],
+        u: &[f64],
+        req: &StepRequest,
+        out: &mut StepOutput,
+    ) -> Result<(), StepInputError> {
+        check_inputs(self.model, q, u)?;
+        if let Mode::Smoothed { kappa } = req.mode {
+            if !(kappa.is_finite() && kappa > 0.0) {
+                return Err(input_error("kappa", kappa, "must be finite and > 0"));
+            }
+        } else if req.gradients != Gradients::None {
+            return Err(input_error(
+                "gradients",
+                req.gradients,
+                "A and B are computed for the smoothed step (mode smoothed)",
+            ));
+        }
+        let s = &self.settings;
+        fill_tau(self.model, s.h, q, u, &mut self.tau);
+        self.cons.build(self.model, s.friction_cone, s.n_d, s.h, q);
+        self.bar.g.reset(0, self.model.n_v);
+        self.bar.g.data.extend_from_slice(&self.cons.rows);
+        self.bar.g.rows = self.cons.n_rows();
+        self.bar.c.clear();
+        self.bar.c.extend_from_slice(&self.cons.offsets);
+        self.bar.cone_dim = if self.cons.cone { self.cons.rows_per_contact } else { 0 };
+        let model = self.model;
+        self.bar.pattern.rebuild(
+            self.cons.contacts.iter().map(|c| model.pair_columns[c.pair].as_slice()),
+            self.cons.rows_per_contact,
+        );
+        out.a = None;
+        out.b = None;
+        out.contacts.clear();
+        let (status, iterations) = match req.mode {
+            Mode::Exact => self.exact(),
+            Mode::Smoothed { kappa } => self.smoothed(kappa),
+        };
+        out.status = Some(status);
+        out.iterations = iterations;
+        out.v.clear();
+        out.v.extend_from_slice(match req.mode {
+            Mode::Exact => &self.qp.v,
+            Mode::Smoothed { .. } => &self.newton.v,
+        });
+        out.q_next.clear();
+        out.q_next.resize(self.model.n_q, 0.0);
+        self.model.integrate(q, &out.v, self.settings.h, &mut out.q_next);
+        if !out.q_next.iter().all(|x| x.is_finite()) {
+            out.status = Some(StepStatus::NumericalError);
+            out.q_next.copy_from_slice(q);
+        }
+        if let Mode::Smoothed { kappa } = req.mode {
+            if status.is_ok() && (req.gradients != Gradients::None || req.contacts) {
+                self.barrier_impulses(kappa);
+            }
+            if status.is_ok() && req.gradients != Gradients::None {
+                if !smoothed::hessian_factor(&self.cost, &self.tau, kappa, &self.bar, &mut self.newton) {
+                    out.status = Some(StepStatus::NumericalError);
+                } else {
+                    out.b = Some(self.gradient_b(kappa));
+                    if req.gradients == Gradients::AB {
+                        out.a = Some(self.gradient_a(q, u, kappa));
+                    }
+                }
+            }
+        }
+        if req.contacts {
+            self.report_contacts(out);
+        }
+        Ok(())
+    }
+
+    fn exact(&mut self) -> (StepStatus, usize) {
+        let s = &self.settings;
+        let use_dense = s.exact_solver == ExactSolver::Dense && s.friction_cone == FrictionCone::Pyramid;
+        if use_dense || self.bar.g.rows == 0 {
+            let o = dense_qp::solve(
+                &self.cost,
+                &self.tau,
+                &self.bar.g,
+                &self.bar.pattern,
+                &self.bar.c,
+                s.exact_tol,
+                s.exact_max_iterations,
+                &mut self.qp,
+            );
+            if o.status.is_ok() {
+                self.lambda.clear();
+                self.lambda.extend_from_slice(&self.qp.lambda);
+                return (o.status, o.iterations);
+            }
+        }
+        let o = exact_clarabel::solve(
+            &self.cost,
+            &self.tau,
+            &self.bar.g,
+            &self.bar.c,
+            self.bar.cone_dim,
+            s.exact_tol,
+            s.exact_max_iterations,
+        );
+        self.qp.v = o.v;
+        self.lambda = o.z;
+        (o.status, o.iterations)
+    }
+
+    fn smoothed(&mut self, kappa: f64) -> (StepStatus, usize) {
+        let n = self.model.n_v;
+        self.newton.v.clear();
+        self.newton.v.resize(n, 0.0);
+        if !smoothed::strictly_feasible(&self.bar, &self.newton.v, &mut self.newton.s) && !self.phase1() {
+            return (StepStatus::Infeasible, 0);
+        }
+        let o = smoothed::newton(&self.cost, &self.tau, kappa, &self.bar, &self.settings, &mut self.newton);
+        (o.status, o.iterations)
+    }
+
+    /// Finds a strictly feasible start: the exact problem with every next signed distance pushed
+    /// in by the phase-1 margin (tried at 1x, 1e-2x, 1e-4x the margin).
+    fn phase1(&mut self) -> bool {
+        let s = &self.settings;
+        for shrink in [1.0, 1e-2, 1e-4] {
+            let margin = s.phase1_margin * shrink / s.h;
+            let mut c = self.bar.c.clone();
+            if self.bar.cone_dim == 0 {
+                c.iter_mut().for_each(|x| *x -= margin);
+            } else {
+                for (k, blk) in c.chunks_mut(self.bar.cone_dim).enumerate() {
+                    blk[0] -= margin / self.cons.contacts[k].mu;
+                }
+            }
+            let v = if self.bar.cone_dim == 0 {
+                let o = dense_qp::solve(
+                    &self.cost,
+                    &self.tau,
+                    &self.bar.g,
+                    &self.bar.pattern,
+                    &c,
+                    s.exact_tol,
+                    s.exact_max_iterations,
+                    &mut self.qp,
+                );
+                if o.status.is_ok() { Some(self.qp.v.clone()) } else { None }
+            } else {
+                None
+            };
+            let v = match v {
+                Some(v) => Some(v),
+                None => {
+                    let o = exact_clarabel::solve(
+                        &self.cost,
+                        &self.tau,
+                        &self.bar.g,
+                        &c,
+                        self.bar.cone_dim,
+                        s.exact_tol,
+                        s.exact_max_iterations,
+                    );
+                    if o.status.is_ok() { Some(o.v) } else { None }
+                }
+            };
+            if let Some(v) = v
+                && smoothed::strictly_feasible(&self.bar, &v, &mut self.newton.s)
+            {
+                self.newton.v = v;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Impulses per row of the smoothed solution: `-(d barrier / d s) / kappa`.
+    fn barrier_impulses(&mut self, kappa: f64) {
+        let s: Vec<f64> =
+            (0..self.bar.g.rows).map(|r| dot(self.bar.g.row(r), &self.newton.v) + self.bar.c[r]).collect();
+        self.lambda.clear();
+        if self.bar.cone_dim == 0 {
+            self.lambda.extend(s.iter().map(|x| 1.0 / (kappa * x)));
+        } else {
+            for w in s.chunks(self.bar.cone_dim) {
+                let g = w[0] * w[0] - w[1..].iter().map(|x| x * x).sum::<f64>();
+                for (i, wi) in w.iter().enumerate() {
+                    let d = if i == 0 { *wi } else { -wi };
+                    self.lambda.push(2.0 * d / (kappa * g));
+                }
+            }
+        }
+    }
+
+    fn report_contacts(&self, out: &mut StepOutput) {
+        let h = self.settings.h;
+        let rpc = self.cons.rows_per_contact;
+        let n_d = self.settings.n_d;
+        for (k, c) in self.cons.contacts.iter().enumerate() {
+            let lam = self.lambda.get(k * rpc..(k + 1) * rpc);
+            let mut f = [0.0; 3];
+            if let Some(lam) = lam {
+                let t = [c.tangents[0].re(), c.tangents[1].re()];
+                let n = c.normal.re();
+                for (j, l) in lam.iter().enumerate() {
+                    let d: [f64; 3] = if self.cons.cone {
+                        if j == 0 { n.map(|x| x / c.mu) } else { t[j - 1] }
+                    } else if self.model.plane.normal().is_some() {
+                        let sgn = if j == 0 { 1.0 } else { -1.0 };
+                        std::array::from_fn(|i| n[i] + sgn * c.mu * t[0][i])
+                    } else {
+                        let ang = 2.0 * std::f64::consts::PI * j as f64 / n_d as f64;
+                        std::array::from_fn(|i| n[i] + c.mu * (ang.cos() * t[0][i] + ang.sin() * t[1][i]))
+                    };
+                    for i in 0..3 {
+                        f[i] += l * d[i] / h;
+                    }
+                }
+            }
+            out.contacts.push(ContactReport {
+                pair: c.pair,
+                phi: c.phi,
+                normal: c.normal.re(),
+                force: f,
+                p_a: c.p_a.re(),
+                p_b: c.p_b.re(),
+            });
+        }
+    }
+
+    /// `B = kappa h^2 H^-1[:, robot] K_a` (with `H` factored in the Newton workspace).
+    fn gradient_b(&mut self, kappa: f64) -> DenseMat {
+        let m = self.model;
+        let (n, nu, h) = (m.n_v, m.n_u_obj, self.settings.h);
+        let mut b = DenseMat::zeros(m.n_q, m.n_a);
+        for k in 0..m.n_a {
+            self.col.clear();
+            self.col.resize(n, 0.0);
+            self.col[nu + k] = 1.0;
+            cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
+            for i in 0..n {
+                *b.at_mut(i, k) = kappa * h * h * m.kp[k] * self.col[i];
+            }
+        }
+        b
+    }
+
+    /// `A = I + h dv*/dq`, `dv*/dq = -H^-1 d(grad F)/dq` at fixed `v*`; the derivative of
+    /// `grad F` comes from evaluating it with dual-number configurations (exact derivatives of the
+    /// signed distances, normals, witness points and Jacobians).
+    fn gradient_a(&mut self, q: &[f64], u: &[f64], kappa: f64) -> DenseMat {
+        let m = self.model;
+        let (n, nq, h) = (m.n_v, m.n_q, self.settings.h);
+        let s = &self.settings;
+        let mut a = DenseMat::zeros(nq, nq);
+        let v = self.newton.v.clone();
+        let mut start = 0;
+        while start < nq {
+            let lanes = (nq - start).min(LANES);
+            self.q_dual.clear();
+            self.q_dual.extend(q.iter().enumerate().map(|(i, &x)| {
+                if i >= start && i < start + lanes { Dual::var(x, i - start) } else { Dual::cst(x) }
+            }));
+            self.cons_dual.build(m, s.friction_cone, s.n_d, h, &self.q_dual);
+            // grad F = kappa (Q v - tau(q)) + sum rows' * dbarrier/ds
+            self.grad_dual.clear();
+            for i in 0..n {
+                let qv = dot(&self.cost.q[i * n..(i + 1) * n], &v);
+                let tau_i = if i < m.n_u_obj {
+                    Dual::cst(h * m.gravity_force[i])
+                } else {
+                    let k = i - m.n_u_obj;
+                    (Dual::cst(u[k]) - self.q_dual[m.n_u_obj + k]) * (h * m.kp[k])
+                };
+                self.grad_dual.push((Dual::cst(qv) - tau_i) * kappa);
+            }
+            let rows = self.cons_dual.n_rows();
+            let sv: Vec<Dual> = (0..rows)
+                .map(|r| {
+                    let row = &self.cons_dual.rows[r * n..(r + 1) * n];
+                    let mut acc = self.cons_dual.offsets[r];
+                    for (g, vi) in row.iter().zip(&v) {
+                        acc += *g * *vi;
+                    }
+                    acc
+                })
+                .collect();
+            let weights: Vec<Dual> = if self.cons_dual.cone {
+                let dim = self.cons_dual.rows_per_contact;
+                let mut w = Vec::with_capacity(rows);
+                for blk in sv.chunks(dim) {
+                    let mut g = blk[0] * blk[0];
+                    for x in &blk[1..] {
+                        g -= *x * *x;
+                    }
+                    for (i, x) in blk.iter().enumerate() {
+                        let d = if i == 0 { *x } else { -*x };
+                        w.push(-(d * 2.0) / g);
+                    }
+                }
+                w
+            } else {
+                sv.iter().map(|x| -(Dual::one() / *x)).collect()
+            };
+            for r in 0..rows {
+                let row = &self.cons_dual.rows[r * n..(r + 1) * n];
+                for i in 0..n {
+                    self.grad_dual[i] += row[i] * weights[r];
+                }
+            }
+            for lane in 0..lanes {
+                self.col.clear();
+                self.col.extend(self.grad_dual.iter().map(|g| -g.d[lane]));
+                cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
+                let k = start + lane;
+                for i in 0..nq {
+                    *a.at_mut(i, k) = if i == k { 1.0 } else { 0.0 } + h * self.col[i];
+                }
+            }
+            start += lanes;
+        }
+        a
+    }
+}

@@ -1,0 +1,196 @@
+//! A forward-mode dual number with a fixed number of derivative lanes.
+//!
+//! `Dual { v, d }` represents `v + sum_k d[k] eps_k`. Derivatives with respect to more than
+//! [`LANES`] inputs are obtained in several passes (seed lanes `0..LANES` with a block of inputs
+//! each pass), so the type stays `Copy` and allocation-free.
+
+use super::Real;
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// Number of derivative lanes carried by one [`Dual`].
+pub const LANES: usize = 8;
+
+/// A dual number: a value and its derivatives along [`LANES`] seeded directions.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Dual {
+    /// Value.
+    pub v: f64,
+    /// Derivatives, one per seeded direction.
+    pub d: [f64; LANES],
+}
+
+impl Dual {
+    /// A variable: value `v` with derivative 1 in `lane`.
+    #[inline]
+    pub fn var(v: f64, lane: usize) -> Self {
+        let mut d = [0.0; LANES];
+        d[lane] = 1.0;
+        Dual { v, d }
+    }
+    #[inline(always)]
+    fn chain(self, v: f64, dv: f64) -> Self {
+        let mut d = self.d;
+        for x in &mut d {
+            *x *= dv;
+        }
+        Dual { v, d }
+    }
+}
+
+impl Real for Dual {
+    #[inline(always)]
+    fn cst(x: f64) -> Self {
+        Dual { v: x, d: [0.0; LANES] }
+    }
+    #[inline(always)]
+    fn re(self) -> f64 {
+        self.v
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let s = self.v.sqrt();
+        self.chain(s, 0.5 / s)
+    }
+    #[inline(always)]
+    fn sin(self) -> Self {
+        self.chain(self.v.sin(), self.v.cos())
+    }
+    #[inline(always)]
+    fn cos(self) -> Self {
+        self.chain(self.v.cos(), -self.v.sin())
+    }
+    #[inline(always)]
+    fn ln(self) -> Self {
+        self.chain(self.v.ln(), 1.0 / self.v)
+    }
+}
+
+impl Add for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn add(mut self, o: Dual) -> Dual {
+        self.v += o.v;
+        for k in 0..LANES {
+            self.d[k] += o.d[k];
+        }
+        self
+    }
+}
+impl Sub for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn sub(mut self, o: Dual) -> Dual {
+        self.v -= o.v;
+        for k in 0..LANES {
+            self.d[k] -= o.d[k];
+        }
+        self
+    }
+}
+impl Mul for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn mul(self, o: Dual) -> Dual {
+        let mut d = [0.0; LANES];
+        for k in 0..LANES {
+            d[k] = self.d[k] * o.v + self.v * o.d[k];
+        }
+        Dual { v: self.v * o.v, d }
+    }
+}
+impl Div for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn div(self, o: Dual) -> Dual {
+        let inv = 1.0 / o.v;
+        let v = self.v * inv;
+        let mut d = [0.0; LANES];
+        for k in 0..LANES {
+            d[k] = (self.d[k] - v * o.d[k]) * inv;
+        }
+        Dual { v, d }
+    }
+}
+impl Neg for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn neg(mut self) -> Dual {
+        self.v = -self.v;
+        for x in &mut self.d {
+            *x = -*x;
+        }
+        self
+    }
+}
+impl Add<f64> for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn add(mut self, o: f64) -> Dual {
+        self.v += o;
+        self
+    }
+}
+impl Sub<f64> for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn sub(mut self, o: f64) -> Dual {
+        self.v -= o;
+        self
+    }
+}
+impl Mul<f64> for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn mul(mut self, o: f64) -> Dual {
+        self.v *= o;
+        for x in &mut self.d {
+            *x *= o;
+        }
+        self
+    }
+}
+impl Div<f64> for Dual {
+    type Output = Dual;
+    #[inline(always)]
+    fn div(self, o: f64) -> Dual {
+        self * (1.0 / o)
+    }
+}
+impl AddAssign for Dual {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Dual) {
+        *self = *self + o;
+    }
+}
+impl SubAssign for Dual {
+    #[inline(always)]
+    fn sub_assign(&mut self, o: Dual) {
+        *self = *self - o;
+    }
+}
+impl MulAssign for Dual {
+    #[inline(always)]
+    fn mul_assign(&mut self, o: Dual) {
+        *self = *self * o;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derivatives_of_elementary_functions() {
+        let x = Dual::var(0.7, 0);
+        let y = Dual::var(1.3, 1);
+        let f = (x * y).sin() + (x / y).sqrt() - y.ln() * x.cos();
+        let fx = |x: f64, y: f64| (x * y).sin() + (x / y).sqrt() - y.ln() * x.cos();
+        let e = 1e-6;
+        let dx = (fx(0.7 + e, 1.3) - fx(0.7 - e, 1.3)) / (2.0 * e);
+        let dy = (fx(0.7, 1.3 + e) - fx(0.7, 1.3 - e)) / (2.0 * e);
+        assert!((f.v - fx(0.7, 1.3)).abs() < 1e-14);
+        assert!((f.d[0] - dx).abs() < 1e-8, "{} vs {}", f.d[0], dx);
+        assert!((f.d[1] - dy).abs() < 1e-8, "{} vs {}", f.d[1], dy);
+        assert_eq!(f.d[2], 0.0);
+    }
+}

@@ -1,0 +1,12 @@
+//! Scalars (with forward-mode derivatives), small 3D types, and the dense linear algebra used
+//! in the hot loops of the dynamics.
+
+mod dense;
+mod dual;
+mod real;
+mod vec3;
+
+pub use dense::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
+pub use dual::{Dual, LANES};
+pub use real::Real;
+pub use vec3::{M3, Pose, V3};

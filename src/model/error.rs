@@ -1,0 +1,51 @@
+//! Errors for invalid system descriptions.
+
+/// A field of a task file that is missing, malformed or out of range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("field `{field}` = {value}: {reason}")]
+pub struct FieldError {
+    /// Path of the field, e.g. `bodies[1].joints[0].kp`.
+    pub field: String,
+    /// The offending value as written (or `missing`).
+    pub value: String,
+    /// What is wrong and what is expected.
+    pub reason: String,
+}
+
+impl FieldError {
+    /// A new error.
+    pub fn new(field: impl Into<String>, value: impl std::fmt::Debug, reason: impl Into<String>) -> Self {
+        FieldError { field: field.into(), value: format!("{value:?}"), reason: reason.into() }
+    }
+    /// A missing required field.
+    pub fn missing(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        FieldError { field: field.into(), value: "missing".into(), reason: reason.into() }
+    }
+}
+
+/// Checks that every value is finite.
+pub fn check_finite(field: &str, v: &[f64]) -> Result<(), FieldError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(FieldError::new(field, v, "every value must be finite (no NaN or inf)"))
+    }
+}
+
+/// Checks that a value is finite and > 0.
+pub fn check_positive(field: &str, v: f64) -> Result<(), FieldError> {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(FieldError::new(field, v, "must be finite and > 0")) }
+}
+
+/// Checks that a value is finite and >= 0.
+pub fn check_nonnegative(field: &str, v: f64) -> Result<(), FieldError> {
+    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(FieldError::new(field, v, "must be finite and >= 0")) }
+}
+
+/// Checks a vector's length and finiteness.
+pub fn check_vec(field: &str, v: &[f64], len: usize) -> Result<(), FieldError> {
+    if v.len() != len {
+        return Err(FieldError::new(field, v, format!("expected {len} values, got {}", v.len())));
+    }
+    check_finite(field, v)
+}

@@ -1,0 +1,51 @@
+//! Collision shapes and their placement on bodies.
+
+use crate::math::Pose;
+
+/// A collision shape, in its own frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// A sphere (a disk in planar tasks) centred at the frame origin.
+    Sphere {
+        /// Radius (m), > 0.
+        radius: f64,
+    },
+    /// A box centred at the frame origin, axis-aligned in its frame. A half-extent of `inf`
+    /// makes it a prism along that axis (how planar tasks describe rectangles).
+    Box {
+        /// Half-extents along the frame axes (m), > 0, `inf` allowed.
+        half: [f64; 3],
+    },
+    /// A capsule: the points within `radius` of the segment from `-half_length` to
+    /// `+half_length` along the frame's first axis.
+    Capsule {
+        /// Radius (m), > 0.
+        radius: f64,
+        /// Half the length of the core segment (m), > 0.
+        half_length: f64,
+    },
+}
+
+impl Shape {
+    /// A short name of the shape type, for messages.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Shape::Sphere { .. } => "sphere",
+            Shape::Box { .. } => "box",
+            Shape::Capsule { .. } => "capsule",
+        }
+    }
+}
+
+/// A shape attached to a body (or to the world).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Geometry {
+    /// Name (unique in the model), for messages and logs.
+    pub name: String,
+    /// Owning body, `None` for the world.
+    pub body: Option<usize>,
+    /// Pose of the shape frame in the body frame.
+    pub local: Pose<f64>,
+    /// The shape.
+    pub shape: Shape,
+}

@@ -1,0 +1,205 @@
+//! The task file's description of a system (the `[task]`, `[[bodies]]`, `[world]` and
+//! `[contacts]` sections), as plain serde types. [`crate::model::Model::from_spec`] validates it.
+//!
+//! Vectors are given in task coordinates: 2 values (plane coordinates) for planar tasks, 3 for
+//! 3D tasks.
+
+use super::{Plane, Role};
+use serde::{Deserialize, Serialize};
+
+/// `[task]`: what the system is and where it lives.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemSpec {
+    /// Task name, used for log file names (ASCII letters, digits, `_`, `-`).
+    pub name: String,
+    /// Free-text description.
+    #[serde(default)]
+    pub description: String,
+    /// The plane of motion (`xy`, `yz`, `xz`) or `3d`.
+    pub plane: Plane,
+    /// Gravity acting on objects (m/s^2, task coordinates); robots are gravity compensated.
+    #[serde(default)]
+    pub gravity: Option<Vec<f64>>,
+}
+
+/// One `[[bodies]]` entry.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// Unique body name.
+    pub name: String,
+    /// `object` (unactuated) or `robot` (position-controlled joints).
+    pub role: Role,
+    /// Parent body name, or `world` (default).
+    #[serde(default)]
+    pub parent: Option<String>,
+    /// Position of the joint frame in the parent frame (m, task coordinates); default zero.
+    #[serde(default)]
+    pub origin: Option<Vec<f64>>,
+    /// Joint shorthand: `planar` (x, y, theta in the task plane; coordinates `<name>_x`,
+    /// `<name>_y`, `<name>_theta` with the plane's axis names). Excludes `joints`.
+    #[serde(default)]
+    pub joint: Option<String>,
+    /// Elementary joints applied in order after `origin`.
+    #[serde(default)]
+    pub joints: Vec<JointSpec>,
+    /// Mass (kg), > 0; objects only.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Rotational inertia about the body origin (kg m^2): a number (about the plane normal) for
+    /// planar tasks, `[Ixx, Iyy, Izz]` (principal, body frame) in 3D; objects only, > 0.
+    #[serde(default)]
+    pub inertia: Option<InertiaSpec>,
+    /// Coulomb friction coefficient of the body's surfaces, >= 0 (pairs use the harmonic mean).
+    pub friction: f64,
+    /// Collision shapes fixed to the body.
+    #[serde(default)]
+    pub shapes: Vec<ShapeSpec>,
+}
+
+/// Rotational inertia: a scalar (planar) or principal moments (3D).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InertiaSpec {
+    /// About the plane normal (kg m^2).
+    Scalar(f64),
+    /// Principal moments about the body axes (kg m^2).
+    Principal(Vec<f64>),
+}
+
+/// One elementary joint.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    /// Coordinate name, unique in the task.
+    pub name: String,
+    /// `prismatic` or `revolute`.
+    #[serde(rename = "type")]
+    pub kind: JointType,
+    /// Axis in the frame before the joint (task coordinates, normalized on load). Required for
+    /// prismatic joints and for revolute joints in 3D; planar revolute joints turn about the
+    /// plane normal and take no axis.
+    #[serde(default)]
+    pub axis: Option<Vec<f64>>,
+    /// Position limits `[lower, upper]` (m or rad), lower < upper; robots must give them.
+    #[serde(default)]
+    pub limits: Option<[f64; 2]>,
+    /// Position-controller stiffness (N/m or N m/rad), > 0; robots only, required there.
+    #[serde(default)]
+    pub kp: Option<f64>,
+}
+
+/// Elementary joint types.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointType {
+    /// Translation along the axis.
+    Prismatic,
+    /// Rotation about the axis.
+    Revolute,
+}
+
+/// A collision shape fixed to a body.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum ShapeSpec {
+    /// A sphere (a disk in planar tasks).
+    Sphere {
+        /// Optional name (default: the body name for a body's only shape, else `<body>/<index>`).
+        #[serde(default)]
+        name: Option<String>,
+        /// Radius (m), > 0.
+        radius: f64,
+        /// Centre in the body frame (m, task coordinates); default zero.
+        #[serde(default)]
+        position: Option<Vec<f64>>,
+    },
+    /// A box (a rectangle in planar tasks).
+    Box {
+        /// Optional name (default: the body name for a body's only shape, else `<body>/<index>`).
+        #[serde(default)]
+        name: Option<String>,
+        /// Side lengths (m, task coordinates: 2 values for planar tasks, 3 in 3D), > 0.
+        size: Vec<f64>,
+        /// Centre in the body frame (m); default zero.
+        #[serde(default)]
+        position: Option<Vec<f64>>,
+        /// Rotation in the body frame (rad, about the plane normal); planar tasks only.
+        #[serde(default)]
+        angle: Option<f64>,
+    },
+    /// A capsule (a stadium in planar tasks) along its frame's first axis.
+    Capsule {
+        /// Optional name (default: the body name for a body's only shape, else `<body>/<index>`).
+        #[serde(default)]
+        name: Option<String>,
+        /// Radius (m), > 0.
+        radius: f64,
+        /// Length of the core segment (m), > 0.
+        length: f64,
+        /// Centre in the body frame (m); default zero.
+        #[serde(default)]
+        position: Option<Vec<f64>>,
+        /// Rotation in the body frame (rad, about the plane normal); planar tasks only.
+        #[serde(default)]
+        angle: Option<f64>,
+    },
+}
+
+/// `[world]`: geometry fixed to the world.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSpec {
+    /// World-fixed collision shapes.
+    #[serde(default)]
+    pub shapes: Vec<ShapeSpec>,
+}
+
+/// `[contacts]`: which geometry pairs are considered.
+///
+/// Every object geometry pairs with every geometry of another body and of the world. Robot-robot
+/// and robot-world pairs count (when `robot_robot` is true) unless the two bodies are the same or
+/// joined by a joint (parent and child; the world is the parent of bodies without one). Pairs of
+/// geometries that cannot move (world-fixed, or on bodies without joints) are left out.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactsSpec {
+    /// Consider robot-robot (and robot-world) pairs.
+    #[serde(default = "yes")]
+    pub robot_robot: bool,
+    /// Pairs to leave out, each `[name, name]` of bodies or geometries (`world` for the world).
+    #[serde(default)]
+    pub exclude: Vec<[String; 2]>,
+    /// Pairs to add that the rules above leave out, each `[name, name]` of bodies or geometries
+    /// (every geometry pair between the two named sets is added).
+    #[serde(default)]
+    pub include: Vec<[String; 2]>,
+    /// Contact detection distance (m), > 0: pairs farther apart than this are left out of a step.
+    /// Omitted: unlimited (every pair always counts; the smoothed force acts at any distance).
+    #[serde(default)]
+    pub max_distance: Option<f64>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for ContactsSpec {
+    fn default() -> Self {
+        ContactsSpec { robot_robot: true, exclude: Vec::new(), include: Vec::new(), max_distance: None }
+    }
+}
+
+/// The system part of a task file.
+#[derive(Clone, Debug)]
+pub struct ModelSpec {
+    /// `[task]`.
+    pub system: SystemSpec,
+    /// `[[bodies]]`.
+    pub bodies: Vec<BodySpec>,
+    /// `[world]`.
+    pub world: WorldSpec,
+    /// `[contacts]`.
+    pub contacts: ContactsSpec,
+}

@@ -1,0 +1,219 @@
+//! Task files: the TOML that describes a system, its dynamics settings and its default query.
+//!
+//! This is the configuration boundary: it parses, validates (naming file, field and value on
+//! every error) and hands typed pieces to the layers below.
+
+use crate::dynamics::DynamicsSettings;
+use crate::geometry::pair_supported;
+use crate::model::{BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_vec};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The built-in default task (planar pushing), identical to `planners/planar_pushing.toml`.
+pub const PLANAR_PUSHING: &str = include_str!("../planners/planar_pushing.toml");
+/// The built-in planar hand task, identical to `planners/planar_hand.toml`.
+pub const PLANAR_HAND: &str = include_str!("../planners/planar_hand.toml");
+
+/// `[query]`: the default start, goal and bounds of the task.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuerySpec {
+    /// Start configuration, the full `q` (objects then robots).
+    pub start: Vec<f64>,
+    /// Goal object pose `q_u`.
+    pub goal: Vec<f64>,
+    /// Bounds `[lower, upper]` of each object coordinate (subgoal sampling, goal checks).
+    pub object_bounds: Vec<[f64; 2]>,
+    /// Diagonal of the weight `W` of the object distance `(x_g - x)' W (x_g - x)`, each >= 0,
+    /// one per object coordinate; default all 1.
+    #[serde(default)]
+    pub goal_weights: Option<Vec<f64>>,
+}
+
+/// The whole task file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskFile {
+    /// `[task]`.
+    pub task: SystemSpec,
+    /// `[dynamics]`.
+    #[serde(default)]
+    pub dynamics: DynamicsSettings,
+    /// `[[bodies]]`.
+    pub bodies: Vec<BodySpec>,
+    /// `[world]`.
+    #[serde(default)]
+    pub world: WorldSpec,
+    /// `[contacts]`.
+    #[serde(default)]
+    pub contacts: ContactsSpec,
+    /// `[query]`.
+    pub query: QuerySpec,
+}
+
+/// A validated default query.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Query {
+    /// Start configuration.
+    pub start: Vec<f64>,
+    /// Goal object pose.
+    pub goal: Vec<f64>,
+    /// Object coordinate bounds.
+    pub object_bounds: Vec<[f64; 2]>,
+    /// Diagonal of `W`.
+    pub goal_weights: Vec<f64>,
+}
+
+/// A loaded, validated task.
+#[derive(Clone, Debug)]
+pub struct Task {
+    /// Where it came from (a path, or `built-in:<name>`).
+    pub origin: String,
+    /// The TOML text as read.
+    pub source: String,
+    /// The system.
+    pub model: Model,
+    /// Dynamics settings.
+    pub dynamics: DynamicsSettings,
+    /// Default query.
+    pub query: Query,
+}
+
+/// A task file that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    /// The file could not be read.
+    #[error("{origin}: cannot read: {source}")]
+    Io {
+        /// File.
+        origin: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// Malformed TOML, unknown keys or wrong types.
+    #[error("{origin}: {message}")]
+    Parse {
+        /// File.
+        origin: String,
+        /// The parser's message (line, column, key).
+        message: String,
+    },
+    /// A field with an invalid value.
+    #[error("{origin}: {error}")]
+    Field {
+        /// File.
+        origin: String,
+        /// Field, value and reason.
+        error: FieldError,
+    },
+}
+
+impl Task {
+    /// Loads a task file.
+    pub fn load(path: &Path) -> Result<Task, TaskError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| TaskError::Io { origin: origin.clone(), source })?;
+        Task::parse(&text, &origin)
+    }
+
+    /// The built-in task with this name (`planar_pushing` or `planar_hand`).
+    pub fn builtin(name: &str) -> Option<Task> {
+        let text = match name {
+            "planar_pushing" => PLANAR_PUSHING,
+            "planar_hand" => PLANAR_HAND,
+            _ => return None,
+        };
+        Some(Task::parse(text, &format!("built-in:{name}")).expect("built-in tasks are valid"))
+    }
+
+    /// Parses and validates task text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Task, TaskError> {
+        let file: TaskFile = toml::from_str(text).map_err(|e| TaskError::Parse {
+            origin: origin.into(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let field = |error: FieldError| TaskError::Field { origin: origin.into(), error };
+        let spec =
+            ModelSpec { system: file.task, bodies: file.bodies, world: file.world, contacts: file.contacts };
+        let model = Model::from_spec(&spec).map_err(field)?;
+        for p in &model.pairs {
+            let (a, b) = (&model.geometries[p.a], &model.geometries[p.b]);
+            if !pair_supported(&a.shape, &b.shape) {
+                return Err(field(FieldError::new(
+                    "contacts",
+                    format!("{} ({}) - {} ({})", a.name, a.shape.type_name(), b.name, b.shape.type_name()),
+                    "no signed-distance routine for this shape pair; leave it out with [contacts].exclude",
+                )));
+            }
+        }
+        let planar = model.plane.normal().is_some();
+        file.dynamics.validate(planar).map_err(field)?;
+        if file.dynamics.friction_cone == crate::dynamics::FrictionCone::Icecream
+            && let Some(p) = model.pairs.iter().find(|p| p.mu <= 0.0)
+        {
+            return Err(field(FieldError::new(
+                "dynamics.friction_cone",
+                "icecream",
+                format!(
+                    "the cone needs friction > 0 on every pair ({} - {} has 0)",
+                    model.geometries[p.a].name, model.geometries[p.b].name
+                ),
+            )));
+        }
+        let query = validate_query(&model, &file.query).map_err(field)?;
+        Ok(Task { origin: origin.into(), source: text.into(), model, dynamics: file.dynamics, query })
+    }
+
+    /// The path of the task file, when it came from one.
+    pub fn path(&self) -> Option<PathBuf> {
+        if self.origin.starts_with("built-in:") { None } else { Some(PathBuf::from(&self.origin)) }
+    }
+}
+
+fn validate_query(model: &Model, q: &QuerySpec) -> Result<Query, FieldError> {
+    check_vec("query.start", &q.start, model.n_q)?;
+    check_vec("query.goal", &q.goal, model.n_u_obj)?;
+    if q.object_bounds.len() != model.n_u_obj {
+        return Err(FieldError::new(
+            "query.object_bounds",
+            &q.object_bounds,
+            format!("expected {} [lower, upper] pairs", model.n_u_obj),
+        ));
+    }
+    for (i, b) in q.object_bounds.iter().enumerate() {
+        check_vec(&format!("query.object_bounds[{i}]"), b, 2)?;
+        if b[0] >= b[1] {
+            return Err(FieldError::new(
+                format!("query.object_bounds[{i}]"),
+                b,
+                "lower bound must be below upper bound",
+            ));
+        }
+    }
+    let weights = match &q.goal_weights {
+        Some(w) => {
+            check_vec("query.goal_weights", w, model.n_u_obj)?;
+            if w.iter().any(|x| *x < 0.0) || w.iter().all(|x| *x == 0.0) {
+                return Err(FieldError::new("query.goal_weights", w, "weights must be >= 0, not all zero"));
+            }
+            w.clone()
+        }
+        None => vec![1.0; model.n_u_obj],
+    };
+    for (i, (g, b)) in q.goal.iter().zip(&q.object_bounds).enumerate() {
+        if *g < b[0] || *g > b[1] {
+            return Err(FieldError::new(
+                format!("query.goal[{i}]"),
+                g,
+                format!("outside query.object_bounds[{i}] = {b:?}"),
+            ));
+        }
+    }
+    Ok(Query {
+        start: q.start.clone(),
+        goal: q.goal.clone(),
+        object_bounds: q.object_bounds.clone(),
+        goal_weights: weights,
+    })
+}

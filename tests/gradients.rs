@@ -1,0 +1,98 @@
+//! Every analytic derivative against central finite differences of the smoothed step
+//! (argmin-style: proptest over random non-penetrating states of both reference tasks).
+
+mod common;
+
+use common::{hand, min_phi, pushing};
+use contactplan::dynamics::{Gradients, Simulator, StepRequest};
+use contactplan::math::DenseMat;
+use contactplan::task::Task;
+use proptest::prelude::*;
+
+/// Central differences of q_next with respect to q (columns 0..n_q) and u.
+fn finite_differences(sim: &mut Simulator<'_>, q: &[f64], u: &[f64], kappa: f64) -> (DenseMat, DenseMat) {
+    let m = sim.model();
+    let req = StepRequest::smoothed(kappa, Gradients::None);
+    let eps = 1e-6;
+    let mut a = DenseMat::zeros(m.n_q, m.n_q);
+    let mut b = DenseMat::zeros(m.n_q, m.n_a);
+    for k in 0..m.n_q + m.n_a {
+        let (mut qp, mut qm, mut up, mut um) = (q.to_vec(), q.to_vec(), u.to_vec(), u.to_vec());
+        if k < m.n_q {
+            qp[k] += eps;
+            qm[k] -= eps;
+        } else {
+            up[k - m.n_q] += eps;
+            um[k - m.n_q] -= eps;
+        }
+        let fp = sim.step(&qp, &up, &req).unwrap();
+        let fm = sim.step(&qm, &um, &req).unwrap();
+        assert!(fp.status().is_ok() && fm.status().is_ok());
+        for r in 0..m.n_q {
+            let d = (fp.q_next[r] - fm.q_next[r]) / (2.0 * eps);
+            if k < m.n_q { *a.at_mut(r, k) = d } else { *b.at_mut(r, k - m.n_q) = d }
+        }
+    }
+    (a, b)
+}
+
+fn rel_err(x: &DenseMat, y: &DenseMat) -> f64 {
+    let scale = y.data.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-3);
+    x.data.iter().zip(&y.data).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale
+}
+
+fn check(task: &Task, q: &[f64], u: &[f64], kappa: f64) -> Result<(), TestCaseError> {
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    let out = sim.step(q, u, &StepRequest::smoothed(kappa, Gradients::AB)).unwrap();
+    prop_assert!(out.status().is_ok());
+    let (a_fd, b_fd) = finite_differences(&mut sim, q, u, kappa);
+    let ea = rel_err(out.a.as_ref().unwrap(), &a_fd);
+    let eb = rel_err(out.b.as_ref().unwrap(), &b_fd);
+    prop_assert!(ea < 1e-6, "A relative error {ea:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
+    prop_assert!(eb < 1e-6, "B relative error {eb:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn pushing_a_and_b_match_finite_differences(
+        bx in -0.3f64..0.3, by in -0.3f64..0.3, th in -1.0f64..1.0,
+        ang in 0.0f64..std::f64::consts::TAU, dist in 0.52f64..1.2,
+        du in prop::array::uniform2(-0.4f64..0.4), log_kappa in 1.0f64..3.0,
+    ) {
+        let task = pushing();
+        let q = vec![bx, by, th, bx + dist * ang.cos(), by + dist * ang.sin()];
+        prop_assume!(min_phi(&task.model, &q) > 0.01);
+        let u = vec![q[3] + du[0], q[4] + du[1]];
+        check(&task, &q, &u, 10f64.powf(log_kappa))?;
+    }
+
+    #[test]
+    fn hand_a_and_b_match_finite_differences(
+        by in -0.05f64..0.05, bz in 0.3f64..0.45, th in -3.0f64..3.0,
+        l1 in -1.5f64..-0.1, l2 in -2.3f64..-0.1, r1 in 0.1f64..1.5, r2 in 0.1f64..2.3,
+        du in prop::array::uniform4(-0.3f64..0.3), log_kappa in 1.0f64..3.0,
+    ) {
+        let task = hand();
+        let q = vec![by, bz, th, l1, l2, r1, r2];
+        prop_assume!(min_phi(&task.model, &q) > 0.01);
+        let u = vec![l1 + du[0], l2 + du[1], r1 + du[2], r2 + du[3]];
+        check(&task, &q, &u, 10f64.powf(log_kappa))?;
+    }
+}
+
+#[test]
+fn icecream_gradients_match_finite_differences() {
+    // The cone barrier has its own derivative code: check it on the pushing task with the cone.
+    let text = contactplan::task::PLANAR_PUSHING
+        .replace("friction_cone = \"pyramid\"", "friction_cone = \"icecream\"");
+    let task = Task::parse(&text, "icecream").unwrap();
+    for (q, u) in [
+        (vec![0.0, 0.0, 0.2, -0.62, 0.1], vec![-0.4, 0.2]),
+        (vec![0.1, -0.2, -0.4, 0.3, 0.5], vec![0.25, 0.2]),
+    ] {
+        check(&task, &q, &u, 100.0).unwrap();
+    }
+}
