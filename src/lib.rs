@@ -5,8 +5,9 @@
 //! global RRT planner in the style of Pang et al. (T-RO 2023).
 //!
 //! Layers, each importing only those below it: [`math`] -> [`model`] (bodies, joints, shapes) ->
-//! [`geometry`] (signed distances) -> [`dynamics`] (steps, gradients) -> [`task`] (task files)
-//! -> CLI.
+//! [`geometry`] (signed distances) -> [`dynamics`] (steps, gradients) -> [`sampler`] (contact
+//! sampling) and [`trajopt`] (the one-step capped command, the n-best metric) -> [`task`] (task
+//! files) -> CLI.
 
 #![warn(missing_docs)]
 // Index loops read like the formulas they implement in the numerical kernels.
@@ -15,6 +16,10 @@
 pub mod bench;
 pub mod dynamics;
 pub mod geometry;
+pub mod goal;
+pub mod landscape;
 pub mod math;
 pub mod model;
+pub mod sampler;
 pub mod task;
+pub mod trajopt;

@@ -6,6 +6,8 @@
 use crate::dynamics::DynamicsSettings;
 use crate::geometry::pair_supported;
 use crate::model::{BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_vec};
+use crate::sampler::SamplerSettings;
+use crate::trajopt::TrajoptSettings;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -49,6 +51,12 @@ pub struct TaskFile {
     pub contacts: ContactsSpec,
     /// `[query]`.
     pub query: QuerySpec,
+    /// `[sampler]`.
+    #[serde(default)]
+    pub sampler: SamplerSettings,
+    /// `[trajopt]`.
+    #[serde(default)]
+    pub trajopt: TrajoptSettings,
 }
 
 /// A validated default query.
@@ -77,6 +85,10 @@ pub struct Task {
     pub dynamics: DynamicsSettings,
     /// Default query.
     pub query: Query,
+    /// Contact sampler settings.
+    pub sampler: SamplerSettings,
+    /// One-step trajectory optimization settings.
+    pub trajopt: TrajoptSettings,
 }
 
 /// A task file that cannot be used.
@@ -162,7 +174,17 @@ impl Task {
             )));
         }
         let query = validate_query(&model, &file.query).map_err(field)?;
-        Ok(Task { origin: origin.into(), source: text.into(), model, dynamics: file.dynamics, query })
+        file.sampler.validate(model.n_a).map_err(field)?;
+        file.trajopt.validate().map_err(field)?;
+        Ok(Task {
+            origin: origin.into(),
+            source: text.into(),
+            model,
+            dynamics: file.dynamics,
+            query,
+            sampler: file.sampler,
+            trajopt: file.trajopt,
+        })
     }
 
     /// The path of the task file, when it came from one.
@@ -216,4 +238,26 @@ fn validate_query(model: &Model, q: &QuerySpec) -> Result<Query, FieldError> {
         object_bounds: q.object_bounds.clone(),
         goal_weights: weights,
     })
+}
+
+impl Task {
+    /// The goal cost for an object goal pose (the task's weights).
+    pub fn goal_cost(&self, goal: &[f64]) -> crate::goal::GoalCost {
+        crate::goal::GoalCost::new(goal.to_vec(), self.query.goal_weights.clone())
+    }
+
+    /// Checks an object pose against the object bounds; `what` names it in the error.
+    pub fn check_object_pose(&self, what: &str, x: &[f64]) -> Result<(), FieldError> {
+        check_vec(what, x, self.model.n_u_obj)?;
+        for (i, (v, b)) in x.iter().zip(&self.query.object_bounds).enumerate() {
+            if *v < b[0] || *v > b[1] {
+                return Err(FieldError::new(
+                    format!("{what}[{i}]"),
+                    v,
+                    format!("outside the object bounds {b:?} (query.object_bounds[{i}] of the task)"),
+                ));
+            }
+        }
+        Ok(())
+    }
 }

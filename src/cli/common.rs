@@ -43,3 +43,50 @@ pub fn parse_vec(flag: &str, text: &str, len: Option<(usize, &str)>) -> Result<V
 pub fn print_json(v: &serde_json::Value) {
     println!("{}", serde_json::to_string_pretty(v).expect("JSON values serialize"));
 }
+
+/// A progress bar on stderr when it is a terminal (hidden otherwise).
+pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let pb = indicatif::ProgressBar::new(len);
+    let style = indicatif::ProgressStyle::with_template(
+        "{msg:12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}",
+    )
+    .map(|s| s.progress_chars("=> "))
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    pb.set_style(style);
+    pb.set_message(what.to_string());
+    pb
+}
+
+/// Runs `f` on a rayon pool of `threads` threads (default: rayon's global pool).
+pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => Err(anyhow!("--threads = 0: must be >= 1")),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
+            Ok(pool.install(f))
+        }
+    }
+}
+
+/// The object pose flag (`--x` or `--goal`): parsed, checked against the task's object bounds;
+/// `default` when absent.
+pub fn object_pose(
+    task: &contactplan::task::Task,
+    flag: &str,
+    text: Option<&str>,
+    default: &[f64],
+) -> Result<Vec<f64>> {
+    let m = &task.model;
+    let names = m.coordinate_names();
+    let v = match text {
+        Some(t) => parse_vec(flag, t, Some((m.n_u_obj, &names[..m.n_u_obj].join(", "))))?,
+        None => default.to_vec(),
+    };
+    task.check_object_pose(flag, &v).map_err(|e| anyhow!("{e}"))?;
+    Ok(v)
+}

@@ -2,8 +2,7 @@
 
 use super::problem::CostMatrix;
 use super::status::StepStatus;
-use crate::math::DenseMat;
-use clarabel::algebra::CscMatrix;
+use crate::math::{DenseMat, csc_from_dense};
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
 /// Result of a Clarabel solve.
@@ -17,26 +16,6 @@ pub struct ClarabelOutcome {
     pub v: Vec<f64>,
     /// Duals (impulses) per row.
     pub z: Vec<f64>,
-}
-
-fn csc_dense(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64, upper_only: bool) -> CscMatrix<f64> {
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    for j in 0..cols {
-        for i in 0..rows {
-            if upper_only && i > j {
-                break;
-            }
-            let x = at(i, j);
-            if x != 0.0 {
-                rowval.push(i);
-                nzval.push(x);
-            }
-        }
-        colptr.push(rowval.len());
-    }
-    CscMatrix::new(rows, cols, colptr, rowval, nzval)
 }
 
 /// Maps Clarabel's status.
@@ -62,8 +41,8 @@ pub fn solve(
     max_iter: usize,
 ) -> ClarabelOutcome {
     let n = cost.n_v;
-    let p = csc_dense(n, n, |i, j| cost.q[i * n + j], true);
-    let a = csc_dense(g.rows, n, |i, j| -g.at(i, j), false);
+    let p = csc_from_dense(n, n, |i, j| cost.q[i * n + j], true);
+    let a = csc_from_dense(g.rows, n, |i, j| -g.at(i, j), false);
     let q: Vec<f64> = tau.iter().map(|t| -t).collect();
     let cones: Vec<SupportedConeT<f64>> = match g.rows.checked_div(cone_dim) {
         None => vec![SupportedConeT::NonnegativeConeT(g.rows)],

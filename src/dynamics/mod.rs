@@ -6,6 +6,7 @@ mod batch;
 mod constraints;
 mod dense_qp;
 mod exact_clarabel;
+mod gradient_a;
 mod problem;
 mod rollout;
 mod settings;

@@ -3,11 +3,12 @@
 use super::constraints::Constraints;
 use super::dense_qp::{self, QpWorkspace};
 use super::exact_clarabel;
+use super::gradient_a::{self, DualWorkspace, Solved};
 use super::problem::{CostMatrix, fill_tau};
 use super::settings::{DynamicsSettings, ExactSolver, FrictionCone};
 use super::smoothed::{self, BarrierData, NewtonWorkspace};
 use super::status::StepStatus;
-use crate::math::{DenseMat, Dual, LANES, Real, cholesky_solve_in_place, dot};
+use crate::math::{DenseMat, LANES, cholesky_solve_in_place, dot};
 use crate::model::Model;
 
 /// Which problem a step solves.
@@ -31,6 +32,9 @@ pub enum Gradients {
     B,
     /// `A = dq+/dq` and `B`.
     AB,
+    /// `B` and the robot columns of `A` only (`dq+/dq_a`, an `n_q x n_a` matrix in
+    /// [`StepOutput::a`]): what the analytic contact sampler needs, at a fraction of the cost.
+    ActuatedAB,
 }
 
 /// What to compute.
@@ -85,7 +89,8 @@ pub struct StepOutput {
     pub iterations: usize,
     /// Contacts (when requested).
     pub contacts: Vec<ContactReport>,
-    /// `A = dq+/dq` (`n_q x n_q`), when requested.
+    /// `A = dq+/dq` (`n_q x n_q`), or its robot columns (`n_q x n_a`) for
+    /// [`Gradients::ActuatedAB`], when requested.
     pub a: Option<DenseMat>,
     /// `B = dq+/du` (`n_q x n_a`), when requested.
     pub b: Option<DenseMat>,
@@ -151,14 +156,14 @@ pub struct Simulator<'m> {
     settings: DynamicsSettings,
     cost: CostMatrix,
     cons: Constraints<f64>,
-    cons_dual: Constraints<Dual>,
+    dual2: DualWorkspace<2>,
+    dual4: DualWorkspace<4>,
+    dual8: DualWorkspace<8>,
     bar: BarrierData,
     newton: NewtonWorkspace,
     qp: QpWorkspace,
     tau: Vec<f64>,
     lambda: Vec<f64>,
-    q_dual: Vec<Dual>,
-    grad_dual: Vec<Dual>,
     col: Vec<f64>,
 }
 
@@ -171,14 +176,14 @@ impl<'m> Simulator<'m> {
             settings,
             cost,
             cons: Constraints::default(),
-            cons_dual: Constraints::default(),
+            dual2: DualWorkspace::default(),
+            dual4: DualWorkspace::default(),
+            dual8: DualWorkspace::default(),
             bar: BarrierData::default(),
             newton: NewtonWorkspace::default(),
             qp: QpWorkspace::default(),
             tau: Vec::new(),
             lambda: Vec::new(),
-            q_dual: Vec::new(),
-            grad_dual: Vec::new(),
             col: Vec::new(),
         }
     }
@@ -206,6 +211,20 @@ impl<'m> Simulator<'m> {
         q: &[f64],
         u: &[f64],
         req: &StepRequest,
+        out: &mut StepOutput,
+    ) -> Result<(), StepInputError> {
+        self.step_into_from(q, u, req, None, out)
+    }
+
+    /// One step into `out`; a smoothed step starts Newton from `warm` (typically the previous
+    /// solution of a nearby state) when it is strictly feasible, else from zero or phase 1. The
+    /// result is the same solution to the Newton tolerance, in fewer iterations.
+    pub fn step_into_from(
+        &mut self,
+        q: &[f64],
+        u: &[f64],
+        req: &StepRequest,
+        warm: Option<&[f64]>,
         out: &mut StepOutput,
     ) -> Result<(), StepInputError> {
         check_inputs(self.model, q, u)?;
@@ -239,7 +258,7 @@ impl<'m> Simulator<'m> {
         out.contacts.clear();
         let (status, iterations) = match req.mode {
             Mode::Exact => self.exact(),
-            Mode::Smoothed { kappa } => self.smoothed(kappa),
+            Mode::Smoothed { kappa } => self.smoothed(kappa, warm),
         };
         out.status = Some(status);
         out.iterations = iterations;
@@ -264,8 +283,11 @@ impl<'m> Simulator<'m> {
                     out.status = Some(StepStatus::NumericalError);
                 } else {
                     out.b = Some(self.gradient_b(kappa));
-                    if req.gradients == Gradients::AB {
-                        out.a = Some(self.gradient_a(q, u, kappa));
+                    let m = self.model;
+                    match req.gradients {
+                        Gradients::AB => out.a = Some(self.gradient_a(q, u, kappa, 0..m.n_q)),
+                        Gradients::ActuatedAB => out.a = Some(self.gradient_a(q, u, kappa, m.n_u_obj..m.n_q)),
+                        _ => {}
                     }
                 }
             }
@@ -310,12 +332,25 @@ impl<'m> Simulator<'m> {
         (o.status, o.iterations)
     }
 
-    fn smoothed(&mut self, kappa: f64) -> (StepStatus, usize) {
+    fn smoothed(&mut self, kappa: f64, warm: Option<&[f64]>) -> (StepStatus, usize) {
         let n = self.model.n_v;
+        let warm_ok = match warm {
+            Some(w) if w.len() == n && w.iter().all(|x| x.is_finite()) => {
+                smoothed::strictly_feasible(&self.bar, w, &mut self.newton.s)
+            }
+            _ => false,
+        };
         self.newton.v.clear();
-        self.newton.v.resize(n, 0.0);
-        if !smoothed::strictly_feasible(&self.bar, &self.newton.v, &mut self.newton.s) && !self.phase1() {
-            return (StepStatus::Infeasible, 0);
+        match (warm_ok, warm) {
+            (true, Some(w)) => self.newton.v.extend_from_slice(w),
+            _ => {
+                self.newton.v.resize(n, 0.0);
+                if !smoothed::strictly_feasible(&self.bar, &self.newton.v, &mut self.newton.s)
+                    && !self.phase1()
+                {
+                    return (StepStatus::Infeasible, 0);
+                }
+            }
         }
         let o = smoothed::newton(&self.cost, &self.tau, kappa, &self.bar, &self.settings, &mut self.newton);
         (o.status, o.iterations)
@@ -446,77 +481,29 @@ impl<'m> Simulator<'m> {
         b
     }
 
-    /// `A = I + h dv*/dq`, `dv*/dq = -H^-1 d(grad F)/dq` at fixed `v*`; the derivative of
-    /// `grad F` comes from evaluating it with dual-number configurations (exact derivatives of the
-    /// signed distances, normals, witness points and Jacobians).
-    fn gradient_a(&mut self, q: &[f64], u: &[f64], kappa: f64) -> DenseMat {
+    /// Columns `cols` of `A` (an `n_q x cols.len()` matrix), in passes of 2, 4 or 8 lanes.
+    fn gradient_a(&mut self, q: &[f64], u: &[f64], kappa: f64, cols: std::ops::Range<usize>) -> DenseMat {
         let m = self.model;
-        let (n, nq, h) = (m.n_v, m.n_q, self.settings.h);
-        let s = &self.settings;
-        let mut a = DenseMat::zeros(nq, nq);
+        let mut a = DenseMat::zeros(m.n_q, cols.len());
         let v = self.newton.v.clone();
-        let mut start = 0;
-        while start < nq {
-            let lanes = (nq - start).min(LANES);
-            self.q_dual.clear();
-            self.q_dual.extend(q.iter().enumerate().map(|(i, &x)| {
-                if i >= start && i < start + lanes { Dual::var(x, i - start) } else { Dual::cst(x) }
-            }));
-            self.cons_dual.build(m, s.friction_cone, s.n_d, h, &self.q_dual);
-            // grad F = kappa (Q v - tau(q)) + sum rows' * dbarrier/ds
-            self.grad_dual.clear();
-            for i in 0..n {
-                let qv = dot(&self.cost.q[i * n..(i + 1) * n], &v);
-                let tau_i = if i < m.n_u_obj {
-                    Dual::cst(h * m.gravity_force[i])
-                } else {
-                    let k = i - m.n_u_obj;
-                    (Dual::cst(u[k]) - self.q_dual[m.n_u_obj + k]) * (h * m.kp[k])
-                };
-                self.grad_dual.push((Dual::cst(qv) - tau_i) * kappa);
-            }
-            let rows = self.cons_dual.n_rows();
-            let sv: Vec<Dual> = (0..rows)
-                .map(|r| {
-                    let row = &self.cons_dual.rows[r * n..(r + 1) * n];
-                    let mut acc = self.cons_dual.offsets[r];
-                    for (g, vi) in row.iter().zip(&v) {
-                        acc += *g * *vi;
-                    }
-                    acc
-                })
-                .collect();
-            let weights: Vec<Dual> = if self.cons_dual.cone {
-                let dim = self.cons_dual.rows_per_contact;
-                let mut w = Vec::with_capacity(rows);
-                for blk in sv.chunks(dim) {
-                    let mut g = blk[0] * blk[0];
-                    for x in &blk[1..] {
-                        g -= *x * *x;
-                    }
-                    for (i, x) in blk.iter().enumerate() {
-                        let d = if i == 0 { *x } else { -*x };
-                        w.push(-(d * 2.0) / g);
-                    }
-                }
-                w
-            } else {
-                sv.iter().map(|x| -(Dual::one() / *x)).collect()
-            };
-            for r in 0..rows {
-                let row = &self.cons_dual.rows[r * n..(r + 1) * n];
-                for i in 0..n {
-                    self.grad_dual[i] += row[i] * weights[r];
-                }
-            }
-            for lane in 0..lanes {
-                self.col.clear();
-                self.col.extend(self.grad_dual.iter().map(|g| -g.d[lane]));
-                cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
-                let k = start + lane;
-                for i in 0..nq {
-                    *a.at_mut(i, k) = if i == k { 1.0 } else { 0.0 } + h * self.col[i];
-                }
+        let p = Solved {
+            model: m,
+            settings: &self.settings,
+            cost: &self.cost,
+            h_factor: &self.newton.h,
+            v: &v,
+            q,
+            u,
+            kappa,
+        };
+        let mut start = cols.start;
+        while start < cols.end {
+            let left = cols.end - start;
+            let lanes = left.min(LANES);
+            match lanes {
+                1 | 2 => gradient_a::columns(&p, &mut self.dual2, start, lanes, &mut a, cols.start),
+                3 | 4 => gradient_a::columns(&p, &mut self.dual4, start, lanes, &mut a, cols.start),
+                _ => gradient_a::columns(&p, &mut self.dual8, start, lanes, &mut a, cols.start),
             }
             start += lanes;
         }

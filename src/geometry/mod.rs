@@ -6,11 +6,13 @@
 //! `p_a - p_b = phi * normal` whether the shapes are apart or penetrating.
 
 mod capsule_capsule;
+mod outline;
 mod sphere_box;
 mod sphere_capsule;
 mod sphere_sphere;
 
 pub use capsule_capsule::capsule_capsule;
+pub use outline::{planar_outline, role_outlines};
 pub use sphere_box::sphere_box;
 pub use sphere_capsule::sphere_capsule;
 pub use sphere_sphere::sphere_sphere;

@@ -1,29 +1,35 @@
-//! A forward-mode dual number with a fixed number of derivative lanes.
+//! A forward-mode dual number with a fixed number `N` of derivative lanes.
 //!
-//! `Dual { v, d }` represents `v + sum_k d[k] eps_k`. Derivatives with respect to more than
-//! [`LANES`] inputs are obtained in several passes (seed lanes `0..LANES` with a block of inputs
-//! each pass), so the type stays `Copy` and allocation-free.
+//! `Dual { v, d }` represents `v + sum_k d[k] eps_k`. Derivatives with respect to more than `N`
+//! inputs are obtained in several passes (seed lanes `0..N` with a block of inputs each pass), so
+//! the type stays `Copy` and allocation-free; callers pick the smallest `N` that covers the inputs.
 
 use super::Real;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
-/// Number of derivative lanes carried by one [`Dual`].
+/// The largest number of lanes used in one pass.
 pub const LANES: usize = 8;
 
-/// A dual number: a value and its derivatives along [`LANES`] seeded directions.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Dual {
+/// A dual number: a value and its derivatives along `N` seeded directions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dual<const N: usize> {
     /// Value.
     pub v: f64,
     /// Derivatives, one per seeded direction.
-    pub d: [f64; LANES],
+    pub d: [f64; N],
 }
 
-impl Dual {
+impl<const N: usize> Default for Dual<N> {
+    fn default() -> Self {
+        Dual { v: 0.0, d: [0.0; N] }
+    }
+}
+
+impl<const N: usize> Dual<N> {
     /// A variable: value `v` with derivative 1 in `lane`.
     #[inline]
     pub fn var(v: f64, lane: usize) -> Self {
-        let mut d = [0.0; LANES];
+        let mut d = [0.0; N];
         d[lane] = 1.0;
         Dual { v, d }
     }
@@ -37,10 +43,10 @@ impl Dual {
     }
 }
 
-impl Real for Dual {
+impl<const N: usize> Real for Dual<N> {
     #[inline(always)]
     fn cst(x: f64) -> Self {
-        Dual { v: x, d: [0.0; LANES] }
+        Dual { v: x, d: [0.0; N] }
     }
     #[inline(always)]
     fn re(self) -> f64 {
@@ -65,56 +71,56 @@ impl Real for Dual {
     }
 }
 
-impl Add for Dual {
-    type Output = Dual;
+impl<const N: usize> Add for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn add(mut self, o: Dual) -> Dual {
+    fn add(mut self, o: Dual<N>) -> Dual<N> {
         self.v += o.v;
-        for k in 0..LANES {
+        for k in 0..N {
             self.d[k] += o.d[k];
         }
         self
     }
 }
-impl Sub for Dual {
-    type Output = Dual;
+impl<const N: usize> Sub for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn sub(mut self, o: Dual) -> Dual {
+    fn sub(mut self, o: Dual<N>) -> Dual<N> {
         self.v -= o.v;
-        for k in 0..LANES {
+        for k in 0..N {
             self.d[k] -= o.d[k];
         }
         self
     }
 }
-impl Mul for Dual {
-    type Output = Dual;
+impl<const N: usize> Mul for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn mul(self, o: Dual) -> Dual {
-        let mut d = [0.0; LANES];
-        for k in 0..LANES {
+    fn mul(self, o: Dual<N>) -> Dual<N> {
+        let mut d = [0.0; N];
+        for k in 0..N {
             d[k] = self.d[k] * o.v + self.v * o.d[k];
         }
         Dual { v: self.v * o.v, d }
     }
 }
-impl Div for Dual {
-    type Output = Dual;
+impl<const N: usize> Div for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn div(self, o: Dual) -> Dual {
+    fn div(self, o: Dual<N>) -> Dual<N> {
         let inv = 1.0 / o.v;
         let v = self.v * inv;
-        let mut d = [0.0; LANES];
-        for k in 0..LANES {
+        let mut d = [0.0; N];
+        for k in 0..N {
             d[k] = (self.d[k] - v * o.d[k]) * inv;
         }
         Dual { v, d }
     }
 }
-impl Neg for Dual {
-    type Output = Dual;
+impl<const N: usize> Neg for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn neg(mut self) -> Dual {
+    fn neg(mut self) -> Dual<N> {
         self.v = -self.v;
         for x in &mut self.d {
             *x = -*x;
@@ -122,26 +128,26 @@ impl Neg for Dual {
         self
     }
 }
-impl Add<f64> for Dual {
-    type Output = Dual;
+impl<const N: usize> Add<f64> for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn add(mut self, o: f64) -> Dual {
+    fn add(mut self, o: f64) -> Dual<N> {
         self.v += o;
         self
     }
 }
-impl Sub<f64> for Dual {
-    type Output = Dual;
+impl<const N: usize> Sub<f64> for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn sub(mut self, o: f64) -> Dual {
+    fn sub(mut self, o: f64) -> Dual<N> {
         self.v -= o;
         self
     }
 }
-impl Mul<f64> for Dual {
-    type Output = Dual;
+impl<const N: usize> Mul<f64> for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn mul(mut self, o: f64) -> Dual {
+    fn mul(mut self, o: f64) -> Dual<N> {
         self.v *= o;
         for x in &mut self.d {
             *x *= o;
@@ -149,28 +155,28 @@ impl Mul<f64> for Dual {
         self
     }
 }
-impl Div<f64> for Dual {
-    type Output = Dual;
+impl<const N: usize> Div<f64> for Dual<N> {
+    type Output = Dual<N>;
     #[inline(always)]
-    fn div(self, o: f64) -> Dual {
+    fn div(self, o: f64) -> Dual<N> {
         self * (1.0 / o)
     }
 }
-impl AddAssign for Dual {
+impl<const N: usize> AddAssign for Dual<N> {
     #[inline(always)]
-    fn add_assign(&mut self, o: Dual) {
+    fn add_assign(&mut self, o: Dual<N>) {
         *self = *self + o;
     }
 }
-impl SubAssign for Dual {
+impl<const N: usize> SubAssign for Dual<N> {
     #[inline(always)]
-    fn sub_assign(&mut self, o: Dual) {
+    fn sub_assign(&mut self, o: Dual<N>) {
         *self = *self - o;
     }
 }
-impl MulAssign for Dual {
+impl<const N: usize> MulAssign for Dual<N> {
     #[inline(always)]
-    fn mul_assign(&mut self, o: Dual) {
+    fn mul_assign(&mut self, o: Dual<N>) {
         *self = *self * o;
     }
 }
@@ -181,8 +187,8 @@ mod tests {
 
     #[test]
     fn derivatives_of_elementary_functions() {
-        let x = Dual::var(0.7, 0);
-        let y = Dual::var(1.3, 1);
+        let x = Dual::<4>::var(0.7, 0);
+        let y = Dual::<4>::var(1.3, 1);
         let f = (x * y).sin() + (x / y).sqrt() - y.ln() * x.cos();
         let fx = |x: f64, y: f64| (x * y).sin() + (x / y).sqrt() - y.ln() * x.cos();
         let e = 1e-6;

@@ -1,11 +1,13 @@
 //! Scalars (with forward-mode derivatives), small 3D types, and the dense linear algebra used
 //! in the hot loops of the dynamics.
 
+mod csc;
 mod dense;
 mod dual;
 mod real;
 mod vec3;
 
+pub use csc::csc_from_dense;
 pub use dense::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
 pub use dual::{Dual, LANES};
 pub use real::Real;

@@ -1,0 +1,241 @@
+//! `contactplan landscape`: cost landscapes over two robot coordinates (report Figs. 1-5, 10-12).
+
+use super::common::{load_task, object_pose, parse_vec, print_json, progress_bar, with_threads};
+use anyhow::{Context, Result, anyhow};
+use contactplan::geometry::role_outlines;
+use contactplan::landscape::{CellAggregation, LandscapeMethod, LandscapeSpec, compute};
+use contactplan::model::{JointKind, Role};
+use contactplan::plot::{Heatmap, Outline, render_heatmap};
+use contactplan::sampler::{Admissible, Method};
+use serde_json::{Value, json};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Arguments of `contactplan landscape`.
+#[derive(clap::Args, Debug)]
+pub struct LandscapeArgs {
+    /// Task file (or `planar_pushing` / `planar_hand`); default: planar pushing.
+    #[arg(long)]
+    task: Option<PathBuf>,
+    /// Object pose x (default: the task's start).
+    #[arg(long, allow_hyphen_values = true)]
+    x: Option<String>,
+    /// Goal object pose (default: the task's goal).
+    #[arg(long, allow_hyphen_values = true)]
+    goal: Option<String>,
+    /// Cost: `analytic` (smoothed step under u = q) or `randomized` (exact rollouts of u = q + w).
+    #[arg(long, value_enum, default_value = "analytic")]
+    method: Method,
+    /// Barrier weight (analytic; default: the task's sampler.kappa).
+    #[arg(long, allow_hyphen_values = true)]
+    kappa: Option<f64>,
+    /// Command perturbation standard deviation (randomized; default: the task's sampler.sigma_u).
+    #[arg(long, allow_hyphen_values = true)]
+    sigma_u: Option<f64>,
+    /// Commands per cell (randomized).
+    #[arg(long, default_value_t = 100)]
+    samples: usize,
+    /// Sub-steps per rollout (randomized; default: the task's sampler.increments).
+    #[arg(long)]
+    increments: Option<usize>,
+    /// Aggregation of the rolled-out costs (randomized).
+    #[arg(long, value_enum, default_value = "mean")]
+    aggregation: CellAggregation,
+    /// Cells per axis.
+    #[arg(long, default_value_t = 100)]
+    resolution: usize,
+    /// The two robot coordinates of the grid, by name or robot index (default: the first two).
+    #[arg(long)]
+    axes: Option<String>,
+    /// The robot configuration the other coordinates keep (default: the task's start).
+    #[arg(long, allow_hyphen_values = true)]
+    fixed: Option<String>,
+    /// Range of the horizontal axis `lo,hi` (default: the sampler workspace).
+    #[arg(long, allow_hyphen_values = true)]
+    range_x: Option<String>,
+    /// Range of the vertical axis `lo,hi` (default: the sampler workspace).
+    #[arg(long, allow_hyphen_values = true)]
+    range_y: Option<String>,
+    /// Seed of the randomized commands.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Output PNG heat map.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write the numbers as CSV.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Print the numbers and a summary as one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+fn range(flag: &str, text: Option<&str>, default: [f64; 2]) -> Result<[f64; 2]> {
+    match text {
+        None => Ok(default),
+        Some(t) => {
+            let v = parse_vec(flag, t, Some((2, "lo,hi")))?;
+            if v[0] >= v[1] {
+                return Err(anyhow!("{flag} = {t:?}: lo must be below hi"));
+            }
+            Ok([v[0], v[1]])
+        }
+    }
+}
+
+pub fn run(a: LandscapeArgs) -> Result<()> {
+    let task = load_task(a.task.as_deref())?;
+    let m = &task.model;
+    let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;
+    let goal_pose = object_pose(&task, "--goal", a.goal.as_deref(), &task.query.goal)?;
+    let names = m.coordinate_names();
+    let robot_names = &names[m.n_u_obj..];
+    if m.n_a < 2 {
+        return Err(anyhow!("--task {}: a landscape needs two robot coordinates", task.origin));
+    }
+    let axes: [usize; 2] = match a.axes.as_deref() {
+        None => [0, 1],
+        Some(t) => {
+            let parts: Vec<&str> = t.split(',').map(str::trim).collect();
+            if parts.len() != 2 {
+                return Err(anyhow!("--axes = {t:?}: expected two robot coordinates (names or indices)"));
+            }
+            let mut r = [0; 2];
+            for (k, p) in parts.iter().enumerate() {
+                r[k] = match robot_names.iter().position(|n| n == p) {
+                    Some(i) => i,
+                    None => p.parse::<usize>().ok().filter(|i| *i < m.n_a).ok_or_else(|| {
+                        anyhow!("--axes = {t:?}: `{p}` is no robot coordinate (one of {})", robot_names.join(", "))
+                    })?,
+                };
+            }
+            if r[0] == r[1] {
+                return Err(anyhow!("--axes = {t:?}: the two axes must differ"));
+            }
+            r
+        }
+    };
+    let base = match a.fixed.as_deref() {
+        None => task.query.start[m.n_u_obj..].to_vec(),
+        Some(t) => parse_vec("--fixed", Some(t).unwrap(), Some((m.n_a, &robot_names.join(", "))))?,
+    };
+    let ws = Admissible::workspace(m, task.sampler.workspace.as_deref());
+    let ranges = [range("--range-x", a.range_x.as_deref(), ws[axes[0]])?, range("--range-y", a.range_y.as_deref(), ws[axes[1]])?];
+    if a.resolution < 2 || a.resolution > 2000 {
+        return Err(anyhow!("--resolution = {}: must be in [2, 2000]", a.resolution));
+    }
+    let method = match a.method {
+        Method::Analytic => {
+            let kappa = a.kappa.unwrap_or(task.sampler.kappa);
+            if !(kappa.is_finite() && kappa > 0.0) {
+                return Err(anyhow!("--kappa = {kappa}: must be finite and > 0"));
+            }
+            LandscapeMethod::Analytic { kappa }
+        }
+        Method::Randomized => {
+            let sigma_u = a.sigma_u.unwrap_or(task.sampler.sigma_u);
+            if !(sigma_u.is_finite() && sigma_u > 0.0) {
+                return Err(anyhow!("--sigma-u = {sigma_u}: must be finite and > 0"));
+            }
+            let increments = a.increments.unwrap_or(task.sampler.increments);
+            if a.samples == 0 || increments == 0 {
+                return Err(anyhow!("--samples and --increments must be >= 1"));
+            }
+            LandscapeMethod::Randomized { sigma_u, samples: a.samples, increments, aggregation: a.aggregation }
+        }
+    };
+    let spec = LandscapeSpec { axes, ranges, resolution: a.resolution, base, method, seed: a.seed };
+    let goal = task.goal_cost(&goal_pose);
+    let pb = progress_bar(a.resolution as u64, "landscape");
+    let land = with_threads(a.threads, || compute(m, &task.dynamics, &x, &goal, &spec, Some(&|| pb.inc(1))))?;
+    pb.finish_and_clear();
+    let (xn, yn) = (&robot_names[axes[0]], &robot_names[axes[1]]);
+    // Axes in metres when both are translations along the plane axes (the pusher): then the
+    // object outline and the goal pose are drawn in the same coordinates.
+    let planar_axes = m.plane.axes().is_some_and(|(e1, e2)| {
+        let j = |k: usize| m.joints[m.n_u_obj + axes[k]].kind;
+        matches!((j(0), j(1)), (JointKind::Prismatic { axis: a0 }, JointKind::Prismatic { axis: a1 }) if a0 == e1 && a1 == e2)
+    });
+    let unit = |k: usize| match m.joints[m.n_u_obj + axes[k]].kind {
+        JointKind::Prismatic { .. } => "m",
+        JointKind::Revolute { .. } => "rad",
+    };
+    let mut outlines = Vec::new();
+    if planar_axes {
+        let mut qx = x.clone();
+        qx.extend_from_slice(&spec.base);
+        for o in role_outlines(m, &qx, Role::Object, 64) {
+            outlines.push(Outline { points: o, closed: true, color: [0, 0, 0], dashed: false, label: Some("object".into()) });
+        }
+        let mut qg = goal_pose.clone();
+        qg.extend_from_slice(&spec.base);
+        for o in role_outlines(m, &qg, Role::Object, 64) {
+            outlines.push(Outline { points: o, closed: true, color: [0, 150, 0], dashed: true, label: Some("goal".into()) });
+        }
+    }
+    let title = match method {
+        LandscapeMethod::Analytic { kappa } => format!("{} analytic, kappa = {kappa}, goal {goal_pose:?}", m.name),
+        LandscapeMethod::Randomized { sigma_u, samples, increments, aggregation } => format!(
+            "{} randomized ({aggregation:?}), sigma_u = {sigma_u}, {samples} samples, {increments} increments, goal {goal_pose:?}",
+            m.name
+        ),
+    };
+    let map = Heatmap {
+        title,
+        x_label: format!("{xn} ({})", unit(0)),
+        y_label: format!("{yn} ({})", unit(1)),
+        x_range: ranges[0],
+        y_range: ranges[1],
+        nx: a.resolution,
+        ny: a.resolution,
+        values: land.values.clone(),
+        colorbar_label: "cost (x_g - x')' W (x_g - x')".into(),
+        outlines,
+        markers: Vec::new(),
+    };
+    render_heatmap(&a.out, &map, (900, 760)).map_err(|e| anyhow!("{e}"))?;
+    if let Some(p) = &a.csv {
+        let f = std::fs::File::create(p).with_context(|| format!("{}: cannot create", p.display()))?;
+        let mut w = std::io::BufWriter::new(f);
+        writeln!(w, "{xn},{yn},cost")?;
+        for (iy, y) in land.ys.iter().enumerate() {
+            for (ix, xv) in land.xs.iter().enumerate() {
+                let v = land.values[iy * a.resolution + ix];
+                if v.is_finite() { writeln!(w, "{xv},{y},{v}")? } else { writeln!(w, "{xv},{y},")? }
+            }
+        }
+        w.flush()?;
+    }
+    let finite: Vec<f64> = land.values.iter().copied().filter(|v| v.is_finite()).collect();
+    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+    let argmin = land.values.iter().enumerate().filter(|(_, v)| v.is_finite()).min_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| i);
+    let min_at = argmin.map(|i| [land.xs[i % a.resolution], land.ys[i / a.resolution]]);
+    if a.json {
+        let rows: Vec<Vec<Value>> = (0..a.resolution)
+            .map(|iy| {
+                (0..a.resolution)
+                    .map(|ix| {
+                        let v = land.values[iy * a.resolution + ix];
+                        if v.is_finite() { json!(v) } else { Value::Null }
+                    })
+                    .collect()
+            })
+            .collect();
+        print_json(&json!({
+            "axes": [xn, yn], "xs": land.xs, "ys": land.ys, "values": rows,
+            "masked": land.masked, "failed": land.failed, "min": lo, "max": hi, "min_at": min_at,
+            "time_s": land.time_s, "png": a.out.display().to_string(),
+            "csv": a.csv.as_ref().map(|p| p.display().to_string()),
+        }));
+    } else {
+        println!(
+            "{}x{} landscape over ({xn}, {yn}) in {:.3} s: cost in [{lo:.6}, {hi:.6}], minimum at {:?}, {} cells masked, {} failed",
+            a.resolution, a.resolution, land.time_s, min_at, land.masked, land.failed
+        );
+        println!("wrote {}", a.out.display());
+    }
+    Ok(())
+}

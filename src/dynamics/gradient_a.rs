@@ -1,0 +1,115 @@
+//! `A = dq+/dq = I + h dv*/dq` by the implicit function theorem: `dv*/dq = -H^-1 d(grad F)/dq`
+//! at the fixed solution `v*`. The derivative of `grad F` comes from evaluating it with dual-number
+//! configurations, which carries exact derivatives of the signed distances, normals, witness points
+//! and contact Jacobians; `N` lanes give `N` columns per pass.
+
+use super::constraints::Constraints;
+use super::problem::CostMatrix;
+use super::settings::DynamicsSettings;
+use crate::math::{DenseMat, Dual, Real, cholesky_solve_in_place, dot};
+use crate::model::Model;
+
+/// Buffers for passes with `N` lanes.
+#[derive(Clone, Debug, Default)]
+pub struct DualWorkspace<const N: usize> {
+    cons: Constraints<Dual<N>>,
+    q: Vec<Dual<N>>,
+    grad: Vec<Dual<N>>,
+    s: Vec<Dual<N>>,
+    w: Vec<Dual<N>>,
+    col: Vec<f64>,
+}
+
+/// The solved step that `A` differentiates.
+pub struct Solved<'a> {
+    /// The system.
+    pub model: &'a Model,
+    /// Its settings.
+    pub settings: &'a DynamicsSettings,
+    /// `Q`.
+    pub cost: &'a CostMatrix,
+    /// Cholesky factor of the Hessian of `F` at `v*`.
+    pub h_factor: &'a [f64],
+    /// The solution `v*`.
+    pub v: &'a [f64],
+    /// Configuration.
+    pub q: &'a [f64],
+    /// Command.
+    pub u: &'a [f64],
+    /// Barrier weight.
+    pub kappa: f64,
+}
+
+/// Writes columns `start..start + lanes` (`lanes <= N`) of `A` into `a`, at column
+/// `k - col_offset` for coordinate `k`.
+pub fn columns<const N: usize>(
+    p: &Solved<'_>,
+    ws: &mut DualWorkspace<N>,
+    start: usize,
+    lanes: usize,
+    a: &mut DenseMat,
+    col_offset: usize,
+) {
+    let m = p.model;
+    let (n, nq, h) = (m.n_v, m.n_q, p.settings.h);
+    ws.q.clear();
+    ws.q.extend(
+        p.q.iter().enumerate().map(|(i, &x)| {
+            if i >= start && i < start + lanes { Dual::var(x, i - start) } else { Dual::cst(x) }
+        }),
+    );
+    ws.cons.build(m, p.settings.friction_cone, p.settings.n_d, h, &ws.q);
+    // grad F = kappa (Q v - tau(q)) + sum_r rows_r' * dbarrier/ds_r
+    ws.grad.clear();
+    for i in 0..n {
+        let qv = dot(&p.cost.q[i * n..(i + 1) * n], p.v);
+        let tau_i = if i < m.n_u_obj {
+            Dual::cst(h * m.gravity_force[i])
+        } else {
+            let k = i - m.n_u_obj;
+            (Dual::cst(p.u[k]) - ws.q[m.n_u_obj + k]) * (h * m.kp[k])
+        };
+        ws.grad.push((Dual::cst(qv) - tau_i) * p.kappa);
+    }
+    let rows = ws.cons.n_rows();
+    ws.s.clear();
+    for r in 0..rows {
+        let row = &ws.cons.rows[r * n..(r + 1) * n];
+        let mut acc = ws.cons.offsets[r];
+        for (g, vi) in row.iter().zip(p.v) {
+            acc += *g * *vi;
+        }
+        ws.s.push(acc);
+    }
+    ws.w.clear();
+    if ws.cons.cone {
+        let dim = ws.cons.rows_per_contact;
+        for blk in ws.s.chunks(dim) {
+            let mut g = blk[0] * blk[0];
+            for x in &blk[1..] {
+                g -= *x * *x;
+            }
+            for (i, x) in blk.iter().enumerate() {
+                let d = if i == 0 { *x } else { -*x };
+                ws.w.push(-(d * 2.0) / g);
+            }
+        }
+    } else {
+        ws.w.extend(ws.s.iter().map(|x| -(Dual::one() / *x)));
+    }
+    for r in 0..rows {
+        let row = &ws.cons.rows[r * n..(r + 1) * n];
+        for i in 0..n {
+            ws.grad[i] += row[i] * ws.w[r];
+        }
+    }
+    for lane in 0..lanes {
+        ws.col.clear();
+        ws.col.extend(ws.grad.iter().map(|g| -g.d[lane]));
+        cholesky_solve_in_place(p.h_factor, n, &mut ws.col);
+        let k = start + lane;
+        for i in 0..nq {
+            *a.at_mut(i, k - col_offset) = if i == k { 1.0 } else { 0.0 } + h * ws.col[i];
+        }
+    }
+}

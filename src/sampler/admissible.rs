@@ -1,0 +1,95 @@
+//! The admissible set `A(x)`: robot configurations within the workspace (joint limits) that
+//! penetrate neither the object nor the robot itself.
+
+use crate::dynamics::{Constraints, FrictionCone};
+use crate::model::Model;
+use rand::{Rng, RngExt};
+
+/// Admissibility checks for one model.
+#[derive(Clone, Debug)]
+pub struct Admissible<'m> {
+    model: &'m Model,
+    /// Workspace box of the robot coordinates.
+    pub bounds: Vec<[f64; 2]>,
+    /// Minimum signed distance (m).
+    pub margin: f64,
+    cons: Constraints<f64>,
+    q: Vec<f64>,
+}
+
+impl<'m> Admissible<'m> {
+    /// Checks for `model` within `bounds` (one per robot coordinate) with `margin`.
+    pub fn new(model: &'m Model, bounds: Vec<[f64; 2]>, margin: f64) -> Self {
+        Admissible { model, bounds, margin, cons: Constraints::default(), q: Vec::new() }
+    }
+
+    /// The workspace: joint limits intersected with an optional box.
+    pub fn workspace(model: &Model, workspace: Option<&[[f64; 2]]>) -> Vec<[f64; 2]> {
+        let lim = model.robot_limits();
+        match workspace {
+            None => lim,
+            Some(w) => lim.iter().zip(w).map(|(l, w)| [l[0].max(w[0]), l[1].min(w[1])]).collect(),
+        }
+    }
+
+    /// Smallest signed distance over every pair with the object at `x` and the robot at `q_a`.
+    pub fn min_phi(&mut self, x: &[f64], q_a: &[f64]) -> f64 {
+        self.q.clear();
+        self.q.extend_from_slice(x);
+        self.q.extend_from_slice(q_a);
+        self.cons.build(self.model, FrictionCone::Pyramid, 2, 1.0, &self.q);
+        self.cons.contacts.iter().map(|c| c.phi).fold(f64::INFINITY, f64::min)
+    }
+
+    /// Whether `q_a` is inside the workspace.
+    pub fn in_bounds(&self, q_a: &[f64]) -> bool {
+        q_a.iter().zip(&self.bounds).all(|(q, b)| *q >= b[0] && *q <= b[1])
+    }
+
+    /// Whether `q_a` is admissible with the object at `x`.
+    pub fn is_admissible(&mut self, x: &[f64], q_a: &[f64]) -> bool {
+        self.in_bounds(q_a) && self.min_phi(x, q_a) >= self.margin
+    }
+
+    /// A uniform sample of the admissible set by rejection, or `None` after `max_attempts`. With
+    /// `contact_distance`, only samples whose smallest signed distance is at most that count (a
+    /// configuration in contact).
+    pub fn sample<R: Rng>(
+        &mut self,
+        x: &[f64],
+        rng: &mut R,
+        max_attempts: usize,
+        contact_distance: Option<f64>,
+    ) -> Option<Vec<f64>> {
+        let mut q = vec![0.0; self.bounds.len()];
+        for _ in 0..max_attempts {
+            for (qi, b) in q.iter_mut().zip(&self.bounds) {
+                *qi = rng.random_range(b[0]..=b[1]);
+            }
+            let phi = self.min_phi(x, &q);
+            if phi >= self.margin && contact_distance.is_none_or(|d| phi <= d) {
+                return Some(q);
+            }
+        }
+        None
+    }
+
+    /// Moves from the admissible `q_a` by `-step`: clipped to the workspace, halved up to
+    /// `max_backtracks` times while inadmissible; stays at `q_a` if nothing works. Returns whether
+    /// it moved.
+    pub fn descend(&mut self, x: &[f64], q_a: &mut [f64], step: &[f64], max_backtracks: usize) -> bool {
+        let mut scale = 1.0;
+        let mut trial = vec![0.0; q_a.len()];
+        for _ in 0..=max_backtracks {
+            for i in 0..q_a.len() {
+                trial[i] = (q_a[i] - scale * step[i]).clamp(self.bounds[i][0], self.bounds[i][1]);
+            }
+            if self.min_phi(x, &trial) >= self.margin {
+                q_a.copy_from_slice(&trial);
+                return true;
+            }
+            scale *= 0.5;
+        }
+        false
+    }
+}

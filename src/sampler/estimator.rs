@@ -1,0 +1,277 @@
+//! Gradient estimators of the sampler's cost with respect to the robot configuration.
+
+use super::settings::{Aggregation, Command, SamplerSettings};
+use crate::dynamics::{DynamicsSettings, Gradients, Simulator, StepOutput, StepRequest, rollout};
+use crate::goal::GoalCost;
+use crate::model::Model;
+use crate::trajopt::{TrajoptSettings, capped_command, linearize};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// One estimate: the cost and its gradient with respect to `q_a`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Estimate {
+    /// The estimator's cost at `q_a` (`inf` if it could not be evaluated).
+    pub cost: f64,
+    /// Gradient estimate (length `n_a`; zero when the cost could not be evaluated).
+    pub grad: Vec<f64>,
+    /// Dynamics evaluations that failed (they are left out of the estimate).
+    pub failures: usize,
+}
+
+/// A gradient estimator of the sampler cost.
+pub trait GradientEstimator {
+    /// Estimates at the robot configuration `q_a` with the object at `x`, at `iteration` of
+    /// `iterations` (for schedules), drawing from `rng`.
+    fn estimate<R: Rng>(
+        &mut self,
+        x: &[f64],
+        q_a: &[f64],
+        iteration: usize,
+        iterations: usize,
+        rng: &mut R,
+        out: &mut Estimate,
+    );
+}
+
+/// First order (report eq. 16): cost of the smoothed step under `u = q` (or the capped command
+/// `u = q + u_r*`), gradient `-2 (A_xq + B_x)' W (x_g - x')` at that command.
+pub struct Analytic<'a> {
+    sim: Simulator<'a>,
+    goal: &'a GoalCost,
+    settings: &'a SamplerSettings,
+    trajopt: TrajoptSettings,
+    u: Vec<f64>,
+    out: StepOutput,
+    q: Vec<f64>,
+    dg: Vec<f64>,
+    warm: Vec<f64>,
+}
+
+impl<'a> Analytic<'a> {
+    /// An estimator for `model`; `trajopt` gives the cap of the `capped` command.
+    pub fn new(
+        model: &'a Model,
+        dynamics: &DynamicsSettings,
+        goal: &'a GoalCost,
+        settings: &'a SamplerSettings,
+        trajopt: &TrajoptSettings,
+    ) -> Self {
+        Analytic {
+            sim: Simulator::new(model, dynamics.clone()),
+            goal,
+            settings,
+            trajopt: trajopt.clone(),
+            u: Vec::new(),
+            out: StepOutput::default(),
+            q: Vec::new(),
+            dg: Vec::new(),
+            warm: Vec::new(),
+        }
+    }
+}
+
+impl GradientEstimator for Analytic<'_> {
+    fn estimate<R: Rng>(
+        &mut self,
+        x: &[f64],
+        q_a: &[f64],
+        iteration: usize,
+        iterations: usize,
+        _rng: &mut R,
+        out: &mut Estimate,
+    ) {
+        let m = self.sim.model();
+        let (no, na) = (m.n_u_obj, m.n_a);
+        out.grad.clear();
+        out.grad.resize(na, 0.0);
+        out.failures = 0;
+        self.q.clear();
+        self.q.extend_from_slice(x);
+        self.q.extend_from_slice(q_a);
+        let kappa = self.settings.kappa_at(iteration, iterations);
+        let req = StepRequest::smoothed(kappa, Gradients::ActuatedAB);
+        // Warm start from the previous solution of this sample (reset at its first iteration,
+        // so results do not depend on which sample ran before on this thread).
+        if iteration == 0 {
+            self.warm.clear();
+        }
+        self.u.clear();
+        self.u.extend_from_slice(q_a);
+        if self.settings.command == Command::Capped {
+            let lin = linearize(&mut self.sim, &self.q, kappa, &mut self.out);
+            if !lin.status.is_ok() {
+                out.cost = f64::INFINITY;
+                out.failures = 1;
+                return;
+            }
+            let limits = m.robot_limits();
+            let c = capped_command(
+                self.goal,
+                &lin.c[..no],
+                &lin.b_object(no),
+                q_a,
+                &limits,
+                self.trajopt.u_max,
+                self.trajopt.regularization,
+            );
+            if c.status.is_ok() {
+                for (u, d) in self.u.iter_mut().zip(&c.u_r) {
+                    *u += d;
+                }
+            } else {
+                out.failures += 1;
+            }
+            // The linearization step solved a different command: no warm start from it.
+            self.warm.clear();
+        }
+        let warm = if self.warm.is_empty() { None } else { Some(self.warm.as_slice()) };
+        let ok = self.sim.step_into_from(&self.q, &self.u, &req, warm, &mut self.out).is_ok()
+            && self.out.status().is_ok();
+        if ok && self.settings.command == Command::Nominal {
+            self.warm.clear();
+            self.warm.extend_from_slice(&self.out.v);
+        }
+        let (Some(a), Some(b), true) = (&self.out.a, &self.out.b, ok) else {
+            out.cost = f64::INFINITY;
+            out.failures = 1;
+            return;
+        };
+        out.cost = self.goal.cost(&self.out.q_next);
+        self.dg.resize(no, 0.0);
+        self.goal.gradient(&self.out.q_next, &mut self.dg);
+        for k in 0..na {
+            let mut s = 0.0;
+            for r in 0..no {
+                s += self.dg[r] * (a.at(r, k) + b.at(r, k));
+            }
+            out.grad[k] = s;
+        }
+    }
+}
+
+/// Zeroth order (report eq. 5-8): rolls out exact dynamics from `q + v` under `q + v + w` and
+/// aggregates the costs (mean, or soft minimum).
+pub struct Randomized<'a> {
+    sim: Simulator<'a>,
+    goal: &'a GoalCost,
+    settings: &'a SamplerSettings,
+    out: StepOutput,
+    q: Vec<f64>,
+    u: Vec<f64>,
+    vs: Vec<f64>,
+    ds: Vec<f64>,
+}
+
+impl<'a> Randomized<'a> {
+    /// An estimator for `model`.
+    pub fn new(
+        model: &'a Model,
+        dynamics: &DynamicsSettings,
+        goal: &'a GoalCost,
+        settings: &'a SamplerSettings,
+    ) -> Self {
+        Randomized {
+            sim: Simulator::new(model, dynamics.clone()),
+            goal,
+            settings,
+            out: StepOutput::default(),
+            q: Vec::new(),
+            u: Vec::new(),
+            vs: Vec::new(),
+            ds: Vec::new(),
+        }
+    }
+
+    /// The rolled-out costs `d_i` and perturbations `v_i` (row-major, `n_a` each) of one call.
+    pub fn samples(&self) -> (&[f64], &[f64]) {
+        (&self.ds, &self.vs)
+    }
+}
+
+impl GradientEstimator for Randomized<'_> {
+    fn estimate<R: Rng>(
+        &mut self,
+        x: &[f64],
+        q_a: &[f64],
+        iteration: usize,
+        iterations: usize,
+        rng: &mut R,
+        out: &mut Estimate,
+    ) {
+        let m = self.sim.model();
+        let (no, na) = (m.n_u_obj, m.n_a);
+        let s = self.settings;
+        let scale = s.sigma_scale_at(iteration, iterations);
+        let (sq, su) = (s.sigma_q * scale, s.sigma_u * scale);
+        out.grad.clear();
+        out.grad.resize(na, 0.0);
+        out.failures = 0;
+        self.vs.clear();
+        self.ds.clear();
+        let req = StepRequest::exact();
+        let mut v = vec![0.0; na];
+        for _ in 0..s.pairs {
+            self.q.clear();
+            self.q.extend_from_slice(x);
+            self.u.clear();
+            for k in 0..na {
+                let vk = sq * Distribution::<f64>::sample(&StandardNormal, rng);
+                let wk = su * Distribution::<f64>::sample(&StandardNormal, rng);
+                v[k] = vk;
+                self.q.push(q_a[k] + vk);
+                self.u.push(q_a[k] + vk + wk);
+            }
+            match rollout(&mut self.sim, &self.q, &self.u, s.increments, &req, &mut self.out) {
+                Ok(r) if r.status.is_ok() => {
+                    self.ds.push(self.goal.cost(&r.q[..no]));
+                    self.vs.extend_from_slice(&v);
+                }
+                _ => out.failures += 1,
+            }
+        }
+        let n = self.ds.len();
+        if n < 2 {
+            out.cost = f64::INFINITY;
+            return;
+        }
+        let mean = self.ds.iter().sum::<f64>() / n as f64;
+        let inv_var = 1.0 / (sq * sq);
+        match s.aggregation {
+            Aggregation::Mean => {
+                out.cost = mean;
+                for (d, vi) in self.ds.iter().zip(self.vs.chunks_exact(na)) {
+                    for k in 0..na {
+                        out.grad[k] += vi[k] * (d - mean);
+                    }
+                }
+                for g in out.grad.iter_mut() {
+                    *g *= inv_var / n as f64;
+                }
+            }
+            Aggregation::Min => {
+                let var = self.ds.iter().map(|d| (d - mean) * (d - mean)).sum::<f64>() / (n - 1) as f64;
+                let t = s.min_temperature * var.sqrt();
+                let dmin = self.ds.iter().copied().fold(f64::INFINITY, f64::min);
+                if t <= 1e-300 {
+                    out.cost = dmin;
+                    return;
+                }
+                let weights: Vec<f64> = self.ds.iter().map(|d| (-(d - dmin) / t).exp()).collect();
+                let z: f64 = weights.iter().sum();
+                out.cost = dmin - t * (z / n as f64).ln();
+                let mut vbar = vec![0.0; na];
+                for vi in self.vs.chunks_exact(na) {
+                    for k in 0..na {
+                        vbar[k] += vi[k] / n as f64;
+                    }
+                }
+                for (w, vi) in weights.iter().zip(self.vs.chunks_exact(na)) {
+                    for k in 0..na {
+                        out.grad[k] -= t * inv_var * (w / z) * (vi[k] - vbar[k]);
+                    }
+                }
+            }
+        }
+    }
+}

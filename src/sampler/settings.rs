@@ -1,0 +1,222 @@
+//! Settings of the goal-conditioned contact sampler (the task file's `[sampler]` section).
+
+use crate::model::{FieldError, check_nonnegative, check_positive};
+use serde::{Deserialize, Serialize};
+
+/// Gradient estimator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// First order: the gradient of the cost under the smoothed dynamics at `u = q`
+    /// (report eq. 16).
+    Analytic,
+    /// Zeroth order: randomized smoothing of the cost over exact rollouts (report eq. 5-8).
+    Randomized,
+}
+
+/// How the randomized estimator aggregates the rolled-out costs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Aggregation {
+    /// The mean (report eq. 7-8, Stein's lemma with the sample-mean baseline).
+    Mean,
+    /// A soft minimum `-T log mean exp(-d / T)` with `T = min_temperature * std(d)`: tends to the
+    /// minimum as the temperature goes to 0 (report roadmap item 6); its Stein gradient
+    /// `-(T / sigma_q^2) sum_i w_i (v_i - mean v)` with softmax weights `w_i` moves towards the
+    /// best perturbations.
+    Min,
+}
+
+/// The command under which the analytic estimator evaluates the cost.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Command {
+    /// The nominal command `u = q` (relative command `u_r = 0`; report Sec. V).
+    Nominal,
+    /// The capped least-squares command `u = q + u_r*(q)` of the one-step trajectory
+    /// optimization towards the goal (the n-best metric's command, report Sec. VII item 1); the
+    /// gradient is eq. 16 evaluated at that command (envelope theorem: `u_r*` is optimal).
+    Capped,
+}
+
+/// Descent update.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Optimizer {
+    /// Plain gradient descent `q <- q - step_size * g`.
+    Gd,
+    /// Adam (Kingma and Ba) with learning rate `step_size`.
+    Adam,
+}
+
+/// Annealing of the smoothing during descent (report roadmap item 4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    /// Constant `kappa`, `sigma_q`, `sigma_u`.
+    None,
+    /// Geometric interpolation from the start values at the first iteration to `kappa_final`
+    /// (analytic) and `sigma_final_scale * sigma` (randomized) at the last.
+    Geometric,
+}
+
+/// `[sampler]`: every parameter of the contact sampler.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SamplerSettings {
+    /// Gradient estimator: `analytic` or `randomized`.
+    pub method: Method,
+    /// Number of initial samples `M` (rejection-sampled, admissible), >= 1.
+    pub samples: usize,
+    /// Descent iterations per sample, >= 0.
+    pub iterations: usize,
+    /// Number `N` of lowest-cost results returned (and of the n-best metric), >= 1.
+    pub best: usize,
+    /// Standard deviation of the position perturbations `v` (m or rad), > 0 (randomized).
+    pub sigma_q: f64,
+    /// Standard deviation of the command perturbations `w` (m or rad), > 0 (randomized).
+    pub sigma_u: f64,
+    /// Number of perturbation pairs `(v, w)` per gradient estimate, >= 2 (randomized).
+    pub pairs: usize,
+    /// Sub-steps per rollout of a perturbed command (report Fig. 5), >= 1 (randomized).
+    pub increments: usize,
+    /// Aggregation of the rolled-out costs: `mean` or `min` (randomized).
+    pub aggregation: Aggregation,
+    /// Soft-min temperature relative to the standard deviation of the costs, > 0 (`min` only).
+    pub min_temperature: f64,
+    /// Barrier weight of the smoothed dynamics (velocity units), > 0 (analytic).
+    pub kappa: f64,
+    /// Command of the analytic cost: `nominal` (`u = q`) or `capped` (`u = q + u_r*`, with the
+    /// task's `[trajopt]` cap).
+    pub command: Command,
+    /// Step size `h_gd` of gradient descent, or Adam's learning rate (m or rad per unit of
+    /// gradient for `gd`; m or rad per step for `adam`), > 0.
+    pub step_size: f64,
+    /// Update rule: `gd` or `adam`.
+    pub optimizer: Optimizer,
+    /// Adam's first-moment decay, in [0, 1).
+    pub adam_beta1: f64,
+    /// Adam's second-moment decay, in [0, 1).
+    pub adam_beta2: f64,
+    /// Adam's denominator offset, > 0.
+    pub adam_epsilon: f64,
+    /// Smoothing schedule: `none` or `geometric`.
+    pub schedule: Schedule,
+    /// Final barrier weight of the geometric schedule (analytic), > 0.
+    pub kappa_final: f64,
+    /// Final factor on `sigma_q` and `sigma_u` of the geometric schedule (randomized), > 0.
+    pub sigma_final_scale: f64,
+    /// Admissible configurations keep every signed distance at least this (m), >= 0.
+    pub margin: f64,
+    /// Workspace of the robot coordinates, `[lower, upper]` each (m or rad), intersected with the
+    /// joint limits; omitted: the joint limits.
+    pub workspace: Option<Vec<[f64; 2]>>,
+    /// Rejection-sampling attempts per requested sample before giving up, >= 1.
+    pub max_attempts: usize,
+    /// Halvings of a descent step that would leave the admissible set before the sample stays
+    /// where it is, >= 0.
+    pub max_backtracks: usize,
+}
+
+impl Default for SamplerSettings {
+    fn default() -> Self {
+        SamplerSettings {
+            method: Method::Analytic,
+            samples: 50,
+            iterations: 700,
+            best: 5,
+            sigma_q: 0.1,
+            sigma_u: 0.1,
+            pairs: 100,
+            increments: 1,
+            aggregation: Aggregation::Mean,
+            min_temperature: 0.1,
+            kappa: 100.0,
+            command: Command::Nominal,
+            step_size: 0.01,
+            optimizer: Optimizer::Adam,
+            adam_beta1: 0.9,
+            adam_beta2: 0.999,
+            adam_epsilon: 1e-8,
+            schedule: Schedule::None,
+            kappa_final: 1000.0,
+            sigma_final_scale: 0.3,
+            margin: 0.0,
+            workspace: None,
+            max_attempts: 10000,
+            max_backtracks: 4,
+        }
+    }
+}
+
+impl SamplerSettings {
+    /// Checks every field's range; `n_a` is the number of robot coordinates.
+    pub fn validate(&self, n_a: usize) -> Result<(), FieldError> {
+        let at_least = |f: &str, v: usize, min: usize| {
+            if v < min {
+                Err(FieldError::new(format!("sampler.{f}"), v, format!("must be >= {min}")))
+            } else {
+                Ok(())
+            }
+        };
+        at_least("samples", self.samples, 1)?;
+        at_least("best", self.best, 1)?;
+        at_least("pairs", self.pairs, 2)?;
+        at_least("increments", self.increments, 1)?;
+        at_least("max_attempts", self.max_attempts, 1)?;
+        check_positive("sampler.sigma_q", self.sigma_q)?;
+        check_positive("sampler.sigma_u", self.sigma_u)?;
+        check_positive("sampler.min_temperature", self.min_temperature)?;
+        check_positive("sampler.kappa", self.kappa)?;
+        check_positive("sampler.step_size", self.step_size)?;
+        check_positive("sampler.adam_epsilon", self.adam_epsilon)?;
+        check_positive("sampler.kappa_final", self.kappa_final)?;
+        check_positive("sampler.sigma_final_scale", self.sigma_final_scale)?;
+        check_nonnegative("sampler.margin", self.margin)?;
+        for (f, b) in [("adam_beta1", self.adam_beta1), ("adam_beta2", self.adam_beta2)] {
+            if !(b.is_finite() && (0.0..1.0).contains(&b)) {
+                return Err(FieldError::new(format!("sampler.{f}"), b, "must be in [0, 1)"));
+            }
+        }
+        if let Some(w) = &self.workspace {
+            if w.len() != n_a {
+                return Err(FieldError::new(
+                    "sampler.workspace",
+                    w,
+                    format!("expected {n_a} [lower, upper] pairs (one per robot coordinate)"),
+                ));
+            }
+            for (i, b) in w.iter().enumerate() {
+                crate::model::check_finite(&format!("sampler.workspace[{i}]"), b)?;
+                if b[0] >= b[1] {
+                    return Err(FieldError::new(
+                        format!("sampler.workspace[{i}]"),
+                        b,
+                        "lower bound must be below upper bound",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Barrier weight at iteration `k` of `n`.
+    pub fn kappa_at(&self, k: usize, n: usize) -> f64 {
+        match self.schedule {
+            Schedule::None => self.kappa,
+            Schedule::Geometric => self.kappa * (self.kappa_final / self.kappa).powf(fraction(k, n)),
+        }
+    }
+
+    /// Scale of `sigma_q`, `sigma_u` at iteration `k` of `n`.
+    pub fn sigma_scale_at(&self, k: usize, n: usize) -> f64 {
+        match self.schedule {
+            Schedule::None => 1.0,
+            Schedule::Geometric => self.sigma_final_scale.powf(fraction(k, n)),
+        }
+    }
+}
+
+fn fraction(k: usize, n: usize) -> f64 {
+    if n <= 1 { 1.0 } else { (k as f64 / (n - 1) as f64).min(1.0) }
+}

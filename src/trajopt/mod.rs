@@ -1,0 +1,13 @@
+//! The one-step trajectory optimization: linearize the smoothed dynamics at the nominal command
+//! (`u_r = 0`), find the capped relative command `u_r*` that brings the object closest to a goal
+//! (a small least-squares QP solved with Clarabel), and evaluate the cost that command reaches on
+//! the smoothed and on the exact dynamics. The n-best metric of a set of configurations is the mean
+//! of its `N` lowest such costs (report Sec. VII, item 1).
+
+mod capped;
+mod one_step;
+mod settings;
+
+pub use capped::{CappedCommand, capped_command};
+pub use one_step::{Linearization, OneStep, evaluate, evaluate_all, linearize, metric};
+pub use settings::TrajoptSettings;

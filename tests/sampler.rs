@@ -1,0 +1,303 @@
+//! The goal-conditioned contact sampler, the one-step trajectory optimization and the n-best
+//! metric.
+
+mod common;
+
+use common::{hand, min_phi, pushing};
+use contactplan::dynamics::{Simulator, StepRequest, rollout};
+use contactplan::goal::GoalCost;
+use contactplan::sampler::{
+    self, Aggregation, Estimate, GradientEstimator, Method, Optimizer, Randomized, SamplerProblem,
+    SamplerRun, SamplerSettings, Schedule,
+};
+use contactplan::task::Task;
+use contactplan::trajopt::{TrajoptSettings, evaluate, evaluate_all, metric};
+use proptest::prelude::*;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn run(task: &Task, x: &[f64], goal: &GoalCost, s: &SamplerSettings, seed: u64) -> SamplerRun {
+    let p = SamplerProblem {
+        model: &task.model,
+        dynamics: &task.dynamics,
+        x,
+        goal,
+        settings: s,
+        trajopt: &task.trajopt,
+    };
+    sampler::run(&p, seed, false, None).unwrap()
+}
+
+fn metrics(task: &Task, x: &[f64], goal: &GoalCost, r: &SamplerRun, n: usize) -> ((f64, f64), (f64, f64)) {
+    let full = |qa: &[f64]| x.iter().chain(qa).copied().collect::<Vec<f64>>();
+    let fin: Vec<_> = r.samples.iter().map(|s| full(&s.final_q)).collect();
+    let ini: Vec<_> = r.samples.iter().map(|s| full(&s.initial)).collect();
+    let f = evaluate_all(&task.model, &task.dynamics, goal, &task.trajopt, &fin);
+    let i = evaluate_all(&task.model, &task.dynamics, goal, &task.trajopt, &ini);
+    (metric(&i, n), metric(&f, n))
+}
+
+#[test]
+fn analytic_samples_end_at_the_centre_of_the_left_face() {
+    // Report Fig. 13: goal [2, 0, 0], kappa 100.
+    let t = pushing();
+    let x = [0.0, 0.0, 0.0];
+    let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
+    let s = SamplerSettings { method: Method::Analytic, kappa: 100.0, ..t.sampler.clone() };
+    let r = run(&t, &x, &goal, &s, 1);
+    for &i in r.best(3) {
+        let q = &r.samples[i].final_q;
+        assert!((q[0] + 0.6).abs() < 0.03 && q[1].abs() < 0.15, "best sample at {q:?}");
+    }
+    for &i in r.best(s.best) {
+        assert!((r.samples[i].final_q[0] + 0.6).abs() < 0.03, "on the left face: {:?}", r.samples[i].final_q);
+    }
+    let (initial, fin) = metrics(&t, &x, &goal, &r, s.best);
+    assert!(fin.0 < initial.0 && fin.1 < initial.1, "metric improves: {initial:?} -> {fin:?}");
+}
+
+#[test]
+fn randomized_sampler_improves_the_metric_with_mean_and_min() {
+    let t = pushing();
+    let x = [0.0, 0.0, 0.0];
+    let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
+    for aggregation in [Aggregation::Mean, Aggregation::Min] {
+        let s = SamplerSettings {
+            method: Method::Randomized,
+            samples: 30,
+            iterations: 60,
+            pairs: 50,
+            aggregation,
+            ..t.sampler.clone()
+        };
+        let r = run(&t, &x, &goal, &s, 3);
+        let (initial, fin) = metrics(&t, &x, &goal, &r, s.best);
+        assert!(fin.0 < initial.0, "{aggregation:?}: smoothed metric {initial:?} -> {fin:?}");
+        assert!(fin.1 < initial.1, "{aggregation:?}: exact metric {initial:?} -> {fin:?}");
+    }
+}
+
+#[test]
+fn every_returned_configuration_is_admissible() {
+    for (t, x, g) in [
+        (pushing(), vec![0.0, 0.0, 0.0], vec![-1.5, -1.5, 1.0]),
+        (hand(), vec![0.0, 0.35, 0.0], vec![0.0, 0.35, 3.14]),
+    ] {
+        let goal = t.goal_cost(&g);
+        for method in [Method::Analytic, Method::Randomized] {
+            let s = SamplerSettings {
+                method,
+                samples: 12,
+                iterations: 40,
+                pairs: 20,
+                step_size: 0.05,
+                ..t.sampler.clone()
+            };
+            let r = run(&t, &x, &goal, &s, 5);
+            let lim = t.model.robot_limits();
+            for smp in &r.samples {
+                for q in [&smp.initial, &smp.final_q] {
+                    assert!(
+                        q.iter().zip(&lim).all(|(v, l)| *v >= l[0] && *v <= l[1]),
+                        "{q:?} within {lim:?}"
+                    );
+                    let full: Vec<f64> = x.iter().chain(q.iter()).copied().collect();
+                    assert!(min_phi(&t.model, &full) >= 0.0, "{} {method:?}: {q:?} penetrates", t.model.name);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn same_seed_same_result_with_one_and_two_threads() {
+    let t = pushing();
+    let x = [0.0, 0.0, 0.0];
+    let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
+    for method in [Method::Analytic, Method::Randomized] {
+        let s = SamplerSettings { method, samples: 8, iterations: 30, pairs: 20, ..t.sampler.clone() };
+        let go = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| run(&t, &x, &goal, &s, 11))
+        };
+        let (a, b) = (go(1), go(2));
+        assert_eq!(a.samples, b.samples, "{method:?}");
+        assert_eq!(a.ranking, b.ranking);
+        let c = go(2);
+        assert_eq!(a.samples, c.samples);
+        let other = {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+            pool.install(|| run(&t, &x, &goal, &s, 12))
+        };
+        assert_ne!(a.samples, other.samples, "another seed gives other samples");
+    }
+}
+
+#[test]
+fn zeroth_order_estimator_agrees_on_average_with_the_surrogate_gradient() {
+    // Surrogate E_{v,w}[d(f(x, q + v, q + v + w))] on exact dynamics near the left face.
+    let t = pushing();
+    let x = [0.0, 0.0, 0.0];
+    let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
+    let qa = [-0.72, 0.1];
+    let s = SamplerSettings {
+        method: Method::Randomized,
+        sigma_q: 0.1,
+        sigma_u: 0.1,
+        pairs: 100,
+        aggregation: Aggregation::Mean,
+        ..t.sampler.clone()
+    };
+    let mut est = Randomized::new(&t.model, &t.dynamics, &goal, &s);
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let k = 400;
+    let mut grads = Vec::new();
+    let mut e = Estimate::default();
+    for _ in 0..k {
+        est.estimate(&x, &qa, 0, 1, &mut rng, &mut e);
+        grads.push(e.grad.clone());
+    }
+    let mean: Vec<f64> = (0..2).map(|c| grads.iter().map(|g| g[c]).sum::<f64>() / k as f64).collect();
+    let se: Vec<f64> = (0..2)
+        .map(|c| {
+            (grads.iter().map(|g| (g[c] - mean[c]).powi(2)).sum::<f64>() / (k - 1) as f64 / k as f64).sqrt()
+        })
+        .collect();
+    // Finite differences of the same surrogate with common random numbers.
+    use rand_distr::{Distribution, StandardNormal};
+    let n = 40000;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let draws: Vec<[f64; 4]> = (0..n)
+        .map(|_| std::array::from_fn(|_| Distribution::<f64>::sample(&StandardNormal, &mut rng) * 0.1))
+        .collect();
+    let mut sim = Simulator::new(&t.model, t.dynamics.clone());
+    let mut out = Default::default();
+    let mut surrogate = |q: [f64; 2]| {
+        let mut acc = 0.0;
+        for d in &draws {
+            let qs = [x[0], x[1], x[2], q[0] + d[0], q[1] + d[1]];
+            let u = [q[0] + d[0] + d[2], q[1] + d[1] + d[3]];
+            acc += goal.cost(&rollout(&mut sim, &qs, &u, 1, &StepRequest::exact(), &mut out).unwrap().q);
+        }
+        acc / n as f64
+    };
+    let eps = 0.02;
+    let fd = [
+        (surrogate([qa[0] + eps, qa[1]]) - surrogate([qa[0] - eps, qa[1]])) / (2.0 * eps),
+        (surrogate([qa[0], qa[1] + eps]) - surrogate([qa[0], qa[1] - eps])) / (2.0 * eps),
+    ];
+    assert!(fd[0] < -1e-3, "moving towards the face lowers the cost: {fd:?}");
+    for c in 0..2 {
+        let tol = 4.0 * se[c] + 0.05 * fd[c].abs() + 2e-4;
+        assert!(
+            (mean[c] - fd[c]).abs() < tol,
+            "coordinate {c}: estimator {} +- {} vs finite differences {}",
+            mean[c],
+            se[c],
+            fd[c]
+        );
+    }
+}
+
+#[test]
+fn hand_samples_finger_configurations_that_rotate_the_ball_towards_pi() {
+    let t = hand();
+    let x = [0.0, 0.35, 0.0];
+    let goal = t.goal_cost(&[0.0, 0.35, std::f64::consts::PI]);
+    let s = SamplerSettings { samples: 24, iterations: 150, ..t.sampler.clone() };
+    let r = run(&t, &x, &goal, &s, 4);
+    let (initial, fin) = metrics(&t, &x, &goal, &r, s.best);
+    assert!(fin.0 < initial.0 && fin.1 < initial.1, "metric {initial:?} -> {fin:?}");
+    // The best configuration's capped command turns the ball in +theta.
+    let best = &r.samples[r.best(1)[0]];
+    let q: Vec<f64> = x.iter().chain(&best.final_q).copied().collect();
+    let mut sim = Simulator::new(&t.model, t.dynamics.clone());
+    let e = evaluate(&mut sim, &q, &goal, &t.trajopt);
+    let u: Vec<f64> = best.final_q.iter().zip(&e.u_r).map(|(a, b)| a + b).collect();
+    let next = sim.step(&q, &u, &StepRequest::exact()).unwrap();
+    assert!(next.q_next[2] > 0.02, "the ball turns towards pi: theta {}", next.q_next[2]);
+}
+
+#[test]
+fn optimizers_and_schedules_all_descend() {
+    let t = pushing();
+    let x = [0.0, 0.0, 0.0];
+    let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
+    for (optimizer, schedule, step_size) in
+        [(Optimizer::Gd, Schedule::None, 5.0), (Optimizer::Adam, Schedule::Geometric, 0.01)]
+    {
+        let s = SamplerSettings {
+            samples: 10,
+            iterations: 100,
+            optimizer,
+            schedule,
+            step_size,
+            kappa_final: 1000.0,
+            ..t.sampler.clone()
+        };
+        let r = run(&t, &x, &goal, &s, 9);
+        let improved = r.samples.iter().filter(|s| s.cost < s.initial_cost).count();
+        assert!(improved >= 8, "{optimizer:?}/{schedule:?}: {improved} of 10 samples improved");
+    }
+    let s = SamplerSettings {
+        schedule: Schedule::Geometric,
+        kappa: 10.0,
+        kappa_final: 1000.0,
+        sigma_final_scale: 0.1,
+        ..Default::default()
+    };
+    assert_eq!(s.kappa_at(0, 11), 10.0);
+    assert!((s.kappa_at(5, 11) - 100.0).abs() < 1e-9 && (s.kappa_at(10, 11) - 1000.0).abs() < 1e-9);
+    assert!((s.sigma_scale_at(10, 11) - 0.1).abs() < 1e-12);
+}
+
+#[test]
+fn no_admissible_sample_is_an_error_not_a_panic() {
+    let t = pushing();
+    let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
+    // A workspace entirely inside the box.
+    let s = SamplerSettings {
+        samples: 2,
+        iterations: 1,
+        workspace: Some(vec![[-0.1, 0.1], [-0.1, 0.1]]),
+        max_attempts: 50,
+        ..t.sampler.clone()
+    };
+    let p = SamplerProblem {
+        model: &t.model,
+        dynamics: &t.dynamics,
+        x: &[0.0, 0.0, 0.0],
+        goal: &goal,
+        settings: &s,
+        trajopt: &t.trajopt,
+    };
+    assert!(matches!(
+        sampler::run(&p, 1, false, None),
+        Err(sampler::SamplerError::NoAdmissibleSample { .. })
+    ));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn the_capped_command_never_exceeds_the_cap_or_the_limits(
+        ang in 0.0f64..std::f64::consts::TAU, dist in 0.62f64..1.9, gx in -2.0f64..2.0, gy in -2.0f64..2.0,
+        gt in -3.0f64..3.0, u_max in 0.05f64..0.5,
+    ) {
+        let t = pushing();
+        let q = vec![0.0, 0.0, 0.0, (dist * ang.cos()).clamp(-2.0, 2.0), (dist * ang.sin()).clamp(-2.0, 2.0)];
+        prop_assume!(min_phi(&t.model, &q) > 0.0);
+        let goal = t.goal_cost(&[gx, gy, gt]);
+        let settings = TrajoptSettings { u_max, ..t.trajopt.clone() };
+        let mut sim = Simulator::new(&t.model, t.dynamics.clone());
+        let e = evaluate(&mut sim, &q, &goal, &settings);
+        prop_assert!(e.status.is_ok());
+        for (k, u) in e.u_r.iter().enumerate() {
+            prop_assert!(u.abs() <= u_max + 1e-12, "u_r = {:?} exceeds {u_max}", e.u_r);
+            prop_assert!(q[3 + k] + u >= -2.0 - 1e-12 && q[3 + k] + u <= 2.0 + 1e-12);
+        }
+        // The optimized command is no worse on the linearization than doing nothing.
+        prop_assert!(e.cost_smoothed <= goal.cost(&sim.step(&q, &q[3..], &StepRequest::smoothed(settings.kappa, contactplan::dynamics::Gradients::None)).unwrap().q_next) + 1e-6);
+    }
+}
