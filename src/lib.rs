@@ -15,6 +15,7 @@
 pub mod bench;
 pub mod dynamics;
 pub mod geometry;
+pub mod log;
 pub mod math;
 pub mod model;
 pub mod task;

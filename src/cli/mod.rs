@@ -2,6 +2,7 @@
 
 mod bench;
 mod common;
+mod inspect;
 mod step;
 
 use clap::{Parser, Subcommand};
@@ -20,6 +21,8 @@ enum Command {
     Step(step::StepArgs),
     /// Measures the step operations on this machine (single-threaded).
     Bench(bench::BenchArgs),
+    /// Checks an MCAP log: channels, counts, time range, and that Foxglove can read every message.
+    Inspect(inspect::InspectArgs),
 }
 
 /// Runs the CLI; returns the process exit code.
@@ -34,6 +37,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Step(a) => step::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Inspect(a) => inspect::run(a),
     };
     match result {
         Ok(()) => 0,
