@@ -7,7 +7,8 @@
 //! Layers, each importing only those below it: [`math`] -> [`model`] (bodies, joints, shapes) ->
 //! [`geometry`] (signed distances) -> [`dynamics`] (steps, gradients) -> [`sampler`] (contact
 //! sampling) and [`trajopt`] (the one-step capped command, the n-best metric) -> [`task`] (task
-//! files) -> CLI.
+//! files) -> CLI. [`log`] (MCAP for Foxglove) and [`plot`] (PNG pictures) are sinks the upper
+//! layers feed; the math never depends on them.
 
 #![warn(missing_docs)]
 // Index loops read like the formulas they implement in the numerical kernels.
@@ -18,6 +19,7 @@ pub mod dynamics;
 pub mod geometry;
 pub mod goal;
 pub mod landscape;
+pub mod log;
 pub mod math;
 pub mod model;
 pub mod sampler;
