@@ -6,8 +6,8 @@
 //!
 //! Layers, each importing only those below it: [`math`] -> [`model`] (bodies, joints, shapes) ->
 //! [`geometry`] (signed distances) -> [`dynamics`] (steps, gradients) -> [`sampler`] (contact
-//! sampling) and [`trajopt`] (the one-step capped command, the n-best metric) -> [`task`] (task
-//! files) -> CLI. [`log`] (MCAP for Foxglove) and [`plot`] (PNG pictures) are sinks the upper
+//! sampling) and [`trajopt`] (the one-step capped command, the n-best metric) -> [`planner`]
+//! (the RRT) -> [`task`] (task files) -> CLI. [`log`] (MCAP for Foxglove) and [`plot`] (PNG pictures) are sinks the upper
 //! layers feed; the math never depends on them.
 
 #![warn(missing_docs)]
@@ -22,6 +22,8 @@ pub mod landscape;
 pub mod log;
 pub mod math;
 pub mod model;
+pub mod planner;
 pub mod sampler;
 pub mod task;
 pub mod trajopt;
+pub mod viz;

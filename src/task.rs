@@ -6,6 +6,7 @@
 use crate::dynamics::DynamicsSettings;
 use crate::geometry::pair_supported;
 use crate::model::{BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_vec};
+use crate::planner::PlannerSettings;
 use crate::sampler::SamplerSettings;
 use crate::trajopt::TrajoptSettings;
 use serde::{Deserialize, Serialize};
@@ -57,6 +58,9 @@ pub struct TaskFile {
     /// `[trajopt]`.
     #[serde(default)]
     pub trajopt: TrajoptSettings,
+    /// `[planner]`.
+    #[serde(default)]
+    pub planner: PlannerSettings,
 }
 
 /// A validated default query.
@@ -89,6 +93,8 @@ pub struct Task {
     pub sampler: SamplerSettings,
     /// One-step trajectory optimization settings.
     pub trajopt: TrajoptSettings,
+    /// Planner settings.
+    pub planner: PlannerSettings,
 }
 
 /// A task file that cannot be used.
@@ -176,6 +182,7 @@ impl Task {
         let query = validate_query(&model, &file.query).map_err(field)?;
         file.sampler.validate(model.n_a).map_err(field)?;
         file.trajopt.validate().map_err(field)?;
+        file.planner.validate().map_err(field)?;
         Ok(Task {
             origin: origin.into(),
             source: text.into(),
@@ -184,6 +191,7 @@ impl Task {
             query,
             sampler: file.sampler,
             trajopt: file.trajopt,
+            planner: file.planner,
         })
     }
 

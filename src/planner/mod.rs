@@ -1,0 +1,18 @@
+//! The global planner: an RRT over full states in the style of Pang et al. (T-RO 2023), whose
+//! regrasps call the goal-conditioned contact sampler. Abstractions are kept apart from the
+//! algorithm: nodes and their reachability metric, the nearest-node index, the regrasp
+//! strategies, and the RRT loop, which returns a [`PlanStatus`] and feeds a [`PlanObserver`].
+
+mod nearest;
+mod node;
+mod regrasp;
+mod rrt;
+mod settings;
+mod status;
+
+pub use nearest::NearestIndex;
+pub use node::{Edge, Node, Reachability};
+pub use regrasp::Regrasper;
+pub use rrt::{Action, Iteration, PlanFailures, PlanObserver, PlanProblem, PlanResult, plan, start_is_valid};
+pub use settings::{PlannerSettings, RegraspMode, RolloutMode};
+pub use status::PlanStatus;

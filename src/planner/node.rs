@@ -1,0 +1,81 @@
+//! Tree nodes with their smoothed linearization and reachability metric.
+
+use crate::math::DenseMat;
+use nalgebra::{DMatrix, SymmetricEigen};
+
+/// How a node was reached from its parent.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Edge {
+    /// The root.
+    Root,
+    /// A command `u` rolled out from the parent.
+    Command(Vec<f64>),
+    /// A regrasp: same object pose, a new robot configuration (the robot moves off-contact).
+    Regrasp,
+}
+
+/// The reachability ellipsoid of a node: `d(x) = (x - c_u)' Sigma_u^-1 (x - c_u)` with
+/// `Sigma_u = B_u B_u' + eps I`, centred on the node's prediction `c_u`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reachability {
+    /// Predicted object pose under the nominal command.
+    pub c_u: Vec<f64>,
+    /// `Sigma_u^-1` (row-major, `n_obj x n_obj`).
+    pub sigma_inv: Vec<f64>,
+    /// Largest eigenvalue of `Sigma_u` (the KD-tree lower bound uses it).
+    pub lambda_max: f64,
+}
+
+impl Reachability {
+    /// From the prediction `c_u` and the object rows of `B`.
+    pub fn new(c_u: &[f64], b_u: &DenseMat, eps: f64) -> Reachability {
+        let n = b_u.rows;
+        let b = DMatrix::from_row_slice(n, b_u.cols, &b_u.data);
+        let sigma = &b * b.transpose() + DMatrix::identity(n, n) * eps;
+        let eig = SymmetricEigen::new(sigma.clone());
+        let lambda_max = eig.eigenvalues.iter().copied().fold(eps, f64::max);
+        let inv = sigma.cholesky().map(|c| c.inverse()).unwrap_or_else(|| DMatrix::identity(n, n) / eps);
+        let mut sigma_inv = vec![0.0; n * n];
+        for r in 0..n {
+            for c in 0..n {
+                sigma_inv[r * n + c] = inv[(r, c)];
+            }
+        }
+        Reachability { c_u: c_u.to_vec(), sigma_inv, lambda_max }
+    }
+
+    /// The metric distance of `x` from this node.
+    #[inline]
+    pub fn distance(&self, x: &[f64]) -> f64 {
+        let n = self.c_u.len();
+        let mut d = 0.0;
+        for r in 0..n {
+            let dr = x[r] - self.c_u[r];
+            let mut s = 0.0;
+            for c in 0..n {
+                s += self.sigma_inv[r * n + c] * (x[c] - self.c_u[c]);
+            }
+            d += dr * s;
+        }
+        d
+    }
+}
+
+/// A node of the tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    /// Full configuration.
+    pub q: Vec<f64>,
+    /// Parent index (`None` for the root).
+    pub parent: Option<usize>,
+    /// The edge from the parent.
+    pub edge: Edge,
+    /// Smoothed next state under the nominal command `u = q_a` (`c`).
+    pub c: Vec<f64>,
+    /// `B = dq+/du` at the nominal command.
+    pub b: DenseMat,
+    /// The reachability metric.
+    pub reach: Reachability,
+    /// Iteration that added it.
+    pub iteration: usize,
+}

@@ -1,0 +1,104 @@
+//! Settings of the global planner (the task file's `[planner]` section).
+
+use crate::model::{FieldError, check_nonnegative, check_positive};
+use serde::{Deserialize, Serialize};
+
+/// How the planner chooses new robot configurations when it regrasps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum RegraspMode {
+    /// The goal-conditioned contact sampler towards the subgoal (this project's contribution),
+    /// the candidate chosen by the capped-command cost.
+    Goal,
+    /// Any admissible configuration in contact (the baseline of Pang et al.).
+    Random,
+    /// Never regrasp.
+    None,
+}
+
+/// Which dynamics the extend step rolls out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum RolloutMode {
+    /// The exact step (as in Pang et al.).
+    Exact,
+    /// The smoothed step with the trajopt kappa.
+    Smoothed,
+}
+
+/// `[planner]`: the RRT's parameters (DESIGN.md section 3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerSettings {
+    /// Probability of taking the goal as the subgoal, in [0, 1].
+    pub p_goal: f64,
+    /// Probability of a regrasp instead of an extension, in [0, 1].
+    pub p_regrasp: f64,
+    /// Goal tolerance on the weighted distance `sqrt((x - x_g)' W (x - x_g))` (m, rad), > 0.
+    pub tolerance: f64,
+    /// Regularization `eps` of `Sigma_u = B_u B_u' + eps I` in the reachability metric, > 0.
+    pub eps: f64,
+    /// Node limit, >= 1.
+    pub max_nodes: usize,
+    /// Iteration limit, >= 1.
+    pub max_iterations: usize,
+    /// Wall-time limit (s), > 0; omitted: none.
+    pub time_limit: Option<f64>,
+    /// Regrasp strategy: `goal`, `random` or `none`.
+    pub regrasp: RegraspMode,
+    /// Dynamics of the extend rollout: `exact` or `smoothed`.
+    pub rollout: RolloutMode,
+    /// Samples of the goal-conditioned regrasp sampler, >= 1.
+    pub regrasp_samples: usize,
+    /// Descent iterations of the goal-conditioned regrasp sampler, >= 0.
+    pub regrasp_iterations: usize,
+    /// A random regrasp is in contact when its smallest signed distance is at most this (m), > 0.
+    pub contact_distance: f64,
+    /// Extensions whose capped command is below this in every coordinate (m or rad) are skipped
+    /// as no progress, >= 0.
+    pub min_command: f64,
+}
+
+impl Default for PlannerSettings {
+    fn default() -> Self {
+        PlannerSettings {
+            p_goal: 0.1,
+            p_regrasp: 0.2,
+            tolerance: 0.1,
+            eps: 1e-2,
+            max_nodes: 2000,
+            max_iterations: 20000,
+            time_limit: None,
+            regrasp: RegraspMode::Goal,
+            rollout: RolloutMode::Exact,
+            regrasp_samples: 4,
+            regrasp_iterations: 15,
+            contact_distance: 0.02,
+            min_command: 1e-6,
+        }
+    }
+}
+
+impl PlannerSettings {
+    /// Checks every field's range.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        for (f, p) in [("p_goal", self.p_goal), ("p_regrasp", self.p_regrasp)] {
+            if !(p.is_finite() && (0.0..=1.0).contains(&p)) {
+                return Err(FieldError::new(format!("planner.{f}"), p, "must be in [0, 1]"));
+            }
+        }
+        check_positive("planner.tolerance", self.tolerance)?;
+        check_positive("planner.eps", self.eps)?;
+        check_positive("planner.contact_distance", self.contact_distance)?;
+        check_nonnegative("planner.min_command", self.min_command)?;
+        if let Some(t) = self.time_limit {
+            check_positive("planner.time_limit", t)?;
+        }
+        for (f, v) in [("max_nodes", self.max_nodes), ("max_iterations", self.max_iterations), ("regrasp_samples", self.regrasp_samples)] {
+            if v == 0 {
+                return Err(FieldError::new(format!("planner.{f}"), v, "must be >= 1"));
+            }
+        }
+        Ok(())
+    }
+}
