@@ -17,4 +17,5 @@ pub mod dynamics;
 pub mod geometry;
 pub mod math;
 pub mod model;
+pub mod plot;
 pub mod task;

@@ -1,0 +1,169 @@
+//! A panel's axes: a Cartesian chart framed in black, with nice ticks pointing out, uniform
+//! tick labels, axis descriptions and a caption, laid out from the sizes of its texts so that
+//! nothing overlaps. All text goes through [`super::text`].
+
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
+
+use super::output::{Area, drawing};
+use super::text::{self, Direction};
+use super::theme::Theme;
+use super::ticks::Ticks;
+
+/// A chart drawn into an in-memory image.
+pub(crate) type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// What a panel's axes show.
+#[derive(Clone, Debug)]
+pub(crate) struct AxesSpec<'s> {
+    /// Panel title (empty for none).
+    pub caption: &'s str,
+    /// Horizontal axis description, with units.
+    pub x_label: &'s str,
+    /// Vertical axis description, with units.
+    pub y_label: &'s str,
+    /// Displayed horizontal range (finite, increasing).
+    pub x: [f64; 2],
+    /// Displayed vertical range (finite, increasing).
+    pub y: [f64; 2],
+    /// Ticks at whole numbers only on the horizontal axis.
+    pub x_integer: bool,
+    /// Ticks at whole numbers only on the vertical axis.
+    pub y_integer: bool,
+}
+
+/// A rectangle of pixels relative to a drawing area: columns `left..right`, rows `top..bottom`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct PixelRect {
+    /// First column.
+    pub left: i32,
+    /// First row.
+    pub top: i32,
+    /// One past the last column.
+    pub right: i32,
+    /// One past the last row.
+    pub bottom: i32,
+}
+
+/// A panel's chart and where its plotting area is.
+pub(crate) struct Axes<'a, 'b> {
+    /// The chart, ticks and labels drawn, ready for data.
+    pub chart: Chart<'a, 'b>,
+    /// The plotting area relative to the panel's drawing area.
+    pub plot: PixelRect,
+    /// The plotting area in absolute image coordinates.
+    pub plot_absolute: PixelRect,
+}
+
+/// Ticks for an axis `[lo, hi]` spanning `pixels`, as many as fit without their labels touching.
+fn fitting_ticks(range: [f64; 2], pixels: u32, horizontal: bool, integer: bool, theme: &Theme) -> Ticks {
+    let style = theme.tick();
+    let spacing = if horizontal { theme.px(80.0) } else { theme.px(50.0) };
+    let most = (pixels / spacing.max(1)).clamp(2, 8) as usize;
+    let mut ticks = Ticks::nice(range[0], range[1], most, integer);
+    for target in (2..=most).rev() {
+        ticks = Ticks::nice(range[0], range[1], target, integer);
+        let extent = if horizontal {
+            text::max_width(&ticks.labels(), &style) + theme.px(14.0)
+        } else {
+            text::height(&style) + theme.px(10.0)
+        };
+        if extent as usize * ticks.values.len() <= pixels as usize {
+            break;
+        }
+    }
+    ticks
+}
+
+/// Builds the axes of a panel on `area`, leaving `right_margin` pixels free on the right (for a
+/// colour bar), and draws the caption, ticks, tick labels and axis descriptions (no grid).
+pub(crate) fn build_axes<'a, 'b>(
+    area: &'a Area<'b>,
+    spec: &AxesSpec<'_>,
+    theme: &Theme,
+    right_margin: u32,
+) -> Result<Axes<'a, 'b>, String> {
+    let (width, height) = area.dim_in_pixel();
+    let (tick_style, desc_style, caption_style) = (theme.tick(), theme.axis_label(), theme.caption());
+    let (tick_len, gap, margin) = (theme.px(5.0), theme.px(5.0), theme.px(10.0));
+    let (tick_h, desc_h) = (text::height(&tick_style), text::height(&desc_style));
+    let caption_h = if spec.caption.is_empty() { 0 } else { text::height(&caption_style) + 2 * gap };
+    let desc_block = |label: &str| if label.is_empty() { 0 } else { 2 * gap + desc_h };
+
+    // Vertical layout first: it fixes the plot height, which fixes the vertical ticks.
+    let x_area = tick_len + gap + tick_h + desc_block(spec.x_label);
+    let top = margin + caption_h;
+    let bottom = margin + x_area;
+    let plot_h = height.saturating_sub(top + bottom).max(10);
+    let y_ticks = fitting_ticks(spec.y, plot_h, false, spec.y_integer, theme);
+    let y_labels = y_ticks.labels();
+    let y_label_w = text::max_width(&y_labels, &tick_style);
+    let y_area = tick_len + gap + y_label_w + desc_block(spec.y_label);
+    let left = margin + y_area;
+    let right = margin + right_margin;
+    let plot_w = width.saturating_sub(left + right).max(10);
+    let x_ticks = fitting_ticks(spec.x, plot_w, true, spec.x_integer, theme);
+
+    let chart = ChartBuilder::on(area)
+        .margin_top(top)
+        .margin_bottom(bottom)
+        .margin_left(left)
+        .margin_right(right)
+        .build_cartesian_2d(spec.x[0]..spec.x[1], spec.y[0]..spec.y[1])
+        .map_err(drawing)?;
+    let (base_x, base_y) = area.get_base_pixel();
+    let (xs, ys) = chart.plotting_area().get_pixel_range();
+    let plot_absolute = PixelRect { left: xs.start, top: ys.start, right: xs.end, bottom: ys.end };
+    let plot = PixelRect {
+        left: xs.start - base_x,
+        top: ys.start - base_y,
+        right: xs.end - base_x,
+        bottom: ys.end - base_y,
+    };
+
+    let tick_line = BLACK.stroke_width(theme.px(1.0));
+    let (tick_len, gap) = (tick_len as i32, gap as i32);
+    for (&v, label) in x_ticks.values.iter().zip(x_ticks.labels()) {
+        let x = chart.backend_coord(&(v, spec.y[0])).0 - base_x;
+        area.draw(&PathElement::new(vec![(x, plot.bottom), (x, plot.bottom + tick_len)], tick_line))
+            .map_err(drawing)?;
+        let at = (x, plot.bottom + tick_len + gap);
+        text::draw(area, &label, &tick_style, at, (HPos::Center, VPos::Top), Direction::Right)?;
+    }
+    for (&v, label) in y_ticks.values.iter().zip(&y_labels) {
+        let y = chart.backend_coord(&(spec.x[0], v)).1 - base_y;
+        area.draw(&PathElement::new(vec![(plot.left - tick_len, y), (plot.left - 1, y)], tick_line))
+            .map_err(drawing)?;
+        let at = (plot.left - tick_len - gap, y);
+        text::draw(area, label, &tick_style, at, (HPos::Right, VPos::Center), Direction::Right)?;
+    }
+    let centre_x = (plot.left + plot.right) / 2;
+    let centre_y = (plot.top + plot.bottom) / 2;
+    if !spec.x_label.is_empty() {
+        let at = (centre_x, plot.bottom + tick_len + gap + tick_h as i32 + 2 * gap);
+        text::draw(area, spec.x_label, &desc_style, at, (HPos::Center, VPos::Top), Direction::Right)?;
+    }
+    if !spec.y_label.is_empty() {
+        let at = (margin as i32, centre_y);
+        text::draw(area, spec.y_label, &desc_style, at, (HPos::Center, VPos::Top), Direction::Up)?;
+    }
+    if !spec.caption.is_empty() {
+        text::draw(
+            area,
+            spec.caption,
+            &caption_style,
+            (centre_x, margin as i32),
+            (HPos::Center, VPos::Top),
+            Direction::Right,
+        )?;
+    }
+    Ok(Axes { chart, plot, plot_absolute })
+}
+
+/// Draws the black frame around the plotting area (after the data, so it stays on top).
+pub(crate) fn draw_frame(area: &Area<'_>, plot: &PixelRect, theme: &Theme) -> Result<(), String> {
+    let corners = [(plot.left, plot.top), (plot.right - 1, plot.bottom - 1)];
+    area.draw(&Rectangle::new(corners, BLACK.stroke_width(theme.px(1.0)))).map_err(drawing)
+}

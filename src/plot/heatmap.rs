@@ -1,0 +1,394 @@
+//! Heat maps of a scalar over a regular grid (the report's cost landscapes over the pusher
+//! position, Figs. 1-5 and 10-12): viridis cells, masked cells in light grey, a colour bar,
+//! outlines and markers on top.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
+
+use super::axes::{AxesSpec, PixelRect, build_axes, draw_frame};
+use super::output::{Area, MEMORY, check_size, draw_to_buffer, drawing, write_png};
+use super::overlay::{Bounds, draw_legend, draw_markers, draw_outlines};
+use super::text::{self, Direction};
+use super::theme::{Theme, rgb};
+use super::ticks::Ticks;
+use super::types::{Outline, PlotError};
+
+/// Colour of masked (NaN) cells and of the colour bar of an all-masked map (RGB).
+pub const MASK_GREY: [u8; 3] = [211, 211, 211];
+
+/// Smallest image of one heat-map panel (pixels).
+const MIN_PANEL: (u32, u32) = (240, 180);
+
+/// A scalar field sampled on a regular `nx` x `ny` grid, drawn as coloured cells.
+///
+/// Cell centres are evenly spaced over the ranges, the first and last centres on the range
+/// ends (like `linspace(x_range[0], x_range[1], nx)`), see [`Heatmap::cell_center`]; each cell
+/// extends half a spacing on either side, so the axes show the ranges widened by half a cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Heatmap {
+    /// Panel title, e.g. "σ_u = 0.1".
+    pub title: String,
+    /// Horizontal axis description with units, e.g. "pusher x (m)".
+    pub x_label: String,
+    /// Vertical axis description with units, e.g. "pusher y (m)".
+    pub y_label: String,
+    /// First and last cell-centre abscissa (plot units, e.g. m); finite, increasing.
+    pub x_range: [f64; 2],
+    /// First and last cell-centre ordinate (plot units, e.g. m); finite, increasing.
+    pub y_range: [f64; 2],
+    /// Number of cells along x (> 0).
+    pub nx: usize,
+    /// Number of cells along y (> 0).
+    pub ny: usize,
+    /// Cell values, row-major from the bottom row: index `iy * nx + ix`, `nx * ny` of them. NaN
+    /// marks a masked cell (light grey); +/-inf are drawn in the colour of the largest/smallest
+    /// finite value.
+    pub values: Vec<f64>,
+    /// Colour-bar description with units, e.g. "cost (m)".
+    pub colorbar_label: String,
+    /// Polylines drawn over the cells (e.g. the box at its current and goal poses).
+    pub outlines: Vec<Outline>,
+    /// Points marked with a filled circle of the given colour (RGB), in plot coordinates.
+    pub markers: Vec<([f64; 2], [u8; 3])>,
+}
+
+/// Centre and width of cell `i` of `n` along an axis whose centres span `range`.
+fn axis_cell(range: [f64; 2], n: usize, i: usize) -> (f64, f64) {
+    if n <= 1 {
+        (0.5 * (range[0] + range[1]), range[1] - range[0])
+    } else {
+        let width = (range[1] - range[0]) / (n - 1) as f64;
+        (range[0] + i as f64 * width, width)
+    }
+}
+
+impl Heatmap {
+    /// Centre of cell `(ix, iy)` in plot coordinates: `x_range[0] + ix * (x_range[1] -
+    /// x_range[0]) / (nx - 1)` and likewise in y (with one cell along an axis, the middle of the
+    /// range).
+    pub fn cell_center(&self, ix: usize, iy: usize) -> [f64; 2] {
+        [axis_cell(self.x_range, self.nx, ix).0, axis_cell(self.y_range, self.ny, iy).0]
+    }
+
+    /// Width and height of a cell in plot units (the spacing of the centres; with one cell
+    /// along an axis, the whole range).
+    pub fn cell_size(&self) -> [f64; 2] {
+        [axis_cell(self.x_range, self.nx, 0).1, axis_cell(self.y_range, self.ny, 0).1]
+    }
+
+    /// The region the cells cover, i.e. the axes' ranges: `([x_min, x_max], [y_min, y_max])`.
+    pub fn extent(&self) -> ([f64; 2], [f64; 2]) {
+        let [w, h] = self.cell_size();
+        let widen = |r: [f64; 2], n: usize, s: f64| if n <= 1 { r } else { [r[0] - 0.5 * s, r[1] + 0.5 * s] };
+        (widen(self.x_range, self.nx, w), widen(self.y_range, self.ny, h))
+    }
+
+    /// Smallest and largest finite value, `None` when every cell is masked or infinite.
+    pub fn value_range(&self) -> Option<[f64; 2]> {
+        self.values.iter().filter(|v| v.is_finite()).fold(None, |acc, &v| match acc {
+            None => Some([v, v]),
+            Some([lo, hi]) => Some([lo.min(v), hi.max(v)]),
+        })
+    }
+
+    /// Checks the grid description; the error says what is wrong.
+    fn validate(&self) -> Result<(), String> {
+        if self.nx == 0 || self.ny == 0 {
+            return Err(format!("grid {} x {} has no cells", self.nx, self.ny));
+        }
+        if self.values.len() != self.nx * self.ny {
+            return Err(format!(
+                "{} values for a {} x {} grid (expected {})",
+                self.values.len(),
+                self.nx,
+                self.ny,
+                self.nx * self.ny
+            ));
+        }
+        check_range("x_range", self.x_range)?;
+        check_range("y_range", self.y_range)
+    }
+}
+
+/// Checks that an axis range is finite and increasing.
+pub(crate) fn check_range(name: &str, r: [f64; 2]) -> Result<(), String> {
+    if r[0].is_finite() && r[1].is_finite() && r[0] < r[1] {
+        Ok(())
+    } else {
+        Err(format!("{name} = {r:?} must be finite and increasing"))
+    }
+}
+
+/// The colour scale of a map: the finite value range, widened when constant.
+#[derive(Clone, Copy, Debug)]
+struct ColorScale {
+    lo: f64,
+    hi: f64,
+}
+
+impl ColorScale {
+    /// The scale of a map, `None` when no value is finite.
+    fn of(map: &Heatmap) -> Option<ColorScale> {
+        let [lo, hi] = map.value_range()?;
+        if hi > lo {
+            Some(ColorScale { lo, hi })
+        } else {
+            let half = if lo == 0.0 { 0.5 } else { 0.1 * lo.abs() };
+            Some(ColorScale { lo: lo - half, hi: hi + half })
+        }
+    }
+
+    /// Viridis colour of a value (clamped to the scale); `None` for NaN.
+    fn color(&self, v: f64) -> Option<RGBColor> {
+        if v.is_nan() {
+            return None;
+        }
+        let t = ((v - self.lo) / (self.hi - self.lo)).clamp(0.0, 1.0);
+        Some(ViridisRGB::get_color(t))
+    }
+}
+
+/// Draws one heat-map panel filling `area`; returns where its plotting area landed (absolute
+/// image coordinates).
+fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PixelRect, String> {
+    let (width, height) = area.dim_in_pixel();
+    let theme = Theme::for_panel(width, height);
+    let scale = ColorScale::of(map);
+    let (x_extent, y_extent) = map.extent();
+
+    // Colour-bar strip to the right of the plot: gap, bar, ticks and labels, description.
+    let tick_style = theme.tick();
+    let label_style = theme.axis_label();
+    let cb_ticks = match scale {
+        Some(s) => Ticks::nice(s.lo, s.hi, (height / theme.px(55.0)).clamp(3, 8) as usize, false),
+        None => Ticks::none(),
+    };
+    let cb_labels = cb_ticks.labels();
+    let (gap, bar_w, tick_len, small) = (theme.px(14.0), theme.px(18.0), theme.px(5.0), theme.px(5.0));
+    let cb_tick_area = tick_len + small + text::max_width(&cb_labels, &tick_style);
+    let cb_desc = if map.colorbar_label.is_empty() { 0 } else { 2 * small + text::height(&label_style) };
+    let strip = gap + bar_w + cb_tick_area + cb_desc;
+
+    let spec = AxesSpec {
+        caption: &map.title,
+        x_label: &map.x_label,
+        y_label: &map.y_label,
+        x: x_extent,
+        y: y_extent,
+        x_integer: false,
+        y_integer: false,
+    };
+    let axes = build_axes(area, &spec, &theme, strip)?;
+    let (mut chart, plot) = (axes.chart, axes.plot);
+
+    // Cells.
+    let [cw, ch] = map.cell_size();
+    let mask = rgb(MASK_GREY);
+    let cells = (0..map.ny).flat_map(|iy| (0..map.nx).map(move |ix| (ix, iy)));
+    chart
+        .draw_series(cells.map(|(ix, iy)| {
+            let [cx, cy] = map.cell_center(ix, iy);
+            let color = scale.and_then(|s| s.color(map.values[iy * map.nx + ix])).unwrap_or(mask);
+            Rectangle::new([(cx - 0.5 * cw, cy - 0.5 * ch), (cx + 0.5 * cw, cy + 0.5 * ch)], color.filled())
+        }))
+        .map_err(drawing)?;
+
+    // Overlays.
+    let bounds = Bounds { x: x_extent, y: y_extent };
+    let legend = draw_outlines(&mut chart, &map.outlines, bounds, &theme)?;
+    draw_markers(&mut chart, &map.markers, bounds, &theme)?;
+    let centre = ((plot.left + plot.right) / 2, (plot.top + plot.bottom) / 2);
+    if scale.is_none() {
+        text::draw(
+            area,
+            "every cell masked",
+            &label_style,
+            centre,
+            (HPos::Center, VPos::Center),
+            Direction::Right,
+        )?;
+    }
+    draw_frame(area, &plot, &theme)?;
+    draw_legend(area, &plot, &legend, &theme)?;
+
+    // Colour bar, as tall as the plotting area, one row of pixels per colour.
+    let bar = PixelRect {
+        left: plot.right + gap as i32,
+        top: plot.top,
+        right: plot.right + (gap + bar_w) as i32,
+        bottom: plot.bottom,
+    };
+    let rows = (bar.bottom - bar.top).max(1);
+    let (lo, hi) = scale.map_or((0.0, 1.0), |s| (s.lo, s.hi));
+    let value_at = |row: f64| hi - (hi - lo) * row / f64::from(rows - 1).max(1.0);
+    for r in 0..rows {
+        let color = scale.and_then(|s| s.color(value_at(f64::from(r)))).unwrap_or(mask);
+        area.draw(&PathElement::new(
+            vec![(bar.left, bar.top + r), (bar.right - 1, bar.top + r)],
+            color.stroke_width(1),
+        ))
+        .map_err(drawing)?;
+    }
+    draw_frame(area, &bar, &theme)?;
+    let tick_line = BLACK.stroke_width(theme.px(1.0));
+    for (&v, label) in cb_ticks.values.iter().zip(&cb_labels) {
+        let y = bar.top + ((hi - v) / (hi - lo) * f64::from(rows - 1)).round() as i32;
+        area.draw(&PathElement::new(vec![(bar.right, y), (bar.right + tick_len as i32 - 1, y)], tick_line))
+            .map_err(drawing)?;
+        let at = (bar.right + (tick_len + small) as i32, y);
+        text::draw(area, label, &tick_style, at, (HPos::Left, VPos::Center), Direction::Right)?;
+    }
+    if !map.colorbar_label.is_empty() {
+        let at = (bar.right + (cb_tick_area + 2 * small) as i32, (bar.top + bar.bottom) / 2);
+        text::draw(area, &map.colorbar_label, &label_style, at, (HPos::Center, VPos::Top), Direction::Up)?;
+    }
+    Ok(axes.plot_absolute)
+}
+
+/// Checks a row of heat maps and the image size before drawing.
+fn validate_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(), PlotError> {
+    let invalid = |reason: String| PlotError::InvalidFigure { path: path.to_path_buf(), reason };
+    if maps.is_empty() {
+        return Err(invalid("no heat map to draw".into()));
+    }
+    for (i, map) in maps.iter().enumerate() {
+        map.validate().map_err(|e| invalid(format!("heat map {i} ({:?}): {e}", map.title)))?;
+    }
+    check_size(path, size, (MIN_PANEL.0 * maps.len() as u32, MIN_PANEL.1))
+}
+
+/// Draws heat maps side by side into memory; returns the RGB pixels and each panel's plotting area.
+fn draw_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(Vec<u8>, Vec<PixelRect>), PlotError> {
+    validate_row(path, maps, size)?;
+    let mut pixels = Vec::with_capacity(maps.len());
+    let buffer = draw_to_buffer(path, size, |root| {
+        root.fill(&WHITE).map_err(drawing)?;
+        for (panel, map) in root.split_evenly((1, maps.len())).iter().zip(maps) {
+            pixels.push(draw_heatmap(panel, map)?);
+        }
+        Ok(())
+    })?;
+    Ok((buffer, pixels))
+}
+
+/// Renders a heat map as a PNG file of `size` = (width, height) pixels at `path` (whose name must
+/// end in `.png`): viridis cells over the grid, masked cells light grey ([`MASK_GREY`]), a
+/// colour bar spanning the finite values, axes with ticks and the given descriptions, outlines
+/// and markers on top, the title above.
+pub fn render_heatmap(path: &Path, map: &Heatmap, size: (u32, u32)) -> Result<(), PlotError> {
+    render_heatmap_row(path, std::slice::from_ref(map), size)
+}
+
+/// Renders several heat maps side by side in one PNG file (like the report's figures, one
+/// panel per parameter value), each panel with its own title and colour bar. `size` is the
+/// whole image; each panel needs at least 240 x 180 pixels.
+pub fn render_heatmap_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(), PlotError> {
+    let (buffer, _) = draw_row(path, maps, size)?;
+    write_png(path, size, &buffer)
+}
+
+/// Renders a heat map into memory instead of a file: the returned buffer holds `3 * width *
+/// height` bytes, RGB, row by row from the top-left pixel. Errors name `<in-memory buffer>`.
+pub fn render_heatmap_to_buffer(map: &Heatmap, size: (u32, u32)) -> Result<Vec<u8>, PlotError> {
+    Ok(draw_row(Path::new(MEMORY), std::slice::from_ref(map), size)?.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 20 x 10 ramp over [-1, 1] x [0, 1], optionally with the left half masked.
+    fn ramp(mask_left: bool) -> Heatmap {
+        let (nx, ny) = (20, 10);
+        let values = (0..nx * ny)
+            .map(|k| {
+                let (ix, iy) = (k % nx, k / nx);
+                if mask_left && ix < nx / 2 { f64::NAN } else { (ix + iy) as f64 }
+            })
+            .collect();
+        Heatmap {
+            title: "ramp".into(),
+            x_label: "x (m)".into(),
+            y_label: "y (m)".into(),
+            x_range: [-1.0, 1.0],
+            y_range: [0.0, 1.0],
+            nx,
+            ny,
+            values,
+            colorbar_label: "cost (m)".into(),
+            outlines: vec![],
+            markers: vec![],
+        }
+    }
+
+    fn pixel(buffer: &[u8], width: u32, x: i32, y: i32) -> [u8; 3] {
+        let i = 3 * (y as usize * width as usize + x as usize);
+        [buffer[i], buffer[i + 1], buffer[i + 2]]
+    }
+
+    #[test]
+    fn cell_centres_span_the_ranges() {
+        let map = ramp(false);
+        assert_eq!(map.cell_center(0, 0), [-1.0, 0.0]);
+        assert_eq!(map.cell_center(19, 9), [1.0, 1.0]);
+        let [w, h] = map.cell_size();
+        assert!((w - 2.0 / 19.0).abs() < 1e-12 && (h - 1.0 / 9.0).abs() < 1e-12);
+        let (x, y) = map.extent();
+        assert!((x[0] + 1.0 + w / 2.0).abs() < 1e-12 && (y[1] - 1.0 - h / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn masked_cells_are_grey_and_others_are_not() {
+        let size = (640, 480);
+        let (buffer, areas) = draw_row(Path::new(MEMORY), &[ramp(true)], size).unwrap();
+        let area = &areas[0];
+        let (x0, x1) = (area.left, area.right);
+        let ym = (area.top + area.bottom) / 2;
+        let quarter = x0 + (x1 - x0) / 4;
+        let three_quarters = x0 + 3 * (x1 - x0) / 4;
+        assert_eq!(pixel(&buffer, size.0, quarter, ym), MASK_GREY);
+        let unmasked = pixel(&buffer, size.0, three_quarters, ym);
+        assert_ne!(unmasked, MASK_GREY);
+        assert_ne!(unmasked, [255, 255, 255]);
+    }
+
+    #[test]
+    fn lowest_and_highest_cells_get_the_ends_of_viridis() {
+        let size = (640, 480);
+        let (buffer, areas) = draw_row(Path::new(MEMORY), &[ramp(false)], size).unwrap();
+        let area = &areas[0];
+        let low = pixel(&buffer, size.0, area.left + 3, area.bottom - 4);
+        let high = pixel(&buffer, size.0, area.right - 4, area.top + 3);
+        assert_eq!(low, [68, 1, 84]);
+        assert_eq!(high, [254, 232, 37]);
+    }
+
+    #[test]
+    fn degenerate_maps_render() {
+        let mut all_nan = ramp(false);
+        all_nan.values.iter_mut().for_each(|v| *v = f64::NAN);
+        assert!(render_heatmap_to_buffer(&all_nan, (400, 300)).is_ok());
+        let mut constant = ramp(false);
+        constant.values.iter_mut().for_each(|v| *v = 3.0);
+        assert!(render_heatmap_to_buffer(&constant, (400, 300)).is_ok());
+        let mut single = ramp(false);
+        (single.nx, single.ny, single.values) = (1, 1, vec![0.0]);
+        assert!(render_heatmap_to_buffer(&single, (400, 300)).is_ok());
+    }
+
+    #[test]
+    fn inconsistent_maps_are_refused() {
+        let mut short = ramp(false);
+        short.values.pop();
+        assert!(matches!(render_heatmap_to_buffer(&short, (400, 300)), Err(PlotError::InvalidFigure { .. })));
+        let mut flat = ramp(false);
+        flat.x_range = [1.0, 1.0];
+        assert!(matches!(render_heatmap_to_buffer(&flat, (400, 300)), Err(PlotError::InvalidFigure { .. })));
+        assert!(matches!(
+            render_heatmap_to_buffer(&ramp(false), (50, 50)),
+            Err(PlotError::InvalidFigure { .. })
+        ));
+    }
+}

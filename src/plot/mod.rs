@@ -1,0 +1,23 @@
+//! Figures as PNG files: heat maps of cost landscapes over the pusher position and the
+//! sampler's gradient-descent figure, in the style of the report's Figs. 1-16.
+//!
+//! A sink layer on plain data: it knows nothing of the dynamics, models or tasks; callers pass
+//! numbers in plot coordinates with axis descriptions that carry the units. Text uses the
+//! embedded DejaVu Sans font (no system font needed). Every figure is drawn in memory and then
+//! written in one go; the `*_to_buffer` variants return the RGB pixels instead.
+
+mod axes;
+mod font;
+mod font_metrics;
+mod heatmap;
+mod output;
+mod overlay;
+mod sampler_figure;
+mod text;
+mod theme;
+mod ticks;
+mod types;
+
+pub use heatmap::{Heatmap, MASK_GREY, render_heatmap, render_heatmap_row, render_heatmap_to_buffer};
+pub use sampler_figure::{SamplerFigure, render_sampler_figure, render_sampler_figure_to_buffer};
+pub use types::{Outline, PlotError};

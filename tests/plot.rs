@@ -1,0 +1,238 @@
+//! The plotting layer end to end: PNG files on disk (signature and size read back from the
+//! bytes), masked cells in memory, degenerate inputs, and errors that name the path.
+
+use std::path::{Path, PathBuf};
+
+use contactplan::plot::{
+    Heatmap, MASK_GREY, Outline, PlotError, SamplerFigure, render_heatmap, render_heatmap_row,
+    render_heatmap_to_buffer, render_sampler_figure, render_sampler_figure_to_buffer,
+};
+
+/// A fresh output path in the temporary directory, unique per test.
+fn temp_png(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("contactplan_plot_{}_{name}.png", std::process::id()))
+}
+
+/// Deletes a rendered file unless `CONTACTPLAN_KEEP_PLOTS` is set (to look at the figures).
+fn clean_up(path: &Path) {
+    if std::env::var_os("CONTACTPLAN_KEEP_PLOTS").is_none() {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+/// Width and height from the IHDR chunk of PNG bytes, after checking the signature.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert!(bytes.len() > 33, "too short for a PNG");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+    assert_eq!(&bytes[12..16], b"IHDR", "first chunk is IHDR");
+    let be = |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    (be(16), be(20))
+}
+
+/// The unit box at `(cx, cy)` rotated by `theta`, as a closed outline.
+fn box_outline(cx: f64, cy: f64, theta: f64, color: [u8; 3], dashed: bool, label: &str) -> Outline {
+    let (s, c) = theta.sin_cos();
+    let corners = [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]];
+    Outline {
+        points: corners.iter().map(|p| [cx + c * p[0] - s * p[1], cy + s * p[0] + c * p[1]]).collect(),
+        closed: true,
+        color,
+        dashed,
+        label: Some(label.into()),
+    }
+}
+
+/// A landscape like the report's: pusher positions around the unit box at the origin, cells
+/// inside the (inflated) box masked as penetrating, lower cost near the left face.
+fn landscape(title: &str, goal_x: f64) -> Heatmap {
+    let (nx, ny) = (81, 81);
+    let mut map = Heatmap {
+        title: title.into(),
+        x_label: "pusher x (m)".into(),
+        y_label: "pusher y (m)".into(),
+        x_range: [-2.0, 2.0],
+        y_range: [-2.0, 2.0],
+        nx,
+        ny,
+        values: vec![],
+        colorbar_label: "cost d(x_g, x+) (m)".into(),
+        outlines: vec![
+            box_outline(0.0, 0.0, 0.0, [0, 0, 0], false, "box"),
+            box_outline(goal_x, 0.0, 0.3, [0, 150, 0], true, "goal"),
+        ],
+        markers: vec![([-0.6, 0.0], [255, 80, 80])],
+    };
+    map.values = (0..nx * ny)
+        .map(|k| {
+            let [x, y] = map.cell_center(k % nx, k / nx);
+            if x.abs() < 0.6 && y.abs() < 0.6 {
+                f64::NAN
+            } else {
+                let pull = (-((x + 0.7).powi(2) + 4.0 * y.powi(2))).exp();
+                goal_x.abs() + 0.2 - 0.8 * pull + 0.02 * (x * x + y * y)
+            }
+        })
+        .collect();
+    map
+}
+
+/// Fifty samples around the box descending towards the left face, with some NaN costs.
+fn sampler() -> SamplerFigure {
+    let mut trajectories = vec![];
+    let mut costs = vec![];
+    for i in 0..50 {
+        let angle = i as f64 * std::f64::consts::TAU / 50.0;
+        let start = [1.3 * angle.cos(), 1.3 * angle.sin()];
+        let target = if i % 3 == 0 { [-0.6, 0.0] } else { [1.9 * angle.cos(), 1.9 * angle.sin()] };
+        let traj: Vec<[f64; 2]> = (0..100)
+            .map(|t| {
+                let f = 1.0 - 0.96f64.powi(t);
+                [start[0] + f * (target[0] - start[0]), start[1] + f * (target[1] - start[1])]
+            })
+            .collect();
+        let cost: Vec<f64> = traj
+            .iter()
+            .enumerate()
+            .map(|(t, p)| if i == 7 && t == 40 { f64::NAN } else { 0.5 + (p[0] + 0.6).hypot(p[1]) * 0.4 })
+            .collect();
+        trajectories.push(traj);
+        costs.push(cost);
+    }
+    SamplerFigure {
+        title: "x_g = [2, 0, 0], σ_q = 0.1, σ_u = 0.1, h = 0.01".into(),
+        x_label: "pusher x (m)".into(),
+        y_label: "pusher y (m)".into(),
+        x_range: [-2.0, 2.0],
+        y_range: [-2.0, 2.0],
+        trajectories,
+        costs,
+        best: vec![0, 3, 6],
+        outlines: vec![
+            box_outline(0.0, 0.0, 0.0, [0, 0, 0], false, "box"),
+            box_outline(2.0, 0.0, 0.0, [0, 150, 0], true, "goal"),
+        ],
+    }
+}
+
+#[test]
+fn heatmap_png_has_the_requested_size() {
+    let path = temp_png("heatmap");
+    render_heatmap(&path, &landscape("x_g = [2, 0, 0], σ_u = 0.1", 2.0), (800, 600)).unwrap();
+    assert_eq!(png_size(&std::fs::read(&path).unwrap()), (800, 600));
+    clean_up(&path);
+}
+
+#[test]
+fn heatmap_row_png_has_the_requested_size() {
+    let path = temp_png("heatmap_row");
+    let maps = [landscape("κ = 10", 0.3), landscape("κ = 100", 0.3), landscape("κ = 1000", 0.3)];
+    render_heatmap_row(&path, &maps, (1500, 450)).unwrap();
+    assert_eq!(png_size(&std::fs::read(&path).unwrap()), (1500, 450));
+    clean_up(&path);
+}
+
+#[test]
+fn sampler_png_has_the_requested_size() {
+    let path = temp_png("sampler");
+    render_sampler_figure(&path, &sampler(), (1500, 500)).unwrap();
+    assert_eq!(png_size(&std::fs::read(&path).unwrap()), (1500, 500));
+    clean_up(&path);
+}
+
+#[test]
+fn masked_half_is_grey_in_memory() {
+    let (w, h) = (600u32, 400u32);
+    let mut map = landscape("left half masked", 2.0);
+    map.outlines.clear();
+    map.markers.clear();
+    for k in 0..map.values.len() {
+        if k % map.nx < map.nx / 2 {
+            map.values[k] = f64::NAN;
+        } else {
+            map.values[k] = (k % map.nx) as f64;
+        }
+    }
+    let rgb = render_heatmap_to_buffer(&map, (w, h)).unwrap();
+    assert_eq!(rgb.len(), (3 * w * h) as usize);
+    let pixel = |x: u32, y: u32| {
+        let i = (3 * (y * w + x)) as usize;
+        [rgb[i], rgb[i + 1], rgb[i + 2]]
+    };
+    // Along the middle row, the longest run of mask grey is the masked half of the plot.
+    let row = h / 2;
+    let (mut best, mut run_start, mut run) = ((0, 0), 0, 0);
+    for x in 0..w {
+        if pixel(x, row) == MASK_GREY {
+            if run == 0 {
+                run_start = x;
+            }
+            run += 1;
+            if run > best.1 {
+                best = (run_start, run);
+            }
+        } else {
+            run = 0;
+        }
+    }
+    let (start, length) = best;
+    assert!(length > w / 5, "masked run of {length} px is too short");
+    assert_eq!(pixel(start + length / 2, row), MASK_GREY);
+    let unmasked = pixel((start + length + length / 2).min(w - 1), row);
+    assert_ne!(unmasked, MASK_GREY);
+    assert_ne!(unmasked, [255, 255, 255]);
+}
+
+#[test]
+fn all_masked_and_constant_maps_render() {
+    let mut all_nan = landscape("all masked", 2.0);
+    all_nan.values.iter_mut().for_each(|v| *v = f64::NAN);
+    let path = temp_png("all_nan");
+    render_heatmap(&path, &all_nan, (500, 400)).unwrap();
+    assert_eq!(png_size(&std::fs::read(&path).unwrap()), (500, 400));
+    clean_up(&path);
+    let mut constant = landscape("constant", 2.0);
+    constant.values.iter_mut().for_each(|v| *v = 1.25);
+    let path = temp_png("constant");
+    render_heatmap(&path, &constant, (500, 400)).unwrap();
+    assert_eq!(png_size(&std::fs::read(&path).unwrap()), (500, 400));
+    clean_up(&path);
+    let mut infinite = landscape("with infinities", 2.0);
+    infinite.values[0] = f64::INFINITY;
+    infinite.values[1] = f64::NEG_INFINITY;
+    assert!(render_heatmap_to_buffer(&infinite, (500, 400)).is_ok());
+}
+
+#[test]
+fn sampler_with_non_finite_data_renders() {
+    let mut fig = sampler();
+    fig.costs[2] = vec![f64::NAN; 100];
+    fig.costs[0][99] = f64::INFINITY;
+    fig.trajectories[4][10] = [f64::NAN, 0.0];
+    let rgb = render_sampler_figure_to_buffer(&fig, (1200, 400)).unwrap();
+    assert_eq!(rgb.len(), 1200 * 400 * 3);
+}
+
+#[test]
+fn unwritable_path_names_the_path() {
+    let path = std::env::temp_dir().join("contactplan_no_such_dir").join("deeper").join("map.png");
+    let err = render_heatmap(&path, &landscape("t", 2.0), (400, 300)).unwrap_err();
+    assert!(matches!(err, PlotError::Write { .. }), "{err:?}");
+    assert_eq!(err.path(), path.as_path());
+    assert!(err.to_string().contains(&path.display().to_string()), "{err}");
+    let err = render_sampler_figure(&path, &sampler(), (900, 300)).unwrap_err();
+    assert_eq!(err.path(), path.as_path());
+}
+
+#[test]
+fn non_png_names_and_bad_figures_are_refused() {
+    let path = temp_png("wrong").with_extension("jpg");
+    let err = render_heatmap(&path, &landscape("t", 2.0), (400, 300)).unwrap_err();
+    assert!(matches!(err, PlotError::Write { .. }) && err.path() == path);
+    assert!(!path.exists());
+    let mut bad = landscape("t", 2.0);
+    bad.nx = 7;
+    let path = temp_png("bad");
+    let err = render_heatmap(&path, &bad, (400, 300)).unwrap_err();
+    assert!(matches!(err, PlotError::InvalidFigure { .. }) && err.path() == path, "{err}");
+    assert!(!path.exists());
+}
