@@ -23,6 +23,7 @@ pub mod log;
 pub mod math;
 pub mod model;
 pub mod planner;
+pub mod plot;
 pub mod sampler;
 pub mod task;
 pub mod trajopt;
