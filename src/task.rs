@@ -180,7 +180,7 @@ impl Task {
             )));
         }
         let query = validate_query(&model, &file.query).map_err(field)?;
-        file.sampler.validate(model.n_a).map_err(field)?;
+        file.sampler.validate_for(&model).map_err(field)?;
         file.trajopt.validate().map_err(field)?;
         file.planner.validate().map_err(field)?;
         Ok(Task {

@@ -301,3 +301,34 @@ proptest! {
         prop_assert!(e.cost_smoothed <= goal.cost(&sim.step(&q, &q[3..], &StepRequest::smoothed(settings.kappa, contactplan::dynamics::Gradients::None)).unwrap().q_next) + 1e-6);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn the_dense_capped_command_equals_clarabels(
+        b in prop::collection::vec(-1.0f64..1.0, 12), c in prop::collection::vec(-1.0f64..1.0, 3),
+        g in prop::collection::vec(-2.0f64..2.0, 3), qa in prop::collection::vec(-1.0f64..1.0, 4),
+        u_max in 0.01f64..1.0, w in prop::collection::vec(0.1f64..2.0, 3),
+    ) {
+        use contactplan::math::DenseMat;
+        use contactplan::trajopt::{capped_command, capped_command_clarabel};
+        let goal = GoalCost::new(g, w);
+        let bx = DenseMat { rows: 3, cols: 4, data: b };
+        let limits = vec![[-1.2, 1.2]; 4];
+        let d = capped_command(&goal, &c, &bx, &qa, &limits, u_max, 1e-6);
+        let r = capped_command_clarabel(&goal, &c, &bx, &qa, &limits, u_max, 1e-6);
+        prop_assert!(d.status.is_ok() && r.status.is_ok());
+        let cost = |u: &[f64]| {
+            let pred: Vec<f64> = (0..3).map(|i| c[i] + (0..4).map(|k| bx.at(i, k) * u[k]).sum::<f64>()).collect();
+            goal.cost(&pred) + 1e-6 * u.iter().map(|x| x * x).sum::<f64>()
+        };
+        for (k, u) in d.u_r.iter().enumerate() {
+            prop_assert!(u.abs() <= u_max + 1e-15 && qa[k] + u >= -1.2 - 1e-12 && qa[k] + u <= 1.2 + 1e-12);
+        }
+        // The dense solver is exact: never worse than Clarabel, and equal to its tolerance (the
+        // minimizer itself is ill-determined along directions B cannot see).
+        prop_assert!(cost(&d.u_r) <= cost(&r.u_r) + 1e-9, "dense {} vs clarabel {}", cost(&d.u_r), cost(&r.u_r));
+        prop_assert!(cost(&r.u_r) - cost(&d.u_r) < 1e-7, "dense {} vs clarabel {}", cost(&d.u_r), cost(&r.u_r));
+    }
+}

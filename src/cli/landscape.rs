@@ -6,7 +6,7 @@ use contactplan::geometry::role_outlines;
 use contactplan::landscape::{CellAggregation, LandscapeMethod, LandscapeSpec, compute};
 use contactplan::model::{JointKind, Role};
 use contactplan::plot::{Heatmap, Outline, render_heatmap};
-use contactplan::sampler::{Admissible, Method};
+use contactplan::sampler::Method;
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -122,7 +122,7 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
         None => task.query.start[m.n_u_obj..].to_vec(),
         Some(t) => parse_vec("--fixed", Some(t).unwrap(), Some((m.n_a, &robot_names.join(", "))))?,
     };
-    let ws = Admissible::workspace(m, task.sampler.workspace.as_deref());
+    let ws = task.sampler.bounds(m, &x);
     let ranges = [range("--range-x", a.range_x.as_deref(), ws[axes[0]])?, range("--range-y", a.range_y.as_deref(), ws[axes[1]])?];
     if a.resolution < 2 || a.resolution > 2000 {
         return Err(anyhow!("--resolution = {}: must be in [2, 2000]", a.resolution));

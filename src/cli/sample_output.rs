@@ -34,7 +34,7 @@ pub fn plot(path: &Path, task: &Task, x: &[f64], goal: &[f64], settings: &Sample
             && matches!((m.joints[m.n_u_obj].kind, m.joints[m.n_u_obj + 1].kind),
                 (JointKind::Prismatic { axis: a }, JointKind::Prismatic { axis: b }) if a == e1 && b == e2)
     });
-    let ws = contactplan::sampler::Admissible::workspace(m, settings.workspace.as_deref());
+    let ws = settings.bounds(m, x);
     let trajectories: Vec<Vec<[f64; 2]>> = run.samples.iter().map(|s| s.trajectory.iter().map(|q| [q[0], q[1]]).collect()).collect();
     let mut outlines = Vec::new();
     if planar {

@@ -13,6 +13,6 @@ mod status;
 pub use nearest::NearestIndex;
 pub use node::{Edge, Node, Reachability};
 pub use regrasp::Regrasper;
-pub use rrt::{Action, Iteration, PlanFailures, PlanObserver, PlanProblem, PlanResult, plan, start_is_valid};
+pub use rrt::{Iteration, PlanFailures, PlanObserver, PlanProblem, PlanResult, plan, start_is_valid};
 pub use settings::{PlannerSettings, RegraspMode, RolloutMode};
 pub use status::PlanStatus;

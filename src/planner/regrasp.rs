@@ -40,10 +40,10 @@ impl<'a> Regrasper<'a> {
             samples: settings.regrasp_samples,
             iterations: settings.regrasp_iterations,
             best: 1,
+            initial_contact_distance: Some(settings.contact_distance),
             ..sampler.clone()
         };
-        let bounds = Admissible::workspace(model, sampler.workspace.as_deref());
-        let admissible = Admissible::new(model, bounds, sampler.margin);
+        let admissible = Admissible::new(model, model.robot_limits(), sampler.margin);
         Regrasper { model, dynamics, trajopt, sampler, settings, weights, admissible }
     }
 
@@ -53,6 +53,7 @@ impl<'a> Regrasper<'a> {
         match self.settings.regrasp {
             RegraspMode::None => None,
             RegraspMode::Random => {
+                self.admissible.bounds = self.sampler.bounds(self.model, x);
                 self.admissible.sample(x, rng, self.sampler.max_attempts, Some(self.settings.contact_distance))
             }
             RegraspMode::Goal => {

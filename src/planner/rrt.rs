@@ -38,17 +38,6 @@ pub struct PlanProblem<'a> {
     pub object_bounds: &'a [[f64; 2]],
 }
 
-/// What one iteration did.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Action {
-    /// Added node `0` by extension.
-    Extended(usize),
-    /// Added node `0` by a regrasp.
-    Regrasped(usize),
-    /// Nothing added: the reason.
-    Failed(&'static str),
-}
-
 /// One iteration, for observers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Iteration {
@@ -60,8 +49,10 @@ pub struct Iteration {
     pub towards_goal: bool,
     /// The node extended or regrasped from.
     pub nearest: usize,
-    /// What happened.
-    pub action: Action,
+    /// Nodes added, in order (a regrasp node, then extension nodes; parents via the tree).
+    pub added: Vec<usize>,
+    /// Why nothing (more) was added, if something failed.
+    pub failure: Option<&'static str>,
     /// Nodes in the tree after the iteration.
     pub nodes: usize,
     /// Smallest weighted distance of any node to the goal.
@@ -91,8 +82,10 @@ pub struct PlanFailures {
     pub linearization: usize,
     /// Regrasps that found no configuration.
     pub regrasp: usize,
-    /// Extensions skipped because the capped command was (almost) zero.
+    /// Extensions skipped because the capped command was (almost) zero or nothing moved.
     pub no_progress: usize,
+    /// Extensions whose object left the object bounds (not added).
+    pub out_of_bounds: usize,
 }
 
 /// The result of a planning run.
@@ -143,7 +136,7 @@ impl<'a> Planner<'a> {
         Some(self.nodes.len() - 1)
     }
 
-    fn extend(&mut self, i: usize, subgoal: &[f64], iteration: usize) -> Action {
+    fn extend(&mut self, i: usize, subgoal: &[f64], iteration: usize) -> Result<usize, &'static str> {
         let m = self.p.model;
         let no = m.n_u_obj;
         let node = &self.nodes[i];
@@ -157,28 +150,82 @@ impl<'a> Planner<'a> {
         let cmd = capped_command(&goal, &node.c[..no], &b_u, &node.q[no..], &limits, self.p.trajopt.u_max, self.p.trajopt.regularization);
         if !cmd.status.is_ok() {
             self.failures.command += 1;
-            return Action::Failed("command");
+            return Err("command");
         }
         if cmd.u_r.iter().all(|u| u.abs() < self.p.settings.min_command) {
             self.failures.no_progress += 1;
-            return Action::Failed("no_progress");
+            return Err("no_progress");
         }
-        let u: Vec<f64> = node.q[no..].iter().zip(&cmd.u_r).map(|(a, b)| a + b).collect();
         let mode = match self.p.settings.rollout {
             RolloutMode::Exact => Mode::Exact,
             RolloutMode::Smoothed => Mode::Smoothed { kappa: self.p.trajopt.kappa },
         };
         let q = node.q.clone();
         let req = StepRequest { mode, gradients: crate::dynamics::Gradients::None, contacts: false };
-        if self.sim.step_into(&q, &u, &req, &mut self.out).is_err() || !self.out.status().is_ok() {
+        // Roll out the command scaled by each of `command_scales` and keep the outcome closest to
+        // the subgoal (the linearization is only trusted locally).
+        let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
+        for &scale in &self.p.settings.command_scales {
+            let u: Vec<f64> = q[no..].iter().zip(&cmd.u_r).map(|(a, b)| a + scale * b).collect();
+            if self.sim.step_into(&q, &u, &req, &mut self.out).is_err() || !self.out.status().is_ok() {
+                continue;
+            }
+            let d = goal.cost(&self.out.q_next);
+            if best.as_ref().is_none_or(|(bd, _, _)| d < *bd) {
+                best = Some((d, u, self.out.q_next.clone()));
+            }
+        }
+        let Some((_, u, next)) = best else {
             self.failures.rollout += 1;
-            return Action::Failed("rollout");
+            return Err("rollout");
+        };
+        // States whose object leaves the planning bounds are invalid (a standard RRT state-space
+        // check; for the hand it keeps the unsupported ball from drifting out of reach).
+        if next[..no].iter().zip(self.p.object_bounds).any(|(v, b)| *v < b[0] || *v > b[1]) {
+            self.failures.out_of_bounds += 1;
+            return Err("out_of_bounds");
         }
-        let next = self.out.q_next.clone();
-        match self.add(next, Some(i), Edge::Command(u), iteration) {
-            Some(j) => Action::Extended(j),
-            None => Action::Failed("linearization"),
+        if next.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-12) {
+            self.failures.no_progress += 1;
+            return Err("no_progress");
         }
+        self.add(next, Some(i), Edge::Command(u), iteration).ok_or("linearization")
+    }
+
+    /// A regrasp at node `i` towards `subgoal`.
+    fn regrasp(&mut self, regrasper: &mut Regrasper<'_>, i: usize, subgoal: &[f64], rng: &mut ChaCha8Rng, iteration: usize) -> Result<usize, &'static str> {
+        let no = self.p.model.n_u_obj;
+        let x = self.nodes[i].q[..no].to_vec();
+        let Some(qa) = regrasper.regrasp(&x, subgoal, rng) else {
+            self.failures.regrasp += 1;
+            return Err("regrasp");
+        };
+        let q: Vec<f64> = x.iter().chain(&qa).copied().collect();
+        self.add(q, Some(i), Edge::Regrasp, iteration).ok_or("linearization")
+    }
+
+    /// Extends node `i` towards the goal, and the new node again while it gets closer, up to
+    /// `connect_steps` steps; every extended node is marked tried. Appends the added nodes.
+    fn connect(&mut self, i: usize, iteration: usize, tried: &mut Vec<bool>, added: &mut Vec<usize>) -> Option<&'static str> {
+        let (goal, s) = (self.p.goal, self.p.settings);
+        let mut from = i;
+        let mut prev = goal.distance(&self.nodes[i].q);
+        for _ in 0..s.connect_steps {
+            tried.resize(self.nodes.len(), false);
+            tried[from] = true;
+            let j = match self.extend(from, &goal.goal, iteration) {
+                Ok(j) => j,
+                Err(e) => return Some(e),
+            };
+            added.push(j);
+            let d = goal.distance(&self.nodes[j].q);
+            if d <= s.tolerance || d > prev * (1.0 - 1e-3) || self.nodes.len() >= s.max_nodes {
+                return None;
+            }
+            prev = d;
+            from = j;
+        }
+        None
     }
 }
 
@@ -250,6 +297,8 @@ pub fn plan(p: &PlanProblem<'_>, seed: u64, interrupt: Option<&AtomicBool>, obse
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, p.goal.weights.clone());
     let mut regrasps = 0;
+    let mut tried = vec![false; 1];
+    let mut goal_regrasps: Vec<usize> = vec![0; 1];
     for it in 0..s.max_iterations {
         if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
             return finish(planner, PlanStatus::Interrupted, it, regrasps, observer);
@@ -263,36 +312,65 @@ pub fn plan(p: &PlanProblem<'_>, seed: u64, interrupt: Option<&AtomicBool>, obse
         } else {
             p.object_bounds.iter().map(|b| rng.random_range(b[0]..=b[1])).collect()
         };
-        let (nearest, _) = planner.index.nearest(&subgoal).expect("the tree has its root");
-        let regrasp = s.regrasp != RegraspMode::None && rng.random::<f64>() < s.p_regrasp;
-        let action = if regrasp {
-            let x = planner.nodes[nearest].q[..no].to_vec();
-            match regrasper.regrasp(&x, &subgoal, &mut rng) {
-                Some(qa) => {
-                    let q: Vec<f64> = x.iter().chain(&qa).copied().collect();
-                    match planner.add(q, Some(nearest), Edge::Regrasp, it + 1) {
-                        Some(j) => {
-                            regrasps += 1;
-                            Action::Regrasped(j)
-                        }
-                        None => Action::Failed("linearization"),
+        // Goal-directed iterations: a goal-directed extension is deterministic, so each node
+        // makes at most one (`tried`). When the node nearest to the goal has tried, a regrasp
+        // there (at most `goal_regrasps` per node) gives it a new contact to push with; beyond
+        // that the nearest untried node extends.
+        let mut added = Vec::new();
+        let mut failure = None;
+        let nearest;
+        if towards_goal {
+            let (overall, _) = planner.index.nearest(&subgoal).expect("the tree has its root");
+            tried.resize(planner.nodes.len(), false);
+            goal_regrasps.resize(planner.nodes.len(), 0);
+            if !tried[overall] {
+                nearest = overall;
+                failure = planner.connect(overall, it + 1, &mut tried, &mut added);
+            } else if s.regrasp != RegraspMode::None && goal_regrasps[overall] < s.goal_regrasps {
+                nearest = overall;
+                goal_regrasps[overall] += 1;
+                match planner.regrasp(&mut regrasper, overall, &subgoal, &mut rng, it + 1) {
+                    Ok(j) => {
+                        regrasps += 1;
+                        added.push(j);
+                        failure = planner.connect(j, it + 1, &mut tried, &mut added);
                     }
+                    Err(e) => failure = Some(e),
                 }
-                None => {
-                    planner.failures.regrasp += 1;
-                    Action::Failed("regrasp")
+            } else {
+                match planner.index.nearest_where(&subgoal, |i| !tried[i]) {
+                    Some((i, _)) => {
+                        nearest = i;
+                        failure = planner.connect(i, it + 1, &mut tried, &mut added);
+                    }
+                    None => {
+                        nearest = overall;
+                        planner.failures.no_progress += 1;
+                        failure = Some("no_progress");
+                    }
                 }
             }
         } else {
-            planner.extend(nearest, &subgoal, it + 1)
-        };
+            let (i, _) = planner.index.nearest(&subgoal).expect("the tree has its root");
+            nearest = i;
+            let regrasp = s.regrasp != RegraspMode::None && rng.random::<f64>() < s.p_regrasp;
+            let r = if regrasp {
+                planner.regrasp(&mut regrasper, i, &subgoal, &mut rng, it + 1).inspect(|_| regrasps += 1)
+            } else {
+                planner.extend(i, &subgoal, it + 1)
+            };
+            match r {
+                Ok(j) => added.push(j),
+                Err(e) => failure = Some(e),
+            }
+        }
         let mut reached = false;
-        if let Action::Extended(j) | Action::Regrasped(j) = action {
+        for &j in &added {
             let d = p.goal.distance(&planner.nodes[j].q);
             best_distance = best_distance.min(d);
-            reached = d <= s.tolerance;
+            reached |= d <= s.tolerance;
         }
-        let info = Iteration { iteration: it, subgoal, towards_goal, nearest, action, nodes: planner.nodes.len(), best_distance };
+        let info = Iteration { iteration: it, subgoal, towards_goal, nearest, added, failure, nodes: planner.nodes.len(), best_distance };
         observer.iteration(&info, &planner.nodes);
         if reached {
             return finish(planner, PlanStatus::Reached, it + 1, regrasps, observer);

@@ -54,6 +54,15 @@ pub struct PlannerSettings {
     pub regrasp_iterations: usize,
     /// A random regrasp is in contact when its smallest signed distance is at most this (m), > 0.
     pub contact_distance: f64,
+    /// Steps of a goal-directed extension: it keeps extending the new node towards the goal while
+    /// the distance shrinks, up to this many steps (1: a single step), >= 1.
+    pub connect_steps: usize,
+    /// Scales of the capped command tried by an extension; the rollout closest to the subgoal is
+    /// kept (`[1.0]`: the plain capped command), each in (0, 1].
+    pub command_scales: Vec<f64>,
+    /// Regrasps towards the goal at a node whose goal-directed extension has already been tried,
+    /// before the planner moves on to the nearest untried node, >= 0.
+    pub goal_regrasps: usize,
     /// Extensions whose capped command is below this in every coordinate (m or rad) are skipped
     /// as no progress, >= 0.
     pub min_command: f64,
@@ -75,6 +84,9 @@ impl Default for PlannerSettings {
             regrasp_iterations: 15,
             contact_distance: 0.02,
             min_command: 1e-6,
+            connect_steps: 10,
+            goal_regrasps: 5,
+            command_scales: vec![1.0],
         }
     }
 }
@@ -91,10 +103,13 @@ impl PlannerSettings {
         check_positive("planner.eps", self.eps)?;
         check_positive("planner.contact_distance", self.contact_distance)?;
         check_nonnegative("planner.min_command", self.min_command)?;
+        if self.command_scales.is_empty() || self.command_scales.iter().any(|c| !(c.is_finite() && *c > 0.0 && *c <= 1.0)) {
+            return Err(FieldError::new("planner.command_scales", &self.command_scales, "one or more scales, each in (0, 1]"));
+        }
         if let Some(t) = self.time_limit {
             check_positive("planner.time_limit", t)?;
         }
-        for (f, v) in [("max_nodes", self.max_nodes), ("max_iterations", self.max_iterations), ("regrasp_samples", self.regrasp_samples)] {
+        for (f, v) in [("max_nodes", self.max_nodes), ("max_iterations", self.max_iterations), ("regrasp_samples", self.regrasp_samples), ("connect_steps", self.connect_steps)] {
             if v == 0 {
                 return Err(FieldError::new(format!("planner.{f}"), v, "must be >= 1"));
             }

@@ -23,14 +23,6 @@ impl<'m> Admissible<'m> {
         Admissible { model, bounds, margin, cons: Constraints::default(), q: Vec::new() }
     }
 
-    /// The workspace: joint limits intersected with an optional box.
-    pub fn workspace(model: &Model, workspace: Option<&[[f64; 2]]>) -> Vec<[f64; 2]> {
-        let lim = model.robot_limits();
-        match workspace {
-            None => lim,
-            Some(w) => lim.iter().zip(w).map(|(l, w)| [l[0].max(w[0]), l[1].min(w[1])]).collect(),
-        }
-    }
 
     /// Smallest signed distance over every pair with the object at `x` and the robot at `q_a`.
     pub fn min_phi(&mut self, x: &[f64], q_a: &[f64]) -> f64 {

@@ -121,7 +121,7 @@ pub fn run(
             p.goal.goal, m.n_u_obj
         )));
     }
-    p.settings.validate(m.n_a).map_err(|e| SamplerError::Input(e.to_string()))?;
+    p.settings.validate_for(m).map_err(|e| SamplerError::Input(e.to_string()))?;
     let t0 = Instant::now();
     let samples: Vec<Result<SampleTrace, SamplerError>> = match p.settings.method {
         Method::Analytic => {
@@ -144,7 +144,7 @@ fn run_all<E: GradientEstimator, F: Fn() -> E + Sync + Send>(
     progress: Option<&(dyn Fn() + Sync)>,
     make: F,
 ) -> Vec<Result<SampleTrace, SamplerError>> {
-    let bounds = Admissible::workspace(p.model, p.settings.workspace.as_deref());
+    let bounds = p.settings.bounds(p.model, p.x);
     (0..p.settings.samples)
         .into_par_iter()
         .map_init(
@@ -171,7 +171,7 @@ fn descend<E: GradientEstimator>(
     let s = p.settings;
     let mut rng = sample_rng(seed, k);
     let initial = adm
-        .sample(p.x, &mut rng, s.max_attempts, None)
+        .sample(p.x, &mut rng, s.max_attempts, s.initial_contact_distance)
         .ok_or_else(|| SamplerError::NoAdmissibleSample { attempts: s.max_attempts, x: p.x.to_vec() })?;
     let n = s.iterations;
     let mut q = initial.clone();

@@ -111,6 +111,14 @@ pub struct SamplerSettings {
     /// Workspace of the robot coordinates, `[lower, upper]` each (m or rad), intersected with the
     /// joint limits; omitted: the joint limits.
     pub workspace: Option<Vec<[f64; 2]>>,
+    /// Per robot coordinate, the object coordinate (by name) the workspace is centred on, or
+    /// `""` for a fixed workspace: `["box_x", "box_y"]` makes the pusher's workspace a square
+    /// around the box wherever it is.
+    pub workspace_relative_to: Option<Vec<String>>,
+    /// When set, initial samples must also be within this distance of contact: their smallest
+    /// signed distance is at most this (m), > 0. Omitted: uniform over the admissible set
+    /// (report Alg. 1). The planner's goal-conditioned regrasps start in contact.
+    pub initial_contact_distance: Option<f64>,
     /// Rejection-sampling attempts per requested sample before giving up, >= 1.
     pub max_attempts: usize,
     /// Halvings of a descent step that would leave the admissible set before the sample stays
@@ -143,6 +151,8 @@ impl Default for SamplerSettings {
             sigma_final_scale: 0.3,
             margin: 0.0,
             workspace: None,
+            workspace_relative_to: None,
+            initial_contact_distance: None,
             max_attempts: 10000,
             max_backtracks: 4,
         }
@@ -150,6 +160,46 @@ impl Default for SamplerSettings {
 }
 
 impl SamplerSettings {
+    /// The workspace box of the robot coordinates with the object at `x`: the joint limits
+    /// intersected with `workspace` (offset by the object coordinates of `workspace_relative_to`).
+    pub fn bounds(&self, model: &crate::model::Model, x: &[f64]) -> Vec<[f64; 2]> {
+        let lim = model.robot_limits();
+        let Some(w) = &self.workspace else { return lim };
+        let names = model.coordinate_names();
+        lim.iter()
+            .zip(w)
+            .enumerate()
+            .map(|(k, (l, w))| {
+                let off = self
+                    .workspace_relative_to
+                    .as_ref()
+                    .and_then(|r| names[..model.n_u_obj].iter().position(|n| *n == r[k]))
+                    .map_or(0.0, |i| x[i]);
+                [l[0].max(w[0] + off), l[1].min(w[1] + off)]
+            })
+            .collect()
+    }
+
+    /// Checks every field's range against the model (robot coordinates, object names).
+    pub fn validate_for(&self, model: &crate::model::Model) -> Result<(), FieldError> {
+        self.validate(model.n_a)?;
+        if let Some(r) = &self.workspace_relative_to {
+            if self.workspace.is_none() {
+                return Err(FieldError::missing("sampler.workspace", "workspace_relative_to needs a workspace"));
+            }
+            if r.len() != model.n_a {
+                return Err(FieldError::new("sampler.workspace_relative_to", r, format!("expected {} names (one per robot coordinate, \"\" for none)", model.n_a)));
+            }
+            let names = model.coordinate_names();
+            for (k, n) in r.iter().enumerate() {
+                if !n.is_empty() && !names[..model.n_u_obj].contains(n) {
+                    return Err(FieldError::new(format!("sampler.workspace_relative_to[{k}]"), n, format!("not an object coordinate (one of {})", names[..model.n_u_obj].join(", "))));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every field's range; `n_a` is the number of robot coordinates.
     pub fn validate(&self, n_a: usize) -> Result<(), FieldError> {
         let at_least = |f: &str, v: usize, min: usize| {
@@ -177,6 +227,9 @@ impl SamplerSettings {
             if !(b.is_finite() && (0.0..1.0).contains(&b)) {
                 return Err(FieldError::new(format!("sampler.{f}"), b, "must be in [0, 1)"));
             }
+        }
+        if let Some(d) = self.initial_contact_distance {
+            check_positive("sampler.initial_contact_distance", d)?;
         }
         if let Some(w) = &self.workspace {
             if w.len() != n_a {

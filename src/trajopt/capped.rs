@@ -1,5 +1,6 @@
 //! The capped least-squares command: `min_u ||x_g - c - B u||^2_W + reg |u|^2` subject to
-//! `|u_k| <= u_max` and the joint limits `lo <= q_a + u <= hi`, as a QP for Clarabel.
+//! `|u_k| <= u_max` and the joint limits `lo <= q_a + u <= hi`: a small box QP, solved by the
+//! dense active-set method ([`super::solve_box_qp`]) with Clarabel as the fallback and reference.
 
 use crate::dynamics::StepStatus;
 use crate::goal::GoalCost;
@@ -29,6 +30,33 @@ pub fn capped_command(
     u_max: f64,
     regularization: f64,
 ) -> CappedCommand {
+    solve(goal, c, b_x, q_a, limits, u_max, regularization, false)
+}
+
+/// [`capped_command`] solved by Clarabel alone (the reference the dense solver is checked against).
+pub fn capped_command_clarabel(
+    goal: &GoalCost,
+    c: &[f64],
+    b_x: &DenseMat,
+    q_a: &[f64],
+    limits: &[[f64; 2]],
+    u_max: f64,
+    regularization: f64,
+) -> CappedCommand {
+    solve(goal, c, b_x, q_a, limits, u_max, regularization, true)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn solve(
+    goal: &GoalCost,
+    c: &[f64],
+    b_x: &DenseMat,
+    q_a: &[f64],
+    limits: &[[f64; 2]],
+    u_max: f64,
+    regularization: f64,
+    clarabel_only: bool,
+) -> CappedCommand {
     let (no, na) = (b_x.rows, b_x.cols);
     // P = 2 (B'WB + reg I), q = -2 B'W (x_g - c).
     let mut p = vec![0.0; na * na];
@@ -55,6 +83,15 @@ pub fn capped_command(
         hi[k] = u_max.min((limits[k][1] - q_a[k]).max(0.0));
     }
     let fail = |status| CappedCommand { u_r: vec![0.0; na], predicted: c[..no].to_vec(), status };
+    let predict = |u_r: &[f64]| -> Vec<f64> {
+        (0..no).map(|r| c[r] + (0..na).map(|k| b_x.at(r, k) * u_r[k]).sum::<f64>()).collect()
+    };
+    if !clarabel_only {
+        if let Some(u_r) = super::solve_box_qp(&p, &q, &lo, &hi) {
+            let predicted = predict(&u_r);
+            return CappedCommand { u_r, predicted, status: StepStatus::Solved };
+        }
+    }
     let pm = csc_from_dense(na, na, |i, j| p[i * na + j], true);
     // Rows: u <= hi, -u <= -lo  (A u + s = b, s >= 0).
     let am = csc_from_dense(
@@ -102,7 +139,7 @@ pub fn capped_command(
     // Clip the interior-point solution onto the box (it is feasible to ~1e-10).
     let u_r: Vec<f64> =
         solver.solution.x.iter().zip(lo.iter().zip(&hi)).map(|(x, (l, h))| x.clamp(*l, *h)).collect();
-    let predicted = (0..no).map(|r| c[r] + (0..na).map(|k| b_x.at(r, k) * u_r[k]).sum::<f64>()).collect();
+    let predicted = predict(&u_r);
     CappedCommand { u_r, predicted, status }
 }
 

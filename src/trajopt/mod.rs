@@ -4,10 +4,12 @@
 //! the smoothed and on the exact dynamics. The n-best metric of a set of configurations is the mean
 //! of its `N` lowest such costs (report Sec. VII, item 1).
 
+mod box_qp;
 mod capped;
 mod one_step;
 mod settings;
 
-pub use capped::{CappedCommand, capped_command};
+pub use box_qp::solve_box_qp;
+pub use capped::{CappedCommand, capped_command, capped_command_clarabel};
 pub use one_step::{Linearization, OneStep, evaluate, evaluate_all, linearize, metric};
 pub use settings::TrajoptSettings;
