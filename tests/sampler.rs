@@ -81,7 +81,7 @@ fn randomized_sampler_improves_the_metric_with_mean_and_min() {
 fn every_returned_configuration_is_admissible() {
     for (t, x, g) in [
         (pushing(), vec![0.0, 0.0, 0.0], vec![-1.5, -1.5, 1.0]),
-        (hand(), vec![0.0, 0.35, 0.0], vec![0.0, 0.35, 3.14]),
+        (hand(), vec![0.0, 0.35, 0.0], vec![0.0, 0.35, 3.0]),
     ] {
         let goal = t.goal_cost(&g);
         for method in [Method::Analytic, Method::Randomized] {

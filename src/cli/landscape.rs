@@ -108,7 +108,10 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
                 r[k] = match robot_names.iter().position(|n| n == p) {
                     Some(i) => i,
                     None => p.parse::<usize>().ok().filter(|i| *i < m.n_a).ok_or_else(|| {
-                        anyhow!("--axes = {t:?}: `{p}` is no robot coordinate (one of {})", robot_names.join(", "))
+                        anyhow!(
+                            "--axes = {t:?}: `{p}` is no robot coordinate (one of {})",
+                            robot_names.join(", ")
+                        )
                     })?,
                 };
             }
@@ -120,10 +123,13 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     };
     let base = match a.fixed.as_deref() {
         None => task.query.start[m.n_u_obj..].to_vec(),
-        Some(t) => parse_vec("--fixed", Some(t).unwrap(), Some((m.n_a, &robot_names.join(", "))))?,
+        Some(t) => parse_vec("--fixed", t, Some((m.n_a, &robot_names.join(", "))))?,
     };
     let ws = task.sampler.bounds(m, &x);
-    let ranges = [range("--range-x", a.range_x.as_deref(), ws[axes[0]])?, range("--range-y", a.range_y.as_deref(), ws[axes[1]])?];
+    let ranges = [
+        range("--range-x", a.range_x.as_deref(), ws[axes[0]])?,
+        range("--range-y", a.range_y.as_deref(), ws[axes[1]])?,
+    ];
     if a.resolution < 2 || a.resolution > 2000 {
         return Err(anyhow!("--resolution = {}: must be in [2, 2000]", a.resolution));
     }
@@ -144,7 +150,12 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
             if a.samples == 0 || increments == 0 {
                 return Err(anyhow!("--samples and --increments must be >= 1"));
             }
-            LandscapeMethod::Randomized { sigma_u, samples: a.samples, increments, aggregation: a.aggregation }
+            LandscapeMethod::Randomized {
+                sigma_u,
+                samples: a.samples,
+                increments,
+                aggregation: a.aggregation,
+            }
         }
     };
     let spec = LandscapeSpec { axes, ranges, resolution: a.resolution, base, method, seed: a.seed };
@@ -168,27 +179,45 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
         let mut qx = x.clone();
         qx.extend_from_slice(&spec.base);
         for o in role_outlines(m, &qx, Role::Object, 64) {
-            outlines.push(Outline { points: o, closed: true, color: [0, 0, 0], dashed: false, label: Some("object".into()) });
+            outlines.push(Outline {
+                points: o,
+                closed: true,
+                color: [0, 0, 0],
+                dashed: false,
+                label: Some("object".into()),
+            });
         }
         let mut qg = goal_pose.clone();
         qg.extend_from_slice(&spec.base);
         for o in role_outlines(m, &qg, Role::Object, 64) {
-            outlines.push(Outline { points: o, closed: true, color: [0, 150, 0], dashed: true, label: Some("goal".into()) });
+            outlines.push(Outline {
+                points: o,
+                closed: true,
+                color: [0, 150, 0],
+                dashed: true,
+                label: Some("goal".into()),
+            });
         }
     }
+    let g: Vec<String> = goal_pose.iter().map(|v| format!("{v}")).collect();
+    let g = g.join(", ");
     let title = match method {
-        LandscapeMethod::Analytic { kappa } => format!("{} analytic, kappa = {kappa}, goal {goal_pose:?}", m.name),
-        LandscapeMethod::Randomized { sigma_u, samples, increments, aggregation } => format!(
-            "{} randomized ({aggregation:?}), sigma_u = {sigma_u}, {samples} samples, {increments} increments, goal {goal_pose:?}",
-            m.name
-        ),
+        LandscapeMethod::Analytic { kappa } => format!("analytic, kappa {kappa}, goal [{g}]"),
+        LandscapeMethod::Randomized { sigma_u, samples, increments, aggregation } => {
+            let inc = if increments > 1 { format!(", {increments} increments") } else { String::new() };
+            format!(
+                "randomized {}, sigma_u {sigma_u}, {samples} samples{inc}, goal [{g}]",
+                format!("{aggregation:?}").to_lowercase()
+            )
+        }
     };
     let map = Heatmap {
         title,
         x_label: format!("{xn} ({})", unit(0)),
         y_label: format!("{yn} ({})", unit(1)),
-        x_range: ranges[0],
-        y_range: ranges[1],
+        // The heat map takes the range of the cell centres.
+        x_range: [land.xs[0], land.xs[a.resolution - 1]],
+        y_range: [land.ys[0], land.ys[a.resolution - 1]],
         nx: a.resolution,
         ny: a.resolution,
         values: land.values.clone(),
@@ -211,7 +240,13 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     }
     let finite: Vec<f64> = land.values.iter().copied().filter(|v| v.is_finite()).collect();
     let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
-    let argmin = land.values.iter().enumerate().filter(|(_, v)| v.is_finite()).min_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| i);
+    let argmin = land
+        .values
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(i, _)| i);
     let min_at = argmin.map(|i| [land.xs[i % a.resolution], land.ys[i / a.resolution]]);
     if a.json {
         let rows: Vec<Vec<Value>> = (0..a.resolution)

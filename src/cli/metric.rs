@@ -60,9 +60,17 @@ pub fn run(a: MetricArgs) -> Result<()> {
     let data: Value = serde_json::from_str(&text).map_err(|e| anyhow!("{file}: not JSON: {e}"))?;
     let (list, key) = match &data {
         Value::Array(v) => (v.clone(), "configs"),
-        Value::Object(o) if o.contains_key("best") => (o["best"].as_array().cloned().unwrap_or_default(), "best"),
-        Value::Object(o) if o.contains_key("configs") => (o["configs"].as_array().cloned().unwrap_or_default(), "configs"),
-        _ => return Err(anyhow!("{file}: expected an array of configurations, {{\"configs\": [...]}} or the output of `contactplan sample --json`")),
+        Value::Object(o) if o.contains_key("best") => {
+            (o["best"].as_array().cloned().unwrap_or_default(), "best")
+        }
+        Value::Object(o) if o.contains_key("configs") => {
+            (o["configs"].as_array().cloned().unwrap_or_default(), "configs")
+        }
+        _ => {
+            return Err(anyhow!(
+                "{file}: expected an array of configurations, {{\"configs\": [...]}} or the output of `contactplan sample --json`"
+            ));
+        }
     };
     if list.is_empty() {
         return Err(anyhow!("{file}: `{key}` holds no configurations"));
@@ -76,16 +84,19 @@ pub fn run(a: MetricArgs) -> Result<()> {
     for (i, c) in list.iter().enumerate() {
         let field = format!("{file}: {key}[{i}]");
         let v = match c {
-            Value::Object(o) => floats(&format!("{field}.q"), o.get("q").ok_or_else(|| anyhow!("{field}: no `q` field"))?)?,
+            Value::Object(o) => {
+                floats(&format!("{field}.q"), o.get("q").ok_or_else(|| anyhow!("{field}: no `q` field"))?)?
+            }
             other => floats(&field, other)?,
         };
         let q: Vec<f64> = if v.len() == m.n_q {
-            if let Some(x) = &x_flag {
-                if v[..m.n_u_obj].iter().zip(x).any(|(a, b)| (a - b).abs() > 1e-9) {
-                    return Err(anyhow!("{field}: object part {:?} differs from --x {x:?}", &v[..m.n_u_obj]));
-                }
+            if let Some(x) = &x_flag
+                && v[..m.n_u_obj].iter().zip(x).any(|(a, b)| (a - b).abs() > 1e-9)
+            {
+                return Err(anyhow!("{field}: object part {:?} differs from --x {x:?}", &v[..m.n_u_obj]));
             }
-            task.check_object_pose(&format!("{field} object part"), &v[..m.n_u_obj]).map_err(|e| anyhow!("{e}"))?;
+            task.check_object_pose(&format!("{field} object part"), &v[..m.n_u_obj])
+                .map_err(|e| anyhow!("{e}"))?;
             v
         } else if v.len() == m.n_a {
             x_flag.as_deref().unwrap_or(default_x).iter().chain(&v).copied().collect()
@@ -105,7 +116,9 @@ pub fn run(a: MetricArgs) -> Result<()> {
         kappa: a.kappa.unwrap_or(task.trajopt.kappa),
         ..task.trajopt.clone()
     };
-    settings.validate().map_err(|e| anyhow!("{}", e.to_string().replacen("trajopt.", "--", 1).replace('_', "-")))?;
+    settings
+        .validate()
+        .map_err(|e| anyhow!("{}", e.to_string().replacen("trajopt.", "--", 1).replace('_', "-")))?;
     let n = a.best.unwrap_or(task.sampler.best);
     if n == 0 {
         return Err(anyhow!("--best = 0: must be >= 1"));
@@ -120,11 +133,21 @@ pub fn run(a: MetricArgs) -> Result<()> {
             .zip(&evals)
             .map(|(q, e)| json!({"q": q, "u_r": e.u_r, "cost_smoothed": num(e.cost_smoothed), "cost_exact": num(e.cost_exact), "status": e.status.as_str()}))
             .collect();
-        print_json(&json!({"configs": rows, "metric": {"smoothed": num(ms), "exact": num(me)}, "best": n, "failures": failures, "u_max": settings.u_max, "kappa": settings.kappa}));
+        print_json(
+            &json!({"configs": rows, "metric": {"smoothed": num(ms), "exact": num(me)}, "best": n, "failures": failures, "u_max": settings.u_max, "kappa": settings.kappa}),
+        );
     } else {
-        println!("{} configurations, goal {goal_pose:?}, u_max {}, kappa {}", qs.len(), settings.u_max, settings.kappa);
+        println!(
+            "{} configurations, goal {goal_pose:?}, u_max {}, kappa {}",
+            qs.len(),
+            settings.u_max,
+            settings.kappa
+        );
         for (q, e) in qs.iter().zip(&evals) {
-            println!("  q {:?}  u_r {:?}  smoothed {:.6}  exact {:.6}  {}", q, e.u_r, e.cost_smoothed, e.cost_exact, e.status);
+            println!(
+                "  q {:?}  u_r {:?}  smoothed {:.6}  exact {:.6}  {}",
+                q, e.u_r, e.cost_smoothed, e.cost_exact, e.status
+            );
         }
         println!("n-best metric (N = {n}): smoothed {ms:.6}, exact {me:.6} ({failures} failed evaluations)");
     }

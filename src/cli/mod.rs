@@ -3,6 +3,11 @@
 mod bench;
 mod common;
 mod inspect;
+mod landscape;
+mod metric;
+mod plan;
+mod sample;
+mod sample_output;
 mod step;
 
 use clap::{Parser, Subcommand};
@@ -17,6 +22,15 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Plans from a start to a goal pose with the RRT (default: built-in planar pushing) and logs
+    /// the run to MCAP for Foxglove.
+    Plan(plan::PlanArgs),
+    /// The goal-conditioned contact sampler: where to touch the object to move it to the goal.
+    Sample(sample::SampleArgs),
+    /// The n-best metric of a set of configurations (after the capped one-step command).
+    Metric(metric::MetricArgs),
+    /// A cost landscape over two robot coordinates, as a PNG heat map (and CSV/JSON numbers).
+    Landscape(landscape::LandscapeArgs),
     /// One quasi-dynamic step (exact or smoothed), optionally with the gradients A and B.
     Step(step::StepArgs),
     /// Measures the step operations on this machine (single-threaded).
@@ -35,6 +49,10 @@ pub fn run() -> i32 {
         }
     };
     let result = match cli.command {
+        Command::Plan(a) => plan::run(a),
+        Command::Sample(a) => sample::run(a),
+        Command::Metric(a) => metric::run(a),
+        Command::Landscape(a) => landscape::run(a),
         Command::Step(a) => step::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Inspect(a) => inspect::run(a),

@@ -2,7 +2,9 @@
 
 use super::common::{load_task, object_pose, print_json, progress_bar, with_threads};
 use anyhow::{Result, anyhow};
-use contactplan::sampler::{self, Aggregation, Command, Method, Optimizer, SamplerProblem, SamplerSettings, Schedule};
+use contactplan::sampler::{
+    self, Aggregation, Command, Method, Optimizer, SamplerProblem, SamplerSettings, Schedule,
+};
 use contactplan::task::Task;
 use contactplan::trajopt::{OneStep, evaluate_all, metric};
 use serde_json::json;
@@ -92,8 +94,26 @@ pub fn settings_from(task: &Task, a: &SampleArgs) -> Result<SamplerSettings> {
     macro_rules! set {
         ($($f:ident),*) => { $( if let Some(v) = a.$f { s.$f = v; } )* };
     }
-    set!(method, samples, iterations, best, sigma_q, sigma_u, pairs, increments, aggregation, kappa, command, step_size, optimizer, schedule, kappa_final, sigma_final_scale);
-    s.validate(task.model.n_a).map_err(|e| anyhow!("{}", e.to_string().replacen("sampler.", "--", 1).replace('_', "-")))?;
+    set!(
+        method,
+        samples,
+        iterations,
+        best,
+        sigma_q,
+        sigma_u,
+        pairs,
+        increments,
+        aggregation,
+        kappa,
+        command,
+        step_size,
+        optimizer,
+        schedule,
+        kappa_final,
+        sigma_final_scale
+    );
+    s.validate(task.model.n_a)
+        .map_err(|e| anyhow!("{}", e.to_string().replacen("sampler.", "--", 1).replace('_', "-")))?;
     Ok(s)
 }
 
@@ -112,7 +132,14 @@ pub fn run(a: SampleArgs) -> Result<()> {
     let goal_pose = object_pose(&task, "--goal", a.goal.as_deref(), &task.query.goal)?;
     let settings = settings_from(&task, &a)?;
     let goal = task.goal_cost(&goal_pose);
-    let problem = SamplerProblem { model: m, dynamics: &task.dynamics, x: &x, goal: &goal, settings: &settings, trajopt: &task.trajopt };
+    let problem = SamplerProblem {
+        model: m,
+        dynamics: &task.dynamics,
+        x: &x,
+        goal: &goal,
+        settings: &settings,
+        trajopt: &task.trajopt,
+    };
     let record = a.log.is_some() || a.plot.is_some();
     let pb = progress_bar(settings.samples as u64, "sampling");
     let t0 = Instant::now();
@@ -126,7 +153,10 @@ pub fn run(a: SampleArgs) -> Result<()> {
     let finals: Vec<Vec<f64>> = run.samples.iter().map(|s| full(&s.final_q)).collect();
     let initials: Vec<Vec<f64>> = run.samples.iter().map(|s| full(&s.initial)).collect();
     let (fe, ie): (Vec<OneStep>, Vec<OneStep>) = with_threads(a.threads, || {
-        (evaluate_all(m, &task.dynamics, &goal, &task.trajopt, &finals), evaluate_all(m, &task.dynamics, &goal, &task.trajopt, &initials))
+        (
+            evaluate_all(m, &task.dynamics, &goal, &task.trajopt, &finals),
+            evaluate_all(m, &task.dynamics, &goal, &task.trajopt, &initials),
+        )
     })?;
     let metric_time_s = t1.elapsed().as_secs_f64();
     let best_idx = run.best(settings.best).to_vec();
@@ -176,10 +206,14 @@ pub fn run(a: SampleArgs) -> Result<()> {
             run.time_s,
             run.failures()
         );
-        println!("best {}: (cost = the estimator's; metric = cost after the capped command u_r*)", best_idx.len());
+        println!(
+            "best {}: (cost = the estimator's; metric = cost after the capped command u_r*)",
+            best_idx.len()
+        );
         for &i in &best_idx {
             let q = &finals[i];
-            let qs: Vec<String> = names.iter().zip(q).skip(m.n_u_obj).map(|(n, v)| format!("{n}={v:.4}")).collect();
+            let qs: Vec<String> =
+                names.iter().zip(q).skip(m.n_u_obj).map(|(n, v)| format!("{n}={v:.4}")).collect();
             println!(
                 "  {}  cost {:.6}  metric {:.6} (exact {:.6})  u_r {:?}",
                 qs.join(" "),
@@ -190,7 +224,10 @@ pub fn run(a: SampleArgs) -> Result<()> {
             );
         }
         let (fm, im) = (metric(&fe, settings.best), metric(&ie, settings.best));
-        println!("n-best metric (N = {}): initial {:.6} -> final {:.6} (exact {:.6} -> {:.6})", settings.best, im.0, fm.0, im.1, fm.1);
+        println!(
+            "n-best metric (N = {}): initial {:.6} -> final {:.6} (exact {:.6} -> {:.6})",
+            settings.best, im.0, fm.0, im.1, fm.1
+        );
         if let Some(p) = log_path {
             println!("log: {}", p.display());
         }

@@ -163,14 +163,14 @@ fn cell(
                 for (ui, q0) in u.iter_mut().zip(qa) {
                     *ui = q0 + sigma_u * Distribution::<f64>::sample(&StandardNormal, &mut rng);
                 }
-                if let Ok(r) = rollout(sim, &q, &u, increments, &StepRequest::exact(), out) {
-                    if r.status.is_ok() {
-                        let c = goal.cost(&r.q);
-                        sum += c;
-                        lo = lo.min(c);
-                        hi = hi.max(c);
-                        ok += 1;
-                    }
+                if let Ok(r) = rollout(sim, &q, &u, increments, &StepRequest::exact(), out)
+                    && r.status.is_ok()
+                {
+                    let c = goal.cost(&r.q);
+                    sum += c;
+                    lo = lo.min(c);
+                    hi = hi.max(c);
+                    ok += 1;
                 }
             }
             if ok == 0 {

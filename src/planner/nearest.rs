@@ -63,7 +63,13 @@ impl NearestIndex {
             7 => Index::K7(KdTree::new()),
             _ => Index::None,
         };
-        NearestIndex { index, items: Vec::new(), groups: Vec::new(), group_of: Default::default(), lambda: 0.0 }
+        NearestIndex {
+            index,
+            items: Vec::new(),
+            groups: Vec::new(),
+            group_of: Default::default(),
+            lambda: 0.0,
+        }
     }
 
     /// Number of nodes.
@@ -156,10 +162,10 @@ impl NearestIndex {
             }
             // Unvisited nodes are at least as far (Euclidean) as the farthest one found; the
             // bound is strict so that ties at the boundary are visited too.
-            if let Some((_, bd)) = best {
-                if r2 / self.lambda > bd {
-                    return best;
-                }
+            if let Some((_, bd)) = best
+                && r2 / self.lambda > bd
+            {
+                return best;
             }
             k *= 4;
         }

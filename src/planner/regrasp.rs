@@ -54,7 +54,12 @@ impl<'a> Regrasper<'a> {
             RegraspMode::None => None,
             RegraspMode::Random => {
                 self.admissible.bounds = self.sampler.bounds(self.model, x);
-                self.admissible.sample(x, rng, self.sampler.max_attempts, Some(self.settings.contact_distance))
+                self.admissible.sample(
+                    x,
+                    rng,
+                    self.sampler.max_attempts,
+                    Some(self.settings.contact_distance),
+                )
             }
             RegraspMode::Goal => {
                 let goal = GoalCost::new(subgoal.to_vec(), self.weights.clone());

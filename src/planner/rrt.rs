@@ -147,7 +147,15 @@ impl<'a> Planner<'a> {
             b.data.copy_from_slice(&node.b.data[..no * m.n_a]);
             b
         };
-        let cmd = capped_command(&goal, &node.c[..no], &b_u, &node.q[no..], &limits, self.p.trajopt.u_max, self.p.trajopt.regularization);
+        let cmd = capped_command(
+            &goal,
+            &node.c[..no],
+            &b_u,
+            &node.q[no..],
+            &limits,
+            self.p.trajopt.u_max,
+            self.p.trajopt.regularization,
+        );
         if !cmd.status.is_ok() {
             self.failures.command += 1;
             return Err("command");
@@ -193,7 +201,14 @@ impl<'a> Planner<'a> {
     }
 
     /// A regrasp at node `i` towards `subgoal`.
-    fn regrasp(&mut self, regrasper: &mut Regrasper<'_>, i: usize, subgoal: &[f64], rng: &mut ChaCha8Rng, iteration: usize) -> Result<usize, &'static str> {
+    fn regrasp(
+        &mut self,
+        regrasper: &mut Regrasper<'_>,
+        i: usize,
+        subgoal: &[f64],
+        rng: &mut ChaCha8Rng,
+        iteration: usize,
+    ) -> Result<usize, &'static str> {
         let no = self.p.model.n_u_obj;
         let x = self.nodes[i].q[..no].to_vec();
         let Some(qa) = regrasper.regrasp(&x, subgoal, rng) else {
@@ -206,7 +221,13 @@ impl<'a> Planner<'a> {
 
     /// Extends node `i` towards the goal, and the new node again while it gets closer, up to
     /// `connect_steps` steps; every extended node is marked tried. Appends the added nodes.
-    fn connect(&mut self, i: usize, iteration: usize, tried: &mut Vec<bool>, added: &mut Vec<usize>) -> Option<&'static str> {
+    fn connect(
+        &mut self,
+        i: usize,
+        iteration: usize,
+        tried: &mut Vec<bool>,
+        added: &mut Vec<usize>,
+    ) -> Option<&'static str> {
         let (goal, s) = (self.p.goal, self.p.settings);
         let mut from = i;
         let mut prev = goal.distance(&self.nodes[i].q);
@@ -241,7 +262,12 @@ pub fn start_is_valid(model: &Model, start: &[f64]) -> bool {
 
 /// Plans from `p.start` to `p.goal` with the seeded RNG; stops on the goal, the node, iteration
 /// or time limit, or when `interrupt` is set.
-pub fn plan(p: &PlanProblem<'_>, seed: u64, interrupt: Option<&AtomicBool>, observer: &mut dyn PlanObserver) -> PlanResult {
+pub fn plan(
+    p: &PlanProblem<'_>,
+    seed: u64,
+    interrupt: Option<&AtomicBool>,
+    observer: &mut dyn PlanObserver,
+) -> PlanResult {
     let t0 = Instant::now();
     let m = p.model;
     let no = m.n_u_obj;
@@ -254,7 +280,11 @@ pub fn plan(p: &PlanProblem<'_>, seed: u64, interrupt: Option<&AtomicBool>, obse
         index: NearestIndex::new(no),
         failures: PlanFailures::default(),
     };
-    let finish = |planner: Planner<'_>, status: PlanStatus, iterations: usize, regrasps: usize, observer: &mut dyn PlanObserver| {
+    let finish = |planner: Planner<'_>,
+                  status: PlanStatus,
+                  iterations: usize,
+                  regrasps: usize,
+                  observer: &mut dyn PlanObserver| {
         let goal = planner.p.goal;
         let (best, final_distance) = planner
             .nodes
@@ -370,7 +400,16 @@ pub fn plan(p: &PlanProblem<'_>, seed: u64, interrupt: Option<&AtomicBool>, obse
             best_distance = best_distance.min(d);
             reached |= d <= s.tolerance;
         }
-        let info = Iteration { iteration: it, subgoal, towards_goal, nearest, added, failure, nodes: planner.nodes.len(), best_distance };
+        let info = Iteration {
+            iteration: it,
+            subgoal,
+            towards_goal,
+            nearest,
+            added,
+            failure,
+            nodes: planner.nodes.len(),
+            best_distance,
+        };
         observer.iteration(&info, &planner.nodes);
         if reached {
             return finish(planner, PlanStatus::Reached, it + 1, regrasps, observer);

@@ -103,13 +103,24 @@ impl PlannerSettings {
         check_positive("planner.eps", self.eps)?;
         check_positive("planner.contact_distance", self.contact_distance)?;
         check_nonnegative("planner.min_command", self.min_command)?;
-        if self.command_scales.is_empty() || self.command_scales.iter().any(|c| !(c.is_finite() && *c > 0.0 && *c <= 1.0)) {
-            return Err(FieldError::new("planner.command_scales", &self.command_scales, "one or more scales, each in (0, 1]"));
+        if self.command_scales.is_empty()
+            || self.command_scales.iter().any(|c| !(c.is_finite() && *c > 0.0 && *c <= 1.0))
+        {
+            return Err(FieldError::new(
+                "planner.command_scales",
+                &self.command_scales,
+                "one or more scales, each in (0, 1]",
+            ));
         }
         if let Some(t) = self.time_limit {
             check_positive("planner.time_limit", t)?;
         }
-        for (f, v) in [("max_nodes", self.max_nodes), ("max_iterations", self.max_iterations), ("regrasp_samples", self.regrasp_samples), ("connect_steps", self.connect_steps)] {
+        for (f, v) in [
+            ("max_nodes", self.max_nodes),
+            ("max_iterations", self.max_iterations),
+            ("regrasp_samples", self.regrasp_samples),
+            ("connect_steps", self.connect_steps),
+        ] {
             if v == 0 {
                 return Err(FieldError::new(format!("planner.{f}"), v, "must be >= 1"));
             }

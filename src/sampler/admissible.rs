@@ -23,7 +23,6 @@ impl<'m> Admissible<'m> {
         Admissible { model, bounds, margin, cons: Constraints::default(), q: Vec::new() }
     }
 
-
     /// Smallest signed distance over every pair with the object at `x` and the robot at `q_a`.
     pub fn min_phi(&mut self, x: &[f64], q_a: &[f64]) -> f64 {
         self.q.clear();

@@ -185,15 +185,26 @@ impl SamplerSettings {
         self.validate(model.n_a)?;
         if let Some(r) = &self.workspace_relative_to {
             if self.workspace.is_none() {
-                return Err(FieldError::missing("sampler.workspace", "workspace_relative_to needs a workspace"));
+                return Err(FieldError::missing(
+                    "sampler.workspace",
+                    "workspace_relative_to needs a workspace",
+                ));
             }
             if r.len() != model.n_a {
-                return Err(FieldError::new("sampler.workspace_relative_to", r, format!("expected {} names (one per robot coordinate, \"\" for none)", model.n_a)));
+                return Err(FieldError::new(
+                    "sampler.workspace_relative_to",
+                    r,
+                    format!("expected {} names (one per robot coordinate, \"\" for none)", model.n_a),
+                ));
             }
             let names = model.coordinate_names();
             for (k, n) in r.iter().enumerate() {
                 if !n.is_empty() && !names[..model.n_u_obj].contains(n) {
-                    return Err(FieldError::new(format!("sampler.workspace_relative_to[{k}]"), n, format!("not an object coordinate (one of {})", names[..model.n_u_obj].join(", "))));
+                    return Err(FieldError::new(
+                        format!("sampler.workspace_relative_to[{k}]"),
+                        n,
+                        format!("not an object coordinate (one of {})", names[..model.n_u_obj].join(", ")),
+                    ));
                 }
             }
         }

@@ -12,9 +12,7 @@ pub fn solve_box_qp(p: &[f64], q: &[f64], lo: &[f64], hi: &[f64]) -> Option<Vec<
     let n = q.len();
     let mut u: Vec<f64> = (0..n).map(|i| 0.0f64.clamp(lo[i], hi[i])).collect();
     // 0: free, -1: at lo, +1: at hi.
-    let mut state: Vec<i8> = (0..n)
-        .map(|i| if lo[i] == hi[i] { -1 } else { 0 })
-        .collect();
+    let mut state: Vec<i8> = (0..n).map(|i| if lo[i] == hi[i] { -1 } else { 0 }).collect();
     let mut pf = Vec::with_capacity(n * n);
     let mut rhs = Vec::with_capacity(n);
     for _ in 0..(10 * n + 20) {

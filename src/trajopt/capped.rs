@@ -86,11 +86,9 @@ fn solve(
     let predict = |u_r: &[f64]| -> Vec<f64> {
         (0..no).map(|r| c[r] + (0..na).map(|k| b_x.at(r, k) * u_r[k]).sum::<f64>()).collect()
     };
-    if !clarabel_only {
-        if let Some(u_r) = super::solve_box_qp(&p, &q, &lo, &hi) {
-            let predicted = predict(&u_r);
-            return CappedCommand { u_r, predicted, status: StepStatus::Solved };
-        }
+    if !clarabel_only && let Some(u_r) = super::solve_box_qp(&p, &q, &lo, &hi) {
+        let predicted = predict(&u_r);
+        return CappedCommand { u_r, predicted, status: StepStatus::Solved };
     }
     let pm = csc_from_dense(na, na, |i, j| p[i * na + j], true);
     // Rows: u <= hi, -u <= -lo  (A u + s = b, s >= 0).

@@ -1,0 +1,342 @@
+//! `contactplan plan`, `sample`, `metric`, `landscape` as users and scripts run them, and the
+//! MCAP logs they write.
+
+use assert_cmd::Command;
+use contactplan::log::inspect;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("contactplan-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn json_of(args: &[&str]) -> Value {
+    let out = Command::cargo_bin("contactplan").unwrap().args(args).output().unwrap();
+    assert!(out.status.success(), "{:?}: {}", args, String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+/// Every message of the log parses as JSON with only finite numbers (serde_json reads no NaN).
+fn messages(path: &Path) -> Vec<(String, Value)> {
+    let buf = std::fs::read(path).unwrap();
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        let v: Value = serde_json::from_slice(&m.data).expect("JSON message");
+        out.push((m.channel.topic.clone(), v));
+    }
+    out
+}
+
+fn check_log(path: &Path, topics: &[(&str, &str)]) -> contactplan::log::InspectReport {
+    let r = inspect(path).unwrap();
+    assert!(r.is_valid(), "{:?}", r.problems);
+    assert!(r.summary_present, "the writer finished");
+    for (topic, schema) in topics {
+        let c = r.channels.iter().find(|c| c.topic == *topic).unwrap_or_else(|| panic!("{topic} missing"));
+        assert_eq!(c.schema_name, *schema);
+        assert_eq!(c.message_encoding, "json");
+        assert!(c.message_count > 0, "{topic} is empty");
+    }
+    for (_, v) in messages(path) {
+        fn no_null(v: &Value) -> bool {
+            match v {
+                Value::Null => false,
+                Value::Array(a) => a.iter().all(no_null),
+                Value::Object(o) => o.values().all(no_null),
+                _ => true,
+            }
+        }
+        assert!(no_null(&v));
+    }
+    r
+}
+
+const PLAN_TOPICS: [(&str, &str); 5] = [
+    ("/tree", "foxglove.SceneUpdate"),
+    ("/rollouts", "foxglove.SceneUpdate"),
+    ("/scene", "foxglove.SceneUpdate"),
+    ("/stats", "contactplan.PlannerStats"),
+    ("/log", "foxglove.Log"),
+];
+
+#[test]
+fn plan_prints_the_documented_json_and_writes_a_valid_log() {
+    let log = tmp("plan.mcap");
+    let v = json_of(&["plan", "--json", "--seed", "2", "--log", log.to_str().unwrap()]);
+    assert_eq!(v["status"], "reached");
+    for k in ["nodes", "iterations", "regrasps"] {
+        assert!(v[k].as_u64().is_some(), "{k}");
+    }
+    assert!(v["time_s"].as_f64().unwrap() > 0.0);
+    assert!(v["final_distance"].as_f64().unwrap() <= 0.1);
+    assert_eq!(v["log"], log.to_str().unwrap());
+    let path = v["path"].as_array().unwrap();
+    assert_eq!(path[0]["start"], true);
+    for step in &path[1..] {
+        assert_eq!(step["q"].as_array().unwrap().len(), 5);
+        assert!(step["u"].as_array().is_some_and(|u| u.len() == 2) || step["regrasp"] == true, "{step}");
+    }
+    let r = check_log(&log, &PLAN_TOPICS);
+    let stats = r.channels.iter().find(|c| c.topic == "/stats").unwrap();
+    assert_eq!(stats.message_count, v["iterations"].as_u64().unwrap(), "one stats message per iteration");
+    assert!(r.metadata.contains(&"task".to_string()) && r.metadata.contains(&"parameters".to_string()));
+    // The replay on /scene has one message per path node after the start.
+    let scene = r.channels.iter().find(|c| c.topic == "/scene").unwrap();
+    assert_eq!(scene.message_count as usize, 1 + path.len());
+}
+
+#[test]
+fn plan_without_arguments_plans_the_default_task_into_logs() {
+    let dir = tmp("default-run");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::cargo_bin("contactplan").unwrap().arg("plan").current_dir(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("reached"), "{text}");
+    check_log(&dir.join("logs/planar_pushing-0.mcap"), &PLAN_TOPICS);
+}
+
+#[test]
+fn a_time_limit_and_ctrl_c_both_leave_a_finished_valid_log() {
+    let log = tmp("time_limit.mcap");
+    let v = json_of(&[
+        "plan",
+        "planar_hand",
+        "--time-limit",
+        "0.3",
+        "--max-nodes",
+        "1000000",
+        "--max-iterations",
+        "100000000",
+        "--json",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(v["status"], "time_limit");
+    check_log(&log, &PLAN_TOPICS);
+
+    let log = tmp("interrupted.mcap");
+    let child = std::process::Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
+        .args([
+            "plan",
+            "planar_hand",
+            "--max-nodes",
+            "1000000",
+            "--max-iterations",
+            "100000000",
+            "--time-limit",
+            "60",
+            "--json",
+            "--log",
+        ])
+        .arg(&log)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let killed = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["status"], "interrupted");
+    let r = check_log(&log, &PLAN_TOPICS);
+    assert!(r.message_count > 10);
+}
+
+fn fails(args: &[&str], expect: &[&str]) {
+    let out = Command::cargo_bin("contactplan").unwrap().args(args).output().unwrap();
+    let code = out.status.code().unwrap();
+    assert!(code != 0 && code != 101, "clean non-zero exit, got {code}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    for e in expect {
+        assert!(err.contains(e), "`{e}` missing from: {err}");
+    }
+}
+
+#[test]
+fn plan_rejects_bad_input_with_clear_errors() {
+    fails(&["plan", "--goal", "0,-3,0", "--no-log"], &["--goal[1]", "-3", "outside the object bounds"]);
+    fails(&["plan", "--goal", "0,-1", "--no-log"], &["--goal", "expected 3 values"]);
+    fails(&["plan", "--start", "0,0,0,-0.55,0", "--no-log"], &["--start", "penetrates"]);
+    fails(&["plan", "--start", "0,0,0,-0.7", "--no-log"], &["--start", "expected 5 values"]);
+    fails(&["plan", "--start", "0,0,0,-9,0", "--no-log"], &["--start", "pusher_x", "joint limits"]);
+    fails(&["plan", "--start", "0,0,nan,-0.7,0", "--no-log"], &["--start", "finite"]);
+    let bad = tmp("bad_task.toml");
+    std::fs::write(&bad, contactplan::task::PLANAR_PUSHING.replace("p_goal = 0.1", "p_gaol = 0.1")).unwrap();
+    fails(&["plan", bad.to_str().unwrap(), "--no-log"], &["bad_task.toml", "unknown field `p_gaol`"]);
+    std::fs::write(&bad, contactplan::task::PLANAR_PUSHING.replace("p_goal = 0.1", "p_goal = 1.5")).unwrap();
+    fails(&["plan", bad.to_str().unwrap(), "--no-log"], &["planner.p_goal", "1.5"]);
+    fails(&["plan", "--max-nodes", "0", "--no-log"], &["--max-nodes", "0"]);
+}
+
+#[test]
+fn sample_json_plot_and_log() {
+    let plot = tmp("sample.png");
+    let log = tmp("sample.mcap");
+    let args = [
+        "sample",
+        "--task",
+        "planners/planar_pushing.toml",
+        "--x",
+        "0,0,0",
+        "--goal",
+        "2,0,0",
+        "--method",
+        "analytic",
+        "--samples",
+        "12",
+        "--iterations",
+        "200",
+        "--best",
+        "3",
+        "--seed",
+        "1",
+        "--json",
+    ];
+    let mut with_out: Vec<&str> = args.to_vec();
+    with_out.extend(["--plot", plot.to_str().unwrap(), "--log", log.to_str().unwrap()]);
+    let v = json_of(&with_out);
+    let best = v["best"].as_array().unwrap();
+    assert_eq!(best.len(), 3);
+    for b in best {
+        assert_eq!(b["q"].as_array().unwrap().len(), 5);
+        assert_eq!(b["u_r"].as_array().unwrap().len(), 2);
+        assert!(b["cost"].as_f64().is_some() && b["metric_cost"].as_f64().is_some());
+    }
+    for m in ["metric", "initial_metric"] {
+        assert!(v[m]["smoothed"].as_f64().is_some() && v[m]["exact"].as_f64().is_some(), "{m}");
+    }
+    assert!(v["metric"]["smoothed"].as_f64() < v["initial_metric"]["smoothed"].as_f64());
+    assert!(v["time_s"].as_f64().unwrap() > 0.0);
+    let png = std::fs::read(&plot).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    check_log(
+        &log,
+        &[
+            ("/sampler/robots", "foxglove.SceneUpdate"),
+            ("/sampler/stats", "contactplan.SamplerStats"),
+            ("/log", "foxglove.Log"),
+        ],
+    );
+    // Same seed, same output with one and two threads (timings aside).
+    let strip = |mut v: Value| {
+        for k in ["time_s", "sampler_time_s", "metric_time_s", "log"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    let mut one = args.to_vec();
+    one.extend(["--threads", "1"]);
+    let mut two = args.to_vec();
+    two.extend(["--threads", "2"]);
+    assert_eq!(strip(json_of(&one)), strip(json_of(&two)));
+}
+
+#[test]
+fn metric_evaluates_the_output_of_sample() {
+    let out = tmp("sample_for_metric.json");
+    let v = json_of(&[
+        "sample",
+        "--x",
+        "0,0,0",
+        "--goal",
+        "2,0,0",
+        "--samples",
+        "8",
+        "--iterations",
+        "100",
+        "--best",
+        "4",
+        "--json",
+    ]);
+    std::fs::write(&out, serde_json::to_string(&v).unwrap()).unwrap();
+    let m = json_of(&[
+        "metric",
+        "--x",
+        "0,0,0",
+        "--goal",
+        "2,0,0",
+        "--configs",
+        out.to_str().unwrap(),
+        "--best",
+        "4",
+        "--json",
+    ]);
+    assert_eq!(m["configs"].as_array().unwrap().len(), 4);
+    assert!(
+        (m["metric"]["smoothed"].as_f64().unwrap() - v["metric"]["smoothed"].as_f64().unwrap()).abs() < 1e-9
+    );
+    // Robot-only configurations work too.
+    std::fs::write(&out, "[[-0.61, 0.0], [-1.5, 1.5]]").unwrap();
+    let m = json_of(&[
+        "metric",
+        "--x",
+        "0,0,0",
+        "--goal",
+        "2,0,0",
+        "--configs",
+        out.to_str().unwrap(),
+        "--best",
+        "1",
+        "--json",
+    ]);
+    let c = m["configs"].as_array().unwrap();
+    assert!(c[0]["cost_smoothed"].as_f64() < c[1]["cost_smoothed"].as_f64(), "touching beats far away");
+    std::fs::write(&out, "[[0.1]]").unwrap();
+    fails(&["metric", "--configs", out.to_str().unwrap()], &["configs[0]", "expected 5 values"]);
+}
+
+#[test]
+fn landscape_writes_png_csv_and_json() {
+    let png = tmp("land.png");
+    let csv = tmp("land.csv");
+    let v = json_of(&[
+        "landscape",
+        "--task",
+        "planners/planar_pushing.toml",
+        "--x",
+        "0,0,0",
+        "--goal",
+        "2,0,0",
+        "--method",
+        "analytic",
+        "--kappa",
+        "100",
+        "--resolution",
+        "40",
+        "--out",
+        png.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["values"].as_array().unwrap().len(), 40);
+    assert!(v["masked"].as_u64().unwrap() > 0);
+    let min_at = v["min_at"].as_array().unwrap();
+    assert!(min_at[0].as_f64().unwrap() < -0.5, "the valley is at the left face");
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 40 * 40);
+    assert!(text.starts_with("pusher_x,pusher_y,cost"));
+    let v = json_of(&[
+        "landscape",
+        "--task",
+        "planar_hand",
+        "--goal",
+        "0,0.35,3.14159",
+        "--axes",
+        "right_j1,right_j2",
+        "--resolution",
+        "12",
+        "--out",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["axes"][0], "right_j1");
+    fails(&["landscape", "--axes", "pusher_x,nope", "--out", png.to_str().unwrap()], &["--axes", "nope"]);
+}

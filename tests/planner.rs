@@ -1,0 +1,173 @@
+//! The global planner: exact nearest-node search, determinism, replayable paths, statuses.
+
+mod common;
+
+use common::{hand, pushing};
+use contactplan::dynamics::{Simulator, StepRequest};
+use contactplan::math::DenseMat;
+use contactplan::planner::{
+    Edge, NearestIndex, PlanProblem, PlanResult, PlanStatus, PlannerSettings, Reachability, RegraspMode,
+    plan, start_is_valid,
+};
+use contactplan::task::Task;
+use proptest::prelude::*;
+use std::sync::atomic::AtomicBool;
+
+fn run(
+    task: &Task,
+    settings: &PlannerSettings,
+    goal: &[f64],
+    seed: u64,
+    interrupt: Option<&AtomicBool>,
+) -> PlanResult {
+    let g = task.goal_cost(goal);
+    let p = PlanProblem {
+        model: &task.model,
+        dynamics: &task.dynamics,
+        trajopt: &task.trajopt,
+        sampler: &task.sampler,
+        settings,
+        start: &task.query.start,
+        goal: &g,
+        object_bounds: &task.query.object_bounds,
+    };
+    plan(&p, seed, interrupt, &mut ())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+
+    #[test]
+    fn kd_tree_nearest_equals_brute_force(seed in 0u64..1000, n in 1usize..600, dupes in 0usize..80) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut index = NearestIndex::new(3);
+        let shared: Vec<f64> = vec![0.1, -0.2, 0.3];
+        for i in 0..n + dupes {
+            // Some nodes share one prediction exactly (more than a KD-tree bucket holds).
+            let c: Vec<f64> = if i < dupes { shared.clone() } else { (0..3).map(|_| rng.random_range(-2.0..2.0)).collect() };
+            let b = DenseMat { rows: 3, cols: 2, data: (0..6).map(|_| rng.random_range(-0.5..0.5)).collect() };
+            index.push(Reachability::new(&c, &b, 1e-2));
+        }
+        for _ in 0..50 {
+            let x: Vec<f64> = (0..3).map(|_| rng.random_range(-2.5..2.5)).collect();
+            let fast = index.nearest(&x).unwrap();
+            let slow = index.nearest_brute_force(&x).unwrap();
+            prop_assert_eq!(fast.0, slow.0, "at {:?}: {:?} vs {:?}", x, fast, slow);
+            prop_assert_eq!(fast.1, slow.1);
+            let keep = |i: usize| !i.is_multiple_of(3);
+            let fast = index.nearest_where(&x, keep);
+            let slow = index.nearest_brute_force_where(&x, keep);
+            prop_assert_eq!(fast.map(|f| f.0), slow.map(|s| s.0));
+        }
+    }
+}
+
+#[test]
+fn a_deterministic_plan_reaches_its_goal_and_the_same_seed_gives_the_same_path() {
+    let t = pushing();
+    let s = t.planner.clone();
+    let a = run(&t, &s, &[0.0, -1.0, 0.0], 3, None);
+    assert_eq!(a.status, PlanStatus::Reached);
+    assert!(a.final_distance <= s.tolerance);
+    let b = run(&t, &s, &[0.0, -1.0, 0.0], 3, None);
+    let qa: Vec<&Vec<f64>> = a.path.iter().map(|&i| &a.nodes[i].q).collect();
+    let qb: Vec<&Vec<f64>> = b.path.iter().map(|&i| &b.nodes[i].q).collect();
+    assert_eq!(qa, qb);
+    assert_eq!(a.nodes.len(), b.nodes.len());
+    let other = run(&t, &s, &[0.0, -1.0, 0.0], 4, None);
+    assert_ne!(other.nodes.len(), 0);
+    // Thread count does not matter (the regrasp sampler runs in parallel).
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let c = pool.install(|| run(&t, &s, &[0.0, -1.0, 0.0], 3, None));
+    assert_eq!(c.path, a.path);
+    assert_eq!(
+        c.nodes.iter().map(|n| n.q.clone()).collect::<Vec<_>>(),
+        a.nodes.iter().map(|n| n.q.clone()).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn every_path_step_replays_through_the_dynamics() {
+    for (t, goal) in [(pushing(), vec![-1.5, -1.5, 1.0]), (pushing(), vec![0.0, -1.0, 0.0])] {
+        let r = run(&t, &t.planner, &goal, 1, None);
+        assert_eq!(r.status, PlanStatus::Reached);
+        let mut sim = Simulator::new(&t.model, t.dynamics.clone());
+        let no = t.model.n_u_obj;
+        assert!(matches!(r.nodes[r.path[0]].edge, Edge::Root));
+        assert_eq!(r.nodes[r.path[0]].q, t.query.start);
+        let mut regrasps = 0;
+        for w in r.path.windows(2) {
+            let (a, b) = (&r.nodes[w[0]], &r.nodes[w[1]]);
+            assert_eq!(b.parent, Some(w[0]));
+            match &b.edge {
+                Edge::Command(u) => {
+                    let out = sim.step(&a.q, u, &StepRequest::exact()).unwrap();
+                    assert_eq!(out.q_next, b.q, "the logged state is the exact step's result");
+                }
+                Edge::Regrasp => {
+                    regrasps += 1;
+                    assert_eq!(a.q[..no], b.q[..no], "a regrasp keeps the object pose");
+                    assert!(start_is_valid(&t.model, &b.q), "regrasp configurations are admissible");
+                }
+                Edge::Root => panic!("only the first node is the root"),
+            }
+        }
+        assert!(regrasps >= 1, "the pusher starts on the wrong side: the path regrasps");
+    }
+}
+
+#[test]
+fn limits_interrupts_and_invalid_starts_are_statuses() {
+    let t = pushing();
+    let goal = [-1.5, -1.5, 1.0];
+    let s = PlannerSettings { max_iterations: 5, ..t.planner.clone() };
+    assert_eq!(run(&t, &s, &goal, 0, None).status, PlanStatus::IterationLimit);
+    let s = PlannerSettings { max_nodes: 6, ..t.planner.clone() };
+    let r = run(&t, &s, &goal, 0, None);
+    assert_eq!(r.status, PlanStatus::NodeLimit);
+    assert!(r.nodes.len() >= 6);
+    let s = PlannerSettings { time_limit: Some(1e-6), ..t.planner.clone() };
+    assert_eq!(run(&t, &s, &goal, 0, None).status, PlanStatus::TimeLimit);
+    let stop = AtomicBool::new(true);
+    let r = run(&t, &t.planner, &goal, 0, Some(&stop));
+    assert_eq!(r.status, PlanStatus::Interrupted);
+    assert_eq!(r.path, vec![0], "the root is always there");
+    let mut bad = t.clone();
+    bad.query.start = vec![0.0, 0.0, 0.0, -0.55, 0.0]; // the pusher inside the box
+    let r = run(&bad, &t.planner, &goal, 0, None);
+    assert_eq!(r.status, PlanStatus::InvalidStart);
+    assert!(r.nodes.is_empty());
+}
+
+#[test]
+fn goal_conditioned_regrasps_need_fewer_nodes_than_random_and_none() {
+    // A smaller version of the 20-seed comparison in the issue note: 6 seeds, the 1 m push.
+    let t = pushing();
+    let median = |mode: RegraspMode| {
+        let s = PlannerSettings { regrasp: mode, ..t.planner.clone() };
+        let mut n: Vec<usize> = (0..6)
+            .map(|seed| {
+                let r = run(&t, &s, &[0.0, -1.0, 0.0], seed, None);
+                if r.status == PlanStatus::Reached { r.nodes.len() } else { usize::MAX }
+            })
+            .collect();
+        n.sort();
+        n[3]
+    };
+    let (goal, random, none) =
+        (median(RegraspMode::Goal), median(RegraspMode::Random), median(RegraspMode::None));
+    assert!(goal < random && goal < none, "median nodes: goal {goal}, random {random}, none {none}");
+}
+
+#[test]
+fn the_planar_hand_plans_through_the_same_code() {
+    let t = hand();
+    let s = PlannerSettings { max_nodes: 300, ..t.planner.clone() };
+    let r = run(&t, &s, &t.query.goal.clone(), 0, None);
+    assert!(matches!(r.status, PlanStatus::NodeLimit | PlanStatus::Reached));
+    // The tree turns the ball towards pi.
+    let best_theta = r.nodes.iter().map(|n| n.q[2]).fold(f64::NEG_INFINITY, f64::max);
+    assert!(best_theta > 1.0, "the ball turns: max theta {best_theta}");
+    assert!(r.regrasps > 0);
+}
