@@ -46,7 +46,7 @@ fn non_finite_values_name_the_field_and_value() {
     let msg = parse_err(&PLANAR_PUSHING.replace("kp = 100.0 }", "kp = inf }"));
     contains_all(&msg, &["bodies[1].joints[0].kp", "inf"]);
     let msg = parse_err(
-        &PLANAR_PUSHING.replace("start = [0.0, 0.0, 0.0, 0.0, 0.7]", "start = [0.0, 0.0, nan, 0.0, 0.7]"),
+        &PLANAR_PUSHING.replace("start = [0.0, 0.0, 0.0, -0.7, 0.0]", "start = [0.0, 0.0, nan, -0.7, 0.0]"),
     );
     contains_all(&msg, &["query.start", "NaN"]);
 }
@@ -54,7 +54,7 @@ fn non_finite_values_name_the_field_and_value() {
 #[test]
 fn wrong_lengths_and_ranges_are_rejected() {
     let msg = parse_err(
-        &PLANAR_PUSHING.replace("start = [0.0, 0.0, 0.0, 0.0, 0.7]", "start = [0.0, 0.0, 0.0, 0.7]"),
+        &PLANAR_PUSHING.replace("start = [0.0, 0.0, 0.0, -0.7, 0.0]", "start = [0.0, 0.0, 0.0, -0.7]"),
     );
     contains_all(&msg, &["query.start", "expected 5 values, got 4"]);
     let msg = parse_err(&PLANAR_PUSHING.replace("size = [1.0, 1.0]", "size = [1.0]"));
@@ -68,8 +68,8 @@ fn wrong_lengths_and_ranges_are_rejected() {
     let msg = parse_err(&PLANAR_PUSHING.replace("goal = [0.0, -1.0, 0.0]", "goal = [0.0, -3.0, 0.0]"));
     contains_all(&msg, &["query.goal[1]", "-3.0", "outside"]);
     let msg = parse_err(&PLANAR_PUSHING.replace(
-        "limits = [-2.0, 2.0], kp = 100.0 },\n  { name = \"pusher_y\"",
-        "limits = [2.0, -2.0], kp = 100.0 },\n  { name = \"pusher_y\"",
+        "limits = [-3.0, 3.0], kp = 100.0 },\n  { name = \"pusher_y\"",
+        "limits = [3.0, -3.0], kp = 100.0 },\n  { name = \"pusher_y\"",
     ));
     contains_all(&msg, &["bodies[1].joints[0].limits", "lower limit"]);
     let msg = parse_err(&PLANAR_PUSHING.replace("name = \"pusher_y\"", "name = \"pusher_x\""));

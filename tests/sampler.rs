@@ -286,7 +286,7 @@ proptest! {
         gt in -3.0f64..3.0, u_max in 0.05f64..0.5,
     ) {
         let t = pushing();
-        let q = vec![0.0, 0.0, 0.0, (dist * ang.cos()).clamp(-2.0, 2.0), (dist * ang.sin()).clamp(-2.0, 2.0)];
+        let q = vec![0.0, 0.0, 0.0, (dist * ang.cos() * 1.55).clamp(-3.0, 3.0), (dist * ang.sin() * 1.55).clamp(-3.0, 3.0)];
         prop_assume!(min_phi(&t.model, &q) > 0.0);
         let goal = t.goal_cost(&[gx, gy, gt]);
         let settings = TrajoptSettings { u_max, ..t.trajopt.clone() };
@@ -295,7 +295,7 @@ proptest! {
         prop_assert!(e.status.is_ok());
         for (k, u) in e.u_r.iter().enumerate() {
             prop_assert!(u.abs() <= u_max + 1e-12, "u_r = {:?} exceeds {u_max}", e.u_r);
-            prop_assert!(q[3 + k] + u >= -2.0 - 1e-12 && q[3 + k] + u <= 2.0 + 1e-12);
+            prop_assert!(q[3 + k] + u >= -3.0 - 1e-12 && q[3 + k] + u <= 3.0 + 1e-12, "within the joint limits");
         }
         // The optimized command is no worse on the linearization than doing nothing.
         prop_assert!(e.cost_smoothed <= goal.cost(&sim.step(&q, &q[3..], &StepRequest::smoothed(settings.kappa, contactplan::dynamics::Gradients::None)).unwrap().q_next) + 1e-6);
