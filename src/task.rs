@@ -182,7 +182,7 @@ impl Task {
         let query = validate_query(&model, &file.query).map_err(field)?;
         file.sampler.validate_for(&model).map_err(field)?;
         file.trajopt.validate().map_err(field)?;
-        file.planner.validate().map_err(field)?;
+        file.planner.validate_for(model.n_u_obj).map_err(field)?;
         Ok(Task {
             origin: origin.into(),
             source: text.into(),

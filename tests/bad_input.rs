@@ -1,5 +1,7 @@
 //! Bad input gets a clear error naming the file, field and value: never a panic.
 
+mod common;
+
 use assert_cmd::Command;
 use contactplan::task::{PLANAR_PUSHING, Task, TaskError};
 
@@ -149,31 +151,7 @@ fn cli_names_the_task_file_field_and_value() {
 
 #[test]
 fn cli_reports_a_penetrating_start_no_step_can_resolve() {
-    let text = r#"
-[task]
-name = "squeeze"
-plane = "xy"
-[[bodies]]
-name = "ball"
-role = "object"
-joint = "planar"
-mass = 1.0
-inertia = 0.01
-friction = 0.5
-shapes = [{ type = "sphere", radius = 0.5 }]
-[[bodies]]
-name = "pusher"
-role = "robot"
-friction = 0.5
-joints = [{ name = "px", type = "prismatic", axis = [1.0, 0.0], limits = [-3.0, 3.0], kp = 10.0 }]
-shapes = [{ type = "sphere", radius = 0.1, position = [0.0, 2.0] }]
-[world]
-shapes = [{ name = "left_wall", type = "box", size = [1.0, 1.0], position = [-0.95, 0.0] }, { name = "right_wall", type = "box", size = [1.0, 1.0], position = [0.95, 0.0] }]
-[query]
-start = [0.0, 0.0, 0.0, 0.0]
-goal = [0.0, 0.0, 0.0]
-object_bounds = [[-1.0, 1.0], [-1.0, 1.0], [-3.2, 3.2]]
-"#;
+    let text = common::SQUEEZE_TASK;
     let p = temp_file("squeeze.toml", text);
     for mode in ["smoothed", "exact"] {
         fails_cleanly(

@@ -229,31 +229,7 @@ fn a_penetrating_start_is_resolved_by_phase_one() {
 #[test]
 fn a_start_no_step_can_resolve_is_reported_infeasible() {
     // A ball squeezed between two fixed walls closer than its diameter.
-    let text = r#"
-[task]
-name = "squeeze"
-plane = "xy"
-[[bodies]]
-name = "ball"
-role = "object"
-joint = "planar"
-mass = 1.0
-inertia = 0.01
-friction = 0.5
-shapes = [{ type = "sphere", radius = 0.5 }]
-[[bodies]]
-name = "pusher"
-role = "robot"
-friction = 0.5
-joints = [{ name = "px", type = "prismatic", axis = [1.0, 0.0], limits = [-3.0, 3.0], kp = 10.0 }]
-shapes = [{ type = "sphere", radius = 0.1, position = [0.0, 2.0] }]
-[world]
-shapes = [{ type = "box", size = [1.0, 1.0], position = [-0.95, 0.0] }, { type = "box", size = [1.0, 1.0], position = [0.95, 0.0] }]
-[query]
-start = [0.0, 0.0, 0.0, 0.0]
-goal = [0.0, 0.0, 0.0]
-object_bounds = [[-1.0, 1.0], [-1.0, 1.0], [-3.2, 3.2]]
-"#;
+    let text = common::SQUEEZE_TASK;
     let t = Task::parse(text, "squeeze").unwrap();
     let mut sim = Simulator::new(&t.model, t.dynamics.clone());
     let out = sim.step(&t.query.start, &[0.0], &StepRequest::smoothed(100.0, Gradients::B)).unwrap();

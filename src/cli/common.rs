@@ -90,3 +90,37 @@ pub fn object_pose(
     task.check_object_pose(flag, &v).map_err(|e| anyhow!("{e}"))?;
     Ok(v)
 }
+
+/// Whether robot coordinates `axes` are translations along the plane's two axes (the pusher):
+/// then pictures over them share the object's coordinates, in metres.
+pub fn plane_translation_axes(m: &contactplan::model::Model, axes: [usize; 2]) -> bool {
+    use contactplan::model::JointKind;
+    m.plane.axes().is_some_and(|(e1, e2)| {
+        let j = |k: usize| m.joints.get(m.n_u_obj + axes[k]).map(|j| j.kind);
+        matches!((j(0), j(1)), (Some(JointKind::Prismatic { axis: a0 }), Some(JointKind::Prismatic { axis: a1 })) if a0 == e1 && a1 == e2)
+    })
+}
+
+/// The unit of robot coordinate `k` (`m` or `rad`).
+pub fn robot_unit(m: &contactplan::model::Model, k: usize) -> &'static str {
+    match m.joints[m.n_u_obj + k].kind {
+        contactplan::model::JointKind::Prismatic { .. } => "m",
+        contactplan::model::JointKind::Revolute { .. } => "rad",
+    }
+}
+
+/// Outlines of the object at `x` (solid black) and at the goal (dashed green), with the robot at
+/// `qa`, in plane coordinates.
+pub fn object_and_goal_outlines(m: &contactplan::model::Model, x: &[f64], goal: &[f64], qa: &[f64]) -> Vec<contactplan::plot::Outline> {
+    use contactplan::geometry::role_outlines;
+    use contactplan::model::Role;
+    use contactplan::plot::Outline;
+    let mut out = Vec::new();
+    for (pose, color, dashed, label) in [(x, [0, 0, 0], false, "object"), (goal, [0, 150, 0], true, "goal")] {
+        let q: Vec<f64> = pose.iter().chain(qa).copied().collect();
+        for o in role_outlines(m, &q, Role::Object, 64) {
+            out.push(Outline { points: o, closed: true, color, dashed, label: Some(label.into()) });
+        }
+    }
+    out
+}

@@ -1,11 +1,12 @@
 //! `contactplan landscape`: cost landscapes over two robot coordinates (report Figs. 1-5, 10-12).
 
-use super::common::{load_task, object_pose, parse_vec, print_json, progress_bar, with_threads};
+use super::common::{
+    load_task, object_and_goal_outlines, object_pose, parse_vec, plane_translation_axes, print_json, progress_bar, robot_unit,
+    with_threads,
+};
 use anyhow::{Context, Result, anyhow};
-use contactplan::geometry::role_outlines;
 use contactplan::landscape::{CellAggregation, LandscapeMethod, LandscapeSpec, compute};
-use contactplan::model::{JointKind, Role};
-use contactplan::plot::{Heatmap, Outline, render_heatmap};
+use contactplan::plot::{Heatmap, render_heatmap};
 use contactplan::sampler::Method;
 use serde_json::{Value, json};
 use std::io::Write;
@@ -166,39 +167,8 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     let (xn, yn) = (&robot_names[axes[0]], &robot_names[axes[1]]);
     // Axes in metres when both are translations along the plane axes (the pusher): then the
     // object outline and the goal pose are drawn in the same coordinates.
-    let planar_axes = m.plane.axes().is_some_and(|(e1, e2)| {
-        let j = |k: usize| m.joints[m.n_u_obj + axes[k]].kind;
-        matches!((j(0), j(1)), (JointKind::Prismatic { axis: a0 }, JointKind::Prismatic { axis: a1 }) if a0 == e1 && a1 == e2)
-    });
-    let unit = |k: usize| match m.joints[m.n_u_obj + axes[k]].kind {
-        JointKind::Prismatic { .. } => "m",
-        JointKind::Revolute { .. } => "rad",
-    };
-    let mut outlines = Vec::new();
-    if planar_axes {
-        let mut qx = x.clone();
-        qx.extend_from_slice(&spec.base);
-        for o in role_outlines(m, &qx, Role::Object, 64) {
-            outlines.push(Outline {
-                points: o,
-                closed: true,
-                color: [0, 0, 0],
-                dashed: false,
-                label: Some("object".into()),
-            });
-        }
-        let mut qg = goal_pose.clone();
-        qg.extend_from_slice(&spec.base);
-        for o in role_outlines(m, &qg, Role::Object, 64) {
-            outlines.push(Outline {
-                points: o,
-                closed: true,
-                color: [0, 150, 0],
-                dashed: true,
-                label: Some("goal".into()),
-            });
-        }
-    }
+    let unit = |k: usize| robot_unit(m, axes[k]);
+    let outlines = if plane_translation_axes(m, axes) { object_and_goal_outlines(m, &x, &goal_pose, &spec.base) } else { Vec::new() };
     let g: Vec<String> = goal_pose.iter().map(|v| format!("{v}")).collect();
     let g = g.join(", ");
     let title = match method {

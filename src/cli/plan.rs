@@ -54,6 +54,10 @@ pub struct PlanArgs {
     /// Worker threads of the regrasp sampler (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Plan for this many seeds (`--seed`, `--seed + 1`, ...) and print a summary: reached count,
+    /// median nodes and time, time per 1000 iterations.
+    #[arg(long)]
+    seeds: Option<u64>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -104,7 +108,7 @@ fn settings_from(task: &contactplan::task::Task, a: &PlanArgs) -> Result<Planner
     if let Some(v) = a.rollout {
         s.rollout = v;
     }
-    s.validate().map_err(|e| anyhow!("{}", e.to_string().replacen("planner.", "--", 1).replace('_', "-")))?;
+    s.validate_for(task.model.n_u_obj).map_err(|e| anyhow!("{}", e.to_string().replacen("planner.", "--", 1).replace('_', "-")))?;
     Ok(s)
 }
 
@@ -149,39 +153,49 @@ pub fn run(a: PlanArgs) -> Result<()> {
         goal: &goal_cost,
         object_bounds: &task.query.object_bounds,
     };
-    let log_path = if a.no_log {
-        None
-    } else {
-        Some(a.log.clone().unwrap_or_else(|| PathBuf::from(format!("logs/{}-{}.mcap", m.name, a.seed))))
-    };
-    let mut log = match &log_path {
-        Some(p) => {
-            let mut parameters = BTreeMap::new();
-            parameters.insert("planner".to_string(), serde_json::to_string(&settings)?);
-            parameters.insert("start".to_string(), format!("{start:?}"));
-            parameters.insert("goal".to_string(), format!("{goal:?}"));
-            parameters.insert("seed".to_string(), a.seed.to_string());
-            let info = RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters };
-            Some(PlanLog::create(p, m, &goal, &info)?)
-        }
-        None => None,
-    };
     // Ctrl-C stops the planner after the current iteration; the log is then finished normally.
     let interrupt = Arc::new(AtomicBool::new(false));
     {
         let flag = interrupt.clone();
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
     }
-    let bar = super::common::progress_bar(settings.max_nodes as u64, "planning");
-    let result = {
-        let mut obs = Observers { log: log.as_mut(), bar: &bar };
-        with_threads(a.threads, || plan(&problem, a.seed, Some(&interrupt), &mut obs))?
+    let default_log = |seed: u64| PathBuf::from(format!("logs/{}-{seed}.mcap", m.name));
+    let run_one = |seed: u64, log_path: Option<PathBuf>| -> Result<(PlanResult, Option<PathBuf>)> {
+        let mut log = match &log_path {
+            Some(p) => {
+                let mut parameters = BTreeMap::new();
+                parameters.insert("planner".to_string(), serde_json::to_string(&settings)?);
+                parameters.insert("start".to_string(), format!("{start:?}"));
+                parameters.insert("goal".to_string(), format!("{goal:?}"));
+                parameters.insert("seed".to_string(), seed.to_string());
+                let info = RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters };
+                Some(PlanLog::create(p, m, &goal, &info)?)
+            }
+            None => None,
+        };
+        let bar = super::common::progress_bar(settings.max_nodes as u64, "planning");
+        let result = {
+            let mut obs = Observers { log: log.as_mut(), bar: &bar };
+            with_threads(a.threads, || plan(&problem, seed, Some(&interrupt), &mut obs))?
+        };
+        bar.finish_and_clear();
+        let written = match log {
+            Some(l) => Some(l.finish()?),
+            None => None,
+        };
+        Ok((result, written))
     };
-    bar.finish_and_clear();
-    let written = match log {
-        Some(l) => Some(l.finish()?),
-        None => None,
-    };
+    if let Some(n) = a.seeds {
+        if n == 0 {
+            return Err(anyhow!("--seeds = 0: must be >= 1"));
+        }
+        if a.log.is_some() {
+            return Err(anyhow!("--log names one file; with --seeds each run logs to logs/<task>-<seed>.mcap (or use --no-log)"));
+        }
+        return seeds_summary(&a, n, |seed| run_one(seed, (!a.no_log).then(|| default_log(seed))), interrupt.as_ref());
+    }
+    let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };
+    let (result, written) = run_one(a.seed, log_path)?;
     let path: Vec<Value> = result
         .path
         .iter()
@@ -233,6 +247,88 @@ pub fn run(a: PlanArgs) -> Result<()> {
         if let Some(p) = &written {
             println!("log: {} (open it in Foxglove with planners/foxglove_layout.json)", p.display());
         }
+    }
+    Ok(())
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
+}
+
+/// Runs seeds `a.seed..a.seed + n` and prints a per-seed table and a summary. Unreached runs count
+/// as infinitely many nodes in `median_nodes` (null when more than half fail).
+fn seeds_summary(
+    a: &PlanArgs,
+    n: u64,
+    mut run_one: impl FnMut(u64) -> Result<(PlanResult, Option<PathBuf>)>,
+    interrupt: &AtomicBool,
+) -> Result<()> {
+    let mut runs = Vec::new();
+    for seed in a.seed..a.seed + n {
+        let (r, log) = run_one(seed)?;
+        if !a.json {
+            println!(
+                "seed {seed:4}: {:<15} {:6} nodes {:7} iterations {:5} regrasps {:8.3} s  distance {:.4}",
+                r.status.as_str(),
+                r.nodes.len(),
+                r.iterations,
+                r.regrasps,
+                r.time_s,
+                r.final_distance
+            );
+        }
+        let interrupted = r.status == contactplan::planner::PlanStatus::Interrupted;
+        runs.push((seed, r, log));
+        if interrupted || interrupt.load(Ordering::SeqCst) {
+            break;
+        }
+    }
+    let reached: Vec<&PlanResult> = runs.iter().map(|(_, r, _)| r).filter(|r| r.status == contactplan::planner::PlanStatus::Reached).collect();
+    let all_nodes: Vec<f64> = runs
+        .iter()
+        .map(|(_, r, _)| if r.status == contactplan::planner::PlanStatus::Reached { r.nodes.len() as f64 } else { f64::INFINITY })
+        .collect();
+    let median_nodes = median(all_nodes).filter(|v| v.is_finite());
+    let median_nodes_reached = median(reached.iter().map(|r| r.nodes.len() as f64).collect());
+    let median_time_reached = median(reached.iter().map(|r| r.time_s).collect());
+    let (its, secs) = runs.iter().fold((0usize, 0.0), |(i, t), (_, r, _)| (i + r.iterations, t + r.time_s));
+    let per_1000 = if its > 0 { secs / its as f64 * 1000.0 } else { f64::NAN };
+    let num = |v: Option<f64>| v.map_or(Value::Null, |x| json!(x));
+    if a.json {
+        let rows: Vec<Value> = runs
+            .iter()
+            .map(|(seed, r, log)| {
+                json!({
+                    "seed": seed, "status": r.status.as_str(), "nodes": r.nodes.len(), "iterations": r.iterations,
+                    "regrasps": r.regrasps, "time_s": r.time_s,
+                    "final_distance": if r.final_distance.is_finite() { json!(r.final_distance) } else { Value::Null },
+                    "log": log.as_ref().map(|p| p.display().to_string()),
+                })
+            })
+            .collect();
+        print_json(&json!({
+            "runs": rows,
+            "summary": {
+                "seeds": runs.len(), "reached": reached.len(), "median_nodes": num(median_nodes),
+                "median_nodes_reached": num(median_nodes_reached), "median_time_s_reached": num(median_time_reached),
+                "time_per_1000_iterations_s": if per_1000.is_finite() { json!(per_1000) } else { Value::Null },
+            }
+        }));
+    } else {
+        println!(
+            "reached {}/{}; median nodes {} (reached runs: {}); median time to goal {}; {:.3} s per 1000 iterations",
+            reached.len(),
+            runs.len(),
+            median_nodes.map_or("-".into(), |v| format!("{v}")),
+            median_nodes_reached.map_or("-".into(), |v| format!("{v}")),
+            median_time_reached.map_or("-".into(), |v| format!("{v:.3} s")),
+            per_1000
+        );
     }
     Ok(())
 }

@@ -1,19 +1,14 @@
 //! The picture (`--plot`) and the MCAP log (`--log`) of a sampler run.
 
 use anyhow::{Result, anyhow};
-use contactplan::geometry::role_outlines;
-use contactplan::model::{JointKind, Role};
-use contactplan::plot::{Outline, SamplerFigure, render_sampler_figure};
+use super::common::{object_and_goal_outlines, plane_translation_axes, robot_unit};
+use contactplan::plot::{SamplerFigure, render_sampler_figure};
 use contactplan::sampler::{SamplerRun, SamplerSettings};
 use contactplan::task::Task;
 use contactplan::viz::RunInfo;
 use contactplan::viz::sampler_log::write_sampler_log;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-fn full(x: &[f64], qa: &[f64]) -> Vec<f64> {
-    x.iter().chain(qa).copied().collect()
-}
 
 /// Draws the run like the report's Fig. 6. The left panel shows the robot tips (the pusher
 /// centre) in the plane with the object outline, or the first two robot coordinates when the tips
@@ -28,38 +23,13 @@ pub fn plot(
 ) -> Result<()> {
     let m = &task.model;
     let names = m.coordinate_names();
-    let planar = m.plane.axes().is_some_and(|(e1, e2)| {
-        m.n_a == 2
-            && matches!((m.joints[m.n_u_obj].kind, m.joints[m.n_u_obj + 1].kind),
-                (JointKind::Prismatic { axis: a }, JointKind::Prismatic { axis: b }) if a == e1 && b == e2)
-    });
     let ws = settings.bounds(m, x);
-    let trajectories: Vec<Vec<[f64; 2]>> =
-        run.samples.iter().map(|s| s.trajectory.iter().map(|q| [q[0], q[1]]).collect()).collect();
-    let mut outlines = Vec::new();
-    if planar {
-        for o in role_outlines(m, &full(x, &run.samples[0].initial), Role::Object, 64) {
-            outlines.push(Outline {
-                points: o,
-                closed: true,
-                color: [0, 0, 0],
-                dashed: false,
-                label: Some("object".into()),
-            });
-        }
-        for o in role_outlines(m, &full(goal, &run.samples[0].initial), Role::Object, 64) {
-            outlines.push(Outline {
-                points: o,
-                closed: true,
-                color: [0, 150, 0],
-                dashed: true,
-                label: Some("goal".into()),
-            });
-        }
-    }
-    let unit = |k: usize| {
-        if matches!(m.joints[m.n_u_obj + k].kind, JointKind::Prismatic { .. }) { "m" } else { "rad" }
+    let trajectories: Vec<Vec<[f64; 2]>> = run.samples.iter().map(|s| s.trajectory.iter().map(|q| [q[0], q[1]]).collect()).collect();
+    let outlines = match run.samples.first() {
+        Some(s) if plane_translation_axes(m, [0, 1]) => object_and_goal_outlines(m, x, goal, &s.initial),
+        _ => Vec::new(),
     };
+    let unit = |k: usize| robot_unit(m, k);
     let fig = SamplerFigure {
         title: format!(
             "{} {:?} sampler, goal {goal:?}: {} samples x {} iterations",

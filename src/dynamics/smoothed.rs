@@ -200,6 +200,36 @@ pub fn hessian_factor(
     cholesky_in_place(&mut ws.h, cost.n_v)
 }
 
+/// The Newton direction `dv = -H^-1 grad` at the workspace iterate (`ws.s` current) into `ws.dv`,
+/// with `H` factored in `ws.h`; returns the squared Newton decrement `lambda^2`, or `None` when the
+/// factorization fails or a value is not finite.
+fn newton_direction(cost: &CostMatrix, tau: &[f64], kappa: f64, bar: &BarrierData, ws: &mut NewtonWorkspace) -> Option<f64> {
+    let n = cost.n_v;
+    gradient_hessian(cost, tau, kappa, bar, ws);
+    if !cholesky_in_place(&mut ws.h, n) {
+        return None;
+    }
+    ws.dv.clear();
+    ws.dv.extend(ws.grad.iter().map(|g| -g));
+    cholesky_solve_in_place(&ws.h, n, &mut ws.dv);
+    let lam2 = -dot(&ws.grad, &ws.dv);
+    lam2.is_finite().then_some(lam2)
+}
+
+/// How iteration `it` ends: converged, or no acceptable step (then solved only at the precision
+/// limit of `F`), or `None` to go on.
+fn iteration_outcome(converged: bool, accepted: bool, lam2: f64, it: usize, settings: &DynamicsSettings) -> Option<NewtonOutcome> {
+    if converged {
+        return Some(NewtonOutcome { status: StepStatus::Solved, iterations: it + 1 });
+    }
+    if !accepted {
+        // No decrease along a descent direction: at the precision limit of F.
+        let status = if lam2 * 0.5 <= settings.newton_tol * 1e4 { StepStatus::Solved } else { StepStatus::NumericalError };
+        return Some(NewtonOutcome { status, iterations: it + 1 });
+    }
+    None
+}
+
 /// `sum_r ln(x_r)` with one logarithm per block of factors (products kept within range).
 #[inline]
 fn sum_ln(x: impl Iterator<Item = f64>) -> f64 {
@@ -250,17 +280,9 @@ fn newton_linear(
         return NewtonOutcome { status: StepStatus::Infeasible, iterations: 0 };
     }
     for it in 0..settings.newton_max_iterations {
-        gradient_hessian(cost, tau, kappa, bar, ws);
-        if !cholesky_in_place(&mut ws.h, n) {
+        let Some(lam2) = newton_direction(cost, tau, kappa, bar, ws) else {
             return NewtonOutcome { status: StepStatus::NumericalError, iterations: it + 1 };
-        }
-        ws.dv.clear();
-        ws.dv.extend(ws.grad.iter().map(|g| -g));
-        cholesky_solve_in_place(&ws.h, n, &mut ws.dv);
-        let lam2 = -dot(&ws.grad, &ws.dv);
-        if !lam2.is_finite() {
-            return NewtonOutcome { status: StepStatus::NumericalError, iterations: it + 1 };
-        }
+        };
         // Ratios a_r = (G dv)_r / s_r; the step keeps 1 + t a_r > 0.
         ws.gdv.clear();
         let mut t_max = f64::INFINITY;
@@ -298,17 +320,8 @@ fn newton_linear(
                 ws.s[r] *= 1.0 + t * ws.gdv[r];
             }
         }
-        if converged {
-            return NewtonOutcome { status: StepStatus::Solved, iterations: it + 1 };
-        }
-        if !accepted {
-            // No decrease along a descent direction: at the precision limit of F.
-            let status = if lam2 * 0.5 <= settings.newton_tol * 1e4 {
-                StepStatus::Solved
-            } else {
-                StepStatus::NumericalError
-            };
-            return NewtonOutcome { status, iterations: it + 1 };
+        if let Some(done) = iteration_outcome(converged, accepted, lam2, it, settings) {
+            return done;
         }
     }
     NewtonOutcome { status: StepStatus::IterationLimit, iterations: settings.newton_max_iterations }
@@ -323,7 +336,6 @@ fn newton_cone(
     settings: &DynamicsSettings,
     ws: &mut NewtonWorkspace,
 ) -> NewtonOutcome {
-    let n = cost.n_v;
     let mut s = std::mem::take(&mut ws.s);
     eval_args(bar, &ws.v, &mut s);
     ws.s = s;
@@ -337,17 +349,9 @@ fn newton_cone(
     };
     ws.tmp = tmp;
     for it in 0..settings.newton_max_iterations {
-        gradient_hessian(cost, tau, kappa, bar, ws);
-        if !cholesky_in_place(&mut ws.h, n) {
+        let Some(lam2) = newton_direction(cost, tau, kappa, bar, ws) else {
             return NewtonOutcome { status: StepStatus::NumericalError, iterations: it + 1 };
-        }
-        ws.dv.clear();
-        ws.dv.extend(ws.grad.iter().map(|g| -g));
-        cholesky_solve_in_place(&ws.h, n, &mut ws.dv);
-        let lam2 = -dot(&ws.grad, &ws.dv);
-        if !lam2.is_finite() {
-            return NewtonOutcome { status: StepStatus::NumericalError, iterations: it + 1 };
-        }
+        };
         let mut t = 1.0;
         let converged = lam2 * 0.5 <= settings.newton_tol;
         let slope = -lam2;
@@ -376,17 +380,8 @@ fn newton_cone(
             }
             t *= settings.backtrack;
         }
-        if converged {
-            return NewtonOutcome { status: StepStatus::Solved, iterations: it + 1 };
-        }
-        if !accepted {
-            // No decrease along a descent direction: at the precision limit of F.
-            let status = if lam2 * 0.5 <= settings.newton_tol * 1e4 {
-                StepStatus::Solved
-            } else {
-                StepStatus::NumericalError
-            };
-            return NewtonOutcome { status, iterations: it + 1 };
+        if let Some(done) = iteration_outcome(converged, accepted, lam2, it, settings) {
+            return done;
         }
     }
     NewtonOutcome { status: StepStatus::IterationLimit, iterations: settings.newton_max_iterations }

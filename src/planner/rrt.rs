@@ -84,7 +84,8 @@ pub struct PlanFailures {
     pub regrasp: usize,
     /// Extensions skipped because the capped command was (almost) zero or nothing moved.
     pub no_progress: usize,
-    /// Extensions whose object left the object bounds (not added).
+    /// Extensions whose object left the object bounds, or whose robot was pushed past its joint
+    /// limits (not added).
     pub out_of_bounds: usize,
 }
 
@@ -118,6 +119,7 @@ struct Planner<'a> {
     nodes: Vec<Node>,
     index: NearestIndex,
     failures: PlanFailures,
+    limits: Vec<[f64; 2]>,
 }
 
 impl<'a> Planner<'a> {
@@ -140,7 +142,8 @@ impl<'a> Planner<'a> {
         let m = self.p.model;
         let no = m.n_u_obj;
         let node = &self.nodes[i];
-        let goal = GoalCost::new(subgoal.to_vec(), self.p.goal.weights.clone());
+        let weights = self.p.settings.extend_weights.clone().unwrap_or_else(|| self.p.goal.weights.clone());
+        let goal = GoalCost::new(subgoal.to_vec(), weights);
         let limits = m.robot_limits();
         let b_u = {
             let mut b = crate::math::DenseMat::zeros(no, m.n_a);
@@ -187,9 +190,12 @@ impl<'a> Planner<'a> {
             self.failures.rollout += 1;
             return Err("rollout");
         };
-        // States whose object leaves the planning bounds are invalid (a standard RRT state-space
-        // check; for the hand it keeps the unsupported ball from drifting out of reach).
-        if next[..no].iter().zip(self.p.object_bounds).any(|(v, b)| *v < b[0] || *v > b[1]) {
+        // States whose object leaves the planning bounds, or whose robot is pushed past its joint
+        // limits (limits are not part of the dynamics), are invalid: a standard RRT state-space
+        // check; for the hand it also keeps the unsupported ball from drifting out of reach.
+        let limits = &self.limits;
+        let robot_out = next[no..].iter().zip(limits).any(|(v, l)| *v < l[0] - 1e-9 || *v > l[1] + 1e-9);
+        if robot_out || next[..no].iter().zip(self.p.object_bounds).any(|(v, b)| *v < b[0] || *v > b[1]) {
             self.failures.out_of_bounds += 1;
             return Err("out_of_bounds");
         }
@@ -279,6 +285,7 @@ pub fn plan(
         nodes: Vec::new(),
         index: NearestIndex::new(no),
         failures: PlanFailures::default(),
+        limits: m.robot_limits(),
     };
     let finish = |planner: Planner<'_>,
                   status: PlanStatus,
@@ -325,7 +332,8 @@ pub fn plan(
         return finish(planner, PlanStatus::Reached, 0, 0, observer);
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, p.goal.weights.clone());
+    let weights = s.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone());
+    let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, weights);
     let mut regrasps = 0;
     let mut tried = vec![false; 1];
     let mut goal_regrasps: Vec<usize> = vec![0; 1];

@@ -57,6 +57,10 @@ pub struct PlannerSettings {
     /// Steps of a goal-directed extension: it keeps extending the new node towards the goal while
     /// the distance shrinks, up to this many steps (1: a single step), >= 1.
     pub connect_steps: usize,
+    /// Weights of the least-squares objective of extensions (diagonal, one per object
+    /// coordinate, each >= 0); omitted: the goal weights. Weighting the position above the angle
+    /// keeps the planar hand's unsupported ball in place while the fingers turn it.
+    pub extend_weights: Option<Vec<f64>>,
     /// Scales of the capped command tried by an extension; the rollout closest to the subgoal is
     /// kept (`[1.0]`: the plain capped command), each in (0, 1].
     pub command_scales: Vec<f64>,
@@ -87,11 +91,24 @@ impl Default for PlannerSettings {
             connect_steps: 10,
             goal_regrasps: 5,
             command_scales: vec![1.0],
+            extend_weights: None,
         }
     }
 }
 
 impl PlannerSettings {
+    /// Checks every field's range, with `n_obj` object coordinates.
+    pub fn validate_for(&self, n_obj: usize) -> Result<(), FieldError> {
+        self.validate()?;
+        if let Some(w) = &self.extend_weights {
+            crate::model::check_vec("planner.extend_weights", w, n_obj)?;
+            if w.iter().any(|x| *x < 0.0) || w.iter().all(|x| *x == 0.0) {
+                return Err(FieldError::new("planner.extend_weights", w, "weights must be >= 0, not all zero"));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every field's range.
     pub fn validate(&self) -> Result<(), FieldError> {
         for (f, p) in [("p_goal", self.p_goal), ("p_regrasp", self.p_regrasp)] {

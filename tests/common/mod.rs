@@ -25,3 +25,30 @@ pub fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
+
+/// A ball squeezed between two fixed walls closer than its diameter: no step can resolve it.
+pub const SQUEEZE_TASK: &str = r#"
+[task]
+name = "squeeze"
+plane = "xy"
+[[bodies]]
+name = "ball"
+role = "object"
+joint = "planar"
+mass = 1.0
+inertia = 0.01
+friction = 0.5
+shapes = [{ type = "sphere", radius = 0.5 }]
+[[bodies]]
+name = "pusher"
+role = "robot"
+friction = 0.5
+joints = [{ name = "px", type = "prismatic", axis = [1.0, 0.0], limits = [-3.0, 3.0], kp = 10.0 }]
+shapes = [{ type = "sphere", radius = 0.1, position = [0.0, 2.0] }]
+[world]
+shapes = [{ name = "left_wall", type = "box", size = [1.0, 1.0], position = [-0.95, 0.0] }, { name = "right_wall", type = "box", size = [1.0, 1.0], position = [0.95, 0.0] }]
+[query]
+start = [0.0, 0.0, 0.0, 0.0]
+goal = [0.0, 0.0, 0.0]
+object_bounds = [[-1.0, 1.0], [-1.0, 1.0], [-3.2, 3.2]]
+"#;
