@@ -161,13 +161,22 @@ fn goal_conditioned_regrasps_need_fewer_nodes_than_random_and_none() {
 }
 
 #[test]
-fn the_planar_hand_plans_through_the_same_code() {
+fn the_planar_hand_turns_the_ball_to_pi_through_the_same_code() {
     let t = hand();
-    let s = PlannerSettings { max_nodes: 300, ..t.planner.clone() };
-    let r = run(&t, &s, &t.query.goal.clone(), 0, None);
-    assert!(matches!(r.status, PlanStatus::NodeLimit | PlanStatus::Reached));
-    // The tree turns the ball towards pi.
-    let best_theta = r.nodes.iter().map(|n| n.q[2]).fold(f64::NEG_INFINITY, f64::max);
-    assert!(best_theta > 1.0, "the ball turns: max theta {best_theta}");
-    assert!(r.regrasps > 0);
+    let r = run(&t, &t.planner, &t.query.goal.clone(), 19, None);
+    assert_eq!(r.status, PlanStatus::Reached, "final distance {}", r.final_distance);
+    assert!(r.nodes.len() <= t.planner.max_nodes);
+    let end = &r.nodes[*r.path.last().unwrap()].q;
+    assert!((end[2] - std::f64::consts::PI).abs() <= t.planner.tolerance, "theta {}", end[2]);
+    // Every step replays, and the fingers stay within their joint limits.
+    let mut sim = Simulator::new(&t.model, t.dynamics.clone());
+    let lim = t.model.robot_limits();
+    for w in r.path.windows(2) {
+        let (a, b) = (&r.nodes[w[0]], &r.nodes[w[1]]);
+        if let Edge::Command(u) = &b.edge {
+            assert_eq!(sim.step(&a.q, u, &StepRequest::exact()).unwrap().q_next, b.q);
+        }
+        assert!(b.q[3..].iter().zip(&lim).all(|(v, l)| *v >= l[0] - 1e-9 && *v <= l[1] + 1e-9));
+    }
+    assert!(r.regrasps > 0, "turning the ball by pi takes regrasps");
 }

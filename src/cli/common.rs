@@ -111,7 +111,12 @@ pub fn robot_unit(m: &contactplan::model::Model, k: usize) -> &'static str {
 
 /// Outlines of the object at `x` (solid black) and at the goal (dashed green), with the robot at
 /// `qa`, in plane coordinates.
-pub fn object_and_goal_outlines(m: &contactplan::model::Model, x: &[f64], goal: &[f64], qa: &[f64]) -> Vec<contactplan::plot::Outline> {
+pub fn object_and_goal_outlines(
+    m: &contactplan::model::Model,
+    x: &[f64],
+    goal: &[f64],
+    qa: &[f64],
+) -> Vec<contactplan::plot::Outline> {
     use contactplan::geometry::role_outlines;
     use contactplan::model::Role;
     use contactplan::plot::Outline;

@@ -1,8 +1,8 @@
 //! `contactplan landscape`: cost landscapes over two robot coordinates (report Figs. 1-5, 10-12).
 
 use super::common::{
-    load_task, object_and_goal_outlines, object_pose, parse_vec, plane_translation_axes, print_json, progress_bar, robot_unit,
-    with_threads,
+    load_task, object_and_goal_outlines, object_pose, parse_vec, plane_translation_axes, print_json,
+    progress_bar, robot_unit, with_threads,
 };
 use anyhow::{Context, Result, anyhow};
 use contactplan::landscape::{CellAggregation, LandscapeMethod, LandscapeSpec, compute};
@@ -168,7 +168,11 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     // Axes in metres when both are translations along the plane axes (the pusher): then the
     // object outline and the goal pose are drawn in the same coordinates.
     let unit = |k: usize| robot_unit(m, axes[k]);
-    let outlines = if plane_translation_axes(m, axes) { object_and_goal_outlines(m, &x, &goal_pose, &spec.base) } else { Vec::new() };
+    let outlines = if plane_translation_axes(m, axes) {
+        object_and_goal_outlines(m, &x, &goal_pose, &spec.base)
+    } else {
+        Vec::new()
+    };
     let g: Vec<String> = goal_pose.iter().map(|v| format!("{v}")).collect();
     let g = g.join(", ");
     let title = match method {

@@ -108,7 +108,8 @@ fn settings_from(task: &contactplan::task::Task, a: &PlanArgs) -> Result<Planner
     if let Some(v) = a.rollout {
         s.rollout = v;
     }
-    s.validate_for(task.model.n_u_obj).map_err(|e| anyhow!("{}", e.to_string().replacen("planner.", "--", 1).replace('_', "-")))?;
+    s.validate_for(task.model.n_u_obj)
+        .map_err(|e| anyhow!("{}", e.to_string().replacen("planner.", "--", 1).replace('_', "-")))?;
     Ok(s)
 }
 
@@ -190,9 +191,16 @@ pub fn run(a: PlanArgs) -> Result<()> {
             return Err(anyhow!("--seeds = 0: must be >= 1"));
         }
         if a.log.is_some() {
-            return Err(anyhow!("--log names one file; with --seeds each run logs to logs/<task>-<seed>.mcap (or use --no-log)"));
+            return Err(anyhow!(
+                "--log names one file; with --seeds each run logs to logs/<task>-<seed>.mcap (or use --no-log)"
+            ));
         }
-        return seeds_summary(&a, n, |seed| run_one(seed, (!a.no_log).then(|| default_log(seed))), interrupt.as_ref());
+        return seeds_summary(
+            &a,
+            n,
+            |seed| run_one(seed, (!a.no_log).then(|| default_log(seed))),
+            interrupt.as_ref(),
+        );
     }
     let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };
     let (result, written) = run_one(a.seed, log_path)?;
@@ -288,10 +296,20 @@ fn seeds_summary(
             break;
         }
     }
-    let reached: Vec<&PlanResult> = runs.iter().map(|(_, r, _)| r).filter(|r| r.status == contactplan::planner::PlanStatus::Reached).collect();
+    let reached: Vec<&PlanResult> = runs
+        .iter()
+        .map(|(_, r, _)| r)
+        .filter(|r| r.status == contactplan::planner::PlanStatus::Reached)
+        .collect();
     let all_nodes: Vec<f64> = runs
         .iter()
-        .map(|(_, r, _)| if r.status == contactplan::planner::PlanStatus::Reached { r.nodes.len() as f64 } else { f64::INFINITY })
+        .map(|(_, r, _)| {
+            if r.status == contactplan::planner::PlanStatus::Reached {
+                r.nodes.len() as f64
+            } else {
+                f64::INFINITY
+            }
+        })
         .collect();
     let median_nodes = median(all_nodes).filter(|v| v.is_finite());
     let median_nodes_reached = median(reached.iter().map(|r| r.nodes.len() as f64).collect());

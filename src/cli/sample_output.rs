@@ -1,7 +1,7 @@
 //! The picture (`--plot`) and the MCAP log (`--log`) of a sampler run.
 
-use anyhow::{Result, anyhow};
 use super::common::{object_and_goal_outlines, plane_translation_axes, robot_unit};
+use anyhow::{Result, anyhow};
 use contactplan::plot::{SamplerFigure, render_sampler_figure};
 use contactplan::sampler::{SamplerRun, SamplerSettings};
 use contactplan::task::Task;
@@ -24,7 +24,8 @@ pub fn plot(
     let m = &task.model;
     let names = m.coordinate_names();
     let ws = settings.bounds(m, x);
-    let trajectories: Vec<Vec<[f64; 2]>> = run.samples.iter().map(|s| s.trajectory.iter().map(|q| [q[0], q[1]]).collect()).collect();
+    let trajectories: Vec<Vec<[f64; 2]>> =
+        run.samples.iter().map(|s| s.trajectory.iter().map(|q| [q[0], q[1]]).collect()).collect();
     let outlines = match run.samples.first() {
         Some(s) if plane_translation_axes(m, [0, 1]) => object_and_goal_outlines(m, x, goal, &s.initial),
         _ => Vec::new(),

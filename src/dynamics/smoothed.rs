@@ -203,7 +203,13 @@ pub fn hessian_factor(
 /// The Newton direction `dv = -H^-1 grad` at the workspace iterate (`ws.s` current) into `ws.dv`,
 /// with `H` factored in `ws.h`; returns the squared Newton decrement `lambda^2`, or `None` when the
 /// factorization fails or a value is not finite.
-fn newton_direction(cost: &CostMatrix, tau: &[f64], kappa: f64, bar: &BarrierData, ws: &mut NewtonWorkspace) -> Option<f64> {
+fn newton_direction(
+    cost: &CostMatrix,
+    tau: &[f64],
+    kappa: f64,
+    bar: &BarrierData,
+    ws: &mut NewtonWorkspace,
+) -> Option<f64> {
     let n = cost.n_v;
     gradient_hessian(cost, tau, kappa, bar, ws);
     if !cholesky_in_place(&mut ws.h, n) {
@@ -218,13 +224,23 @@ fn newton_direction(cost: &CostMatrix, tau: &[f64], kappa: f64, bar: &BarrierDat
 
 /// How iteration `it` ends: converged, or no acceptable step (then solved only at the precision
 /// limit of `F`), or `None` to go on.
-fn iteration_outcome(converged: bool, accepted: bool, lam2: f64, it: usize, settings: &DynamicsSettings) -> Option<NewtonOutcome> {
+fn iteration_outcome(
+    converged: bool,
+    accepted: bool,
+    lam2: f64,
+    it: usize,
+    settings: &DynamicsSettings,
+) -> Option<NewtonOutcome> {
     if converged {
         return Some(NewtonOutcome { status: StepStatus::Solved, iterations: it + 1 });
     }
     if !accepted {
         // No decrease along a descent direction: at the precision limit of F.
-        let status = if lam2 * 0.5 <= settings.newton_tol * 1e4 { StepStatus::Solved } else { StepStatus::NumericalError };
+        let status = if lam2 * 0.5 <= settings.newton_tol * 1e4 {
+            StepStatus::Solved
+        } else {
+            StepStatus::NumericalError
+        };
         return Some(NewtonOutcome { status, iterations: it + 1 });
     }
     None

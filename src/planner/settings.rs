@@ -57,7 +57,8 @@ pub struct PlannerSettings {
     /// Steps of a goal-directed extension: it keeps extending the new node towards the goal while
     /// the distance shrinks, up to this many steps (1: a single step), >= 1.
     pub connect_steps: usize,
-    /// Weights of the least-squares objective of extensions (diagonal, one per object
+    /// Weights of the planner's one-step objective — the least-squares command of extensions and
+    /// the cost goal-conditioned regrasps descend on and are chosen by (diagonal, one per object
     /// coordinate, each >= 0); omitted: the goal weights. Weighting the position above the angle
     /// keeps the planar hand's unsupported ball in place while the fingers turn it.
     pub extend_weights: Option<Vec<f64>>,
@@ -89,7 +90,7 @@ impl Default for PlannerSettings {
             contact_distance: 0.02,
             min_command: 1e-6,
             connect_steps: 10,
-            goal_regrasps: 5,
+            goal_regrasps: 10,
             command_scales: vec![1.0],
             extend_weights: None,
         }
@@ -103,7 +104,11 @@ impl PlannerSettings {
         if let Some(w) = &self.extend_weights {
             crate::model::check_vec("planner.extend_weights", w, n_obj)?;
             if w.iter().any(|x| *x < 0.0) || w.iter().all(|x| *x == 0.0) {
-                return Err(FieldError::new("planner.extend_weights", w, "weights must be >= 0, not all zero"));
+                return Err(FieldError::new(
+                    "planner.extend_weights",
+                    w,
+                    "weights must be >= 0, not all zero",
+                ));
             }
         }
         Ok(())

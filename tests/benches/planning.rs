@@ -16,10 +16,25 @@ fn sampler(c: &mut Criterion) {
     let x = [0.0, 0.0, 0.0];
     let mut g = c.benchmark_group("sampler");
     g.sample_size(10);
-    let analytic = SamplerSettings { method: Method::Analytic, samples: 50, iterations: 700, ..t.sampler.clone() };
-    let randomized = SamplerSettings { method: Method::Randomized, samples: 50, iterations: 100, pairs: 100, increments: 1, ..t.sampler.clone() };
+    let analytic =
+        SamplerSettings { method: Method::Analytic, samples: 50, iterations: 700, ..t.sampler.clone() };
+    let randomized = SamplerSettings {
+        method: Method::Randomized,
+        samples: 50,
+        iterations: 100,
+        pairs: 100,
+        increments: 1,
+        ..t.sampler.clone()
+    };
     for (name, s) in [("analytic_50x700", analytic), ("randomized_50x100x100", randomized)] {
-        let p = SamplerProblem { model: &t.model, dynamics: &t.dynamics, x: &x, goal: &goal, settings: &s, trajopt: &t.trajopt };
+        let p = SamplerProblem {
+            model: &t.model,
+            dynamics: &t.dynamics,
+            x: &x,
+            goal: &goal,
+            settings: &s,
+            trajopt: &t.trajopt,
+        };
         g.bench_function(name, |b| b.iter(|| black_box(sampler::run(&p, 1, false, None).unwrap())));
     }
     g.finish();
@@ -32,11 +47,28 @@ fn landscapes(c: &mut Criterion) {
     g.sample_size(10);
     let methods = [
         ("analytic_100x100", LandscapeMethod::Analytic { kappa: 100.0 }),
-        ("randomized_100x100x100", LandscapeMethod::Randomized { sigma_u: 0.1, samples: 100, increments: 1, aggregation: CellAggregation::Mean }),
+        (
+            "randomized_100x100x100",
+            LandscapeMethod::Randomized {
+                sigma_u: 0.1,
+                samples: 100,
+                increments: 1,
+                aggregation: CellAggregation::Mean,
+            },
+        ),
     ];
     for (name, method) in methods {
-        let spec = LandscapeSpec { axes: [0, 1], ranges: [[-2.0, 2.0], [-2.0, 2.0]], resolution: 100, base: vec![0.0, 0.0], method, seed: 0 };
-        g.bench_function(name, |b| b.iter(|| black_box(compute(&t.model, &t.dynamics, &[0.0, 0.0, 0.0], &goal, &spec, None))));
+        let spec = LandscapeSpec {
+            axes: [0, 1],
+            ranges: [[-2.0, 2.0], [-2.0, 2.0]],
+            resolution: 100,
+            base: vec![0.0, 0.0],
+            method,
+            seed: 0,
+        };
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(compute(&t.model, &t.dynamics, &[0.0, 0.0, 0.0], &goal, &spec, None)))
+        });
     }
     g.finish();
 }
@@ -46,7 +78,8 @@ fn planner(c: &mut Criterion) {
     let mut g = c.benchmark_group("planner");
     g.sample_size(10);
     // 1000 iterations: a tolerance no node reaches keeps the planner going.
-    let s = PlannerSettings { tolerance: 1e-9, max_iterations: 1000, max_nodes: 1_000_000, ..t.planner.clone() };
+    let s =
+        PlannerSettings { tolerance: 1e-9, max_iterations: 1000, max_nodes: 1_000_000, ..t.planner.clone() };
     let goal = t.goal_cost(&[-1.5, -1.5, 1.0]);
     let p = PlanProblem {
         model: &t.model,
@@ -67,7 +100,8 @@ fn planner(c: &mut Criterion) {
         let b = DenseMat { rows: 3, cols: 2, data: (0..6).map(|_| rng.random_range(-0.3..0.3)).collect() };
         index.push(Reachability::new(&cu, &b, 1e-2));
     }
-    let queries: Vec<Vec<f64>> = (0..64).map(|_| (0..3).map(|_| rng.random_range(-2.0..2.0)).collect()).collect();
+    let queries: Vec<Vec<f64>> =
+        (0..64).map(|_| (0..3).map(|_| rng.random_range(-2.0..2.0)).collect()).collect();
     let mut k = 0;
     g.sample_size(50);
     g.bench_function("nearest_of_10000", |b| {
