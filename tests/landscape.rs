@@ -44,15 +44,7 @@ fn analytic_landscape_has_its_valley_at_the_left_face() {
     let t = pushing();
     for kappa in [10.0, 100.0, 1000.0] {
         let l = land(&t, [2.0, 0.0, 0.0], LandscapeMethod::Analytic { kappa }, 100);
-        let i = l
-            .values
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| v.is_finite())
-            .min_by(|a, b| a.1.total_cmp(b.1))
-            .unwrap()
-            .0;
-        let (x, y) = (l.xs[i % 100], l.ys[i / 100]);
+        let ([x, y], _) = l.minimum().unwrap();
         if kappa <= 100.0 {
             assert!((x + 0.62).abs() < 0.05 && y.abs() < 0.2, "kappa {kappa}: minimum at ({x}, {y})");
         } else {
@@ -101,20 +93,9 @@ fn randomized_landscape_near_goal_prefers_distance_for_large_sigma_and_the_face_
         },
         60,
     );
-    let (i, min) = small
-        .values
-        .iter()
-        .copied()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite())
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .unwrap();
+    let ([x, _], min) = small.minimum().unwrap();
     assert!(min < 0.09 - 1e-6, "a valley below the far-away cost: {min}");
-    assert!(
-        small.xs[i % 60] < -0.55 && small.xs[i % 60] > -0.75,
-        "along the left face: x = {}",
-        small.xs[i % 60]
-    );
+    assert!(x < -0.55 && x > -0.75, "along the left face: x = {x}");
 }
 
 #[test]
@@ -134,15 +115,8 @@ fn min_aggregation_has_a_sinkhole_at_the_left_face_and_max_is_above_mean() {
             assert!(min.values[i] <= mean.values[i] + 1e-12 && mean.values[i] <= max.values[i] + 1e-12);
         }
     }
-    let i = min
-        .values
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite())
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .unwrap()
-        .0;
-    assert!(min.xs[i % 40] < -0.5, "min sinkhole on the left: x = {}", min.xs[i % 40]);
+    let ([x, _], _) = min.minimum().unwrap();
+    assert!(x < -0.5, "min sinkhole on the left: x = {x}");
 }
 
 #[test]

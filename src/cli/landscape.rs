@@ -214,14 +214,7 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     }
     let finite: Vec<f64> = land.values.iter().copied().filter(|v| v.is_finite()).collect();
     let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
-    let argmin = land
-        .values
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite())
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .map(|(i, _)| i);
-    let min_at = argmin.map(|i| [land.xs[i % a.resolution], land.ys[i / a.resolution]]);
+    let min_at = land.minimum().map(|(at, _)| at);
     if a.json {
         let rows: Vec<Vec<Value>> = (0..a.resolution)
             .map(|iy| {

@@ -81,6 +81,19 @@ pub struct Landscape {
     pub time_s: f64,
 }
 
+impl Landscape {
+    /// The lowest finite cell: its coordinates `[x, y]` and cost.
+    pub fn minimum(&self) -> Option<([f64; 2], f64)> {
+        let n = self.xs.len();
+        self.values
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(i, v)| ([self.xs[i % n], self.ys[i / n]], *v))
+    }
+}
+
 /// Computes a landscape with the object at `x`, in parallel over rows of cells. `progress` is
 /// called once per finished row.
 pub fn compute(
