@@ -1,13 +1,17 @@
-//! Exact nearest node under the reachability metric, accelerated by a KD-tree over the nodes'
-//! predictions `c_u`: with `lambda` the largest `lambda_max(Sigma_u)` of all nodes, every node
-//! at Euclidean distance `r` has metric distance at least `r^2 / lambda`, so the search visits
-//! nodes in Euclidean order and stops once that bound exceeds the best metric distance found.
-//! The answer equals the brute-force argmin (ties broken by the lower index). Nodes whose
+//! Exact nearest node under the reachability metric, accelerated by KD-trees over the nodes'
+//! predictions `c_u`. A node at Euclidean distance `r` from `x` has metric distance at least
+//! `r^2 / lambda_max(Sigma_u)`, so once some node is at metric distance `d*`, only nodes within
+//! `r^2 <= d* lambda_max` can do better. Nodes are kept in classes of similar `lambda_max`
+//! (powers of two), each with its own KD-tree, so every class is searched with its own, tight
+//! radius; a query takes a few nearest neighbours per class for a first `d*`, then one radius
+//! query per class. The answer equals the brute-force argmin (ties broken by the lower index), and
+//! the query falls back to brute force when the radii would cover most nodes anyway. Nodes whose
 //! predictions coincide exactly (regrasps that leave the object alone) share one KD-tree point:
 //! kiddo's fixed leaf buckets cannot hold more than their size of identical points.
 
 use super::node::Reachability;
 use kiddo::{KdTree, SquaredEuclidean};
+use std::collections::HashMap;
 
 enum Index {
     K1(KdTree<f64, 1>),
@@ -40,19 +44,19 @@ fn arr<const K: usize>(x: &[f64]) -> [f64; K] {
     std::array::from_fn(|i| x[i])
 }
 
-/// The nodes' reachability ellipsoids, indexed for nearest queries.
-pub struct NearestIndex {
+/// One class of nodes with similar `lambda_max`.
+struct Class {
     index: Index,
-    items: Vec<Reachability>,
     /// Node ids per distinct KD-tree point.
     groups: Vec<Vec<usize>>,
-    group_of: std::collections::HashMap<Vec<u64>, usize>,
+    group_of: HashMap<Vec<u64>, usize>,
+    /// Largest `lambda_max` in the class.
     lambda: f64,
+    nodes: usize,
 }
 
-impl NearestIndex {
-    /// An empty index for `dim` object coordinates.
-    pub fn new(dim: usize) -> NearestIndex {
+impl Class {
+    fn new(dim: usize) -> Class {
         let index = match dim {
             1 => Index::K1(KdTree::new()),
             2 => Index::K2(KdTree::new()),
@@ -63,13 +67,52 @@ impl NearestIndex {
             7 => Index::K7(KdTree::new()),
             _ => Index::None,
         };
-        NearestIndex {
-            index,
-            items: Vec::new(),
-            groups: Vec::new(),
-            group_of: Default::default(),
-            lambda: 0.0,
+        Class { index, groups: Vec::new(), group_of: HashMap::new(), lambda: 0.0, nodes: 0 }
+    }
+
+    fn push(&mut self, id: usize, r: &Reachability) {
+        let key: Vec<u64> = r.c_u.iter().map(|v| v.to_bits()).collect();
+        match self.group_of.get(&key) {
+            Some(&g) => self.groups[g].push(id),
+            None => {
+                let g = self.groups.len();
+                self.groups.push(vec![id]);
+                self.group_of.insert(key, g);
+                each!(&mut self.index, t => t.add(&arr(&r.c_u), g as u64), none => ());
+            }
         }
+        self.lambda = self.lambda.max(r.lambda_max);
+        self.nodes += 1;
+    }
+
+    /// Groups of the `k` nearest points (Euclidean).
+    fn nearest_groups(&self, x: &[f64], k: usize) -> Vec<u64> {
+        each!(&self.index,
+            t => t.nearest_n::<SquaredEuclidean>(&arr(x), k).into_iter().map(|nn| nn.item).collect(),
+            none => Vec::new())
+    }
+
+    /// Groups of the points within squared distance `r2`.
+    fn groups_within(&self, x: &[f64], r2: f64) -> Vec<u64> {
+        each!(&self.index,
+            t => t.within_unsorted::<SquaredEuclidean>(&arr(x), r2).into_iter().map(|nn| nn.item).collect(),
+            none => Vec::new())
+    }
+}
+
+/// The nodes' reachability ellipsoids, indexed for nearest queries.
+pub struct NearestIndex {
+    dim: usize,
+    items: Vec<Reachability>,
+    classes: Vec<Class>,
+    /// Class of each power-of-two bin of `lambda_max` (key: the binary exponent).
+    class_of: HashMap<i32, usize>,
+}
+
+impl NearestIndex {
+    /// An empty index for `dim` object coordinates.
+    pub fn new(dim: usize) -> NearestIndex {
+        NearestIndex { dim, items: Vec::new(), classes: Vec::new(), class_of: HashMap::new() }
     }
 
     /// Number of nodes.
@@ -85,18 +128,16 @@ impl NearestIndex {
     /// Adds the next node (its index is `len()` before the call).
     pub fn push(&mut self, r: Reachability) {
         let id = self.items.len();
-        let key: Vec<u64> = r.c_u.iter().map(|v| v.to_bits()).collect();
-        match self.group_of.get(&key) {
-            Some(&g) => self.groups[g].push(id),
+        let bin = r.lambda_max.max(1e-300).log2().floor() as i32;
+        let c = match self.class_of.get(&bin) {
+            Some(&c) => c,
             None => {
-                let g = self.groups.len();
-                self.groups.push(vec![id]);
-                self.group_of.insert(key, g);
-                let c = r.c_u.clone();
-                each!(&mut self.index, t => t.add(&arr(&c), g as u64), none => ());
+                self.classes.push(Class::new(self.dim));
+                self.class_of.insert(bin, self.classes.len() - 1);
+                self.classes.len() - 1
             }
-        }
-        self.lambda = self.lambda.max(r.lambda_max);
+        };
+        self.classes[c].push(id, &r);
         self.items.push(r);
     }
 
@@ -129,46 +170,51 @@ impl NearestIndex {
     /// brute-force answer over them).
     pub fn nearest_where(&self, x: &[f64], keep: impl Fn(usize) -> bool) -> Option<(usize, f64)> {
         let n = self.items.len();
-        if n == 0 {
-            return None;
-        }
-        if n <= 64 || matches!(self.index, Index::None) {
+        if n <= 64 || self.dim > 7 {
             return self.nearest_brute_force_where(x, keep);
         }
-        let groups = self.groups.len();
-        let mut k = 32usize;
         let mut best: Option<(usize, f64)> = None;
-        loop {
-            let k_now = k.min(groups);
-            let found: Vec<(u64, f64)> = each!(&self.index,
-                t => t.nearest_n::<SquaredEuclidean>(&arr(x), k_now).into_iter().map(|nn| (nn.item, nn.distance)).collect(),
-                none => Vec::new());
-            // Every round re-scores all it found (ties may come back in another order); the rounds
-            // grow geometrically, so this costs at most a third more.
-            let r2 = found.iter().map(|f| f.1).fold(0.0, f64::max);
-            for &(g, _) in &found {
-                for &i in &self.groups[g as usize] {
-                    if !keep(i) {
-                        continue;
-                    }
-                    let d = self.items[i].distance(x);
-                    if best.is_none_or(|(bi, bd)| d < bd || (d == bd && i < bi)) {
-                        best = Some((i, d));
-                    }
+        let consider = |best: &mut Option<(usize, f64)>, class: &Class, g: u64| {
+            for &i in &class.groups[g as usize] {
+                if !keep(i) {
+                    continue;
+                }
+                let d = self.items[i].distance(x);
+                if best.is_none_or(|(bi, bd)| d < bd || (d == bd && i < bi)) {
+                    *best = Some((i, d));
                 }
             }
-            if k_now >= groups {
-                return best;
+        };
+        // A first d* from a few neighbours of every class.
+        for class in &self.classes {
+            for g in class.nearest_groups(x, 4) {
+                consider(&mut best, class, g);
             }
-            // Unvisited nodes are at least as far (Euclidean) as the farthest one found; the
-            // bound is strict so that ties at the boundary are visited too.
-            if let Some((_, bd)) = best
-                && r2 / self.lambda > bd
-            {
-                return best;
-            }
-            k *= 4;
         }
+        let Some((_, first)) = best else {
+            // Nothing accepted among the neighbours: scan all.
+            return self.nearest_brute_force_where(x, keep);
+        };
+        // Radii: only nodes with |x - c|^2 <= d* lambda can beat d*. When they would cover most
+        // of the nodes, the plain scan is cheaper.
+        let covered: usize = self.classes.iter().filter(|c| first * c.lambda > 0.0).map(|c| c.nodes).sum();
+        if covered == 0 {
+            return best;
+        }
+        let mut visited = 0usize;
+        for class in &self.classes {
+            let d_star = best.map_or(f64::INFINITY, |b| b.1);
+            let r2 = d_star * class.lambda * (1.0 + 1e-9);
+            let found = class.groups_within(x, r2);
+            visited += found.len();
+            if visited > n / 2 {
+                return self.nearest_brute_force_where(x, keep);
+            }
+            for g in found {
+                consider(&mut best, class, g);
+            }
+        }
+        best
     }
 
     /// The ellipsoid of node `i`.
