@@ -82,6 +82,17 @@ fn wrong_lengths_and_ranges_are_rejected() {
 }
 
 #[test]
+fn dependent_object_joints_are_rejected() {
+    let text = PLANAR_PUSHING.replace(
+        "joint = \"planar\"              # coordinates box_x, box_y, box_theta",
+        "joints = [{ name = \"a\", type = \"prismatic\", axis = [1.0, 0.0] }, { name = \"b\", type = \"prismatic\", axis = [1.0, 0.0] }]",
+    );
+    let text = text.replace("start = [0.0, 0.0, 0.0, -0.7, 0.0]", "start = [0.0, 0.0, -0.7, 0.0]");
+    let msg = parse_err(&text);
+    contains_all(&msg, &["mass matrix", "singular"]);
+}
+
+#[test]
 fn unsupported_shape_pairs_are_named() {
     let text = PLANAR_PUSHING.replace(
         "shapes = [{ type = \"sphere\", radius = 0.1 }]",

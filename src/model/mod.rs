@@ -704,6 +704,14 @@ mod build {
                 }
             }
         }
+        let mut chol = mm.clone();
+        if !crate::math::cholesky_in_place(&mut chol, n_u_obj) {
+            return Err(FieldError::new(
+                "bodies",
+                format!("mass matrix {mm:?}"),
+                "the object joints are not independent (e.g. two prismatic joints along one axis): the object mass matrix is singular",
+            ));
+        }
         model.mass_matrix = mm;
         model.gravity_force = gf;
         Ok(model)
