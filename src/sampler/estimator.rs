@@ -19,6 +19,15 @@ pub struct Estimate {
     pub failures: usize,
 }
 
+impl Estimate {
+    /// Clears the estimate for `n` robot coordinates (zero gradient, no failures).
+    pub fn reset(&mut self, n: usize) {
+        self.grad.clear();
+        self.grad.resize(n, 0.0);
+        self.failures = 0;
+    }
+}
+
 /// A gradient estimator of the sampler cost.
 pub trait GradientEstimator {
     /// Estimates at the robot configuration `q_a` with the object at `x`, at `iteration` of
@@ -83,9 +92,7 @@ impl GradientEstimator for Analytic<'_> {
     ) {
         let m = self.sim.model();
         let (no, na) = (m.n_u_obj, m.n_a);
-        out.grad.clear();
-        out.grad.resize(na, 0.0);
-        out.failures = 0;
+        out.reset(na);
         self.q.clear();
         self.q.extend_from_slice(x);
         self.q.extend_from_slice(q_a);
@@ -204,9 +211,7 @@ impl GradientEstimator for Randomized<'_> {
         let s = self.settings;
         let scale = s.sigma_scale_at(iteration, iterations);
         let (sq, su) = (s.sigma_q * scale, s.sigma_u * scale);
-        out.grad.clear();
-        out.grad.resize(na, 0.0);
-        out.failures = 0;
+        out.reset(na);
         self.vs.clear();
         self.ds.clear();
         let req = StepRequest::exact();
