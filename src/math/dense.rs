@@ -52,6 +52,10 @@ impl DenseMat {
         self.data.extend_from_slice(row);
         self.rows += 1;
     }
+    /// The first `n` rows as a new matrix.
+    pub fn top_rows(&self, n: usize) -> DenseMat {
+        DenseMat { rows: n, cols: self.cols, data: self.data[..n * self.cols].to_vec() }
+    }
     /// Converts to a nalgebra matrix.
     pub fn to_nalgebra(&self) -> nalgebra::DMatrix<f64> {
         nalgebra::DMatrix::from_row_slice(self.rows, self.cols, &self.data)

@@ -120,6 +120,8 @@ struct Planner<'a> {
     index: NearestIndex,
     failures: PlanFailures,
     limits: Vec<[f64; 2]>,
+    /// Weights of the one-step objective (extensions and goal-conditioned regrasps).
+    weights: Vec<f64>,
 }
 
 impl<'a> Planner<'a> {
@@ -142,20 +144,13 @@ impl<'a> Planner<'a> {
         let m = self.p.model;
         let no = m.n_u_obj;
         let node = &self.nodes[i];
-        let weights = self.p.settings.extend_weights.clone().unwrap_or_else(|| self.p.goal.weights.clone());
-        let goal = GoalCost::new(subgoal.to_vec(), weights);
-        let limits = m.robot_limits();
-        let b_u = {
-            let mut b = crate::math::DenseMat::zeros(no, m.n_a);
-            b.data.copy_from_slice(&node.b.data[..no * m.n_a]);
-            b
-        };
+        let goal = GoalCost::new(subgoal.to_vec(), self.weights.clone());
         let cmd = capped_command(
             &goal,
             &node.c[..no],
-            &b_u,
+            &node.b.top_rows(no),
             &node.q[no..],
-            &limits,
+            &self.limits,
             self.p.trajopt.u_max,
             self.p.trajopt.regularization,
         );
@@ -286,6 +281,7 @@ pub fn plan(
         index: NearestIndex::new(no),
         failures: PlanFailures::default(),
         limits: m.robot_limits(),
+        weights: s.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone()),
     };
     let finish = |planner: Planner<'_>,
                   status: PlanStatus,
@@ -332,8 +328,7 @@ pub fn plan(
         return finish(planner, PlanStatus::Reached, 0, 0, observer);
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let weights = s.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone());
-    let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, weights);
+    let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, planner.weights.clone());
     let mut regrasps = 0;
     let mut tried = vec![false; 1];
     let mut goal_regrasps: Vec<usize> = vec![0; 1];

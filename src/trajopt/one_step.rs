@@ -20,9 +20,7 @@ pub struct Linearization {
 impl Linearization {
     /// The object rows of `B` (`n_obj x n_a`).
     pub fn b_object(&self, n_obj: usize) -> DenseMat {
-        let mut m = DenseMat::zeros(n_obj, self.b.cols);
-        m.data.copy_from_slice(&self.b.data[..n_obj * self.b.cols]);
-        m
+        self.b.top_rows(n_obj)
     }
 }
 
