@@ -1,7 +1,7 @@
 //! The smoothed step: damped Newton on the log-barrier problem
 //! `F(v) = kappa (1/2 v'Qv - tau'v) - sum log(barrier terms)`.
 
-use super::problem::{CostMatrix, RowPattern, add_gtdg_sparse, add_log_barrier, mat_vec, tr_mul_sparse};
+use super::problem::{CostMatrix, RowPattern, add_log_barrier, mat_vec, tr_mul_sparse};
 use super::settings::DynamicsSettings;
 use super::status::StepStatus;
 use crate::math::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
@@ -85,58 +85,43 @@ fn eval_args(bar: &BarrierData, v: &[f64], s: &mut Vec<f64>) {
     }
 }
 
-/// Gradient of the barrier with respect to its arguments (into `w`) and the weights/blocks of
-/// its Hessian added to `h` through `G`.
-fn barrier_derivatives(
-    bar: &BarrierData,
-    s: &[f64],
-    w: &mut Vec<f64>,
-    h: Option<&mut [f64]>,
-    tmp: &mut Vec<f64>,
-) {
+/// Gradient of the Lorentz-cone barrier `-sum log(w0^2 - |w_rest|^2)` with respect to its
+/// arguments (into `w`), and its Hessian added to `h` through `C`. (The linear barrier has its own
+/// one-pass kernel, [`add_log_barrier`].)
+fn cone_barrier_derivatives(bar: &BarrierData, s: &[f64], w: &mut Vec<f64>, h: &mut [f64]) {
     resize(w, s.len());
-    if bar.cone_dim == 0 {
-        for (wi, si) in w.iter_mut().zip(s) {
-            *wi = -1.0 / si;
+    let m = bar.cone_dim;
+    let n = bar.g.cols;
+    for (k, blk) in s.chunks_exact(m).enumerate() {
+        let g = blk[0] * blk[0] - blk[1..].iter().map(|x| x * x).sum::<f64>();
+        // grad of -log g: -2 D w / g, D = diag(1, -1, ...).
+        let mut dw = [0.0; 4];
+        for i in 0..m {
+            dw[i] = if i == 0 { blk[0] } else { -blk[i] };
         }
-        if let Some(h) = h {
-            resize(tmp, s.len());
-            for (ti, si) in tmp.iter_mut().zip(s) {
-                *ti = 1.0 / (si * si);
-            }
-            add_gtdg_sparse(&bar.g, &bar.pattern, tmp, h);
+        for i in 0..m {
+            w[k * m + i] = -2.0 * dw[i] / g;
         }
-    } else {
-        let m = bar.cone_dim;
-        let n = bar.g.cols;
-        let mut hb = h;
-        for (k, blk) in s.chunks_exact(m).enumerate() {
-            let g = blk[0] * blk[0] - blk[1..].iter().map(|x| x * x).sum::<f64>();
-            // grad of -log g: -2 D w / g, D = diag(1, -1, ...).
-            let mut dw = [0.0; 4];
-            for i in 0..m {
-                dw[i] = if i == 0 { blk[0] } else { -blk[i] };
-            }
-            for i in 0..m {
-                w[k * m + i] = -2.0 * dw[i] / g;
-            }
-            if let Some(h) = hb.as_deref_mut() {
-                // Hessian in w: -2 D / g + 4 (D w)(D w)' / g^2; H += C' Hw C.
-                for i in 0..m {
-                    for j in 0..m {
-                        let d = if i == j { if i == 0 { -2.0 / g } else { 2.0 / g } } else { 0.0 };
-                        let hw = d + 4.0 * dw[i] * dw[j] / (g * g);
-                        if hw == 0.0 {
-                            continue;
-                        }
-                        let (ri, rj) = (bar.g.row(k * m + i), bar.g.row(k * m + j));
-                        for a in 0..n {
-                            let x = hw * ri[a];
-                            if x != 0.0 {
-                                for b in 0..=a {
-                                    h[a * n + b] += x * rj[b];
-                                }
-                            }
+        // Hessian in w: -2 D / g + 4 (D w)(D w)' / g^2; H += C' Hw C (lower triangle).
+        for i in 0..m {
+            for j in 0..m {
+                let d = if i != j {
+                    0.0
+                } else if i == 0 {
+                    -2.0 / g
+                } else {
+                    2.0 / g
+                };
+                let hw = d + 4.0 * dw[i] * dw[j] / (g * g);
+                if hw == 0.0 {
+                    continue;
+                }
+                let (ri, rj) = (bar.g.row(k * m + i), bar.g.row(k * m + j));
+                for a in 0..n {
+                    let x = hw * ri[a];
+                    if x != 0.0 {
+                        for b in 0..=a {
+                            h[a * n + b] += x * rj[b];
                         }
                     }
                 }
@@ -176,7 +161,7 @@ fn gradient_hessian(cost: &CostMatrix, tau: &[f64], kappa: f64, bar: &BarrierDat
         add_log_barrier(&bar.g, &bar.pattern, &ws.s, &mut ws.grad, &mut ws.h);
         return;
     }
-    barrier_derivatives(bar, &ws.s, &mut ws.w, Some(&mut ws.h), &mut ws.tmp);
+    cone_barrier_derivatives(bar, &ws.s, &mut ws.w, &mut ws.h);
     resize(&mut ws.tmp, n);
     tr_mul_sparse(&bar.g, &bar.pattern, &ws.w, &mut ws.tmp);
     for i in 0..n {
