@@ -129,3 +129,13 @@ pub fn object_and_goal_outlines(
     }
     out
 }
+
+/// A settings error about `<section>.<field>`, named as the flag that set it (`--field-name`),
+/// with its value and reason unchanged.
+pub fn flag_error(e: contactplan::model::FieldError, section: &str) -> anyhow::Error {
+    let field = match e.field.strip_prefix(section).and_then(|f| f.strip_prefix('.')) {
+        Some(f) => format!("--{}", f.replace('_', "-")),
+        None => e.field.clone(),
+    };
+    anyhow!("{field} = {}: {}", e.value, e.reason)
+}

@@ -1,6 +1,6 @@
 //! `contactplan metric`: the n-best metric of any set of configurations.
 
-use super::common::{load_task, object_pose, print_json, with_threads};
+use super::common::{flag_error, load_task, object_pose, print_json, with_threads};
 use anyhow::{Context, Result, anyhow};
 use contactplan::trajopt::{TrajoptSettings, evaluate_all, metric};
 use serde_json::{Value, json};
@@ -116,9 +116,7 @@ pub fn run(a: MetricArgs) -> Result<()> {
         kappa: a.kappa.unwrap_or(task.trajopt.kappa),
         ..task.trajopt.clone()
     };
-    settings
-        .validate()
-        .map_err(|e| anyhow!("{}", e.to_string().replacen("trajopt.", "--", 1).replace('_', "-")))?;
+    settings.validate().map_err(|e| flag_error(e, "trajopt"))?;
     let n = a.best.unwrap_or(task.sampler.best);
     if n == 0 {
         return Err(anyhow!("--best = 0: must be >= 1"));

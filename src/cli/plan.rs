@@ -1,6 +1,6 @@
 //! `contactplan plan`: the global planner, the project's main job.
 
-use super::common::{load_task, object_pose, parse_vec, print_json, with_threads};
+use super::common::{flag_error, load_task, object_pose, parse_vec, print_json, with_threads};
 use anyhow::{Result, anyhow};
 use contactplan::model::check_vec;
 use contactplan::planner::{
@@ -108,8 +108,7 @@ fn settings_from(task: &contactplan::task::Task, a: &PlanArgs) -> Result<Planner
     if let Some(v) = a.rollout {
         s.rollout = v;
     }
-    s.validate_for(task.model.n_u_obj)
-        .map_err(|e| anyhow!("{}", e.to_string().replacen("planner.", "--", 1).replace('_', "-")))?;
+    s.validate_for(task.model.n_u_obj).map_err(|e| flag_error(e, "planner"))?;
     Ok(s)
 }
 

@@ -1,7 +1,7 @@
 //! `contactplan sample`: the goal-conditioned contact sampler.
 
-use super::common::{load_task, object_pose, print_json, progress_bar, with_threads};
-use anyhow::{Result, anyhow};
+use super::common::{flag_error, load_task, object_pose, print_json, progress_bar, with_threads};
+use anyhow::Result;
 use contactplan::sampler::{
     self, Aggregation, Command, Method, Optimizer, SamplerProblem, SamplerSettings, Schedule,
 };
@@ -112,8 +112,7 @@ pub fn settings_from(task: &Task, a: &SampleArgs) -> Result<SamplerSettings> {
         kappa_final,
         sigma_final_scale
     );
-    s.validate(task.model.n_a)
-        .map_err(|e| anyhow!("{}", e.to_string().replacen("sampler.", "--", 1).replace('_', "-")))?;
+    s.validate(task.model.n_a).map_err(|e| flag_error(e, "sampler"))?;
     Ok(s)
 }
 
