@@ -1,9 +1,10 @@
 //! The exact step with Clarabel: a QP (pyramid) or SOCP (icecream).
 
+use super::friction::Cone;
 use super::problem::CostMatrix;
 use super::status::StepStatus;
 use crate::math::{DenseMat, csc_from_dense};
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus};
 
 /// Result of a Clarabel solve.
 #[derive(Clone, Debug)]
@@ -29,14 +30,14 @@ pub fn map_status(s: SolverStatus) -> StepStatus {
     }
 }
 
-/// Solves `min 1/2 v'Qv - tau'v` s.t. `G v + c >= 0` (`cone_dim == 0`) or each block of
-/// `cone_dim` rows of `G v + c` in a Lorentz cone.
+/// Solves `min 1/2 v'Qv - tau'v` s.t. `G v + c` in `cone` (every row nonnegative, or each block
+/// of rows in a Lorentz cone).
 pub fn solve(
     cost: &CostMatrix,
     tau: &[f64],
     g: &DenseMat,
     c: &[f64],
-    cone_dim: usize,
+    cone: Cone,
     tol: f64,
     max_iter: usize,
 ) -> ClarabelOutcome {
@@ -44,10 +45,7 @@ pub fn solve(
     let p = csc_from_dense(n, n, |i, j| cost.q[i * n + j], true);
     let a = csc_from_dense(g.rows, n, |i, j| -g.at(i, j), false);
     let q: Vec<f64> = tau.iter().map(|t| -t).collect();
-    let cones: Vec<SupportedConeT<f64>> = match g.rows.checked_div(cone_dim) {
-        None => vec![SupportedConeT::NonnegativeConeT(g.rows)],
-        Some(blocks) => (0..blocks).map(|_| SupportedConeT::SecondOrderConeT(cone_dim)).collect(),
-    };
+    let cones = cone.clarabel_cones(g.rows);
     let tol = tol.max(1e-12);
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)

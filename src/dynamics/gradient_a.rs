@@ -81,22 +81,7 @@ pub fn columns<const N: usize>(
         }
         ws.s.push(acc);
     }
-    ws.w.clear();
-    if ws.cons.cone {
-        let dim = ws.cons.rows_per_contact;
-        for blk in ws.s.chunks(dim) {
-            let mut g = blk[0] * blk[0];
-            for x in &blk[1..] {
-                g -= *x * *x;
-            }
-            for (i, x) in blk.iter().enumerate() {
-                let d = if i == 0 { *x } else { -*x };
-                ws.w.push(-(d * 2.0) / g);
-            }
-        }
-    } else {
-        ws.w.extend(ws.s.iter().map(|x| -(Dual::one() / *x)));
-    }
+    ws.cons.friction.constraint_cone().barrier_gradient(&ws.s, &mut ws.w);
     for r in 0..rows {
         let row = &ws.cons.rows[r * n..(r + 1) * n];
         for i in 0..n {

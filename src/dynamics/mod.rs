@@ -6,6 +6,7 @@ mod batch;
 mod constraints;
 mod dense_qp;
 mod exact_clarabel;
+pub mod friction;
 mod gradient_a;
 mod problem;
 mod rollout;
@@ -16,6 +17,7 @@ mod step;
 
 pub use batch::batch_steps;
 pub use constraints::{Constraints, Contact};
+pub use friction::{Cone, Friction};
 pub use problem::CostMatrix;
 pub use rollout::{RolloutOutcome, rollout};
 pub use settings::{DynamicsSettings, ExactSolver, FrictionCone};

@@ -1,7 +1,8 @@
 //! The smoothed step: damped Newton on the log-barrier problem
 //! `F(v) = kappa (1/2 v'Qv - tau'v) - sum log(barrier terms)`.
 
-use super::problem::{CostMatrix, RowPattern, add_log_barrier, mat_vec, tr_mul_sparse};
+use super::friction::Cone;
+use super::problem::{CostMatrix, RowPattern, mat_vec};
 use super::settings::DynamicsSettings;
 use super::status::StepStatus;
 use crate::math::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
@@ -13,8 +14,8 @@ pub struct BarrierData {
     pub g: DenseMat,
     /// Offsets `c`.
     pub c: Vec<f64>,
-    /// Cone block size (0: every row is a linear constraint).
-    pub cone_dim: usize,
+    /// The cone of the rows (pyramid rows: nonnegative; icecream: Lorentz blocks).
+    pub cone: Cone,
     /// Structural non-zero columns of each row.
     pub pattern: RowPattern,
 }
@@ -50,83 +51,16 @@ fn resize(v: &mut Vec<f64>, n: usize) {
     v.resize(n, 0.0);
 }
 
-/// Barrier value `-sum log(...)` at arguments `s`, or `None` if outside the domain.
-fn barrier_value(bar: &BarrierData, s: &[f64]) -> Option<f64> {
-    let mut f = 0.0;
-    if bar.cone_dim == 0 {
-        for &x in s {
-            if x <= 0.0 || x.is_nan() {
-                return None;
-            }
-            f -= x.ln();
-        }
-    } else {
-        for w in s.chunks_exact(bar.cone_dim) {
-            let g = w[0] * w[0] - w[1..].iter().map(|x| x * x).sum::<f64>();
-            if w[0] <= 0.0 || g <= 0.0 || g.is_nan() {
-                return None;
-            }
-            f -= g.ln();
-        }
-    }
-    Some(f)
-}
-
 /// Whether `v` is strictly inside the barrier's domain.
 pub fn strictly_feasible(bar: &BarrierData, v: &[f64], s: &mut Vec<f64>) -> bool {
     eval_args(bar, v, s);
-    barrier_value(bar, s).is_some()
+    bar.cone.barrier_value(s).is_some()
 }
 
 fn eval_args(bar: &BarrierData, v: &[f64], s: &mut Vec<f64>) {
     s.clear();
     for r in 0..bar.g.rows {
         s.push(dot(bar.g.row(r), v) + bar.c[r]);
-    }
-}
-
-/// Gradient of the Lorentz-cone barrier `-sum log(w0^2 - |w_rest|^2)` with respect to its
-/// arguments (into `w`), and its Hessian added to `h` through `C`. (The linear barrier has its own
-/// one-pass kernel, [`add_log_barrier`].)
-fn cone_barrier_derivatives(bar: &BarrierData, s: &[f64], w: &mut Vec<f64>, h: &mut [f64]) {
-    resize(w, s.len());
-    let m = bar.cone_dim;
-    let n = bar.g.cols;
-    for (k, blk) in s.chunks_exact(m).enumerate() {
-        let g = blk[0] * blk[0] - blk[1..].iter().map(|x| x * x).sum::<f64>();
-        // grad of -log g: -2 D w / g, D = diag(1, -1, ...).
-        let mut dw = [0.0; 4];
-        for i in 0..m {
-            dw[i] = if i == 0 { blk[0] } else { -blk[i] };
-        }
-        for i in 0..m {
-            w[k * m + i] = -2.0 * dw[i] / g;
-        }
-        // Hessian in w: -2 D / g + 4 (D w)(D w)' / g^2; H += C' Hw C (lower triangle).
-        for i in 0..m {
-            for j in 0..m {
-                let d = if i != j {
-                    0.0
-                } else if i == 0 {
-                    -2.0 / g
-                } else {
-                    2.0 / g
-                };
-                let hw = d + 4.0 * dw[i] * dw[j] / (g * g);
-                if hw == 0.0 {
-                    continue;
-                }
-                let (ri, rj) = (bar.g.row(k * m + i), bar.g.row(k * m + j));
-                for a in 0..n {
-                    let x = hw * ri[a];
-                    if x != 0.0 {
-                        for b in 0..=a {
-                            h[a * n + b] += x * rj[b];
-                        }
-                    }
-                }
-            }
-        }
     }
 }
 
@@ -140,7 +74,7 @@ fn objective(
     bar: &BarrierData,
     tmp: &mut Vec<f64>,
 ) -> Option<f64> {
-    let b = barrier_value(bar, s)?;
+    let b = bar.cone.barrier_value(s)?;
     resize(tmp, cost.n_v);
     mat_vec(&cost.q, cost.n_v, v, tmp);
     Some(kappa * (0.5 * dot(v, tmp) - dot(tau, v)) + b)
@@ -157,16 +91,7 @@ fn gradient_hessian(cost: &CostMatrix, tau: &[f64], kappa: f64, bar: &BarrierDat
     }
     ws.h.clear();
     ws.h.extend(cost.q.iter().map(|x| kappa * x));
-    if bar.cone_dim == 0 {
-        add_log_barrier(&bar.g, &bar.pattern, &ws.s, &mut ws.grad, &mut ws.h);
-        return;
-    }
-    cone_barrier_derivatives(bar, &ws.s, &mut ws.w, &mut ws.h);
-    resize(&mut ws.tmp, n);
-    tr_mul_sparse(&bar.g, &bar.pattern, &ws.w, &mut ws.tmp);
-    for i in 0..n {
-        ws.grad[i] += ws.tmp[i];
-    }
+    bar.cone.add_barrier_derivatives(&bar.g, &bar.pattern, &ws.s, &mut ws.grad, &mut ws.h, &mut ws.w);
 }
 
 /// Computes and factors the Hessian of `F` at `ws.v` into `ws.h`. Returns `false` if the
@@ -231,21 +156,6 @@ fn iteration_outcome(
     None
 }
 
-/// `sum_r ln(x_r)` with one logarithm per block of factors (products kept within range).
-#[inline]
-fn sum_ln(x: impl Iterator<Item = f64>) -> f64 {
-    let mut acc = 0.0;
-    let mut prod = 1.0;
-    for v in x {
-        prod *= v;
-        if !(1e-100..=1e100).contains(&prod) {
-            acc += prod.ln();
-            prod = 1.0;
-        }
-    }
-    acc + prod.ln()
-}
-
 /// Damped Newton from the strictly feasible `ws.v`. On return `ws.v` is the solution.
 pub fn newton(
     cost: &CostMatrix,
@@ -255,16 +165,15 @@ pub fn newton(
     settings: &DynamicsSettings,
     ws: &mut NewtonWorkspace,
 ) -> NewtonOutcome {
-    if bar.cone_dim == 0 {
-        newton_linear(cost, tau, kappa, bar, settings, ws)
-    } else {
-        newton_cone(cost, tau, kappa, bar, settings, ws)
+    match bar.cone {
+        Cone::Nonnegative => newton_linear(cost, tau, kappa, bar, settings, ws),
+        Cone::Lorentz { .. } => newton_cone(cost, tau, kappa, bar, settings, ws),
     }
 }
 
-/// Newton on linear barrier rows. The line search evaluates the change of `F` in closed form,
-/// `kappa (t dv'Qv + t^2/2 dv'Q dv - t tau'dv) - sum ln(1 + t (G dv)_r / s_r)`, which is exact
-/// near convergence (no cancellation) and needs one logarithm per block of rows.
+/// Newton on nonnegative barrier rows. The line search evaluates the change of `F` in closed
+/// form, `kappa (t dv'Qv + t^2/2 dv'Q dv - t tau'dv) - sum ln(1 + t (G dv)_r / s_r)`
+/// ([`Cone::nonnegative_change`]), which is exact near convergence (no cancellation).
 fn newton_linear(
     cost: &CostMatrix,
     tau: &[f64],
@@ -306,7 +215,7 @@ fn newton_linear(
         let mut accepted = converged;
         while !accepted && t > 1e-18 {
             let quad = kappa * (t * dqv + 0.5 * t * t * dqd - t * tdv);
-            let df = quad - sum_ln(ws.gdv.iter().map(|a| 1.0 + t * a));
+            let df = quad + Cone::nonnegative_change(&ws.gdv, t);
             if df <= -settings.armijo * t * lam2 {
                 accepted = true;
             } else {

@@ -3,6 +3,7 @@
 use super::constraints::Constraints;
 use super::dense_qp::{self, QpWorkspace};
 use super::exact_clarabel;
+use super::friction::Cone;
 use super::gradient_a::{self, DualWorkspace, Solved};
 use super::problem::{CostMatrix, fill_tau};
 use super::settings::{DynamicsSettings, ExactSolver, FrictionCone};
@@ -164,6 +165,7 @@ pub struct Simulator<'m> {
     qp: QpWorkspace,
     tau: Vec<f64>,
     lambda: Vec<f64>,
+    s: Vec<f64>,
     col: Vec<f64>,
 }
 
@@ -184,6 +186,7 @@ impl<'m> Simulator<'m> {
             qp: QpWorkspace::default(),
             tau: Vec::new(),
             lambda: Vec::new(),
+            s: Vec::new(),
             col: Vec::new(),
         }
     }
@@ -247,11 +250,11 @@ impl<'m> Simulator<'m> {
         self.bar.g.rows = self.cons.n_rows();
         self.bar.c.clear();
         self.bar.c.extend_from_slice(&self.cons.offsets);
-        self.bar.cone_dim = if self.cons.cone { self.cons.rows_per_contact } else { 0 };
+        self.bar.cone = self.cons.friction.constraint_cone();
         let model = self.model;
         self.bar.pattern.rebuild(
             self.cons.contacts.iter().map(|c| model.pair_columns[c.pair].as_slice()),
-            self.cons.rows_per_contact,
+            self.cons.rows_per_contact(),
         );
         out.a = None;
         out.b = None;
@@ -323,7 +326,7 @@ impl<'m> Simulator<'m> {
             &self.tau,
             &self.bar.g,
             &self.bar.c,
-            self.bar.cone_dim,
+            self.bar.cone,
             s.exact_tol,
             s.exact_max_iterations,
         );
@@ -363,14 +366,10 @@ impl<'m> Simulator<'m> {
         for shrink in [1.0, 1e-2, 1e-4] {
             let margin = s.phase1_margin * shrink / s.h;
             let mut c = self.bar.c.clone();
-            if self.bar.cone_dim == 0 {
-                c.iter_mut().for_each(|x| *x -= margin);
-            } else {
-                for (k, blk) in c.chunks_mut(self.bar.cone_dim).enumerate() {
-                    blk[0] -= margin / self.cons.contacts[k].mu;
-                }
+            for (x, w) in c.iter_mut().zip(&self.cons.phi_weights) {
+                *x -= margin * w;
             }
-            let v = if self.bar.cone_dim == 0 {
+            let v = if self.bar.cone == Cone::Nonnegative {
                 let o = dense_qp::solve(
                     &self.cost,
                     &self.tau,
@@ -393,7 +392,7 @@ impl<'m> Simulator<'m> {
                         &self.tau,
                         &self.bar.g,
                         &c,
-                        self.bar.cone_dim,
+                        self.bar.cone,
                         s.exact_tol,
                         s.exact_max_iterations,
                     );
@@ -410,49 +409,22 @@ impl<'m> Simulator<'m> {
         false
     }
 
-    /// Impulses per row of the smoothed solution: `-(d barrier / d s) / kappa`.
+    /// Impulses per row of the smoothed solution (the barrier's, [`Cone::impulses`]).
     fn barrier_impulses(&mut self, kappa: f64) {
-        let s: Vec<f64> =
-            (0..self.bar.g.rows).map(|r| dot(self.bar.g.row(r), &self.newton.v) + self.bar.c[r]).collect();
-        self.lambda.clear();
-        if self.bar.cone_dim == 0 {
-            self.lambda.extend(s.iter().map(|x| 1.0 / (kappa * x)));
-        } else {
-            for w in s.chunks(self.bar.cone_dim) {
-                let g = w[0] * w[0] - w[1..].iter().map(|x| x * x).sum::<f64>();
-                for (i, wi) in w.iter().enumerate() {
-                    let d = if i == 0 { *wi } else { -wi };
-                    self.lambda.push(2.0 * d / (kappa * g));
-                }
-            }
-        }
+        self.s.clear();
+        self.s.extend((0..self.bar.g.rows).map(|r| dot(self.bar.g.row(r), &self.newton.v) + self.bar.c[r]));
+        self.bar.cone.impulses(&self.s, kappa, &mut self.lambda);
     }
 
     fn report_contacts(&self, out: &mut StepOutput) {
         let h = self.settings.h;
-        let rpc = self.cons.rows_per_contact;
-        let n_d = self.settings.n_d;
+        let friction = &self.cons.friction;
+        let rpc = friction.rows_per_contact();
         for (k, c) in self.cons.contacts.iter().enumerate() {
-            let lam = self.lambda.get(k * rpc..(k + 1) * rpc);
-            let mut f = [0.0; 3];
-            if let Some(lam) = lam {
-                let t = [c.tangents[0].re(), c.tangents[1].re()];
-                let n = c.normal.re();
-                for (j, l) in lam.iter().enumerate() {
-                    let d: [f64; 3] = if self.cons.cone {
-                        if j == 0 { n.map(|x| x / c.mu) } else { t[j - 1] }
-                    } else if self.model.plane.normal().is_some() {
-                        let sgn = if j == 0 { 1.0 } else { -1.0 };
-                        std::array::from_fn(|i| n[i] + sgn * c.mu * t[0][i])
-                    } else {
-                        let ang = 2.0 * std::f64::consts::PI * j as f64 / n_d as f64;
-                        std::array::from_fn(|i| n[i] + c.mu * (ang.cos() * t[0][i] + ang.sin() * t[1][i]))
-                    };
-                    for i in 0..3 {
-                        f[i] += l * d[i] / h;
-                    }
-                }
-            }
+            let f = match self.lambda.get(k * rpc..(k + 1) * rpc) {
+                Some(lam) => friction.force(&c.normal, &c.tangents, c.mu, lam, h),
+                None => [0.0; 3],
+            };
             out.contacts.push(ContactReport {
                 pair: c.pair,
                 phi: c.phi,
