@@ -6,7 +6,7 @@ use super::exact_clarabel;
 use super::friction::Cone;
 use super::gradient_a::{self, DualWorkspace, Solved};
 use super::problem::{CostMatrix, fill_tau};
-use super::settings::{DynamicsSettings, ExactSolver, FrictionCone};
+use super::settings::{DynamicsSettings, ExactSolver};
 use super::smoothed::{self, BarrierData, NewtonWorkspace};
 use super::status::StepStatus;
 use crate::math::{DenseMat, LANES, cholesky_solve_in_place, dot};
@@ -303,7 +303,7 @@ impl<'m> Simulator<'m> {
 
     fn exact(&mut self) -> (StepStatus, usize) {
         let s = &self.settings;
-        let use_dense = s.exact_solver == ExactSolver::Dense && s.friction_cone == FrictionCone::Pyramid;
+        let use_dense = s.exact_solver == ExactSolver::Dense && self.bar.cone == Cone::Nonnegative;
         if use_dense || self.bar.g.rows == 0 {
             let o = dense_qp::solve(
                 &self.cost,

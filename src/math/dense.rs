@@ -56,10 +56,6 @@ impl DenseMat {
     pub fn top_rows(&self, n: usize) -> DenseMat {
         DenseMat { rows: n, cols: self.cols, data: self.data[..n * self.cols].to_vec() }
     }
-    /// Converts to a nalgebra matrix.
-    pub fn to_nalgebra(&self) -> nalgebra::DMatrix<f64> {
-        nalgebra::DMatrix::from_row_slice(self.rows, self.cols, &self.data)
-    }
 }
 
 /// Dot product of two slices of equal length.

@@ -8,7 +8,6 @@
 
 mod axes;
 mod font;
-mod font_metrics;
 mod heatmap;
 mod output;
 mod overlay;

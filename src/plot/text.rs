@@ -6,7 +6,7 @@
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{FontTransform, TextStyle};
 
-use super::font::{DEJAVU_SANS, metrics};
+use super::font::metrics;
 use super::output::{Area, drawing};
 
 /// Which way a line of text runs on the image.
@@ -44,7 +44,7 @@ fn layout(text: &str, style: &TextStyle<'_>) -> Result<Line, String> {
     let mut previous = None;
     let mut glyphs = Vec::with_capacity(text.len());
     for c in text.chars() {
-        let g = m.glyph(DEJAVU_SANS, c);
+        let g = m.glyph(c);
         if let Some(p) = previous {
             pen += m.kern(p, g) * s;
         }
