@@ -250,6 +250,36 @@ mod tests {
     }
 
     #[test]
+    fn icecream_in_a_plane_is_the_two_ray_pyramid() {
+        // With relative velocity u = J_c v and offset phi / h, the pyramid rows are
+        // s+- = (n +- mu t)'u + phi/h and the cone rows w = [n'u / mu + phi / (mu h); t'u], so
+        // w0^2 - w1^2 = s+ s- / mu^2: the same feasible set, barriers equal up to a constant.
+        let mu = 0.6;
+        let ice = Friction { cone: FrictionCone::Icecream, ..PLANE };
+        let n = unit([0.6, -0.8, 0.0]);
+        let t = PLANE.tangents(&n);
+        for (u, phi_h) in [([0.3, 0.1, 0.0], 0.2), ([-0.5, 0.9, 0.0], 0.05), ([2.0, -1.0, 0.0], -0.1)] {
+            let u = V3::<f64>::cst(u);
+            let rows = |f: &Friction| -> Vec<f64> {
+                (0..f.rows_per_contact())
+                    .map(|r| {
+                        let row = f.row(&n, &t, mu, r);
+                        row.dir.dot(&u) + row.phi_weight * phi_h
+                    })
+                    .collect()
+            };
+            let (s, w) = (rows(&PLANE), rows(&ice));
+            assert!((w[0] * w[0] - w[1] * w[1] - s[0] * s[1] / (mu * mu)).abs() < 1e-14, "{s:?} {w:?}");
+            assert_eq!(s[0] >= 0.0 && s[1] >= 0.0, w[0] >= w[1].abs());
+            // The same contact impulse from matching duals: z = [(l+ + l-) mu, (l+ - l-) mu].
+            let (lp, lm) = (0.4, 0.1);
+            let fp = PLANE.force(&n, &t, mu, &[lp, lm], 0.1);
+            let fi = ice.force(&n, &t, mu, &[(lp + lm) * mu, (lp - lm) * mu], 0.1);
+            assert!((V3::<f64>::cst(fp) - V3::cst(fi)).norm() < 1e-14, "{fp:?} {fi:?}");
+        }
+    }
+
+    #[test]
     fn forces_are_impulses_over_h_along_the_rows() {
         let (mu, h) = (0.8, 0.1);
         let n = unit([0.3, -0.5, 0.8]);
