@@ -110,7 +110,7 @@ impl Friction {
         let [t1, t2] = *tangents;
         if self.plane_normal.is_some() || self.n_d == 4 {
             let t = if j < 2 { t1 } else { t2 };
-            if j % 2 == 0 { t } else { -t }
+            if j.is_multiple_of(2) { t } else { -t }
         } else {
             let angle = 2.0 * std::f64::consts::PI * j as f64 / self.n_d as f64;
             t1 * angle.cos() + t2 * angle.sin()
