@@ -42,8 +42,6 @@ pub struct Constraints<T> {
     pub rows: Vec<T>,
     /// Offsets `c` (`phi / h` on the rows, or `[phi / (mu h), 0, ...]` per cone).
     pub offsets: Vec<T>,
-    /// Weight of `phi / h` in each offset ([`super::friction::Row::phi_weight`]).
-    pub phi_weights: Vec<f64>,
     frames: Frames<T>,
     cols: Vec<V3<T>>,
 }
@@ -70,7 +68,6 @@ impl<T: Real> Constraints<T> {
         self.contacts.clear();
         self.rows.clear();
         self.offsets.clear();
-        self.phi_weights.clear();
         self.cols.resize(n_v, V3::zero());
         let fallback = model.plane.axes().map(|(a, _)| a).unwrap_or([0.0, 0.0, 1.0]);
         for (ip, pair) in model.pairs.iter().enumerate() {
@@ -81,13 +78,13 @@ impl<T: Real> Constraints<T> {
             if !sd.phi.re().is_finite() || sd.phi.re() > model.max_distance {
                 continue;
             }
-            let n = sd.normal;
-            let tangents = friction.tangents(&n);
             for c in self.cols.iter_mut() {
                 *c = V3::zero();
             }
             model.add_point_jacobian(&self.frames, ga.body, &sd.p_a, 1.0, &mut self.cols);
             model.add_point_jacobian(&self.frames, gb.body, &sd.p_b, -1.0, &mut self.cols);
+            let n = sd.normal;
+            let tangents = friction.tangents(&n);
             let mu = pair.mu;
             let phi_h = sd.phi * (1.0 / h);
             for r in 0..rows_per_contact {
@@ -96,7 +93,6 @@ impl<T: Real> Constraints<T> {
                     self.rows.push(row.dir.dot(col));
                 }
                 self.offsets.push(phi_h * row.phi_weight);
-                self.phi_weights.push(row.phi_weight);
             }
             self.contacts.push(Contact {
                 pair: ip,

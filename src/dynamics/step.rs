@@ -366,8 +366,12 @@ impl<'m> Simulator<'m> {
         for shrink in [1.0, 1e-2, 1e-4] {
             let margin = s.phase1_margin * shrink / s.h;
             let mut c = self.bar.c.clone();
-            for (x, w) in c.iter_mut().zip(&self.cons.phi_weights) {
-                *x -= margin * w;
+            let friction = &self.cons.friction;
+            let rpc = friction.rows_per_contact();
+            for (k, contact) in self.cons.contacts.iter().enumerate() {
+                for r in 0..rpc {
+                    c[k * rpc + r] -= margin * friction.phi_weight(contact.mu, r);
+                }
             }
             let v = if self.bar.cone == Cone::Nonnegative {
                 let o = dense_qp::solve(

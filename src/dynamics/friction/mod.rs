@@ -38,6 +38,15 @@ pub struct Friction {
     pub plane_normal: Option<[f64; 3]>,
 }
 
+/// How a pyramid ray is made from the tangents.
+#[derive(Clone, Copy, Debug)]
+enum RayForm {
+    /// `+-` tangent `k`.
+    Tangent { k: usize, negative: bool },
+    /// `cos(angle) t1 + sin(angle) t2`.
+    Angle(f64),
+}
+
 /// One constraint row of a contact: `dir' J_c v + phi_weight * phi / h`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Row<T> {
@@ -89,7 +98,7 @@ impl Friction {
     /// In a plane `t1 = plane_normal x n`. In 3D the basis rule of DESIGN.md section 7:
     /// `t1 = normalize(n x a)`, `t2 = n x t1`, with `a = e_x` unless `|n_x| > 0.9`, then `e_y`.
     /// (Only the pyramid depends on this choice; the icecream cone does not.)
-    #[inline]
+    #[inline(always)]
     pub fn tangents<T: Real>(&self, n: &V3<T>) -> [V3<T>; 2] {
         match self.plane_normal {
             Some(e3) => [V3::<T>::cst(e3).cross(n), V3::zero()],
@@ -105,29 +114,50 @@ impl Friction {
     /// Pyramid ray `j` (`0..n_d`), a unit tangent: in a plane `+t1`, `-t1`; in 3D with `n_d = 4`
     /// `+t1, -t1, +t2, -t2` (DESIGN.md section 7); otherwise `n_d` evenly spaced directions
     /// `cos(2 pi j / n_d) t1 + sin(2 pi j / n_d) t2`.
-    #[inline]
+    #[inline(always)]
     pub fn ray<T: Real>(&self, tangents: &[V3<T>; 2], j: usize) -> V3<T> {
-        let [t1, t2] = *tangents;
+        match self.ray_form(j) {
+            RayForm::Tangent { k, negative: false } => tangents[k],
+            RayForm::Tangent { k, negative: true } => -tangents[k],
+            RayForm::Angle(angle) => tangents[0] * angle.cos() + tangents[1] * angle.sin(),
+        }
+    }
+
+    /// How pyramid ray `j` is made from the tangents (see [`Friction::ray`]).
+    #[inline(always)]
+    fn ray_form(&self, j: usize) -> RayForm {
         if self.plane_normal.is_some() || self.n_d == 4 {
-            let t = if j < 2 { t1 } else { t2 };
-            if j.is_multiple_of(2) { t } else { -t }
+            RayForm::Tangent { k: j / 2, negative: !j.is_multiple_of(2) }
         } else {
-            let angle = 2.0 * std::f64::consts::PI * j as f64 / self.n_d as f64;
-            t1 * angle.cos() + t2 * angle.sin()
+            RayForm::Angle(2.0 * std::f64::consts::PI * j as f64 / self.n_d as f64)
+        }
+    }
+
+    /// Weight of `phi / h` in the offset of row `r` of a contact with friction coefficient `mu`.
+    #[inline(always)]
+    pub fn phi_weight(&self, mu: f64, r: usize) -> f64 {
+        match self.cone {
+            FrictionCone::Pyramid => 1.0,
+            FrictionCone::Icecream if r == 0 => 1.0 / mu,
+            FrictionCone::Icecream => 0.0,
         }
     }
 
     /// Row `r` (`0..rows_per_contact()`) of a contact with unit normal `n`, its `tangents` and
     /// friction coefficient `mu` (> 0).
-    #[inline]
+    #[inline(always)]
     pub fn row<T: Real>(&self, n: &V3<T>, tangents: &[V3<T>; 2], mu: f64, r: usize) -> Row<T> {
-        match self.cone {
-            FrictionCone::Pyramid => {
-                Row { dir: *n + self.ray(tangents, r).scale(T::cst(mu)), phi_weight: 1.0 }
-            }
-            FrictionCone::Icecream if r == 0 => Row { dir: n.scale(T::cst(1.0 / mu)), phi_weight: 1.0 / mu },
-            FrictionCone::Icecream => Row { dir: tangents[r - 1], phi_weight: 0.0 },
-        }
+        // `n +- mu t` without forming `-t`: the hot loops build these rows with dual numbers.
+        let dir = match (self.cone, r) {
+            (FrictionCone::Pyramid, _) => match self.ray_form(r) {
+                RayForm::Tangent { k, negative: false } => *n + tangents[k] * mu,
+                RayForm::Tangent { k, negative: true } => *n - tangents[k] * mu,
+                RayForm::Angle(_) => *n + self.ray(tangents, r) * mu,
+            },
+            (FrictionCone::Icecream, 0) => *n * (1.0 / mu),
+            (FrictionCone::Icecream, _) => tangents[r - 1],
+        };
+        Row { dir, phi_weight: self.phi_weight(mu, r) }
     }
 
     /// The contact force on A (N, world) from the dual variables `impulses` of one contact's rows
