@@ -68,6 +68,8 @@ impl<T: Real> Constraints<T> {
         self.contacts.clear();
         self.rows.clear();
         self.offsets.clear();
+        // Zero once; after each contact only the columns its Jacobian can touch are reset.
+        self.cols.clear();
         self.cols.resize(n_v, V3::zero());
         let fallback = model.plane.axes().map(|(a, _)| a).unwrap_or([0.0, 0.0, 1.0]);
         for (ip, pair) in model.pairs.iter().enumerate() {
@@ -77,9 +79,6 @@ impl<T: Real> Constraints<T> {
             let sd = signed_distance(&ga.shape, &pa, &gb.shape, &pb, fallback);
             if !sd.phi.re().is_finite() || sd.phi.re() > model.max_distance {
                 continue;
-            }
-            for c in self.cols.iter_mut() {
-                *c = V3::zero();
             }
             model.add_point_jacobian(&self.frames, ga.body, &sd.p_a, 1.0, &mut self.cols);
             model.add_point_jacobian(&self.frames, gb.body, &sd.p_b, -1.0, &mut self.cols);
@@ -93,6 +92,11 @@ impl<T: Real> Constraints<T> {
                     self.rows.push(row.dir.dot(col));
                 }
                 self.offsets.push(phi_h * row.phi_weight);
+            }
+            for &j in &model.pair_columns[ip] {
+                // Component-wise: a whole dual-number vector would be copied from a constant.
+                let (c, z) = (&mut self.cols[j], T::zero());
+                (c.x, c.y, c.z) = (z, z, z);
             }
             self.contacts.push(Contact {
                 pair: ip,
