@@ -49,6 +49,7 @@ pub fn pair_supported(a: &Shape, b: &Shape) -> bool {
 /// Signed distance between shape `a` at `pose_a` and shape `b` at `pose_b`. `fallback` is the
 /// normal used when it is undefined (coincident centres). Pairs outside [`pair_supported`] are
 /// rejected when a task is loaded; should one reach here it is reported as infinitely far apart.
+#[inline]
 pub fn signed_distance<T: Real>(
     a: &Shape,
     pose_a: &Pose<T>,
