@@ -4,7 +4,6 @@
 //! every error) and hands typed pieces to the layers below.
 
 use crate::dynamics::DynamicsSettings;
-use crate::geometry::pair_supported;
 use crate::model::{BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_vec};
 use crate::planner::PlannerSettings;
 use crate::sampler::SamplerSettings;
@@ -155,16 +154,6 @@ impl Task {
         let spec =
             ModelSpec { system: file.task, bodies: file.bodies, world: file.world, contacts: file.contacts };
         let model = Model::from_spec(&spec).map_err(field)?;
-        for p in &model.pairs {
-            let (a, b) = (&model.geometries[p.a], &model.geometries[p.b]);
-            if !pair_supported(&a.shape, &b.shape) {
-                return Err(field(FieldError::new(
-                    "contacts",
-                    format!("{} ({}) - {} ({})", a.name, a.shape.type_name(), b.name, b.shape.type_name()),
-                    "no signed-distance routine for this shape pair; leave it out with [contacts].exclude",
-                )));
-            }
-        }
         let planar = model.plane.normal().is_some();
         file.dynamics.validate(planar).map_err(field)?;
         if file.dynamics.friction_cone == crate::dynamics::FrictionCone::Icecream

@@ -96,14 +96,14 @@ fn both_tasks_load_and_step_with_the_documented_numbers() {
     assert_eq!(p.model.pairs.len(), 1);
     assert!((p.model.pairs[0].mu - 2.0 / 3.0).abs() < 1e-15);
     assert_eq!(p.model.kp, vec![100.0, 100.0]);
-    assert_eq!(p.model.mass_matrix, vec![5.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.1667]);
+    assert_eq!(p.model.mass_matrix(), vec![5.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.1667]);
     let h = hand();
     assert_eq!(
         h.model.coordinate_names(),
         ["ball_y", "ball_z", "ball_theta", "left_j1", "left_j2", "right_j1", "right_j2"]
     );
     assert_eq!(h.model.kp, vec![50.0, 25.0, 50.0, 25.0]);
-    assert_eq!(h.model.mass_matrix, vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.025]);
+    assert_eq!(h.model.mass_matrix(), vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.025]);
     assert!(h.model.pairs.iter().all(|p| (p.mu - 0.8).abs() < 1e-15));
     for t in [p, h] {
         let mut sim = Simulator::new(&t.model, t.dynamics.clone());

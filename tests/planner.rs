@@ -7,7 +7,7 @@ use contactplan::dynamics::{Simulator, StepRequest};
 use contactplan::math::DenseMat;
 use contactplan::planner::{
     Edge, NearestIndex, PlanProblem, PlanResult, PlanStatus, PlannerSettings, Reachability, RegraspMode,
-    plan, start_is_valid,
+    check_start, plan,
 };
 use contactplan::task::Task;
 use proptest::prelude::*;
@@ -31,7 +31,7 @@ fn run(
         goal: &g,
         object_bounds: &task.query.object_bounds,
     };
-    plan(&p, seed, interrupt, &mut ())
+    plan(&p, seed, interrupt, &mut ()).unwrap()
 }
 
 proptest! {
@@ -108,7 +108,10 @@ fn every_path_step_replays_through_the_dynamics() {
                 Edge::Regrasp => {
                     regrasps += 1;
                     assert_eq!(a.q[..no], b.q[..no], "a regrasp keeps the object pose");
-                    assert!(start_is_valid(&t.model, &b.q), "regrasp configurations are admissible");
+                    assert!(
+                        check_start(&t.model, &t.query.object_bounds, &b.q, "q").is_ok(),
+                        "regrasp configurations are admissible"
+                    );
                 }
                 Edge::Root => panic!("only the first node is the root"),
             }

@@ -139,3 +139,14 @@ pub fn flag_error(e: contactplan::model::FieldError, section: &str) -> anyhow::E
     };
     anyhow!("{field} = {}: {}", e.value, e.reason)
 }
+
+/// The value parser of a flag that takes one of a library enum's named values (`T::NAMES`):
+/// `--help` lists them, and the flag parses through the enum's `FromStr`, so the library's
+/// settings types need no clap derives.
+pub fn named<T>(names: &'static [&'static str]) -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: std::str::FromStr<Err = contactplan::model::UnknownName> + Clone + Send + Sync + 'static,
+{
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(names).try_map(|s| s.parse::<T>())
+}

@@ -1,7 +1,7 @@
 //! `contactplan landscape`: cost landscapes over two robot coordinates (report Figs. 1-5, 10-12).
 
 use super::common::{
-    load_task, object_and_goal_outlines, object_pose, parse_vec, plane_translation_axes, print_json,
+    load_task, named, object_and_goal_outlines, object_pose, parse_vec, plane_translation_axes, print_json,
     progress_bar, robot_unit, with_threads,
 };
 use anyhow::{Context, Result, anyhow};
@@ -25,7 +25,7 @@ pub struct LandscapeArgs {
     #[arg(long, allow_hyphen_values = true)]
     goal: Option<String>,
     /// Cost: `analytic` (smoothed step under u = q) or `randomized` (exact rollouts of u = q + w).
-    #[arg(long, value_enum, default_value = "analytic")]
+    #[arg(long, value_parser = named::<Method>(Method::NAMES), default_value = "analytic")]
     method: Method,
     /// Barrier weight (analytic; default: the task's sampler.kappa).
     #[arg(long, allow_hyphen_values = true)]
@@ -40,7 +40,7 @@ pub struct LandscapeArgs {
     #[arg(long)]
     increments: Option<usize>,
     /// Aggregation of the rolled-out costs (randomized).
-    #[arg(long, value_enum, default_value = "mean")]
+    #[arg(long, value_parser = named::<CellAggregation>(CellAggregation::NAMES), default_value = "mean")]
     aggregation: CellAggregation,
     /// Cells per axis.
     #[arg(long, default_value_t = 100)]

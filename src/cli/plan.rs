@@ -1,13 +1,11 @@
 //! `contactplan plan`: the global planner, the project's main job.
 
-use super::common::{flag_error, load_task, object_pose, parse_vec, print_json, with_threads};
+use super::common::{flag_error, load_task, named, object_pose, parse_vec, print_json, with_threads};
 use anyhow::{Result, anyhow};
-use contactplan::model::check_vec;
 use contactplan::planner::{
     Edge, Iteration, Node, PlanObserver, PlanProblem, PlanResult, PlannerSettings, RegraspMode, RolloutMode,
-    plan,
+    check_start, plan,
 };
-use contactplan::sampler::Admissible;
 use contactplan::viz::RunInfo;
 use contactplan::viz::plan_log::PlanLog;
 use serde_json::{Value, json};
@@ -40,10 +38,10 @@ pub struct PlanArgs {
     #[arg(long)]
     time_limit: Option<f64>,
     /// Regrasp strategy.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named::<RegraspMode>(RegraspMode::NAMES))]
     regrasp: Option<RegraspMode>,
     /// Dynamics of the extend rollouts.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named::<RolloutMode>(RolloutMode::NAMES))]
     rollout: Option<RolloutMode>,
     /// MCAP log path (default: logs/<task>-<seed>.mcap).
     #[arg(long)]
@@ -121,25 +119,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
         None => task.query.start.clone(),
     };
     let start_flag = if a.start.is_some() { "--start" } else { "query.start" };
-    check_vec(start_flag, &start, m.n_q).map_err(|e| anyhow!("{e}"))?;
-    task.check_object_pose(start_flag, &start[..m.n_u_obj])
-        .map_err(|e| anyhow!("{e} (object part of the start)"))?;
-    let no = m.n_u_obj;
-    for (k, (v, l)) in start[no..].iter().zip(m.robot_limits()).enumerate() {
-        if *v < l[0] || *v > l[1] {
-            return Err(anyhow!(
-                "{start_flag} = {start:?}: robot coordinate {} = {v} is outside its joint limits {l:?}",
-                names[no + k]
-            ));
-        }
-    }
-    let mut adm = Admissible::new(m, m.robot_limits(), 0.0);
-    let phi = adm.min_phi(&start[..no], &start[no..]);
-    if phi < 0.0 {
-        return Err(anyhow!(
-            "{start_flag} = {start:?}: the start penetrates (smallest signed distance {phi:.6} m)"
-        ));
-    }
+    check_start(m, &task.query.object_bounds, &start, start_flag).map_err(|e| anyhow!("{e}"))?;
     let goal = object_pose(&task, "--goal", a.goal.as_deref(), &task.query.goal)?;
     let settings = settings_from(&task, &a)?;
     let goal_cost = task.goal_cost(&goal);
@@ -177,6 +157,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
         let result = {
             let mut obs = Observers { log: log.as_mut(), bar: &bar };
             with_threads(a.threads, || plan(&problem, seed, Some(&interrupt), &mut obs))?
+                .map_err(|e| anyhow!("{e}"))?
         };
         bar.finish_and_clear();
         let written = match log {

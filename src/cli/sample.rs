@@ -1,6 +1,6 @@
 //! `contactplan sample`: the goal-conditioned contact sampler.
 
-use super::common::{flag_error, load_task, object_pose, print_json, progress_bar, with_threads};
+use super::common::{flag_error, load_task, named, object_pose, print_json, progress_bar, with_threads};
 use anyhow::Result;
 use contactplan::sampler::{
     self, Aggregation, Command, Method, Optimizer, SamplerProblem, SamplerSettings, Schedule,
@@ -24,7 +24,7 @@ pub struct SampleArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub goal: Option<String>,
     /// Gradient estimator.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named::<Method>(Method::NAMES))]
     pub method: Option<Method>,
     /// Number of initial samples M.
     #[arg(long)]
@@ -51,22 +51,22 @@ pub struct SampleArgs {
     #[arg(long)]
     pub increments: Option<usize>,
     /// Aggregation of the rolled-out costs (randomized).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named::<Aggregation>(Aggregation::NAMES))]
     pub aggregation: Option<Aggregation>,
     /// Barrier weight (analytic).
     #[arg(long, allow_hyphen_values = true)]
     pub kappa: Option<f64>,
     /// Command of the analytic cost: `nominal` (u = q) or `capped` (u = q + u_r*).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named::<Command>(Command::NAMES))]
     pub command: Option<Command>,
     /// Step size (gd) or learning rate (adam).
     #[arg(long, allow_hyphen_values = true)]
     pub step_size: Option<f64>,
     /// Update rule.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named::<Optimizer>(Optimizer::NAMES))]
     pub optimizer: Option<Optimizer>,
     /// Smoothing schedule.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named::<Schedule>(Schedule::NAMES))]
     pub schedule: Option<Schedule>,
     /// Final kappa of the geometric schedule (analytic).
     #[arg(long)]

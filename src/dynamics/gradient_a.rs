@@ -64,7 +64,7 @@ pub fn columns<const N: usize>(
     for i in 0..n {
         let qv = dot(&p.cost.q[i * n..(i + 1) * n], p.v);
         let tau_i = if i < m.n_u_obj {
-            Dual::cst(h * m.gravity_force[i])
+            Dual::cst(h * m.gravity_force()[i])
         } else {
             let k = i - m.n_u_obj;
             (Dual::cst(p.u[k]) - ws.q[m.n_u_obj + k]) * (h * m.kp[k])

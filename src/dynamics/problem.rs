@@ -22,7 +22,7 @@ impl CostMatrix {
         let mut q = vec![0.0; n * n];
         for r in 0..nu {
             for c in 0..nu {
-                q[r * n + c] = model.mass_matrix[r * nu + c];
+                q[r * n + c] = model.mass_matrix()[r * nu + c];
             }
         }
         for (k, kp) in model.kp.iter().enumerate() {
@@ -39,7 +39,7 @@ impl CostMatrix {
 /// Fills `tau = [h tau_u_ext; h K_a (u - q_a)]`.
 pub fn fill_tau(model: &crate::model::Model, h: f64, q: &[f64], u: &[f64], tau: &mut Vec<f64>) {
     tau.clear();
-    tau.extend(model.gravity_force.iter().map(|g| h * g));
+    tau.extend(model.gravity_force().iter().map(|g| h * g));
     for (k, kp) in model.kp.iter().enumerate() {
         tau.push(h * kp * (u[k] - q[model.n_u_obj + k]));
     }

@@ -250,7 +250,7 @@ impl<'m> Simulator<'m> {
         self.bar.cone_dim = if self.cons.cone { self.cons.rows_per_contact } else { 0 };
         let model = self.model;
         self.bar.pattern.rebuild(
-            self.cons.contacts.iter().map(|c| model.pair_columns[c.pair].as_slice()),
+            self.cons.contacts.iter().map(|c| model.pair_columns(c.pair)),
             self.cons.rows_per_contact,
         );
         out.a = None;

@@ -41,10 +41,7 @@ impl<T: Real> SignedDistance<T> {
 }
 
 /// Whether [`signed_distance`] handles this pair of shapes (in either order).
-pub fn pair_supported(a: &Shape, b: &Shape) -> bool {
-    use Shape::*;
-    matches!((a, b), (Sphere { .. }, _) | (_, Sphere { .. }) | (Capsule { .. }, Capsule { .. }))
-}
+pub use crate::model::pair_supported;
 
 /// Signed distance between shape `a` at `pose_a` and shape `b` at `pose_b`. `fallback` is the
 /// normal used when it is undefined (coincident centres). Pairs outside [`pair_supported`] are

@@ -8,22 +8,23 @@
 use crate::dynamics::{DynamicsSettings, Gradients, Simulator, StepOutput, StepRequest, rollout};
 use crate::goal::GoalCost;
 use crate::model::Model;
+use crate::model::named_enum;
 use crate::sampler::{Admissible, sample_rng};
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::time::Instant;
 
-/// How a randomized landscape aggregates the rolled-out costs of a cell.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum CellAggregation {
-    /// Mean (the zeroth-order surrogate).
-    Mean,
-    /// Minimum.
-    Min,
-    /// Maximum.
-    Max,
+named_enum! {
+    /// How a randomized landscape aggregates the rolled-out costs of a cell.
+    pub enum CellAggregation ("landscape aggregation") {
+        /// Mean (the zeroth-order surrogate).
+        Mean = "mean",
+        /// Minimum.
+        Min = "min",
+        /// Maximum.
+        Max = "max",
+    }
 }
 
 /// The cost evaluated in each cell.

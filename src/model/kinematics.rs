@@ -73,7 +73,7 @@ impl Model {
         cols: &mut [V3<T>],
     ) {
         let Some(b) = body else { return };
-        for &j in &self.chains[b] {
+        for &j in self.chain(b) {
             let joint = &self.joints[j];
             let axis = frames.joint_axis[j];
             let c = match joint.kind {

@@ -37,6 +37,14 @@ impl Shape {
     }
 }
 
+/// Whether the geometry layer has a signed-distance routine for shapes `a` and `b` (either order):
+/// a sphere with anything, and two capsules. [`crate::model::Model::from_spec`] rejects any other
+/// contact pair; `crate::geometry::signed_distance` implements exactly these.
+pub fn pair_supported(a: &Shape, b: &Shape) -> bool {
+    use Shape::*;
+    matches!((a, b), (Sphere { .. }, _) | (_, Sphere { .. }) | (Capsule { .. }, Capsule { .. }))
+}
+
 /// A shape attached to a body (or to the world).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Geometry {

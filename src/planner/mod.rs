@@ -3,16 +3,20 @@
 //! algorithm: nodes and their reachability metric, the nearest-node index, the regrasp
 //! strategies, and the RRT loop, which returns a [`PlanStatus`] and feeds a [`PlanObserver`].
 
+mod failure;
 mod nearest;
 mod node;
 mod regrasp;
 mod rrt;
 mod settings;
+mod start;
 mod status;
 
+pub use failure::{PlanFailure, PlanFailures};
 pub use nearest::NearestIndex;
 pub use node::{Edge, Node, Reachability};
 pub use regrasp::Regrasper;
-pub use rrt::{Iteration, PlanFailures, PlanObserver, PlanProblem, PlanResult, plan, start_is_valid};
+pub use rrt::{Iteration, PlanObserver, PlanProblem, PlanResult, plan};
 pub use settings::{PlannerSettings, RegraspMode, RolloutMode};
+pub use start::check_start;
 pub use status::PlanStatus;

@@ -2,15 +2,17 @@
 //! reachability metric, extension by the capped one-step least-squares command and an exact (or
 //! smoothed) rollout, and regrasps through the contact sampler.
 
+use super::failure::{PlanFailure, PlanFailures};
 use super::nearest::NearestIndex;
 use super::node::{Edge, Node, Reachability};
 use super::regrasp::Regrasper;
 use super::settings::{PlannerSettings, RegraspMode, RolloutMode};
+use super::start::check_start;
 use super::status::PlanStatus;
 use crate::dynamics::{DynamicsSettings, Mode, Simulator, StepOutput, StepRequest};
 use crate::goal::GoalCost;
-use crate::model::Model;
-use crate::sampler::{Admissible, SamplerSettings};
+use crate::model::{FieldError, Model};
+use crate::sampler::SamplerSettings;
 use crate::trajopt::{TrajoptSettings, capped_command, linearize};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -52,7 +54,7 @@ pub struct Iteration {
     /// Nodes added, in order (a regrasp node, then extension nodes; parents via the tree).
     pub added: Vec<usize>,
     /// Why nothing (more) was added, if something failed.
-    pub failure: Option<&'static str>,
+    pub failure: Option<PlanFailure>,
     /// Nodes in the tree after the iteration.
     pub nodes: usize,
     /// Smallest weighted distance of any node to the goal.
@@ -70,24 +72,6 @@ pub trait PlanObserver {
 }
 
 impl PlanObserver for () {}
-
-/// Counts of things that went wrong (none is fatal).
-#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
-pub struct PlanFailures {
-    /// Capped-command QPs that failed.
-    pub command: usize,
-    /// Rollouts whose step failed.
-    pub rollout: usize,
-    /// New states whose smoothed linearization failed (not added).
-    pub linearization: usize,
-    /// Regrasps that found no configuration.
-    pub regrasp: usize,
-    /// Extensions skipped because the capped command was (almost) zero or nothing moved.
-    pub no_progress: usize,
-    /// Extensions whose object left the object bounds, or whose robot was pushed past its joint
-    /// limits (not added).
-    pub out_of_bounds: usize,
-}
 
 /// The result of a planning run.
 #[derive(Clone, Debug)]
@@ -130,7 +114,7 @@ impl<'a> Planner<'a> {
         let m = self.p.model;
         let lin = linearize(&mut self.sim, &q, self.p.trajopt.kappa, &mut self.out);
         if !lin.status.is_ok() {
-            self.failures.linearization += 1;
+            self.failures.record(PlanFailure::Linearization);
             return None;
         }
         let b_u = lin.b_object(m.n_u_obj);
@@ -140,7 +124,7 @@ impl<'a> Planner<'a> {
         Some(self.nodes.len() - 1)
     }
 
-    fn extend(&mut self, i: usize, subgoal: &[f64], iteration: usize) -> Result<usize, &'static str> {
+    fn extend(&mut self, i: usize, subgoal: &[f64], iteration: usize) -> Result<usize, PlanFailure> {
         let m = self.p.model;
         let no = m.n_u_obj;
         let node = &self.nodes[i];
@@ -155,12 +139,10 @@ impl<'a> Planner<'a> {
             self.p.trajopt.regularization,
         );
         if !cmd.status.is_ok() {
-            self.failures.command += 1;
-            return Err("command");
+            return Err(self.failures.record(PlanFailure::Command));
         }
         if cmd.u_r.iter().all(|u| u.abs() < self.p.settings.min_command) {
-            self.failures.no_progress += 1;
-            return Err("no_progress");
+            return Err(self.failures.record(PlanFailure::NoProgress));
         }
         let mode = match self.p.settings.rollout {
             RolloutMode::Exact => Mode::Exact,
@@ -182,8 +164,7 @@ impl<'a> Planner<'a> {
             }
         }
         let Some((_, u, next)) = best else {
-            self.failures.rollout += 1;
-            return Err("rollout");
+            return Err(self.failures.record(PlanFailure::Rollout));
         };
         // States whose object leaves the planning bounds, or whose robot is pushed past its joint
         // limits (limits are not part of the dynamics), are invalid: a standard RRT state-space
@@ -191,14 +172,12 @@ impl<'a> Planner<'a> {
         let limits = &self.limits;
         let robot_out = next[no..].iter().zip(limits).any(|(v, l)| *v < l[0] - 1e-9 || *v > l[1] + 1e-9);
         if robot_out || next[..no].iter().zip(self.p.object_bounds).any(|(v, b)| *v < b[0] || *v > b[1]) {
-            self.failures.out_of_bounds += 1;
-            return Err("out_of_bounds");
+            return Err(self.failures.record(PlanFailure::OutOfBounds));
         }
         if next.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-12) {
-            self.failures.no_progress += 1;
-            return Err("no_progress");
+            return Err(self.failures.record(PlanFailure::NoProgress));
         }
-        self.add(next, Some(i), Edge::Command(u), iteration).ok_or("linearization")
+        self.add(next, Some(i), Edge::Command(u), iteration).ok_or(PlanFailure::Linearization)
     }
 
     /// A regrasp at node `i` towards `subgoal`.
@@ -209,15 +188,14 @@ impl<'a> Planner<'a> {
         subgoal: &[f64],
         rng: &mut ChaCha8Rng,
         iteration: usize,
-    ) -> Result<usize, &'static str> {
+    ) -> Result<usize, PlanFailure> {
         let no = self.p.model.n_u_obj;
         let x = self.nodes[i].q[..no].to_vec();
         let Some(qa) = regrasper.regrasp(&x, subgoal, rng) else {
-            self.failures.regrasp += 1;
-            return Err("regrasp");
+            return Err(self.failures.record(PlanFailure::Regrasp));
         };
         let q: Vec<f64> = x.iter().chain(&qa).copied().collect();
-        self.add(q, Some(i), Edge::Regrasp, iteration).ok_or("linearization")
+        self.add(q, Some(i), Edge::Regrasp, iteration).ok_or(PlanFailure::Linearization)
     }
 
     /// Extends node `i` towards the goal, and the new node again while it gets closer, up to
@@ -228,7 +206,7 @@ impl<'a> Planner<'a> {
         iteration: usize,
         tried: &mut Vec<bool>,
         added: &mut Vec<usize>,
-    ) -> Option<&'static str> {
+    ) -> Option<PlanFailure> {
         let (goal, s) = (self.p.goal, self.p.settings);
         let mut from = i;
         let mut prev = goal.distance(&self.nodes[i].q);
@@ -251,24 +229,17 @@ impl<'a> Planner<'a> {
     }
 }
 
-/// Checks the start: right length, finite, within the joint limits, not penetrating.
-pub fn start_is_valid(model: &Model, start: &[f64]) -> bool {
-    if start.len() != model.n_q || !start.iter().all(|v| v.is_finite()) {
-        return false;
-    }
-    let no = model.n_u_obj;
-    let mut adm = Admissible::new(model, model.robot_limits(), 0.0);
-    adm.is_admissible(&start[..no], &start[no..])
-}
-
 /// Plans from `p.start` to `p.goal` with the seeded RNG; stops on the goal, the node, iteration
-/// or time limit, or when `interrupt` is set.
+/// or time limit, or when `interrupt` is set. Inputs of the wrong length and invalid settings are
+/// an error ([`PlanProblem::validate`]); an inadmissible start ([`check_start`]) is the status
+/// [`PlanStatus::InvalidStart`].
 pub fn plan(
     p: &PlanProblem<'_>,
     seed: u64,
     interrupt: Option<&AtomicBool>,
     observer: &mut dyn PlanObserver,
-) -> PlanResult {
+) -> Result<PlanResult, FieldError> {
+    p.validate()?;
     let t0 = Instant::now();
     let m = p.model;
     let no = m.n_u_obj;
@@ -319,13 +290,15 @@ pub fn plan(
         observer.finished(&result);
         result
     };
-    if !start_is_valid(m, p.start) || planner.add(p.start.to_vec(), None, Edge::Root, 0).is_none() {
-        return finish(planner, PlanStatus::InvalidStart, 0, 0, observer);
+    if check_start(m, p.object_bounds, p.start, "start").is_err()
+        || planner.add(p.start.to_vec(), None, Edge::Root, 0).is_none()
+    {
+        return Ok(finish(planner, PlanStatus::InvalidStart, 0, 0, observer));
     }
     observer.started(&planner.nodes);
     let mut best_distance = p.goal.distance(p.start);
     if best_distance <= s.tolerance {
-        return finish(planner, PlanStatus::Reached, 0, 0, observer);
+        return Ok(finish(planner, PlanStatus::Reached, 0, 0, observer));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, planner.weights.clone());
@@ -334,10 +307,10 @@ pub fn plan(
     let mut goal_regrasps: Vec<usize> = vec![0; 1];
     for it in 0..s.max_iterations {
         if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
-            return finish(planner, PlanStatus::Interrupted, it, regrasps, observer);
+            return Ok(finish(planner, PlanStatus::Interrupted, it, regrasps, observer));
         }
         if s.time_limit.is_some_and(|t| t0.elapsed().as_secs_f64() >= t) {
-            return finish(planner, PlanStatus::TimeLimit, it, regrasps, observer);
+            return Ok(finish(planner, PlanStatus::TimeLimit, it, regrasps, observer));
         }
         let towards_goal = rng.random::<f64>() < s.p_goal;
         let subgoal: Vec<f64> = if towards_goal {
@@ -378,8 +351,7 @@ pub fn plan(
                     }
                     None => {
                         nearest = overall;
-                        planner.failures.no_progress += 1;
-                        failure = Some("no_progress");
+                        failure = Some(planner.failures.record(PlanFailure::NoProgress));
                     }
                 }
             }
@@ -415,11 +387,11 @@ pub fn plan(
         };
         observer.iteration(&info, &planner.nodes);
         if reached {
-            return finish(planner, PlanStatus::Reached, it + 1, regrasps, observer);
+            return Ok(finish(planner, PlanStatus::Reached, it + 1, regrasps, observer));
         }
         if planner.nodes.len() >= s.max_nodes {
-            return finish(planner, PlanStatus::NodeLimit, it + 1, regrasps, observer);
+            return Ok(finish(planner, PlanStatus::NodeLimit, it + 1, regrasps, observer));
         }
     }
-    finish(planner, PlanStatus::IterationLimit, s.max_iterations, regrasps, observer)
+    Ok(finish(planner, PlanStatus::IterationLimit, s.max_iterations, regrasps, observer))
 }

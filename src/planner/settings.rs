@@ -1,29 +1,30 @@
 //! Settings of the global planner (the task file's `[planner]` section).
 
+use crate::model::named_enum;
 use crate::model::{FieldError, check_nonnegative, check_positive};
 use serde::{Deserialize, Serialize};
 
-/// How the planner chooses new robot configurations when it regrasps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum RegraspMode {
-    /// The goal-conditioned contact sampler towards the subgoal (this project's contribution),
-    /// the candidate chosen by the capped-command cost.
-    Goal,
-    /// Any admissible configuration in contact (the baseline of Pang et al.).
-    Random,
-    /// Never regrasp.
-    None,
+named_enum! {
+    /// How the planner chooses new robot configurations when it regrasps.
+    pub enum RegraspMode ("planner regrasp mode") {
+        /// The goal-conditioned contact sampler towards the subgoal (this project's contribution),
+        /// the candidate chosen by the capped-command cost.
+        Goal = "goal",
+        /// Any admissible configuration in contact (the baseline of Pang et al.).
+        Random = "random",
+        /// Never regrasp.
+        None = "none",
+    }
 }
 
-/// Which dynamics the extend step rolls out.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum RolloutMode {
-    /// The exact step (as in Pang et al.).
-    Exact,
-    /// The smoothed step with the trajopt kappa.
-    Smoothed,
+named_enum! {
+    /// Which dynamics the extend step rolls out.
+    pub enum RolloutMode ("planner rollout mode") {
+        /// The exact step (as in Pang et al.).
+        Exact = "exact",
+        /// The smoothed step with the trajopt kappa.
+        Smoothed = "smoothed",
+    }
 }
 
 /// `[planner]`: the RRT's parameters (DESIGN.md section 3).

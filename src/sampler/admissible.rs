@@ -32,6 +32,13 @@ impl<'m> Admissible<'m> {
         self.cons.contacts.iter().map(|c| c.phi).fold(f64::INFINITY, f64::min)
     }
 
+    /// The pair with the smallest signed distance and that distance (m), with the object at `x`
+    /// and the robot at `q_a`; `None` when no pair is within the contact detection distance.
+    pub fn deepest_pair(&mut self, x: &[f64], q_a: &[f64]) -> Option<(usize, f64)> {
+        self.min_phi(x, q_a);
+        self.cons.contacts.iter().map(|c| (c.pair, c.phi)).min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
     /// Whether `q_a` is inside the workspace.
     pub fn in_bounds(&self, q_a: &[f64]) -> bool {
         q_a.iter().zip(&self.bounds).all(|(q, b)| *q >= b[0] && *q <= b[1])

@@ -1,63 +1,64 @@
 //! Settings of the goal-conditioned contact sampler (the task file's `[sampler]` section).
 
+use crate::model::named_enum;
 use crate::model::{FieldError, check_nonnegative, check_positive};
 use serde::{Deserialize, Serialize};
 
-/// Gradient estimator.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// First order: the gradient of the cost under the smoothed dynamics at `u = q`
-    /// (report eq. 16).
-    Analytic,
-    /// Zeroth order: randomized smoothing of the cost over exact rollouts (report eq. 5-8).
-    Randomized,
+named_enum! {
+    /// Gradient estimator.
+    pub enum Method ("sampler method") {
+        /// First order: the gradient of the cost under the smoothed dynamics at `u = q`
+        /// (report eq. 16).
+        Analytic = "analytic",
+        /// Zeroth order: randomized smoothing of the cost over exact rollouts (report eq. 5-8).
+        Randomized = "randomized",
+    }
 }
 
-/// How the randomized estimator aggregates the rolled-out costs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Aggregation {
-    /// The mean (report eq. 7-8, Stein's lemma with the sample-mean baseline).
-    Mean,
-    /// A soft minimum `-T log mean exp(-d / T)` with `T = min_temperature * std(d)`: tends to the
-    /// minimum as the temperature goes to 0 (report roadmap item 6); its Stein gradient
-    /// `-(T / sigma_q^2) sum_i w_i (v_i - mean v)` with softmax weights `w_i` moves towards the
-    /// best perturbations.
-    Min,
+named_enum! {
+    /// How the randomized estimator aggregates the rolled-out costs.
+    pub enum Aggregation ("sampler aggregation") {
+        /// The mean (report eq. 7-8, Stein's lemma with the sample-mean baseline).
+        Mean = "mean",
+        /// A soft minimum `-T log mean exp(-d / T)` with `T = min_temperature * std(d)`: tends to the
+        /// minimum as the temperature goes to 0 (report roadmap item 6); its Stein gradient
+        /// `-(T / sigma_q^2) sum_i w_i (v_i - mean v)` with softmax weights `w_i` moves towards the
+        /// best perturbations.
+        Min = "min",
+    }
 }
 
-/// The command under which the analytic estimator evaluates the cost.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Command {
-    /// The nominal command `u = q` (relative command `u_r = 0`; report Sec. V).
-    Nominal,
-    /// The capped least-squares command `u = q + u_r*(q)` of the one-step trajectory
-    /// optimization towards the goal (the n-best metric's command, report Sec. VII item 1); the
-    /// gradient is eq. 16 evaluated at that command (envelope theorem: `u_r*` is optimal).
-    Capped,
+named_enum! {
+    /// The command under which the analytic estimator evaluates the cost.
+    pub enum Command ("sampler command") {
+        /// The nominal command `u = q` (relative command `u_r = 0`; report Sec. V).
+        Nominal = "nominal",
+        /// The capped least-squares command `u = q + u_r*(q)` of the one-step trajectory
+        /// optimization towards the goal (the n-best metric's command, report Sec. VII item 1); the
+        /// gradient is eq. 16 evaluated at that command (envelope theorem: `u_r*` is optimal).
+        Capped = "capped",
+    }
 }
 
-/// Descent update.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Optimizer {
-    /// Plain gradient descent `q <- q - step_size * g`.
-    Gd,
-    /// Adam (Kingma and Ba) with learning rate `step_size`.
-    Adam,
+named_enum! {
+    /// Descent update.
+    pub enum Optimizer ("sampler optimizer") {
+        /// Plain gradient descent `q <- q - step_size * g`.
+        Gd = "gd",
+        /// Adam (Kingma and Ba) with learning rate `step_size`.
+        Adam = "adam",
+    }
 }
 
-/// Annealing of the smoothing during descent (report roadmap item 4).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Schedule {
-    /// Constant `kappa`, `sigma_q`, `sigma_u`.
-    None,
-    /// Geometric interpolation from the start values at the first iteration to `kappa_final`
-    /// (analytic) and `sigma_final_scale * sigma` (randomized) at the last.
-    Geometric,
+named_enum! {
+    /// Annealing of the smoothing during descent (report roadmap item 4).
+    pub enum Schedule ("sampler schedule") {
+        /// Constant `kappa`, `sigma_q`, `sigma_u`.
+        None = "none",
+        /// Geometric interpolation from the start values at the first iteration to `kappa_final`
+        /// (analytic) and `sigma_final_scale * sigma` (randomized) at the last.
+        Geometric = "geometric",
+    }
 }
 
 /// `[sampler]`: every parameter of the contact sampler.

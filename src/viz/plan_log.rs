@@ -47,7 +47,7 @@ pub struct PlanLog<'m> {
     scene: ChannelId,
     stats: ChannelId,
     events: ChannelId,
-    failures_seen: BTreeSet<&'static str>,
+    failures_seen: BTreeSet<crate::planner::PlanFailure>,
     last_time: u64,
     error: Option<LogError>,
 }

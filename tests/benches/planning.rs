@@ -91,7 +91,9 @@ fn planner(c: &mut Criterion) {
         goal: &goal,
         object_bounds: &t.query.object_bounds,
     };
-    g.bench_function("pushing_1000_iterations", |b| b.iter(|| black_box(plan(&p, 0, None, &mut ()))));
+    g.bench_function("pushing_1000_iterations", |b| {
+        b.iter(|| black_box(plan(&p, 0, None, &mut ()).unwrap()))
+    });
     // Nearest node among 10,000.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut index = NearestIndex::new(3);

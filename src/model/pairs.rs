@@ -1,0 +1,144 @@
+//! The contact pair set: which geometry pairs the dynamics considers (`[contacts]` rules), their
+//! combined friction, the velocity columns each pair's Jacobian can involve, and the check that
+//! the geometry layer has a signed-distance routine for every pair.
+
+use super::{Body, ContactsSpec, FieldError, Geometry, Model, Role, check_positive, pair_supported};
+
+/// A pair of geometries that may touch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactPair {
+    /// Geometry A (the normal points from B to A; forces are reported on A).
+    pub a: usize,
+    /// Geometry B.
+    pub b: usize,
+    /// Combined friction coefficient (harmonic mean of the two bodies').
+    pub mu: f64,
+}
+
+/// The contact pairs of the bodies and geometries under the `[contacts]` rules, and the contact
+/// detection distance (m; `inf` when unlimited).
+pub(super) fn contact_pairs(
+    cs: &ContactsSpec,
+    bodies: &[Body],
+    geometries: &[Geometry],
+    chains: &[Vec<usize>],
+) -> Result<(Vec<ContactPair>, f64), FieldError> {
+    let max_distance = match cs.max_distance {
+        Some(d) => {
+            check_positive("contacts.max_distance", d)?;
+            d
+        }
+        None => f64::INFINITY,
+    };
+    let name_known = |n: &str| {
+        n == "world" || bodies.iter().any(|b| b.name == n) || geometries.iter().any(|g| g.name == n)
+    };
+    for (list, key) in [(&cs.exclude, "exclude"), (&cs.include, "include")] {
+        for (e, pair) in list.iter().enumerate() {
+            for n in pair {
+                if !name_known(n) {
+                    return Err(FieldError::new(
+                        format!("contacts.{key}[{e}]"),
+                        n,
+                        "no body or geometry with this name",
+                    ));
+                }
+            }
+        }
+    }
+    let mu_of = |g: &Geometry| g.body.map(|b| bodies[b].friction);
+    let mut pairs = Vec::new();
+    for a in 0..geometries.len() {
+        for b in a + 1..geometries.len() {
+            let (ga, gb) = (&geometries[a], &geometries[b]);
+            if ga.body == gb.body {
+                continue;
+            }
+            // Two geometries that cannot move (world-fixed, or on bodies without joints) never
+            // constrain anything.
+            let fixed = |g: &Geometry| g.body.is_none_or(|b| chains[b].is_empty());
+            if fixed(ga) && fixed(gb) {
+                continue;
+            }
+            let role = |g: &Geometry| g.body.map(|b| bodies[b].role);
+            let (ra, rb) = (role(ga), role(gb));
+            let names_a = [model_body_name(&bodies, ga), ga.name.clone()];
+            let names_b = [model_body_name(&bodies, gb), gb.name.clone()];
+            let listed = |list: &Vec<[String; 2]>| {
+                list.iter().any(|[x, y]| {
+                    (names_a.contains(x) && names_b.contains(y))
+                        || (names_a.contains(y) && names_b.contains(x))
+                })
+            };
+            let has_object = ra == Some(Role::Object) || rb == Some(Role::Object);
+            if !has_object && !listed(&cs.include) {
+                if !cs.robot_robot {
+                    continue;
+                }
+                let parent = |g: &Geometry| g.body.and_then(|b| bodies[b].parent);
+                let adjacent = (ga.body.is_some() && parent(ga) == gb.body)
+                    || (gb.body.is_some() && parent(gb) == ga.body);
+                if adjacent {
+                    continue;
+                }
+            }
+            if listed(&cs.exclude) {
+                continue;
+            }
+            // Geometry A is the object side when there is one (forces reported on it).
+            let (ia, ib) = if rb == Some(Role::Object) && ra != Some(Role::Object) { (b, a) } else { (a, b) };
+            let mu = match (mu_of(&geometries[ia]), mu_of(&geometries[ib])) {
+                (Some(x), Some(y)) => harmonic(x, y),
+                (Some(x), None) | (None, Some(x)) => x,
+                (None, None) => 0.0,
+            };
+            pairs.push(ContactPair { a: ia, b: ib, mu });
+        }
+    }
+    if pairs.is_empty() {
+        return Err(FieldError::missing("contacts", "the task has no contact pairs"));
+    }
+    Ok((pairs, max_distance))
+}
+
+/// For each pair, the velocity coordinates its contact Jacobian can involve (sorted).
+pub(super) fn pair_columns(model: &Model) -> Vec<Vec<usize>> {
+    model
+        .pairs
+        .iter()
+        .map(|p| {
+            let mut c: Vec<usize> = [p.a, p.b]
+                .iter()
+                .filter_map(|&g| model.geometries[g].body)
+                .flat_map(|b| model.chains[b].iter().map(|&j| model.joints[j].v_index))
+                .collect();
+            c.sort_unstable();
+            c.dedup();
+            c
+        })
+        .collect()
+}
+
+/// Rejects a pair of shapes without a signed-distance routine (its distance would be silently
+/// infinite), naming both geometries and shapes.
+pub(super) fn check_supported(model: &Model) -> Result<(), FieldError> {
+    for p in &model.pairs {
+        let (a, b) = (&model.geometries[p.a], &model.geometries[p.b]);
+        if !pair_supported(&a.shape, &b.shape) {
+            return Err(FieldError::new(
+                "contacts",
+                format!("{} ({}) - {} ({})", a.name, a.shape.type_name(), b.name, b.shape.type_name()),
+                "no signed-distance routine for this shape pair; leave it out with [contacts].exclude",
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn model_body_name(bodies: &[Body], g: &Geometry) -> String {
+    g.body.map(|b| bodies[b].name.clone()).unwrap_or_else(|| "world".into())
+}
+
+fn harmonic(a: f64, b: f64) -> f64 {
+    if a + b == 0.0 { 0.0 } else { 2.0 * a * b / (a + b) }
+}

@@ -1,0 +1,88 @@
+//! Checks of a planning query before the tree grows: the start configuration (length, object
+//! pose within the object bounds, robot within its joint limits, no penetration) and the
+//! problem's inputs and settings. The planner and the command line use the same checks.
+
+use super::rrt::PlanProblem;
+use crate::model::{FieldError, Model, check_vec};
+use crate::sampler::Admissible;
+
+/// Checks the start configuration `start` (the full `q`), named `what` in the error: `n_q`
+/// finite values, the object pose within `object_bounds`, the robot within its joint limits, and
+/// no pair penetrating (the error names the deepest pair and its signed distance).
+pub fn check_start(
+    model: &Model,
+    object_bounds: &[[f64; 2]],
+    start: &[f64],
+    what: &str,
+) -> Result<(), FieldError> {
+    check_vec(what, start, model.n_q)?;
+    let names = model.coordinate_names();
+    let no = model.n_u_obj;
+    for (i, (v, b)) in start[..no].iter().zip(object_bounds).enumerate() {
+        if *v < b[0] || *v > b[1] {
+            return Err(FieldError::new(
+                format!("{what}[{i}]"),
+                v,
+                format!("object coordinate {} is outside the object bounds {b:?}", names[i]),
+            ));
+        }
+    }
+    for (k, (v, l)) in start[no..].iter().zip(model.robot_limits()).enumerate() {
+        if *v < l[0] || *v > l[1] {
+            return Err(FieldError::new(
+                format!("{what}[{}]", no + k),
+                v,
+                format!("robot coordinate {} is outside its joint limits {l:?}", names[no + k]),
+            ));
+        }
+    }
+    let mut adm = Admissible::new(model, model.robot_limits(), 0.0);
+    if let Some((pair, phi)) = adm.deepest_pair(&start[..no], &start[no..])
+        && phi < 0.0
+    {
+        let p = &model.pairs[pair];
+        return Err(FieldError::new(
+            what,
+            start,
+            format!(
+                "the start penetrates: {} - {} at signed distance {phi:.6} m",
+                model.geometries[p.a].name, model.geometries[p.b].name
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl PlanProblem<'_> {
+    /// Checks the inputs' lengths and every setting the planner uses (planner, sampler of the
+    /// regrasps, one-step command), naming the field and value; the start's admissibility is
+    /// [`check_start`]'s (the planner reports an inadmissible start as
+    /// [`super::PlanStatus::InvalidStart`]).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let m = self.model;
+        check_vec("start", self.start, m.n_q)?;
+        check_vec("goal", &self.goal.goal, m.n_u_obj)?;
+        check_vec("goal_weights", &self.goal.weights, m.n_u_obj)?;
+        if self.object_bounds.len() != m.n_u_obj {
+            return Err(FieldError::new(
+                "object_bounds",
+                self.object_bounds,
+                format!("expected {} [lower, upper] pairs", m.n_u_obj),
+            ));
+        }
+        for (i, b) in self.object_bounds.iter().enumerate() {
+            check_vec(&format!("object_bounds[{i}]"), b, 2)?;
+            if b[0] >= b[1] {
+                return Err(FieldError::new(
+                    format!("object_bounds[{i}]"),
+                    b,
+                    "lower bound must be below upper bound",
+                ));
+            }
+        }
+        self.settings.validate_for(m.n_u_obj)?;
+        self.sampler.validate_for(m)?;
+        self.trajopt.validate()?;
+        Ok(())
+    }
+}
