@@ -252,29 +252,70 @@ fn optimizers_and_schedules_all_descend() {
 }
 
 #[test]
-fn no_admissible_sample_is_an_error_not_a_panic() {
+fn samples_without_an_admissible_start_are_counted_not_fatal() {
     let t = pushing();
     let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
-    // A workspace entirely inside the box.
-    let s = SamplerSettings {
-        samples: 2,
+    let x = [0.0, 0.0, 0.0];
+    // A workspace entirely inside the box grown by the pusher radius: nothing is admissible.
+    let none = SamplerSettings {
+        samples: 3,
         iterations: 1,
         workspace: Some(vec![[-0.1, 0.1], [-0.1, 0.1]]),
         max_attempts: 50,
         ..t.sampler.clone()
     };
-    let p = SamplerProblem {
-        model: &t.model,
-        dynamics: &t.dynamics,
-        x: &[0.0, 0.0, 0.0],
-        goal: &goal,
-        settings: &s,
-        trajopt: &t.trajopt,
+    let r = run(&t, &x, &goal, &none, 1);
+    assert_eq!((r.samples.len(), r.no_admissible_start), (0, 3));
+    assert!(r.best(5).is_empty() && r.ranking.is_empty());
+    // Admissible starts are rare: only pusher_x < -0.6, 1/8 of the workspace; with 3 tries a
+    // sample finds none with probability (7/8)^3 = 0.67.
+    let rare = SamplerSettings {
+        samples: 24,
+        iterations: 2,
+        workspace: Some(vec![[-0.7, 0.1], [-0.1, 0.1]]),
+        max_attempts: 3,
+        ..none
     };
-    assert!(matches!(
-        sampler::run(&p, 1, false, None),
-        Err(sampler::SamplerError::NoAdmissibleSample { .. })
-    ));
+    let r = run(&t, &x, &goal, &rare, 2);
+    assert!(r.no_admissible_start > 0 && !r.samples.is_empty(), "{} without a start", r.no_admissible_start);
+    assert_eq!(r.samples.len() + r.no_admissible_start, 24);
+    assert_eq!(r.ranking.len(), r.samples.len());
+    for s in &r.samples {
+        let q: Vec<f64> = x.iter().chain(&s.initial).copied().collect();
+        assert!(min_phi(&t.model, &q) >= 0.0 && s.initial[0] < -0.6, "admissible start {:?}", s.initial);
+    }
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let again = one_thread.install(|| run(&t, &x, &goal, &rare, 2));
+    assert_eq!(again.samples, r.samples, "the same samples fail whatever the thread count");
+
+    // The command line reports the count.
+    let text = contactplan::task::PLANAR_PUSHING.replace(
+        "workspace = [[-2.0, 2.0], [-2.0, 2.0]]",
+        "workspace = [[-0.7, 0.1], [-0.1, 0.1]]\nmax_attempts = 3",
+    );
+    assert_ne!(text, contactplan::task::PLANAR_PUSHING);
+    let path = std::env::temp_dir().join(format!("contactplan-rare-starts-{}.toml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    let out = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .args([
+            "sample",
+            "--task",
+            path.to_str().unwrap(),
+            "--samples",
+            "24",
+            "--iterations",
+            "2",
+            "--seed",
+            "2",
+        ])
+        .arg("--json")
+        .output()
+        .unwrap();
+    std::fs::remove_file(&path).unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["no_admissible_start"], r.no_admissible_start, "same seed, same count");
 }
 
 proptest! {

@@ -187,23 +187,25 @@ pub fn run(a: SampleArgs) -> Result<()> {
             "time_s": time_s,
             "sampler_time_s": run.time_s,
             "metric_time_s": metric_time_s,
-            "method": format!("{:?}", settings.method).to_lowercase(),
+            "method": settings.method.as_str(),
             "samples": settings.samples,
             "iterations": settings.iterations,
             "seed": a.seed,
             "failures": { "dynamics": run.failures(), "metric": metric_failures },
+            "no_admissible_start": run.no_admissible_start,
             "log": log_path.map(|p| p.display().to_string()),
         }));
     } else {
         let names = m.coordinate_names();
         println!("task {} ({}), x = {x:?}, goal = {goal_pose:?}", m.name, task.origin);
         println!(
-            "{} sampler: {} samples x {} iterations in {:.3} s ({} failed dynamics evaluations)",
-            format!("{:?}", settings.method).to_lowercase(),
+            "{} sampler: {} samples x {} iterations in {:.3} s ({} failed dynamics evaluations, {} samples without an admissible start)",
+            settings.method,
             settings.samples,
             settings.iterations,
             run.time_s,
-            run.failures()
+            run.failures(),
+            run.no_admissible_start
         );
         println!(
             "best {}: (cost = the estimator's; metric = cost after the capped command u_r*)",

@@ -55,8 +55,11 @@ pub struct SampleTrace {
 /// The result of a sampler run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SamplerRun {
-    /// Every sample, in sampling order.
+    /// Every sample that found an admissible start, in sampling order.
     pub samples: Vec<SampleTrace>,
+    /// Samples whose rejection sampling found no admissible start in `max_attempts` tries (an
+    /// outcome, not an error: the other samples still descend).
+    pub no_admissible_start: usize,
     /// Sample indices from lowest to highest final cost.
     pub ranking: Vec<usize>,
     /// Wall time of the run (s).
@@ -74,20 +77,11 @@ impl SamplerRun {
     }
 }
 
-/// Sampler failures that are not numerical outcomes.
+/// Bad input to the sampler (numerical outcomes, including samples without an admissible start,
+/// are counted in the [`SamplerRun`]).
 #[derive(Debug, PartialEq, thiserror::Error)]
 pub enum SamplerError {
-    /// Rejection sampling found no admissible configuration.
-    #[error(
-        "no admissible robot configuration found in {attempts} attempts (object at {x:?}); widen the workspace or check the object pose"
-    )]
-    NoAdmissibleSample {
-        /// Attempts made.
-        attempts: usize,
-        /// The object pose.
-        x: Vec<f64>,
-    },
-    /// Inputs of the wrong length or non-finite.
+    /// Inputs of the wrong length or non-finite, or invalid settings.
     #[error("{0}")]
     Input(String),
 }
@@ -123,7 +117,7 @@ pub fn run(
     }
     p.settings.validate_for(m).map_err(|e| SamplerError::Input(e.to_string()))?;
     let t0 = Instant::now();
-    let samples: Vec<Result<SampleTrace, SamplerError>> = match p.settings.method {
+    let samples: Vec<Option<SampleTrace>> = match p.settings.method {
         Method::Analytic => {
             run_all(p, seed, record, progress, || Analytic::new(m, p.dynamics, p.goal, p.settings, p.trajopt))
         }
@@ -131,10 +125,11 @@ pub fn run(
             run_all(p, seed, record, progress, || Randomized::new(m, p.dynamics, p.goal, p.settings))
         }
     };
-    let samples: Vec<SampleTrace> = samples.into_iter().collect::<Result<_, _>>()?;
+    let no_admissible_start = samples.iter().filter(|s| s.is_none()).count();
+    let samples: Vec<SampleTrace> = samples.into_iter().flatten().collect();
     let mut ranking: Vec<usize> = (0..samples.len()).collect();
     ranking.sort_by(|&a, &b| samples[a].cost.total_cmp(&samples[b].cost).then(a.cmp(&b)));
-    Ok(SamplerRun { samples, ranking, time_s: t0.elapsed().as_secs_f64() })
+    Ok(SamplerRun { samples, no_admissible_start, ranking, time_s: t0.elapsed().as_secs_f64() })
 }
 
 fn run_all<E: GradientEstimator, F: Fn() -> E + Sync + Send>(
@@ -143,7 +138,7 @@ fn run_all<E: GradientEstimator, F: Fn() -> E + Sync + Send>(
     record: bool,
     progress: Option<&(dyn Fn() + Sync)>,
     make: F,
-) -> Vec<Result<SampleTrace, SamplerError>> {
+) -> Vec<Option<SampleTrace>> {
     let bounds = p.settings.bounds(p.model, p.x);
     (0..p.settings.samples)
         .into_par_iter()
@@ -160,6 +155,7 @@ fn run_all<E: GradientEstimator, F: Fn() -> E + Sync + Send>(
         .collect()
 }
 
+/// Descends from sample `k`'s rejection-sampled start; `None` when it found none.
 fn descend<E: GradientEstimator>(
     p: &SamplerProblem<'_>,
     est: &mut E,
@@ -167,12 +163,10 @@ fn descend<E: GradientEstimator>(
     seed: u64,
     k: usize,
     record: bool,
-) -> Result<SampleTrace, SamplerError> {
+) -> Option<SampleTrace> {
     let s = p.settings;
     let mut rng = sample_rng(seed, k);
-    let initial = adm
-        .sample(p.x, &mut rng, s.max_attempts, s.initial_contact_distance)
-        .ok_or_else(|| SamplerError::NoAdmissibleSample { attempts: s.max_attempts, x: p.x.to_vec() })?;
+    let initial = adm.sample(p.x, &mut rng, s.max_attempts, s.initial_contact_distance)?;
     let n = s.iterations;
     let mut q = initial.clone();
     let mut e = Estimate::default();
@@ -210,5 +204,5 @@ fn descend<E: GradientEstimator>(
         }
     }
     trace.final_q = q;
-    Ok(trace)
+    Some(trace)
 }
