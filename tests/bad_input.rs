@@ -171,3 +171,52 @@ fn cli_reports_a_penetrating_start_no_step_can_resolve() {
         );
     }
 }
+
+#[test]
+fn model_from_spec_itself_rejects_unsupported_shape_pairs() {
+    use contactplan::model::{Model, ModelSpec};
+    use contactplan::task::TaskFile;
+    let spec = |text: &str| {
+        let f: TaskFile = toml::from_str(text).unwrap();
+        ModelSpec { system: f.task, bodies: f.bodies, world: f.world, contacts: f.contacts }
+    };
+    assert!(Model::from_spec(&spec(PLANAR_PUSHING)).is_ok());
+    let boxes = PLANAR_PUSHING.replace(
+        "shapes = [{ type = \"sphere\", radius = 0.1 }]",
+        "shapes = [{ type = \"box\", size = [0.2, 0.2] }]",
+    );
+    let e = Model::from_spec(&spec(&boxes)).unwrap_err();
+    assert_eq!(e.field, "contacts");
+    contains_all(&e.to_string(), &["box (box) - pusher (box)", "no signed-distance routine", "exclude"]);
+    // Excluding the pair leaves no pair at all, which is its own error, not an infinite phi.
+    let excluded = boxes.replace("[contacts]\n", "[contacts]\nexclude = [[\"box\", \"pusher\"]]\n");
+    let e = Model::from_spec(&spec(&excluded)).unwrap_err();
+    contains_all(&e.to_string(), &["contacts", "no contact pairs"]);
+}
+
+#[test]
+fn pair_supported_is_exactly_where_signed_distance_is_implemented() {
+    use contactplan::geometry::{pair_supported, signed_distance};
+    use contactplan::math::{Pose, V3};
+    use contactplan::model::Shape;
+    let shapes = [
+        Shape::Sphere { radius: 0.1 },
+        Shape::Box { half: [0.2, 0.3, f64::INFINITY] },
+        Shape::Capsule { radius: 0.1, half_length: 0.2 },
+    ];
+    let mut pb = Pose::<f64>::identity();
+    pb.pos = V3::new(1.0, 0.5, 0.0);
+    for a in &shapes {
+        for b in &shapes {
+            let d = signed_distance(a, &Pose::identity(), b, &pb, [1.0, 0.0, 0.0]);
+            assert_eq!(
+                pair_supported(a, b),
+                d.phi.is_finite(),
+                "{} - {}: phi {}",
+                a.type_name(),
+                b.type_name(),
+                d.phi
+            );
+        }
+    }
+}
