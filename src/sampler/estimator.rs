@@ -43,8 +43,24 @@ pub trait GradientEstimator {
     );
 }
 
-/// First order (report eq. 16): cost of the smoothed step under `u = q` (or the capped command
-/// `u = q + u_r*`), gradient `-2 (A_xq + B_x)' W (x_g - x')` at that command.
+/// First order (report eq. 16): the cost `C(q_a) = d(x_g, f(x, q_a, u))` of the smoothed step
+/// and the gradient `-2 (A_xq + B_x)' W (x_g - x')` at that command.
+///
+/// - Command `nominal` (`u = q_a`): this is the exact gradient of `C` (checked against central
+///   differences in `tests/sampler_gradients.rs`).
+/// - Command `capped` (`u = q_a + u_r*(q_a)`, `u_r*` the capped least-squares command of the
+///   linearization at `q_a`): it is the partial derivative of `d(x_g, f(x, q_a, q_a + u_r))`
+///   with respect to `q_a` at fixed `u_r = u_r*`. The total derivative adds
+///   `(du_r*/dq_a)' grad_u_r C`, which this leaves out. That term is zero where the cap
+///   `|u_r,k| = u_max` is active in every coordinate (the cap does not depend on `q_a`, so `u_r*`
+///   is locally constant): there the gradient is exact. It is not an envelope-theorem gradient
+///   otherwise: the QP's joint-limit bounds `lo <= q_a + u_r <= hi` depend on `q_a`
+///   (`du_r,k/dq_a,k = -1` where one is active), and for a free coordinate the QP zeroes the
+///   gradient of its linearized objective, not of `C`, so the term is as large as the
+///   linearization's error. Measured against central differences (pushing, kappa 100, u_max
+///   0.3): relative error below 1e-6 with only the cap active, median 0.12 (up to 2.4) with a
+///   free coordinate, median 1.4 (up to 6.8) with an active joint limit
+///   (`capped_gradient_error_with_free_coordinates_and_joint_limits`).
 pub struct Analytic<'a> {
     sim: Simulator<'a>,
     goal: &'a GoalCost,

@@ -35,7 +35,8 @@ named_enum! {
         Nominal = "nominal",
         /// The capped least-squares command `u = q + u_r*(q)` of the one-step trajectory
         /// optimization towards the goal (the n-best metric's command, report Sec. VII item 1); the
-        /// gradient is eq. 16 evaluated at that command (envelope theorem: `u_r*` is optimal).
+        /// gradient is eq. 16 evaluated at that command with `u_r*` held fixed: exact only where
+        /// the cap is active in every coordinate (see [`super::Analytic`]).
         Capped = "capped",
     }
 }
