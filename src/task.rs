@@ -4,7 +4,9 @@
 //! every error) and hands typed pieces to the layers below.
 
 use crate::dynamics::DynamicsSettings;
-use crate::model::{BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_vec};
+use crate::model::{
+    BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_bounds, check_vec,
+};
 use crate::planner::PlannerSettings;
 use crate::sampler::SamplerSettings;
 use crate::trajopt::TrajoptSettings;
@@ -193,23 +195,7 @@ impl Task {
 fn validate_query(model: &Model, q: &QuerySpec) -> Result<Query, FieldError> {
     check_vec("query.start", &q.start, model.n_q)?;
     check_vec("query.goal", &q.goal, model.n_u_obj)?;
-    if q.object_bounds.len() != model.n_u_obj {
-        return Err(FieldError::new(
-            "query.object_bounds",
-            &q.object_bounds,
-            format!("expected {} [lower, upper] pairs", model.n_u_obj),
-        ));
-    }
-    for (i, b) in q.object_bounds.iter().enumerate() {
-        check_vec(&format!("query.object_bounds[{i}]"), b, 2)?;
-        if b[0] >= b[1] {
-            return Err(FieldError::new(
-                format!("query.object_bounds[{i}]"),
-                b,
-                "lower bound must be below upper bound",
-            ));
-        }
-    }
+    check_bounds("query.object_bounds", &q.object_bounds, model.n_u_obj, "one per object coordinate")?;
     let weights = match &q.goal_weights {
         Some(w) => {
             check_vec("query.goal_weights", w, model.n_u_obj)?;

@@ -49,3 +49,18 @@ pub fn check_vec(field: &str, v: &[f64], len: usize) -> Result<(), FieldError> {
     }
     check_finite(field, v)
 }
+
+/// Checks a list of `len` finite `[lower, upper]` bounds with `lower < upper`; `what` says what
+/// each bounds (for the length error).
+pub fn check_bounds(field: &str, bounds: &[[f64; 2]], len: usize, what: &str) -> Result<(), FieldError> {
+    if bounds.len() != len {
+        return Err(FieldError::new(field, bounds, format!("expected {len} [lower, upper] pairs ({what})")));
+    }
+    for (i, b) in bounds.iter().enumerate() {
+        check_finite(&format!("{field}[{i}]"), b)?;
+        if b[0] >= b[1] {
+            return Err(FieldError::new(format!("{field}[{i}]"), b, "lower bound must be below upper bound"));
+        }
+    }
+    Ok(())
+}

@@ -17,7 +17,7 @@ mod shape;
 mod spec;
 
 pub use body::{Body, Role};
-pub use error::{FieldError, check_finite, check_nonnegative, check_positive, check_vec};
+pub use error::{FieldError, check_bounds, check_finite, check_nonnegative, check_positive, check_vec};
 pub use joint::{Joint, JointKind};
 pub use kinematics::Frames;
 pub use named::UnknownName;

@@ -62,8 +62,8 @@ pub(super) fn contact_pairs(
             }
             let role = |g: &Geometry| g.body.map(|b| bodies[b].role);
             let (ra, rb) = (role(ga), role(gb));
-            let names_a = [model_body_name(&bodies, ga), ga.name.clone()];
-            let names_b = [model_body_name(&bodies, gb), gb.name.clone()];
+            let names_a = [model_body_name(bodies, ga), ga.name.clone()];
+            let names_b = [model_body_name(bodies, gb), gb.name.clone()];
             let listed = |list: &Vec<[String; 2]>| {
                 list.iter().any(|[x, y]| {
                     (names_a.contains(x) && names_b.contains(y))

@@ -3,7 +3,7 @@
 //! problem's inputs and settings. The planner and the command line use the same checks.
 
 use super::rrt::PlanProblem;
-use crate::model::{FieldError, Model, check_vec};
+use crate::model::{FieldError, Model, check_bounds, check_vec};
 use crate::sampler::Admissible;
 
 /// Checks the start configuration `start` (the full `q`), named `what` in the error: `n_q`
@@ -63,23 +63,7 @@ impl PlanProblem<'_> {
         check_vec("start", self.start, m.n_q)?;
         check_vec("goal", &self.goal.goal, m.n_u_obj)?;
         check_vec("goal_weights", &self.goal.weights, m.n_u_obj)?;
-        if self.object_bounds.len() != m.n_u_obj {
-            return Err(FieldError::new(
-                "object_bounds",
-                self.object_bounds,
-                format!("expected {} [lower, upper] pairs", m.n_u_obj),
-            ));
-        }
-        for (i, b) in self.object_bounds.iter().enumerate() {
-            check_vec(&format!("object_bounds[{i}]"), b, 2)?;
-            if b[0] >= b[1] {
-                return Err(FieldError::new(
-                    format!("object_bounds[{i}]"),
-                    b,
-                    "lower bound must be below upper bound",
-                ));
-            }
-        }
+        check_bounds("object_bounds", self.object_bounds, m.n_u_obj, "one per object coordinate")?;
         self.settings.validate_for(m.n_u_obj)?;
         self.sampler.validate_for(m)?;
         self.trajopt.validate()?;

@@ -1,7 +1,7 @@
 //! Settings of the goal-conditioned contact sampler (the task file's `[sampler]` section).
 
 use crate::model::named_enum;
-use crate::model::{FieldError, check_nonnegative, check_positive};
+use crate::model::{FieldError, check_bounds, check_nonnegative, check_positive};
 use serde::{Deserialize, Serialize};
 
 named_enum! {
@@ -245,23 +245,7 @@ impl SamplerSettings {
             check_positive("sampler.initial_contact_distance", d)?;
         }
         if let Some(w) = &self.workspace {
-            if w.len() != n_a {
-                return Err(FieldError::new(
-                    "sampler.workspace",
-                    w,
-                    format!("expected {n_a} [lower, upper] pairs (one per robot coordinate)"),
-                ));
-            }
-            for (i, b) in w.iter().enumerate() {
-                crate::model::check_finite(&format!("sampler.workspace[{i}]"), b)?;
-                if b[0] >= b[1] {
-                    return Err(FieldError::new(
-                        format!("sampler.workspace[{i}]"),
-                        b,
-                        "lower bound must be below upper bound",
-                    ));
-                }
-            }
+            check_bounds("sampler.workspace", w, n_a, "one per robot coordinate")?;
         }
         Ok(())
     }
