@@ -15,7 +15,8 @@ named_enum! {
         TimeLimit = "time_limit",
         /// Stopped from outside (Ctrl-C).
         Interrupted = "interrupted",
-        /// The start configuration penetrates or is outside the joint limits.
+        /// The start configuration penetrates, or is outside the joint limits or the object bounds
+        /// ([`super::check_start`]).
         InvalidStart = "invalid_start",
     }
 }
