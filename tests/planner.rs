@@ -183,3 +183,39 @@ fn the_planar_hand_turns_the_ball_to_pi_through_the_same_code() {
     }
     assert!(r.regrasps > 0, "turning the ball by pi takes regrasps");
 }
+
+#[test]
+fn plan_validates_its_problem_and_check_start_names_what_is_wrong() {
+    let t = pushing();
+    let g = t.goal_cost(&[0.0, -1.0, 0.0]);
+    let bad = PlannerSettings { p_goal: 2.0, ..t.planner.clone() };
+    let p = PlanProblem {
+        model: &t.model,
+        dynamics: &t.dynamics,
+        trajopt: &t.trajopt,
+        sampler: &t.sampler,
+        settings: &bad,
+        start: &t.query.start,
+        goal: &g,
+        object_bounds: &t.query.object_bounds,
+    };
+    let e = plan(&p, 0, None, &mut ()).unwrap_err();
+    assert_eq!((e.field.as_str(), e.value.as_str()), ("planner.p_goal", "2.0"), "{e}");
+    let short = contactplan::goal::GoalCost { goal: vec![0.0, -1.0], weights: vec![1.0; 2] };
+    let e = plan(&PlanProblem { settings: &t.planner, goal: &short, ..p }, 0, None, &mut ()).unwrap_err();
+    assert_eq!(e.field, "goal", "{e}");
+
+    let b = &t.query.object_bounds;
+    assert!(check_start(&t.model, b, &t.query.start, "start").is_ok());
+    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -0.55, 0.0], "start").unwrap_err();
+    assert!(e.reason.contains("penetrates: box - pusher at signed distance -0.05"), "{e}");
+    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -3.5, 0.0], "start").unwrap_err();
+    assert!(
+        e.field == "start[3]" && e.reason.contains("pusher_x") && e.reason.contains("joint limits"),
+        "{e}"
+    );
+    let e = check_start(&t.model, b, &[0.0, 2.5, 0.0, -0.7, 0.0], "start").unwrap_err();
+    assert!(e.field == "start[1]" && e.reason.contains("box_y") && e.reason.contains("object bounds"), "{e}");
+    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -0.7], "start").unwrap_err();
+    assert!(e.reason.contains("expected 5 values"), "{e}");
+}
