@@ -2,9 +2,14 @@
 
 mod bench;
 mod common;
+// Shared by the subcommands (issue 11 moves every output onto them).
+#[allow(dead_code)]
+mod format;
 mod inspect;
 mod landscape;
 mod metric;
+#[allow(dead_code)]
+mod output;
 mod plan;
 mod sample;
 mod sample_output;

@@ -1,0 +1,107 @@
+//! Numbers as a reader wants them: a precision that fits the value, never `0.6200000000000001`,
+//! `-0.00000` or `2.350896778391056e-5`, and never Rust debug formatting (`Some(..)`, `[..]` of
+//! raw floats). Every human-readable output of the CLI prints numbers through these functions;
+//! JSON output keeps full precision.
+
+/// `x` with `sig` significant digits (at least 1), trailing zeros trimmed: `0.62`, `3.1416`,
+/// `-1.5`, `1200`, `2.351e-5`, `inf`. Values that round to zero print as `0` (never `-0`).
+pub fn num_sig(x: f64, sig: usize) -> String {
+    if x.is_nan() {
+        return "nan".into();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { "inf".into() } else { "-inf".into() };
+    }
+    let sig = sig.max(1);
+    if x == 0.0 {
+        return "0".into();
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if !(-4..6).contains(&mag) {
+        let s = format!("{:.*e}", sig - 1, x);
+        // `2.3510e-5` -> `2.351e-5`
+        return match s.split_once('e') {
+            Some((m, e)) => format!("{}e{e}", trim_zeros(m)),
+            None => s,
+        };
+    }
+    let decimals = (sig as i32 - 1 - mag).max(0) as usize;
+    let s = trim_zeros(&format!("{x:.decimals$}"));
+    if s == "-0" { "0".into() } else { s }
+}
+
+/// `x` with 4 significant digits (see [`num_sig`]): the default of summaries.
+pub fn num(x: f64) -> String {
+    num_sig(x, 4)
+}
+
+/// `x` with exactly `decimals` decimals for a table column, `-0.000` printed as `0.000`; values
+/// too small or too large for the column switch to 3 significant digits in scientific notation.
+pub fn fixed(x: f64, decimals: usize) -> String {
+    if !x.is_finite() {
+        return num(x);
+    }
+    let tiny = x != 0.0 && x.abs() < 0.5 * 10f64.powi(-(decimals as i32));
+    if tiny || x.abs() >= 1e9 {
+        return num_sig(x, 3);
+    }
+    let s = format!("{x:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// A vector as `(a, b, c)` with [`num`] for each entry.
+pub fn vector(v: &[f64]) -> String {
+    vector_sig(v, 4)
+}
+
+/// A vector as `(a, b, c)` with `sig` significant digits per entry.
+pub fn vector_sig(v: &[f64], sig: usize) -> String {
+    let parts: Vec<String> = v.iter().map(|&x| num_sig(x, sig)).collect();
+    format!("({})", parts.join(", "))
+}
+
+fn trim_zeros(s: &str) -> String {
+    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s.to_string() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_fit_their_value() {
+        assert_eq!(num(0.6200000000000001), "0.62");
+        assert_eq!(num(-0.020000000000000018), "-0.02");
+        assert_eq!(num(2.350896778391056e-5), "2.351e-5");
+        assert_eq!(num(std::f64::consts::PI), "3.142");
+        assert_eq!(num_sig(std::f64::consts::PI, 6), "3.14159");
+        assert_eq!(num(-1e-12), "-1e-12");
+        assert_eq!(num_sig(-0.00001, 1), "-1e-5");
+        assert_eq!(num(-0.0), "0");
+        assert_eq!(num(1234.5678), "1235");
+        assert_eq!(num(1.5e7), "1.5e7");
+        assert_eq!(num(f64::INFINITY), "inf");
+        assert_eq!(num(f64::NAN), "nan");
+        assert_eq!(num(100.0), "100");
+    }
+
+    #[test]
+    fn columns_have_fixed_decimals_and_no_negative_zero() {
+        assert_eq!(fixed(-0.000001, 5), "-1e-6");
+        assert_eq!(fixed(-0.000004, 5), "-4e-6");
+        assert_eq!(fixed(0.0, 5), "0.00000");
+        assert_eq!(fixed(-0.0, 3), "0.000");
+        assert_eq!(fixed(3.7776123, 4), "3.7776");
+        assert_eq!(fixed(-0.00004, 4), "-4e-5");
+        assert_eq!(fixed(-0.00006, 4), "-0.0001");
+    }
+
+    #[test]
+    fn vectors_are_tuples() {
+        assert_eq!(vector(&[0.0, -1.0, 0.6200000000000001]), "(0, -1, 0.62)");
+        assert_eq!(vector(&[]), "()");
+    }
+}

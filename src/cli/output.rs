@@ -1,0 +1,87 @@
+//! Output files, checked before any work: every flag that names a file to write (`--out`, `--csv`,
+//! `--plot`, `--log`, `--json-out`, ...) goes through [`check_output`] at the start of its command,
+//! so a typo in a path fails at once instead of after minutes of computation, with the results
+//! lost.
+//!
+//! One behaviour for every flag: the parent folder of an explicit path must exist (the error names
+//! the flag and the path and says how to create it); nothing is created by the check. Only the
+//! default log folder (`logs/`, used when `--log` is not given) is created, and the command says so.
+
+use anyhow::{Result, bail};
+use std::path::{Path, PathBuf};
+
+/// Checks that `path`, given with `flag`, can be written: its parent is an existing, writable
+/// folder and the path itself is not a folder. Creates nothing.
+pub fn check_output(flag: &str, path: &Path) -> Result<()> {
+    let shown = path.display();
+    if path.as_os_str().is_empty() {
+        bail!("{flag}: the path is empty");
+    }
+    if path.is_dir() {
+        bail!("{flag} {shown}: is a folder; give a file name, for example {}", path.join("out").display());
+    }
+    let parent = parent_of(path);
+    match std::fs::metadata(&parent) {
+        Err(_) => bail!(
+            "{flag} {shown}: the folder {} does not exist (create it first: mkdir -p {})",
+            parent.display(),
+            parent.display()
+        ),
+        Ok(m) if !m.is_dir() => bail!("{flag} {shown}: {} is not a folder", parent.display()),
+        Ok(m) if m.permissions().readonly() => {
+            bail!("{flag} {shown}: the folder {} is read-only", parent.display())
+        }
+        Ok(_) => Ok(()),
+    }
+}
+
+/// [`check_output`] for an optional flag.
+pub fn check_optional(flag: &str, path: Option<&Path>) -> Result<()> {
+    path.map_or(Ok(()), |p| check_output(flag, p))
+}
+
+/// Prepares the default log path (no `--log` given): creates its folder if it is missing, saying
+/// so on stderr, then checks it like any output.
+pub fn prepare_default_log(path: &Path) -> Result<()> {
+    let parent = parent_of(path);
+    if !parent.exists() {
+        std::fs::create_dir_all(&parent).map_err(|e| {
+            anyhow::anyhow!("--log {}: cannot create the folder {}: {e}", path.display(), parent.display())
+        })?;
+        eprintln!("created the log folder {}", parent.display());
+    }
+    check_output("--log", path)
+}
+
+fn parent_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn missing_folders_are_errors_that_create_nothing() {
+        let dir = std::env::temp_dir().join(format!("contactplan-output-test-{}", std::process::id()));
+        let target = dir.join("sub").join("x.png");
+        let e = check_output("--plot", &target).unwrap_err().to_string();
+        assert!(e.contains("--plot") && e.contains("does not exist"), "{e}");
+        assert!(!dir.exists());
+        assert!(check_output("--out", Path::new("x.png")).is_ok());
+        let e = check_output("--out", &std::env::temp_dir()).unwrap_err().to_string();
+        assert!(e.contains("is a folder"), "{e}");
+    }
+
+    #[test]
+    fn the_default_log_folder_is_created() {
+        let dir = std::env::temp_dir().join(format!("contactplan-default-log-{}", std::process::id()));
+        let log = dir.join("run.mcap");
+        prepare_default_log(&log).unwrap();
+        assert!(dir.is_dir() && !log.exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
