@@ -4,8 +4,9 @@
 //! every error) and hands typed pieces to the layers below.
 
 use crate::dynamics::DynamicsSettings;
-use crate::geometry::pair_supported;
-use crate::model::{BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_vec};
+use crate::model::{
+    BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_bounds, check_vec,
+};
 use crate::planner::PlannerSettings;
 use crate::sampler::SamplerSettings;
 use crate::trajopt::TrajoptSettings;
@@ -155,16 +156,6 @@ impl Task {
         let spec =
             ModelSpec { system: file.task, bodies: file.bodies, world: file.world, contacts: file.contacts };
         let model = Model::from_spec(&spec).map_err(field)?;
-        for p in &model.pairs {
-            let (a, b) = (&model.geometries[p.a], &model.geometries[p.b]);
-            if !pair_supported(&a.shape, &b.shape) {
-                return Err(field(FieldError::new(
-                    "contacts",
-                    format!("{} ({}) - {} ({})", a.name, a.shape.type_name(), b.name, b.shape.type_name()),
-                    "no signed-distance routine for this shape pair; leave it out with [contacts].exclude",
-                )));
-            }
-        }
         let planar = model.plane.normal().is_some();
         file.dynamics.validate(planar).map_err(field)?;
         if file.dynamics.friction_cone == crate::dynamics::FrictionCone::Icecream
@@ -204,23 +195,7 @@ impl Task {
 fn validate_query(model: &Model, q: &QuerySpec) -> Result<Query, FieldError> {
     check_vec("query.start", &q.start, model.n_q)?;
     check_vec("query.goal", &q.goal, model.n_u_obj)?;
-    if q.object_bounds.len() != model.n_u_obj {
-        return Err(FieldError::new(
-            "query.object_bounds",
-            &q.object_bounds,
-            format!("expected {} [lower, upper] pairs", model.n_u_obj),
-        ));
-    }
-    for (i, b) in q.object_bounds.iter().enumerate() {
-        check_vec(&format!("query.object_bounds[{i}]"), b, 2)?;
-        if b[0] >= b[1] {
-            return Err(FieldError::new(
-                format!("query.object_bounds[{i}]"),
-                b,
-                "lower bound must be below upper bound",
-            ));
-        }
-    }
+    check_bounds("query.object_bounds", &q.object_bounds, model.n_u_obj, "one per object coordinate")?;
     let weights = match &q.goal_weights {
         Some(w) => {
             check_vec("query.goal_weights", w, model.n_u_obj)?;

@@ -93,7 +93,7 @@ impl<T: Real> Constraints<T> {
                 }
                 self.offsets.push(phi_h * row.phi_weight);
             }
-            for &j in &model.pair_columns[ip] {
+            for &j in model.pair_columns(ip) {
                 // Component-wise: a whole dual-number vector would be copied from a constant.
                 let (c, z) = (&mut self.cols[j], T::zero());
                 (c.x, c.y, c.z) = (z, z, z);

@@ -253,7 +253,7 @@ impl<'m> Simulator<'m> {
         self.bar.cone = self.cons.friction.constraint_cone();
         let model = self.model;
         self.bar.pattern.rebuild(
-            self.cons.contacts.iter().map(|c| model.pair_columns[c.pair].as_slice()),
+            self.cons.contacts.iter().map(|c| model.pair_columns(c.pair)),
             self.cons.rows_per_contact(),
         );
         out.a = None;
