@@ -338,8 +338,15 @@ proptest! {
             prop_assert!(u.abs() <= u_max + 1e-12, "u_r = {:?} exceeds {u_max}", e.u_r);
             prop_assert!(q[3 + k] + u >= -3.0 - 1e-12 && q[3 + k] + u <= 3.0 + 1e-12, "within the joint limits");
         }
-        // The optimized command is no worse on the linearization than doing nothing.
-        prop_assert!(e.cost_smoothed <= goal.cost(&sim.step(&q, &q[3..], &StepRequest::smoothed(settings.kappa, contactplan::dynamics::Gradients::None)).unwrap().q_next) + 1e-6);
+        // The optimized command is no worse on the linearization than doing nothing (on the true
+        // smoothed step it may be: the command is optimal for the linear model only).
+        let mut out = contactplan::dynamics::StepOutput::default();
+        let lin = contactplan::trajopt::linearize(&mut sim, &q, settings.kappa, &mut out);
+        prop_assert!(lin.status.is_ok());
+        let bx = lin.b_object(3);
+        let pred: Vec<f64> = (0..3).map(|i| lin.c[i] + (0..2).map(|k| bx.at(i, k) * e.u_r[k]).sum::<f64>()).collect();
+        let reg = settings.regularization * e.u_r.iter().map(|u| u * u).sum::<f64>();
+        prop_assert!(goal.cost(&pred) + reg <= goal.cost(&lin.c[..3]) + 1e-9);
     }
 }
 
