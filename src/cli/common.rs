@@ -1,8 +1,14 @@
-//! Helpers shared by the subcommands: task loading, vector flags, JSON output.
+//! Helpers shared by the subcommands: task loading, vector flags, JSON output, Ctrl-C, the live
+//! view.
 
 use anyhow::{Result, anyhow};
+use contactplan::log::{Recorder, Wakeup};
 use contactplan::task::Task;
+use std::net::{SocketAddr, ToSocketAddrs};
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 
 /// Loads `--task` (a path, or the name of a built-in task); default: built-in planar pushing.
 pub fn load_task(task: Option<&Path>) -> Result<Task> {
@@ -138,4 +144,114 @@ pub fn flag_error(e: contactplan::model::FieldError, section: &str) -> anyhow::E
         None => e.field.clone(),
     };
     anyhow!("{field} = {}: {}", e.value, e.reason)
+}
+
+/// Ctrl-C and SIGTERM: the flag the planner polls, and a wakeup for those who wait (the live
+/// view's `--live-wait` and `--live-linger`).
+#[derive(Clone)]
+pub struct Interrupt {
+    /// Set once a signal arrived.
+    pub flag: Arc<AtomicBool>,
+    /// Notified when a signal arrives.
+    pub wakeup: Arc<Wakeup>,
+}
+
+impl Interrupt {
+    /// Installs the handler (once per process; a second call only returns a new, unconnected
+    /// flag, which is fine for the one-command-per-process CLI).
+    pub fn install() -> Interrupt {
+        let i = Interrupt { flag: Arc::new(AtomicBool::new(false)), wakeup: Wakeup::new() };
+        let h = i.clone();
+        let _ = ctrlc::set_handler(move || {
+            h.flag.store(true, Ordering::SeqCst);
+            h.wakeup.notify();
+        });
+        i
+    }
+
+    /// Whether a signal arrived.
+    pub fn is_set(&self) -> bool {
+        self.flag.load(Ordering::SeqCst)
+    }
+}
+
+/// The live-view flags of `plan` and `sample`.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct LiveArgs {
+    /// Serve the run live to Foxglove (WebSocket) on ADDR, default 127.0.0.1:8765; port 0 picks a
+    /// free port. The bound address is printed on stderr.
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_name = "ADDR")]
+    pub live: Option<String>,
+    /// With --live: wait until a client subscribes before starting.
+    #[arg(long, requires = "live")]
+    pub live_wait: bool,
+    /// With --live: after the run, keep serving for S seconds (default: until Ctrl-C).
+    #[arg(long, requires = "live", value_name = "S")]
+    pub live_linger: Option<f64>,
+}
+
+impl LiveArgs {
+    fn addr(&self) -> Result<Option<SocketAddr>> {
+        let Some(text) = &self.live else { return Ok(None) };
+        let bad = || anyhow!("--live = {text:?}: expected HOST:PORT, e.g. 127.0.0.1:8765");
+        let addr = text.to_socket_addrs().map_err(|_| bad())?.next().ok_or_else(bad)?;
+        Ok(Some(addr))
+    }
+
+    fn linger_duration(&self) -> Result<Option<Duration>> {
+        match self.live_linger {
+            None => Ok(None),
+            Some(s) if s.is_finite() && s >= 0.0 => Ok(Some(Duration::from_secs_f64(s))),
+            Some(s) => Err(anyhow!("--live-linger = {s}: must be a finite number of seconds >= 0")),
+        }
+    }
+
+    /// The sinks of a run: the MCAP file at `log` (if any) and the live server (if `--live`),
+    /// whose address is printed on stderr. `None` when there is neither.
+    pub fn recorder(&self, log: Option<&Path>, interrupt: &Interrupt) -> Result<Option<Recorder>> {
+        let addr = self.addr()?;
+        self.linger_duration()?;
+        if log.is_none() && addr.is_none() {
+            return Ok(None);
+        }
+        let mut rec = Recorder::new();
+        if let Some(p) = log {
+            rec = rec.write_to(p)?;
+        }
+        if let Some(a) = addr {
+            rec = rec.serve(a, interrupt.wakeup.clone())?;
+            let bound = rec.live_addr().expect("serving");
+            eprintln!("live view: ws://{bound} (Foxglove: Open connection -> Foxglove WebSocket)");
+        }
+        Ok(Some(rec))
+    }
+
+    /// With `--live-wait`: blocks until a client subscribes to a channel (or Ctrl-C).
+    pub fn wait_for_client(&self, rec: &Recorder, interrupt: &Interrupt) {
+        if self.live_wait && rec.live_addr().is_some() {
+            eprintln!("live view: waiting for a client to subscribe");
+            interrupt.wakeup.wait_while(None, || rec.live_subscriptions() == 0 && !interrupt.is_set());
+        }
+    }
+
+    /// After the run: keeps the live server serving the final state for `--live-linger` seconds
+    /// or until Ctrl-C.
+    pub fn linger(&self, rec: &Recorder, interrupt: &Interrupt) -> Result<()> {
+        if rec.live_addr().is_none() {
+            return Ok(());
+        }
+        let linger = self.linger_duration()?;
+        match linger {
+            Some(d) if d.is_zero() => {}
+            Some(d) => {
+                eprintln!("live view: serving the final state for {} s (Ctrl-C stops)", d.as_secs_f64());
+                interrupt.wakeup.wait_while(Some(d), || !interrupt.is_set());
+            }
+            None => {
+                eprintln!("live view: serving the final state until Ctrl-C");
+                interrupt.wakeup.wait_while(None, || !interrupt.is_set());
+            }
+        }
+        Ok(())
+    }
 }

@@ -67,9 +67,9 @@ fn print_table(r: &InspectReport) {
     );
     for (c, enc) in r.channels.iter().zip(&encodings) {
         let against = match c.checked_against {
-            SchemaCheck::Official => "official schema",
-            SchemaCheck::InFile => "schema in file",
-            SchemaCheck::JsonOnly => "JSON only",
+            SchemaCheck::Protobuf => "protobuf schema in file",
+            SchemaCheck::JsonOnly => "JSON only (no schema check)",
+            SchemaCheck::Unusable => "nothing (unusable)",
         };
         println!(
             "  {:<tw$}  {:<sw$}  {:<ew$}  {:>8}  {:>14}  {:>14}  {:>7}  {against}",

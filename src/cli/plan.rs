@@ -1,6 +1,6 @@
 //! `contactplan plan`: the global planner, the project's main job.
 
-use super::common::{flag_error, load_task, object_pose, parse_vec, print_json, with_threads};
+use super::common::{Interrupt, LiveArgs, flag_error, load_task, object_pose, parse_vec, print_json, with_threads};
 use anyhow::{Result, anyhow};
 use contactplan::model::check_vec;
 use contactplan::planner::{
@@ -13,7 +13,6 @@ use contactplan::viz::plan_log::PlanLog;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Arguments of `contactplan plan`.
@@ -51,22 +50,26 @@ pub struct PlanArgs {
     /// Write no log.
     #[arg(long, conflicts_with = "log")]
     no_log: bool,
+    #[command(flatten)]
+    live: LiveArgs,
     /// Worker threads of the regrasp sampler (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Plan for this many seeds (`--seed`, `--seed + 1`, ...) and print a summary: reached count,
     /// median nodes and time, time per 1000 iterations.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "live")]
     seeds: Option<u64>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
 }
 
-/// Feeds the log and the progress bar.
+/// Feeds the log and the progress bar, and says on stderr when planning has started.
 struct Observers<'a, 'm> {
     log: Option<&'a mut PlanLog<'m>>,
     bar: &'a indicatif::ProgressBar,
+    /// Whether the "started" line is still to be printed (once per process).
+    announce: &'a AtomicBool,
 }
 
 impl PlanObserver for Observers<'_, '_> {
@@ -78,6 +81,10 @@ impl PlanObserver for Observers<'_, '_> {
     fn iteration(&mut self, it: &Iteration, tree: &[Node]) {
         if let Some(l) = self.log.as_deref_mut() {
             l.iteration(it, tree);
+        }
+        if self.announce.swap(false, Ordering::SeqCst) {
+            // Also the readiness signal the Ctrl-C test waits for.
+            self.bar.suspend(|| eprintln!("planning: started (Ctrl-C stops after the current iteration)"));
         }
         self.bar.set_position(it.nodes as u64);
         if it.iteration.is_multiple_of(16) {
@@ -153,34 +160,40 @@ pub fn run(a: PlanArgs) -> Result<()> {
         goal: &goal_cost,
         object_bounds: &task.query.object_bounds,
     };
-    // Ctrl-C stops the planner after the current iteration; the log is then finished normally.
-    let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
+    // Ctrl-C (or SIGTERM) stops the planner after the current iteration; the log is then
+    // finished normally.
+    let interrupt = Interrupt::install();
+    let announce = AtomicBool::new(true);
     let default_log = |seed: u64| PathBuf::from(format!("logs/{}-{seed}.mcap", m.name));
     let run_one = |seed: u64, log_path: Option<PathBuf>| -> Result<(PlanResult, Option<PathBuf>)> {
-        let mut log = match &log_path {
-            Some(p) => {
+        // The sinks (file and/or live view) and the log drawing into them.
+        let mut rec = a.live.recorder(log_path.as_deref(), &interrupt)?;
+        let mut log = match &rec {
+            Some(r) => {
                 let mut parameters = BTreeMap::new();
                 parameters.insert("planner".to_string(), serde_json::to_string(&settings)?);
                 parameters.insert("start".to_string(), format!("{start:?}"));
                 parameters.insert("goal".to_string(), format!("{goal:?}"));
                 parameters.insert("seed".to_string(), seed.to_string());
-                let info = RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters };
-                Some(PlanLog::create(p, m, &goal, &info)?)
+                RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(r)?;
+                a.live.wait_for_client(r, &interrupt);
+                Some(PlanLog::new(r, m, &goal))
             }
             None => None,
         };
         let bar = super::common::progress_bar(settings.max_nodes as u64, "planning");
         let result = {
-            let mut obs = Observers { log: log.as_mut(), bar: &bar };
-            with_threads(a.threads, || plan(&problem, seed, Some(&interrupt), &mut obs))?
+            let mut obs = Observers { log: log.as_mut(), bar: &bar, announce: &announce };
+            with_threads(a.threads, || plan(&problem, seed, Some(&interrupt.flag), &mut obs))?
         };
         bar.finish_and_clear();
-        let written = match log {
-            Some(l) => Some(l.finish()?),
+        drop(log);
+        let written = match rec.as_mut() {
+            Some(r) => {
+                let written = r.finish_file()?;
+                a.live.linger(r, &interrupt)?;
+                written
+            }
             None => None,
         };
         Ok((result, written))
@@ -198,7 +211,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             &a,
             n,
             |seed| run_one(seed, (!a.no_log).then(|| default_log(seed))),
-            interrupt.as_ref(),
+            &interrupt.flag,
         );
     }
     let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };

@@ -1,6 +1,8 @@
 //! `contactplan sample`: the goal-conditioned contact sampler.
 
-use super::common::{flag_error, load_task, object_pose, print_json, progress_bar, with_threads};
+use super::common::{
+    Interrupt, LiveArgs, flag_error, load_task, object_pose, print_json, progress_bar, with_threads,
+};
 use anyhow::Result;
 use contactplan::sampler::{
     self, Aggregation, Command, Method, Optimizer, SamplerProblem, SamplerSettings, Schedule,
@@ -80,6 +82,8 @@ pub struct SampleArgs {
     /// Write the descent trajectories to this MCAP log.
     #[arg(long)]
     pub log: Option<PathBuf>,
+    #[command(flatten)]
+    pub live: LiveArgs,
     /// Draw the descent (trajectories, cost histogram, cost per iteration) to this PNG.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -139,7 +143,13 @@ pub fn run(a: SampleArgs) -> Result<()> {
         settings: &settings,
         trajopt: &task.trajopt,
     };
-    let record = a.log.is_some() || a.plot.is_some();
+    // The sinks (file and/or live view); the descent is logged after the run.
+    let interrupt = Interrupt::install();
+    let mut rec = a.live.recorder(a.log.as_deref(), &interrupt)?;
+    if let Some(r) = &rec {
+        a.live.wait_for_client(r, &interrupt);
+    }
+    let record = rec.is_some() || a.plot.is_some();
     let pb = progress_bar(settings.samples as u64, "sampling");
     let t0 = Instant::now();
     let result = with_threads(a.threads, || sampler::run(&problem, a.seed, record, Some(&|| pb.inc(1))))?;
@@ -163,8 +173,13 @@ pub fn run(a: SampleArgs) -> Result<()> {
     if let Some(path) = &a.plot {
         super::sample_output::plot(path, &task, &x, &goal_pose, &settings, &run)?;
     }
-    let log_path = match &a.log {
-        Some(path) => Some(super::sample_output::log(path, &task, &x, &goal_pose, &settings, a.seed, &run)?),
+    let log_path = match rec.as_mut() {
+        Some(r) => {
+            super::sample_output::log(r, &task, &x, &goal_pose, &settings, a.seed, &run)?;
+            let written = r.finish_file()?;
+            a.live.linger(r, &interrupt)?;
+            written
+        }
         None => None,
     };
     if a.json {

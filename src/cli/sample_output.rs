@@ -6,9 +6,10 @@ use contactplan::plot::{SamplerFigure, render_sampler_figure};
 use contactplan::sampler::{SamplerRun, SamplerSettings};
 use contactplan::task::Task;
 use contactplan::viz::RunInfo;
-use contactplan::viz::sampler_log::write_sampler_log;
+use contactplan::log::Recorder;
+use contactplan::viz::sampler_log::log_sampler_run;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Draws the run like the report's Fig. 6. The left panel shows the robot tips (the pusher
 /// centre) in the plane with the object outline, or the first two robot coordinates when the tips
@@ -48,21 +49,25 @@ pub fn plot(
     render_sampler_figure(path, &fig, (1500, 520)).map_err(|e| anyhow!("{e}"))
 }
 
-/// Writes the descent to an MCAP log for Foxglove (see `contactplan::viz::sampler_log`).
+/// Logs the descent to the sinks of `rec` (an MCAP file, the live view) for Foxglove (see
+/// `contactplan::viz::sampler_log`).
+#[allow(clippy::too_many_arguments)]
 pub fn log(
-    path: &Path,
+    rec: &Recorder,
     task: &Task,
     x: &[f64],
     goal: &[f64],
     settings: &SamplerSettings,
     seed: u64,
     run: &SamplerRun,
-) -> Result<PathBuf> {
+) -> Result<()> {
     let mut parameters = BTreeMap::new();
     parameters.insert("sampler".to_string(), serde_json::to_string(settings)?);
     parameters.insert("x".to_string(), format!("{x:?}"));
     parameters.insert("goal".to_string(), format!("{goal:?}"));
     parameters.insert("seed".to_string(), seed.to_string());
     let info = RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters };
-    Ok(write_sampler_log(path, &task.model, x, goal, run, &info)?)
+    info.write(rec)?;
+    log_sampler_run(rec, &task.model, x, goal, run);
+    Ok(())
 }

@@ -1,9 +1,9 @@
-//! Errors of the logging layer; every message names the file and, where there is one, the topic,
-//! and carries its cause's text.
+//! Errors of the logging layer; every message names the file (or the address) and carries its
+//! cause's text.
 
 use std::path::PathBuf;
 
-/// A log that cannot be written or read.
+/// A log that cannot be written or read, or a live server that cannot start.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
     /// The file (or its directory) could not be created.
@@ -14,15 +14,14 @@ pub enum LogError {
         /// Cause.
         cause: std::io::Error,
     },
-    /// Writing or finishing the MCAP file failed.
-    #[error("{}: cannot write the log{}: {}", path.display(), topic_suffix(topic), chain(cause))]
+    /// Starting, writing or finishing the MCAP file failed (the SDK's writer reports write errors
+    /// when the file is finished).
+    #[error("{}: cannot write the log: {}", path.display(), chain(cause))]
     Write {
         /// The log file.
         path: PathBuf,
-        /// The topic being written, if any.
-        topic: Option<String>,
         /// Cause.
-        cause: mcap::McapError,
+        cause: foxglove::FoxgloveError,
     },
     /// Flushing the file to disk failed.
     #[error("{}: cannot write the log: {}", path.display(), chain(cause))]
@@ -32,61 +31,13 @@ pub enum LogError {
         /// Cause.
         cause: std::io::Error,
     },
-    /// A Foxglove channel asked for a schema that is not embedded.
-    #[error("{}: topic `{topic}`: `{schema}` is not an embedded Foxglove schema (known: {known})", path.display())]
-    UnknownSchema {
-        /// The log file.
-        path: PathBuf,
-        /// The topic.
-        topic: String,
-        /// The requested schema name.
-        schema: String,
-        /// The embedded schema names.
-        known: String,
-    },
-    /// A custom channel's schema is unusable (malformed, outside the validator's subset, or a
-    /// `foxglove.` name).
-    #[error("{}: topic `{topic}`: schema `{schema}`: {reason}", path.display())]
-    BadSchema {
-        /// The log file.
-        path: PathBuf,
-        /// The topic.
-        topic: String,
-        /// The schema name.
-        schema: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// A topic was registered twice with different schemas.
-    #[error("{}: topic `{topic}` is already a channel with schema `{existing}`, not `{requested}`", path.display())]
-    TopicConflict {
-        /// The log file.
-        path: PathBuf,
-        /// The topic.
-        topic: String,
-        /// The schema it has.
-        existing: String,
-        /// The schema asked for.
-        requested: String,
-    },
-    /// A [`ChannelId`](crate::log::ChannelId) that this log did not hand out.
-    #[error("{}: unknown channel id {id}", path.display())]
-    UnknownChannel {
-        /// The log file.
-        path: PathBuf,
-        /// The id.
-        id: usize,
-    },
-    /// A message that cannot be written: not serializable, containing `null` (a NaN or infinite
-    /// number), or not matching the channel's schema.
-    #[error("{}: topic `{topic}`: message rejected: {reason}", path.display())]
-    BadMessage {
-        /// The log file.
-        path: PathBuf,
-        /// The topic.
-        topic: String,
-        /// What is wrong, with the JSON path of the problem.
-        reason: String,
+    /// The live WebSocket server could not start (e.g. the address is in use).
+    #[error("live view on {addr}: cannot start the server: {}", chain(cause))]
+    Serve {
+        /// The requested address.
+        addr: String,
+        /// Cause.
+        cause: foxglove::FoxgloveError,
     },
     /// The file could not be read.
     #[error("{}: cannot read the log: {}", path.display(), chain(cause))]
@@ -120,8 +71,4 @@ fn chain(e: &dyn std::error::Error) -> String {
         cur = c.source();
     }
     s
-}
-
-fn topic_suffix(topic: &Option<String>) -> String {
-    topic.as_ref().map(|t| format!(" (topic `{t}`)")).unwrap_or_default()
 }

@@ -1,12 +1,15 @@
 //! [`inspect`]: what an MCAP log holds, and whether Foxglove will read every message of it.
+//!
+//! Every protobuf message is decoded with the FileDescriptorSet stored in the file as its
+//! channel's schema (`prost_reflect`), and every decoded value is checked: floats finite, enum
+//! numbers defined by their enum, no fields the schema does not know. The file is read with the
+//! `mcap` crate's sans-io reader under a record length limit (see [`read_data_section`]).
 
 use super::error::LogError;
-use super::schemas::foxglove_schema_value;
-use super::validate::{check_no_null, check_schema, validate};
 use mcap::records::Record;
+use prost_reflect::{DescriptorPool, DynamicMessage, Kind, MessageDescriptor, Value};
 use serde::Serialize;
 use serde::ser::SerializeStruct;
-use serde_json::Value;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -16,12 +19,13 @@ use std::sync::Arc;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SchemaCheck {
-    /// The embedded official Foxglove schema of the channel's `foxglove.*` schema name.
-    Official,
-    /// The JSON Schema stored in the file (custom schemas).
-    InFile,
-    /// Only JSON and "no null, finite numbers": the channel has no schema this validator can use.
+    /// Decoded with the protobuf schema (FileDescriptorSet) stored in the file, every value checked.
+    Protobuf,
+    /// JSON messages: parsed, numbers checked finite, but not validated against their JSON
+    /// Schema (contactplan writes protobuf only; see the channel's note).
     JsonOnly,
+    /// Not checked: the encodings are unusable (every message counts as invalid, see the note).
+    Unusable,
 }
 
 /// One channel of an inspected log.
@@ -33,9 +37,9 @@ pub struct ChannelReport {
     pub topic: String,
     /// Schema name (empty when the channel has none).
     pub schema_name: String,
-    /// Schema encoding (`jsonschema` for ours).
+    /// Schema encoding (`protobuf` for ours).
     pub schema_encoding: String,
-    /// Message encoding (`json` for ours).
+    /// Message encoding (`protobuf` for ours).
     pub message_encoding: String,
     /// Messages read.
     pub message_count: u64,
@@ -43,13 +47,14 @@ pub struct ChannelReport {
     pub first_log_time: Option<u64>,
     /// Latest log time (ns), if any message.
     pub last_log_time: Option<u64>,
-    /// What the messages were validated against.
+    /// What the messages were checked against.
     pub checked_against: SchemaCheck,
-    /// Why the check is weaker than expected (e.g. a schema outside the validator's subset).
+    /// Why the check is weaker than expected, or why the channel is unusable.
     pub note: Option<String>,
-    /// Messages that are not JSON, contain `null` or fail the schema.
+    /// Messages that do not decode, or hold a non-finite number, an undefined enum value or an
+    /// unknown field.
     pub invalid_count: u64,
-    /// The first invalid message's problem, with its index on the channel and the JSON path.
+    /// The first invalid message's problem, with its index on the channel and the field path.
     pub first_error: Option<String>,
 }
 
@@ -76,7 +81,7 @@ pub struct InspectReport {
     /// Names of the metadata records, in file order.
     pub metadata: Vec<String>,
     /// Problems of the file as a whole: no summary, a read error (truncation, corruption),
-    /// statistics that disagree with the messages read, unusable schema or message encodings.
+    /// statistics that disagree with the messages read.
     pub problems: Vec<String>,
 }
 
@@ -110,62 +115,146 @@ impl Serialize for InspectReport {
     }
 }
 
-/// How one channel's messages are checked.
-enum Checker {
-    Schema(Value),
-    Official(&'static Value),
-    JsonOnly,
-    /// Every message fails with this reason (e.g. a message encoding other than JSON).
+/// How one channel's messages are decoded and checked.
+#[derive(Clone)]
+enum Decoder {
+    Protobuf(MessageDescriptor),
+    Json,
+    /// Every message fails with this reason (e.g. an unknown encoding, a schema that is no
+    /// FileDescriptorSet).
     Reject(String),
+}
+
+impl Decoder {
+    fn for_channel(c: &mcap::Channel) -> (Decoder, SchemaCheck, Option<String>) {
+        let schema = c.schema.as_ref();
+        match (c.message_encoding.as_str(), schema.map(|s| s.encoding.as_str())) {
+            ("protobuf", Some("protobuf")) => {
+                let s = schema.expect("matched Some");
+                let desc = DescriptorPool::decode(s.data.as_ref())
+                    .map_err(|e| format!("the schema data is not a protobuf FileDescriptorSet: {e}"))
+                    .and_then(|pool| {
+                        pool.get_message_by_name(&s.name).ok_or_else(|| {
+                            format!("the schema's FileDescriptorSet does not define `{}`", s.name)
+                        })
+                    });
+                match desc {
+                    Ok(d) => (Decoder::Protobuf(d), SchemaCheck::Protobuf, None),
+                    Err(e) => (Decoder::Reject(e.clone()), SchemaCheck::Unusable, Some(e)),
+                }
+            }
+            ("protobuf", other) => {
+                let e = format!(
+                    "protobuf messages need a `protobuf` schema, the channel has {}",
+                    other.map_or("none".to_string(), |o| format!("`{o}`"))
+                );
+                (Decoder::Reject(e.clone()), SchemaCheck::Unusable, Some(e))
+            }
+            ("json", _) => (
+                Decoder::Json,
+                SchemaCheck::JsonOnly,
+                Some("JSON channel: messages parsed and numbers checked, but not validated against a JSON Schema (contactplan writes protobuf)".into()),
+            ),
+            (enc, _) => {
+                let e = format!("message encoding `{enc}` cannot be checked (expected `protobuf`)");
+                (Decoder::Reject(e.clone()), SchemaCheck::Unusable, Some(e))
+            }
+        }
+    }
+
+    fn check(&self, data: &[u8]) -> Result<(), String> {
+        match self {
+            Decoder::Reject(reason) => Err(reason.clone()),
+            Decoder::Json => {
+                // serde_json rejects NaN, Infinity and out-of-range numbers such as 1e400.
+                let v: serde_json::Value = serde_json::from_slice(data)
+                    .map_err(|e| format!("not JSON with finite numbers: {e}"))?;
+                if json_has_null(&v) { Err("JSON with a null (a NaN or infinite number)".into()) } else { Ok(()) }
+            }
+            Decoder::Protobuf(desc) => {
+                let m = DynamicMessage::decode(desc.clone(), data)
+                    .map_err(|e| format!("does not decode as {}: {e}", desc.full_name()))?;
+                check_message(&m).map_err(|p| format!("{}: {}: {}", desc.full_name(), p.path, p.reason))
+            }
+        }
+    }
+}
+
+fn json_has_null(v: &serde_json::Value) -> bool {
+    match v {
+        serde_json::Value::Null => true,
+        serde_json::Value::Array(a) => a.iter().any(json_has_null),
+        serde_json::Value::Object(o) => o.values().any(json_has_null),
+        _ => false,
+    }
+}
+
+/// A problem at a field path such as `entities[0].lines[1].points[2].x`.
+struct Problem {
+    path: String,
+    reason: String,
+}
+
+impl Problem {
+    fn under(mut self, prefix: &str) -> Problem {
+        self.path = if self.path.is_empty() || self.path.starts_with('[') {
+            format!("{prefix}{}", self.path)
+        } else {
+            format!("{prefix}.{}", self.path)
+        };
+        self
+    }
+}
+
+/// Checks every set field of `m`, recursively: floats finite, enum numbers defined, no unknown
+/// fields.
+fn check_message(m: &DynamicMessage) -> Result<(), Problem> {
+    if let Some(u) = m.unknown_fields().next() {
+        return Err(Problem {
+            path: String::new(),
+            reason: format!("field number {} is not in the schema", u.number()),
+        });
+    }
+    for (f, v) in m.fields() {
+        let kind = if f.is_map() {
+            f.kind().as_message().map(|e| e.map_entry_value_field().kind()).unwrap_or(f.kind())
+        } else {
+            f.kind()
+        };
+        check_value(v, &kind).map_err(|p| p.under(f.name()))?;
+    }
+    Ok(())
+}
+
+fn check_value(v: &Value, kind: &Kind) -> Result<(), Problem> {
+    let bad = |reason: String| Err(Problem { path: String::new(), reason });
+    match v {
+        Value::F64(x) if !x.is_finite() => bad(format!("{x} is not finite")),
+        Value::F32(x) if !x.is_finite() => bad(format!("{x} is not finite")),
+        Value::EnumNumber(n) => match kind {
+            Kind::Enum(e) if e.get_value(*n).is_none() => bad(format!("{n} is not a value of {}", e.full_name())),
+            _ => Ok(()),
+        },
+        Value::Message(m) => check_message(m),
+        Value::List(items) => items
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| check_value(x, kind).map_err(|p| p.under(&format!("[{i}]")))),
+        Value::Map(entries) => entries.values().try_for_each(|x| check_value(x, kind)),
+        _ => Ok(()),
+    }
 }
 
 struct ChannelAcc {
     report: ChannelReport,
-    checker: Checker,
+    decoder: Decoder,
 }
 
 impl ChannelAcc {
     fn new(c: &mcap::Channel) -> ChannelAcc {
         let (schema_name, schema_encoding) =
             c.schema.as_ref().map(|s| (s.name.clone(), s.encoding.clone())).unwrap_or_default();
-        let mut note = None;
-        let checker = if c.message_encoding != "json" {
-            Checker::Reject(format!("message encoding `{}`, expected `json`", c.message_encoding))
-        } else if let Some(s) = &c.schema {
-            if s.encoding != "jsonschema" {
-                Checker::Reject(format!(
-                    "schema encoding `{}`, expected `jsonschema` for JSON messages",
-                    s.encoding
-                ))
-            } else if let Some(official) = foxglove_schema_value(&s.name) {
-                Checker::Official(official)
-            } else {
-                if s.name.starts_with("foxglove.") {
-                    note = Some(format!(
-                        "`{}` is not an embedded Foxglove schema; checked against the schema in the file",
-                        s.name
-                    ));
-                }
-                match serde_json::from_slice::<Value>(&s.data) {
-                    Err(e) => Checker::Reject(format!("the channel's schema is not JSON: {e}")),
-                    Ok(v) => match check_schema(&v) {
-                        Ok(()) => Checker::Schema(v),
-                        Err(e) => {
-                            note = Some(format!("the schema in the file cannot be checked here ({e})"));
-                            Checker::JsonOnly
-                        }
-                    },
-                }
-            }
-        } else {
-            note = Some("the channel has no schema".into());
-            Checker::JsonOnly
-        };
-        let checked_against = match checker {
-            Checker::Official(_) => SchemaCheck::Official,
-            Checker::Schema(_) => SchemaCheck::InFile,
-            Checker::JsonOnly | Checker::Reject(_) => SchemaCheck::JsonOnly,
-        };
+        let (decoder, checked_against, note) = Decoder::for_channel(c);
         ChannelAcc {
             report: ChannelReport {
                 id: c.id,
@@ -181,25 +270,8 @@ impl ChannelAcc {
                 invalid_count: 0,
                 first_error: None,
             },
-            checker,
+            decoder,
         }
-    }
-
-    fn check(&self, data: &[u8]) -> Result<(), String> {
-        let schema = match &self.checker {
-            Checker::Reject(reason) => return Err(reason.clone()),
-            Checker::Schema(v) => Some(v),
-            Checker::Official(v) => Some(*v),
-            Checker::JsonOnly => None,
-        };
-        // serde_json rejects NaN, Infinity and out-of-range numbers such as 1e400.
-        let v: Value =
-            serde_json::from_slice(data).map_err(|e| format!("not JSON with finite numbers: {e}"))?;
-        check_no_null(&v)?;
-        if let Some(s) = schema {
-            validate(s, &v).map_err(|e| format!("{}: {e}", self.report.schema_name))?;
-        }
-        Ok(())
     }
 
     fn add(&mut self, log_time: u64, data: &[u8]) {
@@ -208,7 +280,7 @@ impl ChannelAcc {
         r.message_count += 1;
         r.first_log_time = Some(r.first_log_time.map_or(log_time, |t| t.min(log_time)));
         r.last_log_time = Some(r.last_log_time.map_or(log_time, |t| t.max(log_time)));
-        if let Err(e) = self.check(data) {
+        if let Err(e) = self.decoder.check(data) {
             let r = &mut self.report;
             r.invalid_count += 1;
             if r.first_error.is_none() {
@@ -220,24 +292,15 @@ impl ChannelAcc {
 
 /// Reads the MCAP file at `path` and reports its channels (topic, schema, encodings, message
 /// count, time range), its metadata record names, whether it has a summary, and whether every
-/// message is valid: JSON with finite numbers and no `null`, valid against the embedded official
-/// schema on `foxglove.*` channels and against the schema stored in the file on custom channels.
+/// message is valid: decoded with the protobuf schema stored in the file, every float finite,
+/// every enum value defined, no unknown field.
 ///
 /// A file that cannot be read or is no MCAP file at all is an error; a damaged MCAP file (no
 /// summary, truncated, corrupt chunk) gives a report with [`InspectReport::problems`] listing what
 /// is wrong, and everything that could be read before the damage.
 pub fn inspect(path: &Path) -> Result<InspectReport, LogError> {
-    let buf = std::fs::read(path).map_err(|cause| LogError::Read { path: path.to_path_buf(), cause })?;
+    let buf = read_mcap(path)?;
     let magic = mcap::MAGIC;
-    if buf.is_empty() {
-        return Err(LogError::NotMcap { path: path.to_path_buf(), reason: "the file is empty".into() });
-    }
-    if !buf.starts_with(magic) {
-        return Err(LogError::NotMcap {
-            path: path.to_path_buf(),
-            reason: "it does not start with the MCAP magic bytes".into(),
-        });
-    }
     let mut problems = Vec::new();
     let summary = if buf.len() >= 2 * magic.len() && buf.ends_with(magic) {
         let (summary_intact, damage) = check_crcs(&buf);
@@ -269,46 +332,24 @@ pub fn inspect(path: &Path) -> Result<InspectReport, LogError> {
         }
         chunk_count = s.stats.as_ref().map(|st| st.chunk_count);
     }
-    let mut schemas: BTreeMap<u16, Arc<mcap::Schema<'static>>> = BTreeMap::new();
     let mut metadata = Vec::new();
     let mut count = 0u64;
     let mut range: Option<(u64, u64)> = None;
     let mut orphans = 0u64;
-    let scan = read_data_section(&buf, |record| {
-        match record {
-            Record::Schema { header, data } => {
-                let schema = mcap::Schema {
-                    id: header.id,
-                    name: header.name,
-                    encoding: header.encoding,
-                    data: Cow::Owned(data.into_owned()),
-                };
-                schemas.insert(header.id, Arc::new(schema));
-            }
-            Record::Channel(c) if !channels.contains_key(&c.id) => {
-                let channel = mcap::Channel {
-                    id: c.id,
-                    topic: c.topic,
-                    schema: schemas.get(&c.schema_id).cloned(),
-                    message_encoding: c.message_encoding,
-                    metadata: c.metadata,
-                };
-                channels.insert(c.id, ChannelAcc::new(&channel));
-            }
-            Record::Message { header, data } => {
-                count += 1;
-                let t = header.log_time;
-                range = Some(range.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
-                match channels.get_mut(&header.channel_id) {
-                    Some(acc) => acc.add(t, &data),
-                    None => orphans += 1,
-                }
-            }
-            Record::Metadata(m) => metadata.push(m.name),
-            Record::DataEnd(_) => return false,
-            _ => {}
+    let scan = scan_messages(&buf, |item| match item {
+        Scanned::Channel(c) => {
+            channels.entry(c.id).or_insert_with(|| ChannelAcc::new(c));
         }
-        true
+        Scanned::Message(header, data) => {
+            count += 1;
+            let t = header.log_time;
+            range = Some(range.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
+            match channels.get_mut(&header.channel_id) {
+                Some(acc) => acc.add(t, data),
+                None => orphans += 1,
+            }
+        }
+        Scanned::Metadata(name) => metadata.push(name),
     });
     if let Err(e) = &scan {
         problems.push(format!("reading stopped after {count} messages: {e}"));
@@ -341,6 +382,116 @@ pub fn inspect(path: &Path) -> Result<InspectReport, LogError> {
         channels: channels.into_values().map(|c| c.report).collect(),
         metadata,
         problems,
+    })
+}
+
+/// One message of a log, decoded with the protobuf schema stored in the file.
+#[derive(Clone, Debug)]
+pub struct DecodedMessage {
+    /// Topic.
+    pub topic: String,
+    /// Schema name.
+    pub schema_name: String,
+    /// Log time (ns).
+    pub log_time: u64,
+    /// Publish time (ns).
+    pub publish_time: u64,
+    /// Sequence number on its channel.
+    pub sequence: u32,
+    /// The message, or why it does not decode (not protobuf, no usable schema, bad bytes).
+    pub message: Result<DynamicMessage, String>,
+}
+
+/// Every message of the MCAP file at `path`, in file order, decoded (for tests and tools that
+/// check what a log holds). Reading stops at the first damaged record, with an error.
+pub fn read_messages(path: &Path) -> Result<Vec<DecodedMessage>, LogError> {
+    let buf = read_mcap(path)?;
+    let mut decoders: BTreeMap<u16, (String, String, Decoder)> = BTreeMap::new();
+    let mut out = Vec::new();
+    scan_messages(&buf, |item| match item {
+        Scanned::Channel(c) => {
+            let schema = c.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+            decoders.insert(c.id, (c.topic.clone(), schema, Decoder::for_channel(c).0));
+        }
+        Scanned::Metadata(_) => {}
+        Scanned::Message(h, data) => {
+            let (topic, schema_name, message) = match decoders.get(&h.channel_id) {
+                Some((t, s, Decoder::Protobuf(d))) => (
+                    t.clone(),
+                    s.clone(),
+                    DynamicMessage::decode(d.clone(), data).map_err(|e| e.to_string()),
+                ),
+                Some((t, s, _)) => (t.clone(), s.clone(), Err("not a protobuf channel".to_string())),
+                None => (String::new(), String::new(), Err("no channel record".to_string())),
+            };
+            out.push(DecodedMessage {
+                topic,
+                schema_name,
+                log_time: h.log_time,
+                publish_time: h.publish_time,
+                sequence: h.sequence,
+                message,
+            });
+        }
+    })
+    .map_err(|e| LogError::NotMcap { path: path.to_path_buf(), reason: e.to_string() })?;
+    Ok(out)
+}
+
+fn read_mcap(path: &Path) -> Result<Vec<u8>, LogError> {
+    let buf = std::fs::read(path).map_err(|cause| LogError::Read { path: path.to_path_buf(), cause })?;
+    if buf.is_empty() {
+        return Err(LogError::NotMcap { path: path.to_path_buf(), reason: "the file is empty".into() });
+    }
+    if !buf.starts_with(mcap::MAGIC) {
+        return Err(LogError::NotMcap {
+            path: path.to_path_buf(),
+            reason: "it does not start with the MCAP magic bytes".into(),
+        });
+    }
+    Ok(buf)
+}
+
+/// What [`scan_messages`] hands on.
+enum Scanned<'a> {
+    /// A channel record, with its schema resolved.
+    Channel(&'a mcap::Channel<'a>),
+    /// A message.
+    Message(&'a mcap::records::MessageHeader, &'a [u8]),
+    /// A metadata record's name.
+    Metadata(String),
+}
+
+/// Walks the data section and hands every channel, message and metadata record to `f`.
+fn scan_messages(buf: &[u8], mut f: impl FnMut(Scanned<'_>)) -> Result<(), mcap::McapError> {
+    let mut schemas: BTreeMap<u16, Arc<mcap::Schema<'static>>> = BTreeMap::new();
+    read_data_section(buf, |record| {
+        match record {
+            Record::Schema { header, data } => {
+                let schema = mcap::Schema {
+                    id: header.id,
+                    name: header.name,
+                    encoding: header.encoding,
+                    data: Cow::Owned(data.into_owned()),
+                };
+                schemas.insert(header.id, Arc::new(schema));
+            }
+            Record::Channel(c) => {
+                let channel = mcap::Channel {
+                    id: c.id,
+                    topic: c.topic,
+                    schema: schemas.get(&c.schema_id).cloned(),
+                    message_encoding: c.message_encoding,
+                    metadata: c.metadata,
+                };
+                f(Scanned::Channel(&channel));
+            }
+            Record::Message { header, data } => f(Scanned::Message(&header, &data)),
+            Record::Metadata(m) => f(Scanned::Metadata(m.name)),
+            Record::DataEnd(_) => return false,
+            _ => {}
+        }
+        true
     })
 }
 

@@ -1,37 +1,38 @@
-//! MCAP logging for Foxglove: the sink that the contact sampler and the RRT planner feed, and the
-//! checker behind `contactplan inspect`.
+//! Logging for Foxglove through the official `foxglove` SDK: the [`Recorder`] that the contact
+//! sampler's and the planner's drawings feed (an MCAP file, a live WebSocket server, or both, on
+//! one explicit context per run), and the checker behind `contactplan inspect`.
 //!
-//! Conventions (DESIGN.md section 6): messages are JSON (`message_encoding = "json"`) with schema
-//! encoding `jsonschema`; Foxglove channels use the official schema names and JSON Schemas
-//! (embedded from `schemas/`), enums are integers, every number is finite; a message's
-//! `timestamp` equals its MCAP log time on a synthetic timeline (e.g. one tick per iteration) so
-//! the 3D panel can scrub through tree growth.
+//! Conventions (DESIGN.md section 6): every Foxglove channel uses the SDK's generated message
+//! types (`foxglove::messages`, protobuf, the official schema names such as
+//! `foxglove.SceneUpdate`); statistics use `#[derive(foxglove::Encode)]` structs, whose protobuf
+//! schema the SDK stores in the file; a message's `timestamp` equals its MCAP log time on a
+//! synthetic timeline (e.g. one tick per iteration) so the 3D panel can scrub through tree
+//! growth. Nothing is validated on the write path: the types make wrong field types
+//! impossible, and [`inspect`] (used by the tests) decodes every message with the schema stored
+//! in the file and checks that every number is finite.
 //!
 //! ```no_run
-//! use contactplan::log::{FoxgloveMessage, McapLog, SceneEntity, SceneUpdate, SpherePrimitive, Point3, Color};
+//! use contactplan::log::{Recorder, timestamp};
+//! use foxglove::messages::{Log, SceneEntity, SceneUpdate};
 //! # fn main() -> Result<(), contactplan::log::LogError> {
-//! let mut log = McapLog::create(std::path::Path::new("logs/run.mcap"))?;
-//! let tree = log.foxglove_channel("/tree", SceneUpdate::SCHEMA_NAME)?;
-//! let node = SceneEntity::new("node/0", "world", 0)
-//!     .sphere(SpherePrimitive::ball(Point3::new(0.0, 0.0, 0.0), 0.05, Color::rgb(0.2, 0.4, 1.0)));
-//! log.write(tree, 0, &SceneUpdate::new(vec![node]))?;
-//! log.finish()?;
+//! let mut rec = Recorder::new().write_to(std::path::Path::new("logs/run.mcap"))?;
+//! let tree = rec.scene_channel("/tree");
+//! let node = SceneEntity { id: "node/0".into(), frame_id: "world".into(), timestamp: Some(timestamp(0)), ..Default::default() };
+//! tree.log(0, &SceneUpdate { deletions: vec![], entities: vec![node] });
+//! rec.channel::<Log>("/log").log_with_time(&Log { message: "hello".into(), timestamp: Some(timestamp(0)), ..Default::default() }, 0u64);
+//! rec.finish_file()?;
 //! # Ok(()) }
 //! ```
 //!
-//! The layer is a sink: it depends on std, serde, serde_json, mcap and thiserror only, never on the
-//! dynamics, the model or the task.
+//! The layer is a sink: it depends on the SDK, mcap, prost-reflect, serde and thiserror, never on
+//! the dynamics, the model or the task.
 
 mod error;
-pub mod foxglove;
 mod inspect;
-mod schemas;
-mod sink;
-pub mod validate;
+mod live;
+mod recorder;
 
 pub use error::LogError;
-pub use foxglove::*;
-pub use inspect::{ChannelReport, InspectReport, SchemaCheck, inspect};
-pub use schemas::{foxglove_schema, foxglove_schema_names, foxglove_schema_value};
-pub use sink::{CHUNK_SIZE, ChannelId, McapLog};
-pub use validate::validate;
+pub use inspect::{ChannelReport, DecodedMessage, InspectReport, SchemaCheck, inspect, read_messages};
+pub use live::Wakeup;
+pub use recorder::{CHUNK_SIZE, Recorder, SceneChannel, ZSTD_LEVEL, timestamp};

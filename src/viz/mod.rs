@@ -1,44 +1,76 @@
-//! Drawing the model for Foxglove: scene entities of the bodies' shapes at a configuration, and
-//! the points that trace robot motion. This sits above the model and the log sink and turns one
-//! into the other; the math never depends on it.
+//! Drawing the model for Foxglove: scene entities (the SDK's `foxglove::messages`) of the bodies'
+//! shapes at a configuration, and the points that trace robot motion. This sits above the model
+//! and the log sink and turns one into the other; the math never depends on it.
 
 pub mod plan_log;
 pub mod sampler_log;
 
-use crate::log::{
-    Color, CubePrimitive, CylinderPrimitive, Point3, Pose, Quaternion, SceneEntity, SpherePrimitive, Vector3,
-};
+use crate::log::{Recorder, timestamp};
 use crate::math::{M3, V3};
 use crate::model::{Frames, Model, Role, Shape};
+use foxglove::messages::{
+    Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose, Quaternion, SceneEntity, SpherePrimitive,
+    Vector3, line_primitive,
+};
 use std::collections::BTreeMap;
 
 /// Thickness (m) given to shapes of infinite extent (planar prisms) when drawn.
 pub const PRISM_THICKNESS: f64 = 0.1;
 
-/// A unit quaternion from a rotation matrix (Shepperd's method).
+/// A colour, each channel in `0..=1`.
+pub const fn rgba(r: f64, g: f64, b: f64, a: f64) -> Color {
+    Color { r, g, b, a }
+}
+
+/// A point in 3D.
+pub fn point(p: [f64; 3]) -> Point3 {
+    Point3 { x: p[0], y: p[1], z: p[2] }
+}
+
+fn vector(p: [f64; 3]) -> Vector3 {
+    Vector3 { x: p[0], y: p[1], z: p[2] }
+}
+
+/// The unit quaternion of a rotation matrix (nalgebra's, which 3D free bodies use too).
 pub fn quaternion(r: &M3<f64>) -> Quaternion {
-    let m = |i: usize, j: usize| r.r[i].get(j);
-    let tr = m(0, 0) + m(1, 1) + m(2, 2);
-    let (x, y, z, w) = if tr > 0.0 {
-        let s = (tr + 1.0).sqrt() * 2.0;
-        ((m(2, 1) - m(1, 2)) / s, (m(0, 2) - m(2, 0)) / s, (m(1, 0) - m(0, 1)) / s, 0.25 * s)
-    } else if m(0, 0) > m(1, 1) && m(0, 0) > m(2, 2) {
-        let s = (1.0 + m(0, 0) - m(1, 1) - m(2, 2)).sqrt() * 2.0;
-        (0.25 * s, (m(0, 1) + m(1, 0)) / s, (m(0, 2) + m(2, 0)) / s, (m(2, 1) - m(1, 2)) / s)
-    } else if m(1, 1) > m(2, 2) {
-        let s = (1.0 + m(1, 1) - m(0, 0) - m(2, 2)).sqrt() * 2.0;
-        ((m(0, 1) + m(1, 0)) / s, 0.25 * s, (m(1, 2) + m(2, 1)) / s, (m(0, 2) - m(2, 0)) / s)
-    } else {
-        let s = (1.0 + m(2, 2) - m(0, 0) - m(1, 1)).sqrt() * 2.0;
-        ((m(0, 2) + m(2, 0)) / s, (m(1, 2) + m(2, 1)) / s, 0.25 * s, (m(1, 0) - m(0, 1)) / s)
-    };
-    let n = (x * x + y * y + z * z + w * w).sqrt();
-    Quaternion { x: x / n, y: y / n, z: z / n, w: w / n }
+    let m = nalgebra::Matrix3::from_fn(|i, j| r.r[i].get(j));
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
+    Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }
 }
 
 fn pose(p: &crate::math::Pose<f64>) -> Pose {
-    let [x, y, z] = p.pos.re();
-    Pose { position: Vector3::new(x, y, z), orientation: quaternion(&p.rot) }
+    Pose { position: Some(vector(p.pos.re())), orientation: Some(quaternion(&p.rot)) }
+}
+
+/// An empty entity `id` in the `world` frame at `time_ns`, lasting until replaced.
+pub fn entity(id: impl Into<String>, time_ns: u64) -> SceneEntity {
+    SceneEntity { timestamp: Some(timestamp(time_ns)), frame_id: "world".into(), id: id.into(), ..Default::default() }
+}
+
+/// A sphere of `radius` at `center`.
+pub fn ball(center: Point3, radius: f64, color: Color) -> SpherePrimitive {
+    let d = 2.0 * radius;
+    SpherePrimitive {
+        pose: Some(Pose { position: Some(Vector3 { x: center.x, y: center.y, z: center.z }), orientation: Some(IDENTITY) }),
+        size: Some(Vector3 { x: d, y: d, z: d }),
+        color: Some(color),
+    }
+}
+
+const IDENTITY: Quaternion = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 };
+
+/// A line in the entity's frame, `thickness` in metres.
+pub fn line(kind: line_primitive::Type, points: Vec<Point3>, thickness: f64, color: Color) -> LinePrimitive {
+    LinePrimitive {
+        r#type: kind as i32,
+        pose: Some(Pose { position: Some(Vector3::default()), orientation: Some(IDENTITY) }),
+        thickness,
+        scale_invariant: false,
+        points,
+        color: Some(color),
+        colors: Vec::new(),
+        indices: Vec::new(),
+    }
 }
 
 /// Colours of the drawn bodies.
@@ -52,7 +84,7 @@ pub struct Palette {
 
 impl Default for Palette {
     fn default() -> Self {
-        Palette { object: Color::rgba(0.85, 0.6, 0.2, 0.9), robot: Color::rgba(0.25, 0.45, 0.9, 0.9) }
+        Palette { object: rgba(0.85, 0.6, 0.2, 0.9), robot: rgba(0.25, 0.45, 0.9, 0.9) }
     }
 }
 
@@ -63,8 +95,8 @@ pub fn add_shapes(
     q: &[f64],
     role: Option<Role>,
     palette: &Palette,
-    mut e: SceneEntity,
-) -> SceneEntity {
+    e: &mut SceneEntity,
+) {
     let mut frames = Frames::default();
     model.frames_into(q, &mut frames);
     for (g, geom) in model.geometries.iter().enumerate() {
@@ -76,30 +108,29 @@ pub fn add_shapes(
         let wp = model.geometry_pose(&frames, g);
         match geom.shape {
             Shape::Sphere { radius } => {
-                let [x, y, z] = wp.pos.re();
-                e = e.sphere(SpherePrimitive::ball(Point3::new(x, y, z), radius, color));
+                e.spheres.push(ball(point(wp.pos.re()), radius, color));
             }
             Shape::Box { half } => {
                 let s = half.map(|h| if h.is_finite() { 2.0 * h } else { PRISM_THICKNESS });
-                e = e.cube(CubePrimitive::new(pose(&wp), Vector3::new(s[0], s[1], s[2]), color));
+                e.cubes.push(CubePrimitive { pose: Some(pose(&wp)), size: Some(vector(s)), color: Some(color) });
             }
             Shape::Capsule { radius, half_length } => {
                 // A cylinder along the local x axis (Foxglove cylinders run along z) and two caps.
                 let to_z = M3::rotation([0.0, 1.0, 0.0], std::f64::consts::FRAC_PI_2);
                 let cyl = crate::math::Pose { rot: wp.rot.mul_m(&to_z), pos: wp.pos };
-                e = e.cylinder(CylinderPrimitive::new(
-                    pose(&cyl),
-                    Vector3::new(2.0 * radius, 2.0 * radius, 2.0 * half_length),
-                    color,
-                ));
+                e.cylinders.push(CylinderPrimitive {
+                    pose: Some(pose(&cyl)),
+                    size: Some(vector([2.0 * radius, 2.0 * radius, 2.0 * half_length])),
+                    bottom_scale: 1.0,
+                    top_scale: 1.0,
+                    color: Some(color),
+                });
                 for s in [-1.0, 1.0] {
-                    let [x, y, z] = wp.apply(&V3::cst([s * half_length, 0.0, 0.0])).re();
-                    e = e.sphere(SpherePrimitive::ball(Point3::new(x, y, z), radius, color));
+                    e.spheres.push(ball(point(wp.apply(&V3::cst([s * half_length, 0.0, 0.0])).re()), radius, color));
                 }
             }
         }
     }
-    e
 }
 
 /// The points that trace the robot's motion: the centre of the last shape of every robot body
@@ -118,11 +149,6 @@ pub fn tip_points(model: &Model, q: &[f64]) -> Vec<[f64; 3]> {
         .collect()
 }
 
-/// A point in 3D.
-pub fn point(p: [f64; 3]) -> Point3 {
-    Point3::new(p[0], p[1], p[2])
-}
-
 /// Where an object pose is drawn in the tree view ("object space"): in a planar task the first
 /// two object coordinates in the plane and the third (the angle, in rad) along the plane normal;
 /// in 3D the first three.
@@ -131,9 +157,9 @@ pub fn object_space_point(model: &Model, x: &[f64]) -> Point3 {
     match (model.plane.axes(), model.plane.normal()) {
         (Some(_), Some(n)) => {
             let p = model.plane.embed(&[c(0), c(1)]);
-            Point3::new(p[0] + n[0] * c(2), p[1] + n[1] * c(2), p[2] + n[2] * c(2))
+            point([p[0] + n[0] * c(2), p[1] + n[1] * c(2), p[2] + n[2] * c(2)])
         }
-        _ => Point3::new(c(0), c(1), c(2)),
+        _ => point([c(0), c(1), c(2)]),
     }
 }
 
@@ -150,13 +176,13 @@ pub struct RunInfo {
 }
 
 impl RunInfo {
-    /// Writes the `task` and `parameters` metadata records.
-    pub fn write(&self, log: &mut crate::log::McapLog) -> Result<(), crate::log::LogError> {
+    /// Writes the `task` and `parameters` metadata records (when the recorder writes a file).
+    pub fn write(&self, rec: &Recorder) -> Result<(), crate::log::LogError> {
         let mut task = BTreeMap::new();
         task.insert("origin".to_string(), self.origin.clone());
         task.insert("task_toml".to_string(), self.source.clone());
-        log.metadata("task", &task)?;
-        log.metadata("parameters", &self.parameters)
+        rec.metadata("task", task)?;
+        rec.metadata("parameters", self.parameters.clone())
     }
 }
 

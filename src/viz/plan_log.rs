@@ -1,230 +1,278 @@
-//! The MCAP log of a planning run, written as the planner runs (it is a [`PlanObserver`]):
+//! The log of a planning run, written as the planner runs (it is a [`PlanObserver`]), to the
+//! sinks of a [`Recorder`] (an MCAP file, the live view, or both):
 //!
-//! - `/tree` (`foxglove.SceneUpdate`): the tree growing in object space, one tick per iteration:
-//!   edges as lines (commands blue, regrasps orange), the subgoal and the newest node marked;
+//! - `/tree` (`foxglove.SceneUpdate`): the tree growing in object space, one tick per iteration.
+//!   Edges are grouped into line-list entities by blocks of [`BLOCK`] nodes (`tree/block/<k>`:
+//!   one line list of command edges, blue, and one of regrasp marks, orange: a regrasp keeps the
+//!   object pose, so its edge has no length and is drawn as a small cross). The newest nodes of a
+//!   block wait in `tree/open` until [`SUB_BLOCK`] of them are complete, then the block entity
+//!   is re-sent with them. A 10,000-node tree is thus about 45 entities (not 10,000 draw calls),
+//!   and the log grows linearly in the node count: each node is re-sent about
+//!   `SUB_BLOCK / 2 + BLOCK / (2 SUB_BLOCK)` = 16 times, in messages zstd compresses well because
+//!   they repeat within a chunk. The subgoal and the newest node are marked; the final path is
+//!   drawn green at the end.
 //! - `/rollouts` (`foxglove.SceneUpdate`): the object and the robot at the newest node;
 //! - `/scene` (`foxglove.SceneUpdate`): the start and the goal, then, after the tree growth, the
 //!   final path replayed step by step;
-//! - `/stats` (`contactplan.PlannerStats`): iteration, nodes, regrasps and best distance to the goal,
-//!   for a Plot panel;
+//! - `/stats` ([`PlannerStats`], schema stored in the file): iteration, nodes, regrasps and best
+//!   distance to the goal, for a Plot panel;
 //! - `/log` (`foxglove.Log`): events (start, regrasps, the first failure of each kind, the goal
 //!   reached, the end);
-//! - metadata `task` (the task file) and `parameters`.
+//! - metadata `task` (the task file) and `parameters` (written by the caller, [`super::RunInfo`]).
 //!
 //! Each message's timestamp equals its log time on a synthetic timeline: iteration `k` at
-//! `k * TICK_NS`, so the 3D panel scrubs through the tree growth.
+//! `(k + 1) * TICK_NS`, so the 3D panel scrubs through the tree growth.
 
-use super::{Palette, RunInfo, add_shapes, object_space_point};
-use crate::log::{
-    ChannelId, Color, FoxgloveMessage, LinePrimitive, LineType, Log, LogError, LogLevel, McapLog, Point3,
-    SceneEntity, SceneUpdate, SpherePrimitive,
-};
+use super::{Palette, add_shapes, ball, entity, line, object_space_point, rgba};
+use crate::log::{Recorder, SceneChannel, timestamp};
 use crate::model::{Model, Role};
-use crate::planner::{Edge, Iteration, Node, PlanObserver, PlanResult};
-use serde_json::json;
+use crate::planner::{Edge, Iteration, Node, PlanObserver, PlanResult, PlanStatus};
+use foxglove::Channel;
+use foxglove::messages::{Color, Log, Point3, SceneEntity, SceneUpdate, line_primitive, log::Level};
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
 
 /// Nanoseconds per planner iteration on the log's timeline.
 pub const TICK_NS: u64 = 10_000_000;
 /// Nanoseconds per step of the path replay.
 pub const REPLAY_TICK_NS: u64 = 200_000_000;
+/// Nodes per tree entity.
+pub const BLOCK: usize = 256;
+/// Nodes gathered in `tree/open` before they join their block's entity (divides [`BLOCK`]).
+pub const SUB_BLOCK: usize = 16;
 
 /// Topics of a planner log (for the Foxglove layout and the tests).
 pub const TOPICS: [&str; 5] = ["/tree", "/rollouts", "/scene", "/stats", "/log"];
 
-const COMMAND: Color = Color::rgba(0.2, 0.45, 0.95, 0.9);
-const REGRASP: Color = Color::rgba(1.0, 0.55, 0.0, 0.95);
-const PATH: Color = Color::rgba(0.1, 0.75, 0.2, 1.0);
+const COMMAND: Color = rgba(0.2, 0.45, 0.95, 0.9);
+const REGRASP: Color = rgba(1.0, 0.55, 0.0, 0.95);
+const PATH: Color = rgba(0.1, 0.75, 0.2, 1.0);
+/// Half size (in object space) of the cross marking a regrasp or the root.
+const MARK: f64 = 0.02;
+const EDGE_THICKNESS: f64 = 0.004;
 
-/// A planner log being written.
-pub struct PlanLog<'m> {
-    log: McapLog,
-    model: &'m Model,
-    goal: Vec<f64>,
-    tree: ChannelId,
-    rollouts: ChannelId,
-    scene: ChannelId,
-    stats: ChannelId,
-    events: ChannelId,
-    failures_seen: BTreeSet<&'static str>,
-    last_time: u64,
-    error: Option<LogError>,
+/// One `/stats` message: the planner's progress after an iteration.
+#[derive(Clone, Copy, Debug, PartialEq, foxglove::Encode)]
+pub struct PlannerStats {
+    /// Iteration number (from 0).
+    pub iteration: u64,
+    /// Nodes in the tree.
+    pub nodes: u64,
+    /// Regrasp nodes in the tree.
+    pub regrasps: u64,
+    /// Smallest weighted distance of any node to the goal (-1 before any is finite).
+    pub best_distance: f64,
 }
 
-impl<'m> PlanLog<'m> {
-    /// Creates the log at `path` for planning `model` towards the object pose `goal`.
-    pub fn create(
-        path: &Path,
-        model: &'m Model,
-        goal: &[f64],
-        info: &RunInfo,
-    ) -> Result<PlanLog<'m>, LogError> {
-        let mut log = McapLog::create(path)?;
-        info.write(&mut log)?;
-        let tree = log.foxglove_channel("/tree", SceneUpdate::SCHEMA_NAME)?;
-        let rollouts = log.foxglove_channel("/rollouts", SceneUpdate::SCHEMA_NAME)?;
-        let scene = log.foxglove_channel("/scene", SceneUpdate::SCHEMA_NAME)?;
-        let events = log.foxglove_channel("/log", Log::SCHEMA_NAME)?;
-        let schema = json!({
-            "title": "contactplan.PlannerStats", "type": "object",
-            "properties": {
-                "iteration": {"type": "integer", "minimum": 0},
-                "nodes": {"type": "integer", "minimum": 0},
-                "regrasps": {"type": "integer", "minimum": 0},
-                "best_distance": {"type": "number"}
-            },
-            "required": ["iteration", "nodes", "regrasps", "best_distance"]
-        });
-        let stats = log.custom_channel("/stats", "contactplan.PlannerStats", &schema)?;
-        Ok(PlanLog {
-            log,
-            model,
-            goal: goal.to_vec(),
-            tree,
-            rollouts,
-            scene,
-            stats,
-            events,
-            failures_seen: BTreeSet::new(),
-            last_time: 0,
-            error: None,
-        })
-    }
+/// Line-list points of some nodes: command edges and regrasp crosses.
+#[derive(Default)]
+struct Segments {
+    command: Vec<Point3>,
+    regrasp: Vec<Point3>,
+    nodes: usize,
+}
 
-    fn put<T: serde::Serialize>(&mut self, ch: ChannelId, t: u64, msg: &T) {
-        if self.error.is_none()
-            && let Err(e) = self.log.write(ch, t, msg)
-        {
-            self.error = Some(e);
-        }
-        self.last_time = self.last_time.max(t);
-    }
-
-    fn event(&mut self, t: u64, level: LogLevel, msg: String) {
-        let ch = self.events;
-        self.put(ch, t, &Log::new(level, "planner", msg, t));
-    }
-
-    fn node_entity(&self, tree: &[Node], j: usize, t: u64) -> SceneEntity {
-        let n = &tree[j];
-        let child = object_space_point(self.model, &n.q[..self.model.n_u_obj]);
-        let color = if matches!(n.edge, Edge::Regrasp) { REGRASP } else { COMMAND };
-        let mut e = SceneEntity::new(format!("node/{j}"), "world", t)
-            .meta("kind", if matches!(n.edge, Edge::Regrasp) { "regrasp" } else { "command" })
-            .sphere(SpherePrimitive::ball(child, 0.008, color));
-        if let Some(p) = n.parent {
-            let parent = object_space_point(self.model, &tree[p].q[..self.model.n_u_obj]);
-            e = e.line(LinePrimitive::new(LineType::LineStrip, vec![parent, child], 0.004, color));
+impl Segments {
+    fn entity(&self, id: &str, t: u64) -> SceneEntity {
+        let mut e = entity(id, t);
+        for (pts, color) in [(&self.command, COMMAND), (&self.regrasp, REGRASP)] {
+            if !pts.is_empty() {
+                e.lines.push(line(line_primitive::Type::LineList, pts.clone(), EDGE_THICKNESS, color));
+            }
         }
         e
     }
 
-    fn state_entities(&self, q: &[f64], t: u64, prefix: &str) -> Vec<SceneEntity> {
-        vec![
-            add_shapes(
-                self.model,
-                q,
-                Some(Role::Object),
-                &Palette::default(),
-                SceneEntity::new(format!("{prefix}object"), "world", t),
-            ),
-            add_shapes(
-                self.model,
-                q,
-                Some(Role::Robot),
-                &Palette::default(),
-                SceneEntity::new(format!("{prefix}robot"), "world", t),
-            ),
-        ]
+    fn append(&mut self, other: &mut Segments) {
+        self.command.append(&mut other.command);
+        self.regrasp.append(&mut other.regrasp);
+        self.nodes += std::mem::take(&mut other.nodes);
     }
+}
 
-    /// Finishes the file (also after an interrupted run); returns its path, or the first error
-    /// met while writing.
-    pub fn finish(self) -> Result<PathBuf, LogError> {
-        if let Some(e) = self.error {
-            let _ = self.log.finish();
-            return Err(e);
+fn cross(p: Point3, out: &mut Vec<Point3>) {
+    for (dx, dy, dz) in [(MARK, 0.0, 0.0), (0.0, MARK, 0.0), (0.0, 0.0, MARK)] {
+        out.push(Point3 { x: p.x - dx, y: p.y - dy, z: p.z - dz });
+        out.push(Point3 { x: p.x + dx, y: p.y + dy, z: p.z + dz });
+    }
+}
+
+/// The scene channels of a planner log.
+#[derive(Clone, Copy)]
+enum Scene {
+    Tree,
+    Rollouts,
+    Scene,
+}
+
+/// A planner log being written.
+pub struct PlanLog<'m> {
+    model: &'m Model,
+    goal: Vec<f64>,
+    tree: SceneChannel,
+    rollouts: SceneChannel,
+    scene: SceneChannel,
+    stats: Channel<PlannerStats>,
+    events: Channel<Log>,
+    /// Index of the block being filled.
+    block: usize,
+    /// Nodes of the block in completed sub-blocks.
+    closed: Segments,
+    /// Nodes of the current sub-block.
+    open: Segments,
+    regrasps: u64,
+    failures_seen: BTreeSet<String>,
+    last_time: u64,
+}
+
+impl<'m> PlanLog<'m> {
+    /// The log of planning `model` towards the object pose `goal`, on the channels of `rec`.
+    pub fn new(rec: &Recorder, model: &'m Model, goal: &[f64]) -> PlanLog<'m> {
+        PlanLog {
+            model,
+            goal: goal.to_vec(),
+            tree: rec.scene_channel("/tree"),
+            rollouts: rec.scene_channel("/rollouts"),
+            scene: rec.scene_channel("/scene"),
+            stats: rec.channel("/stats"),
+            events: rec.channel("/log"),
+            block: 0,
+            closed: Segments::default(),
+            open: Segments::default(),
+            regrasps: 0,
+            failures_seen: BTreeSet::new(),
+            last_time: 0,
         }
-        self.log.finish()
     }
 
-    /// The first write error, if any (writing stops at it; [`PlanLog::finish`] reports it).
-    pub fn error(&self) -> Option<&LogError> {
-        self.error.as_ref()
+    fn put(&mut self, topic: Scene, t: u64, entities: Vec<SceneEntity>) {
+        let ch = match topic {
+            Scene::Tree => &self.tree,
+            Scene::Rollouts => &self.rollouts,
+            Scene::Scene => &self.scene,
+        };
+        ch.log(t, &SceneUpdate { deletions: Vec::new(), entities });
+        self.last_time = self.last_time.max(t);
+    }
+
+    fn event(&mut self, t: u64, level: Level, message: String) {
+        let msg = Log {
+            timestamp: Some(timestamp(t)),
+            level: level as i32,
+            message,
+            name: "planner".into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.events.log_with_time(&msg, t);
+        self.last_time = self.last_time.max(t);
+    }
+
+    fn position(&self, n: &Node) -> Point3 {
+        object_space_point(self.model, &n.q[..self.model.n_u_obj])
+    }
+
+    /// Adds node `j` to the open sub-block; returns the tree entities that changed.
+    fn add_node(&mut self, tree: &[Node], j: usize, t: u64, changed: &mut Vec<SceneEntity>) {
+        let n = &tree[j];
+        let p = self.position(n);
+        match (&n.edge, n.parent) {
+            (Edge::Command(_), Some(parent)) => {
+                let from = self.position(&tree[parent]);
+                self.open.command.extend([from, p]);
+            }
+            (Edge::Regrasp, _) => {
+                self.regrasps += 1;
+                cross(p, &mut self.open.regrasp);
+            }
+            _ => cross(p, &mut self.open.command),
+        }
+        self.open.nodes += 1;
+        if self.open.nodes == SUB_BLOCK {
+            self.closed.append(&mut self.open);
+            changed.push(self.closed.entity(&format!("tree/block/{}", self.block), t));
+            if self.closed.nodes == BLOCK {
+                self.closed = Segments::default();
+                self.block += 1;
+            }
+        }
+    }
+
+    fn state_entities(&self, q: &[f64], t: u64) -> Vec<SceneEntity> {
+        [("object", Role::Object), ("robot", Role::Robot)]
+            .into_iter()
+            .map(|(id, role)| {
+                let mut e = entity(id, t);
+                add_shapes(self.model, q, Some(role), &Palette::default(), &mut e);
+                e
+            })
+            .collect()
     }
 }
 
 impl PlanObserver for PlanLog<'_> {
     fn started(&mut self, tree: &[Node]) {
         let root = &tree[0];
-        let mut ents = self.state_entities(&root.q, 0, "");
-        let ghost = Palette { object: Color::rgba(0.2, 0.7, 0.2, 0.35), ..Palette::default() };
+        let mut ents = self.state_entities(&root.q, 0);
+        let ghost = Palette { object: rgba(0.2, 0.7, 0.2, 0.35), ..Palette::default() };
         let mut g = self.goal.clone();
         g.extend_from_slice(&root.q[self.model.n_u_obj..]);
-        ents.push(add_shapes(
-            self.model,
-            &g,
-            Some(Role::Object),
-            &ghost,
-            SceneEntity::new("goal", "world", 0),
-        ));
-        let scene = self.scene;
-        self.put(scene, 0, &SceneUpdate::new(ents));
-        let goal_marker = SceneEntity::new("goal", "world", 0).sphere(SpherePrimitive::ball(
-            object_space_point(self.model, &self.goal),
-            0.05,
-            PATH,
-        ));
-        let tree_ch = self.tree;
-        self.put(tree_ch, 0, &SceneUpdate::new(vec![self.node_entity(tree, 0, 0), goal_marker]));
-        self.event(
-            0,
-            LogLevel::Info,
-            format!("planning from {:?} to the object pose {:?}", root.q, self.goal),
-        );
+        let mut goal = entity("goal", 0);
+        add_shapes(self.model, &g, Some(Role::Object), &ghost, &mut goal);
+        ents.push(goal);
+        self.put(Scene::Scene, 0, ents);
+        let mut marker = entity("goal", 0);
+        marker.spheres.push(ball(object_space_point(self.model, &self.goal), 0.05, PATH));
+        let mut changed = vec![marker];
+        self.add_node(tree, 0, 0, &mut changed);
+        changed.push(self.open.entity("tree/open", 0));
+        self.put(Scene::Tree, 0, changed);
+        self.event(0, Level::Info, format!("planning from {:?} to the object pose {:?}", root.q, self.goal));
     }
 
     fn iteration(&mut self, it: &Iteration, tree: &[Node]) {
         let t = (it.iteration as u64 + 1) * TICK_NS;
-        let mut ents: Vec<SceneEntity> = it.added.iter().map(|&j| self.node_entity(tree, j, t)).collect();
-        let sub = object_space_point(self.model, &it.subgoal);
-        let sub_color = if it.towards_goal { PATH } else { Color::rgba(0.6, 0.6, 0.6, 0.8) };
-        ents.push(
-            SceneEntity::new("subgoal", "world", t).sphere(SpherePrimitive::ball(sub, 0.03, sub_color)),
-        );
-        if let Some(&last) = it.added.last() {
-            let p = object_space_point(self.model, &tree[last].q[..self.model.n_u_obj]);
-            ents.push(SceneEntity::new("newest", "world", t).sphere(SpherePrimitive::ball(
-                p,
-                0.02,
-                Color::rgba(1.0, 0.1, 0.1, 1.0),
-            )));
-            let r = self.rollouts;
-            let states = self.state_entities(&tree[last].q, t, "");
-            self.put(r, t, &SceneUpdate::new(states));
+        let mut ents = Vec::new();
+        for &j in &it.added {
+            self.add_node(tree, j, t, &mut ents);
         }
-        let tree_ch = self.tree;
-        self.put(tree_ch, t, &SceneUpdate::new(ents));
-        let stats = self.stats;
-        let best = if it.best_distance.is_finite() { it.best_distance } else { -1.0 };
-        let regrasps = tree.iter().filter(|n| matches!(n.edge, Edge::Regrasp)).count();
-        self.put(stats, t, &json!({"iteration": it.iteration, "nodes": it.nodes, "regrasps": regrasps, "best_distance": best}));
+        if !it.added.is_empty() {
+            ents.push(self.open.entity("tree/open", t));
+        }
+        let sub_color = if it.towards_goal { PATH } else { rgba(0.6, 0.6, 0.6, 0.8) };
+        let mut sub = entity("subgoal", t);
+        sub.spheres.push(ball(object_space_point(self.model, &it.subgoal), 0.03, sub_color));
+        ents.push(sub);
+        if let Some(&last) = it.added.last() {
+            let mut newest = entity("newest", t);
+            newest.spheres.push(ball(self.position(&tree[last]), 0.02, rgba(1.0, 0.1, 0.1, 1.0)));
+            ents.push(newest);
+            let states = self.state_entities(&tree[last].q, t);
+                self.put(Scene::Rollouts, t, states);
+        }
+        self.put(Scene::Tree, t, ents);
+        let best_distance = if it.best_distance.is_finite() { it.best_distance } else { -1.0 };
+        let stats = PlannerStats {
+            iteration: it.iteration as u64,
+            nodes: it.nodes as u64,
+            regrasps: self.regrasps,
+            best_distance,
+        };
+        self.stats.log_with_time(&stats, t);
         for &j in &it.added {
             if matches!(tree[j].edge, Edge::Regrasp) {
                 self.event(
                     t,
-                    LogLevel::Debug,
+                    Level::Debug,
                     format!("iteration {}: regrasp at node {} -> node {j}", it.iteration, it.nearest),
                 );
             }
         }
         if let Some(f) = it.failure
-            && self.failures_seen.insert(f)
+            && self.failures_seen.insert(f.to_string())
         {
             self.event(
                 t,
-                LogLevel::Warning,
+                Level::Warning,
                 format!(
                     "iteration {}: first `{f}` failure (node {}); the summary counts them all",
                     it.iteration, it.nearest
@@ -235,8 +283,7 @@ impl PlanObserver for PlanLog<'_> {
 
     fn finished(&mut self, r: &PlanResult) {
         let mut t = self.last_time + TICK_NS;
-        let level =
-            if r.status == crate::planner::PlanStatus::Reached { LogLevel::Info } else { LogLevel::Warning };
+        let level = if r.status == PlanStatus::Reached { Level::Info } else { Level::Warning };
         self.event(
             t,
             level,
@@ -254,25 +301,15 @@ impl PlanObserver for PlanLog<'_> {
         if r.nodes.is_empty() {
             return;
         }
-        let pts: Vec<Point3> = r
-            .path
-            .iter()
-            .map(|&i| object_space_point(self.model, &r.nodes[i].q[..self.model.n_u_obj]))
-            .collect();
-        let tree_ch = self.tree;
-        let path = SceneEntity::new("path", "world", t).line(LinePrimitive::new(
-            LineType::LineStrip,
-            pts,
-            0.012,
-            PATH,
-        ));
-        self.put(tree_ch, t, &SceneUpdate::new(vec![path]));
+        let pts: Vec<Point3> = r.path.iter().map(|&i| self.position(&r.nodes[i])).collect();
+        let mut path = entity("path", t);
+        path.lines.push(line(line_primitive::Type::LineStrip, pts, 0.012, PATH));
+        self.put(Scene::Tree, t, vec![path]);
         // Replay the path on /scene.
         for &i in &r.path {
             t += REPLAY_TICK_NS;
-            let ents = self.state_entities(&r.nodes[i].q, t, "");
-            let scene = self.scene;
-            self.put(scene, t, &SceneUpdate::new(ents));
+            let ents = self.state_entities(&r.nodes[i].q, t);
+            self.put(Scene::Scene, t, ents);
         }
     }
 }
