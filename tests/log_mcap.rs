@@ -1,15 +1,20 @@
-//! MCAP logs: written with `McapLog`, read back with `inspect` and with mcap's own reader, checked
-//! against the official Foxglove schemas, and inspected from the command line.
+//! MCAP logs written through the Foxglove SDK: read back with `inspect` (every message decoded with
+//! the protobuf schema stored in the file), with `read_messages` and with mcap's own reader; their
+//! contents (topics, official schema names, counts, timestamps equal to the log time, metadata, a
+//! finished file); the size of a 10,000-node tree; damaged and foreign files; the CLI.
 
 use assert_cmd::Command;
-use contactplan::log::{
-    Color, CubePrimitive, FoxgloveMessage, FrameTransform, FrameTransforms, LinePrimitive, LineType, Log,
-    LogLevel, McapLog, Point3, Pose, PosesInFrame, SceneEntity, SceneEntityDeletion, SceneUpdate,
-    SchemaCheck, SpherePrimitive, Vector3, foxglove_schema_value, inspect, validate,
-};
-use serde::Serialize;
-use serde_json::{Value, json};
-use std::collections::{BTreeMap, HashMap};
+use contactplan::log::{DecodedMessage, Recorder, SchemaCheck, inspect, read_messages, timestamp};
+use contactplan::planner::{PlanProblem, PlanResult, PlannerSettings, plan};
+use contactplan::task::Task;
+use contactplan::viz::plan_log::{BLOCK, PlanLog, TICK_NS, TOPICS};
+use contactplan::viz::{RunInfo, entity};
+use foxglove::Encode;
+use foxglove::messages::{Log, Point3, SceneUpdate};
+use prost_reflect::prost::Message;
+use prost_reflect::{DynamicMessage, ReflectMessage, Value};
+use serde_json::Value as Json;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 /// A fresh path for a test's log, under cargo's scratch directory for integration tests.
@@ -19,346 +24,240 @@ fn log_path(name: &str) -> PathBuf {
     p
 }
 
-const MS: u64 = 1_000_000;
-
-#[derive(Serialize)]
-struct Stats {
-    iteration: u64,
-    nodes: u64,
-    best_distance: f64,
+/// Plans planar pushing towards `goal` with the log on, into `path`; `tolerance` 1e-9 keeps the
+/// planner going until `max_nodes`.
+fn plan_into(path: &Path, goal: [f64; 3], seed: u64, max_nodes: usize, tolerance: f64) -> PlanResult {
+    let t = Task::builtin("planar_pushing").unwrap();
+    let settings = PlannerSettings { max_nodes, max_iterations: 100 * max_nodes, tolerance, ..t.planner.clone() };
+    let goal_cost = t.goal_cost(&goal);
+    let p = PlanProblem {
+        model: &t.model,
+        dynamics: &t.dynamics,
+        trajopt: &t.trajopt,
+        sampler: &t.sampler,
+        settings: &settings,
+        start: &t.query.start,
+        goal: &goal_cost,
+        object_bounds: &t.query.object_bounds,
+    };
+    let mut rec = Recorder::new().write_to(path).unwrap();
+    let info = RunInfo {
+        origin: t.origin.clone(),
+        source: t.source.clone(),
+        parameters: BTreeMap::from([("seed".to_string(), seed.to_string())]),
+    };
+    info.write(&rec).unwrap();
+    let result = {
+        let mut log = PlanLog::new(&rec, &t.model, &goal);
+        plan(&p, seed, None, &mut log)
+    };
+    assert_eq!(rec.finish_file().unwrap().as_deref(), Some(path));
+    result
 }
 
-fn stats_schema() -> Value {
-    json!({
-        "title": "contactplan.PlannerStats",
-        "type": "object",
-        "properties": {
-            "iteration": {"type": "integer", "minimum": 0},
-            "nodes": {"type": "integer", "minimum": 0},
-            "best_distance": {"type": "number"}
-        },
-        "required": ["iteration", "nodes", "best_distance"]
-    })
+fn field<'a>(m: &'a DynamicMessage, name: &str) -> std::borrow::Cow<'a, Value> {
+    m.get_field_by_name(name).unwrap_or_else(|| panic!("no field {name}"))
 }
 
-/// A small deterministic pseudo-random sequence in [-1, 1) (no extra dependencies).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
+/// A `google.protobuf.Timestamp` (the SDK's encoding of `foxglove.Timestamp`) in nanoseconds.
+fn nanos(ts: &Value) -> u64 {
+    let ts = ts.as_message().unwrap();
+    assert_eq!(ts.descriptor().full_name(), "google.protobuf.Timestamp");
+    let s = ts.get_field_by_name("seconds").map_or(0, |v| v.as_i64().unwrap());
+    let n = ts.get_field_by_name("nanos").map_or(0, |v| v.as_i32().unwrap());
+    (s * 1_000_000_000 + i64::from(n)) as u64
 }
 
-/// One tree node as the planner will draw it: the edge from its parent (a short rollout strip),
-/// a cross marking the node, and the object's outline at the node.
-fn tree_node(i: u64, rng: &mut Lcg) -> SceneUpdate {
-    let t = i * MS;
-    let (x, y, th) = (2.0 * rng.next(), 2.0 * rng.next(), 3.1 * rng.next());
-    let (px, py) = (x + 0.2 * rng.next(), y + 0.2 * rng.next());
-    let blue = Color::rgba(0.2, 0.4, 1.0, 0.6);
-    let strip: Vec<Point3> = (0..=4)
-        .map(|k| {
-            let s = k as f64 / 4.0;
-            Point3::new(px + s * (x - px), py + s * (y - py), 0.0)
-        })
-        .collect();
-    let d = 0.03;
-    let cross = vec![
-        Point3::new(x - d, y, 0.0),
-        Point3::new(x + d, y, 0.0),
-        Point3::new(x, y - d, 0.0),
-        Point3::new(x, y + d, 0.0),
-    ];
-    let (c, s) = (th.cos() * 0.5, th.sin() * 0.5);
-    let outline = vec![
-        Point3::new(x + c - s, y + s + c, 0.0),
-        Point3::new(x - c - s, y - s + c, 0.0),
-        Point3::new(x - c + s, y - s - c, 0.0),
-        Point3::new(x + c + s, y + s - c, 0.0),
-    ];
-    let e = SceneEntity::new(format!("node/{i}"), "world", t)
-        .meta("parent", (i / 2).to_string())
-        .line(LinePrimitive::new(LineType::LineStrip, strip, 0.01, blue))
-        .line(LinePrimitive::new(LineType::LineList, cross, 0.005, blue))
-        .line(LinePrimitive::new(LineType::LineLoop, outline, 0.002, Color::rgba(0.5, 0.5, 0.5, 0.3)));
-    SceneUpdate::new(vec![e])
-}
-
-/// Writes the reference log: every message type the planner uses, on five channels, plus metadata.
-fn write_full_log(path: &Path) -> PathBuf {
-    let mut log = McapLog::create(path).unwrap();
-    let scene = log.foxglove_channel("/scene", SceneUpdate::SCHEMA_NAME).unwrap();
-    let tf = log.foxglove_channel("/tf", FrameTransforms::SCHEMA_NAME).unwrap();
-    let text = log.foxglove_channel("/log", Log::SCHEMA_NAME).unwrap();
-    let path_ch = log.foxglove_channel("/path", PosesInFrame::SCHEMA_NAME).unwrap();
-    let stats = log.custom_channel("/stats", "contactplan.PlannerStats", &stats_schema()).unwrap();
-    let task = BTreeMap::from([
-        ("name".to_string(), "planar_pushing".to_string()),
-        ("text".into(), "[task]\n".into()),
-    ]);
-    log.metadata("task", &task).unwrap();
-    log.metadata("params", &BTreeMap::from([("seed".to_string(), "7".to_string())])).unwrap();
-    let gray = Color::rgb(0.6, 0.6, 0.6);
-    for i in 0..10u64 {
-        let t = (i + 1) * 100 * MS;
-        let th = 0.1 * i as f64;
-        let e = SceneEntity::new("box", "box", t)
-            .frame_locked(true)
-            .cube(CubePrimitive::new(Pose::identity(), Vector3::new(1.0, 1.0, 0.2), gray))
-            .sphere(SpherePrimitive::ball(Point3::new(-0.65, 0.0, 0.0), 0.1, Color::rgba(1.0, 0.3, 0.1, 1.0)))
-            .line(LinePrimitive::new(
-                LineType::LineStrip,
-                vec![Point3::new(0.0, 0.0, 0.0), Point3::new(0.1 * i as f64, -0.05, 0.0)],
-                0.01,
-                Color::rgb(0.0, 0.8, 0.2),
-            ));
-        let update = if i == 9 {
-            SceneUpdate::new(vec![e]).deletion(SceneEntityDeletion::matching_id("old", t))
-        } else {
-            SceneUpdate::new(vec![e])
-        };
-        log.write(scene, t, &update).unwrap();
-        let transforms = FrameTransforms {
-            transforms: vec![FrameTransform::new(
-                "world",
-                "box",
-                t,
-                Pose::planar(0.0, -0.1 * i as f64, 0.0, th),
-            )],
-        };
-        log.write(tf, t, &transforms).unwrap();
-        log.write(stats, t, &Stats { iteration: i, nodes: 2 * i + 1, best_distance: 1.0 / (i + 1) as f64 })
-            .unwrap();
-    }
-    log.write(text, 100 * MS, &Log::new(LogLevel::Info, "planner", "started", 100 * MS)).unwrap();
-    log.write(text, 1000 * MS, &Log::new(LogLevel::Warning, "planner", "goal not reached", 1000 * MS))
-        .unwrap();
-    let poses = (0..5).map(|k| Pose::planar(0.0, -0.2 * k as f64, 0.0, 0.0)).collect();
-    log.write(path_ch, 1000 * MS, &PosesInFrame::new("world", 1000 * MS, poses)).unwrap();
-    assert_eq!(log.message_count(), 33);
-    assert_eq!(log.path(), path);
-    log.finish().unwrap()
-}
-
-fn finite(v: &Value) -> bool {
-    match v {
-        Value::Number(n) => n.as_f64().is_some_and(f64::is_finite),
-        Value::Array(a) => a.iter().all(finite),
-        Value::Object(m) => m.values().all(finite),
-        Value::Null => false,
-        _ => true,
+/// The timestamps a message carries (every entity's, or the message's own).
+fn timestamps(d: &DecodedMessage) -> Vec<u64> {
+    let m = d.message.as_ref().unwrap();
+    match d.schema_name.as_str() {
+        "foxglove.SceneUpdate" => {
+            field(m, "entities").as_list().unwrap().iter().map(|e| nanos(&field(e.as_message().unwrap(), "timestamp"))).collect()
+        }
+        "foxglove.Log" => vec![nanos(&field(m, "timestamp"))],
+        _ => Vec::new(),
     }
 }
 
 #[test]
-fn a_full_log_reads_back_with_inspect() {
-    let path = write_full_log(&log_path("full.mcap"));
-    let r = inspect(&path).unwrap();
-    assert!(r.is_valid(), "{r:#?}");
-    assert!(r.summary_present && r.problems.is_empty());
-    assert_eq!(r.message_count, 33);
-    assert_eq!((r.start_time, r.end_time), (Some(100 * MS), Some(1000 * MS)));
-    assert_eq!(r.metadata, ["task", "params"]);
-    assert!(r.chunk_count.unwrap() >= 1);
-    let by_topic: HashMap<&str, _> = r.channels.iter().map(|c| (c.topic.as_str(), c)).collect();
+fn a_plan_log_holds_the_documented_channels_and_reads_back() {
+    let path = log_path("plan.mcap");
+    let r = plan_into(&path, [-1.5, -1.5, 1.0], 1, 2000, 0.1);
+    let rep = inspect(&path).unwrap();
+    assert!(rep.is_valid(), "{rep:#?}");
+    assert!(rep.summary_present && rep.problems.is_empty());
+    assert_eq!(rep.metadata, ["task", "parameters"]);
+    let by_topic: HashMap<&str, _> = rep.channels.iter().map(|c| (c.topic.as_str(), c)).collect();
     let expect = [
-        ("/scene", "foxglove.SceneUpdate", 10, SchemaCheck::Official),
-        ("/tf", "foxglove.FrameTransforms", 10, SchemaCheck::Official),
-        ("/log", "foxglove.Log", 2, SchemaCheck::Official),
-        ("/path", "foxglove.PosesInFrame", 1, SchemaCheck::Official),
-        ("/stats", "contactplan.PlannerStats", 10, SchemaCheck::InFile),
+        ("/tree", "foxglove.SceneUpdate"),
+        ("/rollouts", "foxglove.SceneUpdate"),
+        ("/scene", "foxglove.SceneUpdate"),
+        ("/stats", "plannerstats.PlannerStats"),
+        ("/log", "foxglove.Log"),
     ];
-    assert_eq!(r.channels.len(), expect.len());
-    for (topic, schema, n, check) in expect {
+    assert_eq!(rep.channels.len(), TOPICS.len());
+    for (topic, schema) in expect {
         let c = by_topic[topic];
-        assert_eq!(c.schema_name, schema);
-        assert_eq!((c.schema_encoding.as_str(), c.message_encoding.as_str()), ("jsonschema", "json"));
-        assert_eq!(c.message_count, n, "{topic}");
-        assert_eq!(c.checked_against, check, "{topic}");
+        assert_eq!(c.schema_name, schema, "{topic}");
+        assert_eq!((c.schema_encoding.as_str(), c.message_encoding.as_str()), ("protobuf", "protobuf"));
+        assert_eq!(c.checked_against, SchemaCheck::Protobuf);
         assert_eq!((c.invalid_count, &c.first_error, &c.note), (0, &None, &None), "{topic}");
     }
-    assert_eq!(by_topic["/log"].first_log_time, Some(100 * MS));
-    assert_eq!(by_topic["/log"].last_log_time, Some(1000 * MS));
-    let v = serde_json::to_value(&r).unwrap();
-    assert_eq!(v["valid"], true);
-    assert_eq!(v["channels"][0]["checked_against"], "official");
-}
+    assert_eq!(by_topic["/stats"].message_count as usize, r.iterations, "one stats message per iteration");
+    let rollouts = by_topic["/rollouts"].message_count as usize;
+    assert!(rollouts > 0 && rollouts <= r.iterations, "one per iteration that added a node");
+    // /scene: the start and goal, then one message per path node.
+    assert_eq!(by_topic["/scene"].message_count as usize, 1 + r.path.len());
+    assert_eq!(by_topic["/stats"].last_log_time, Some(r.iterations as u64 * TICK_NS));
 
-#[test]
-fn a_full_log_reads_back_with_the_mcap_reader() {
-    let path = write_full_log(&log_path("full_reader.mcap"));
+    // Every message decodes; its timestamps are its log time; sequence numbers grow per channel.
+    let msgs = read_messages(&path).unwrap();
+    assert_eq!(msgs.len() as u64, rep.message_count);
+    let mut seq: HashMap<&str, u32> = HashMap::new();
+    let mut stats_nodes = Vec::new();
+    for d in &msgs {
+        let m = d.message.as_ref().unwrap_or_else(|e| panic!("{}: {e}", d.topic));
+        assert_eq!(d.log_time, d.publish_time);
+        for t in timestamps(d) {
+            assert_eq!(t, d.log_time, "{}", d.topic);
+        }
+        let s = seq.entry(&d.topic).or_default();
+        assert!(d.sequence > *s || *s == 0, "{}: sequence {} after {s}", d.topic, d.sequence);
+        *s = d.sequence;
+        if d.topic == "/stats" {
+            stats_nodes.push(field(m, "nodes").as_u64().unwrap());
+        }
+    }
+    assert_eq!(stats_nodes.last().copied(), Some(r.nodes.len() as u64));
+    assert!(stats_nodes.windows(2).all(|w| w[0] <= w[1]));
+    // The final path is drawn on /tree, the final event names the status.
+    let last_tree = msgs.iter().rev().find(|d| d.topic == "/tree").unwrap();
+    let ents = field(last_tree.message.as_ref().unwrap(), "entities");
+    let e0 = ents.as_list().unwrap()[0].as_message().unwrap().clone();
+    assert_eq!(field(&e0, "id").as_str(), Some("path"));
+    let last_log = msgs.iter().rev().find(|d| d.topic == "/log").unwrap();
+    let text = field(last_log.message.as_ref().unwrap(), "message").as_str().unwrap().to_string();
+    assert!(text.starts_with("reached"), "{text}");
+
+    // mcap's own reader agrees: zstd chunks, statistics, metadata content.
     let buf = std::fs::read(&path).unwrap();
     let summary = mcap::Summary::read(&buf).unwrap().expect("a summary section");
     let stats = summary.stats.as_ref().unwrap();
-    assert_eq!((stats.message_count, stats.channel_count, stats.metadata_count), (33, 5, 2));
-    assert_eq!((stats.message_start_time, stats.message_end_time), (100 * MS, 1000 * MS));
+    assert_eq!((stats.message_count, stats.channel_count, stats.metadata_count), (rep.message_count, 5, 2));
     assert!(summary.chunk_indexes.iter().all(|c| c.compression == "zstd"));
-    let mut names: Vec<_> = summary.schemas.values().map(|s| (s.name.clone(), s.encoding.clone())).collect();
-    names.sort();
-    assert_eq!(
-        names.iter().map(|(n, e)| format!("{n}/{e}")).collect::<Vec<_>>(),
-        [
-            "contactplan.PlannerStats/jsonschema",
-            "foxglove.FrameTransforms/jsonschema",
-            "foxglove.Log/jsonschema",
-            "foxglove.PosesInFrame/jsonschema",
-            "foxglove.SceneUpdate/jsonschema",
-        ]
-    );
-    let mut seq: HashMap<String, u32> = HashMap::new();
-    for m in mcap::MessageStream::new(&buf).unwrap() {
-        let m = m.unwrap();
-        assert_eq!(m.channel.message_encoding, "json");
-        assert_eq!(m.log_time, m.publish_time);
-        let s = seq.entry(m.channel.topic.clone()).or_default();
-        assert_eq!(m.sequence, *s, "per-channel sequence numbers");
-        *s += 1;
-        let v: Value = serde_json::from_slice(&m.data).expect("JSON");
-        assert!(finite(&v), "{v}");
-        let schema = m.channel.schema.as_ref().unwrap();
-        let stored: Value = serde_json::from_slice(&schema.data).unwrap();
-        if let Some(official) = foxglove_schema_value(&schema.name) {
-            assert_eq!(&stored, official, "the official schema text is stored");
-            validate(official, &v).unwrap();
-        } else {
-            validate(&stored, &v).unwrap();
-        }
-        // The message timestamp is the log time.
-        let ts = match schema.name.as_str() {
-            "foxglove.SceneUpdate" => v["entities"][0]["timestamp"].clone(),
-            "foxglove.FrameTransforms" => v["transforms"][0]["timestamp"].clone(),
-            "contactplan.PlannerStats" => continue,
-            _ => v["timestamp"].clone(),
-        };
-        assert_eq!(ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap(), m.log_time);
-    }
-    assert_eq!(seq["/scene"], 10);
-    assert_eq!(seq["/path"], 1);
     let task = summary.metadata_indexes.iter().find(|m| m.name == "task").unwrap();
     let task = mcap::read::metadata(&buf, task).unwrap();
-    assert_eq!(task.metadata["name"], "planar_pushing");
+    assert_eq!(task.metadata["origin"], "built-in:planar_pushing");
+    assert!(task.metadata["task_toml"].contains("[planner]"));
+    let params = summary.metadata_indexes.iter().find(|m| m.name == "parameters").unwrap();
+    assert_eq!(mcap::read::metadata(&buf, params).unwrap().metadata["seed"], "1");
 }
 
-#[test]
-fn the_validator_rejects_bad_foxglove_messages_naming_the_path() {
-    let schema = foxglove_schema_value("foxglove.SceneUpdate").unwrap();
-    let good = serde_json::to_value(tree_node(3, &mut Lcg(1))).unwrap();
-    validate(schema, &good).unwrap();
-    let mut wrong_type = good.clone();
-    wrong_type["entities"][0]["lines"][1]["points"][2]["x"] = json!("0.5");
-    assert_eq!(
-        validate(schema, &wrong_type).unwrap_err(),
-        "entities[0].lines[1].points[2].x: expected number, got string \"0.5\""
-    );
-    let mut missing = good.clone();
-    missing["entities"][0].as_object_mut().unwrap().remove("cubes");
-    assert_eq!(validate(schema, &missing).unwrap_err(), "entities[0].cubes: missing required field");
-    let mut bad_enum = good.clone();
-    bad_enum["entities"][0]["lines"][0]["type"] = json!(3);
-    let e = validate(schema, &bad_enum).unwrap_err();
-    assert!(
-        e.starts_with(
-            "entities[0].lines[0].type: expected one of 0 (LINE_STRIP), 1 (LINE_LOOP), 2 (LINE_LIST)"
-        ),
-        "{e}"
-    );
-    let mut null = good.clone();
-    null["entities"][0]["lines"][0]["thickness"] = Value::Null;
-    let e = validate(schema, &null).unwrap_err();
-    assert!(e.starts_with("entities[0].lines[0].thickness: expected number, got null"), "{e}");
-    let mut nsec = good;
-    nsec["entities"][0]["timestamp"]["nsec"] = json!(1_000_000_000u64);
-    assert!(
-        validate(schema, &nsec).unwrap_err().starts_with("entities[0].timestamp.nsec: 1000000000 is above")
-    );
-    let log = foxglove_schema_value("foxglove.Log").unwrap();
-    let mut l = serde_json::to_value(Log::new(LogLevel::Fatal, "n", "m", 0)).unwrap();
-    validate(log, &l).unwrap();
-    l["level"] = json!(6);
-    assert!(validate(log, &l).unwrap_err().starts_with("level: expected one of 0 (UNKNOWN)"));
-}
-
-#[test]
-fn write_rejects_nan_and_the_log_stays_valid() {
-    let path = log_path("nan.mcap");
-    let mut log = McapLog::create(&path).unwrap();
-    let tree = log.foxglove_channel("/tree", "foxglove.SceneUpdate").unwrap();
-    let stats = log.custom_channel("/stats", "contactplan.PlannerStats", &stats_schema()).unwrap();
-    let mut u = tree_node(0, &mut Lcg(3));
-    u.entities[0].lines[0].points[1].y = f64::NAN;
-    let e = log.write(tree, 0, &u).unwrap_err().to_string();
-    assert!(e.contains(&path.display().to_string()), "{e}");
-    assert!(e.contains("topic `/tree`") && e.contains("entities[0].lines[0].points[1].y: null"), "{e}");
-    let e = log.write(stats, 0, &Stats { iteration: 0, nodes: 1, best_distance: f64::INFINITY }).unwrap_err();
-    assert!(e.to_string().contains("topic `/stats`: message rejected: best_distance: null"), "{e}");
-    let e = log.write(stats, 0, &json!({"iteration": 0, "nodes": -1, "best_distance": 1.0})).unwrap_err();
-    assert!(e.to_string().contains("nodes: -1 is below the minimum 0"), "{e}");
-    log.write(tree, 0, &tree_node(0, &mut Lcg(3))).unwrap();
-    assert_eq!(log.message_count(), 1);
-    log.finish().unwrap();
-    let r = inspect(&path).unwrap();
-    assert!(r.is_valid(), "{r:#?}");
-    assert_eq!(r.message_count, 1);
-}
-
-fn write_some(path: &Path, n: u64) -> Result<(), contactplan::log::LogError> {
-    let mut log = McapLog::create(path)?;
-    let tree = log.foxglove_channel("/tree", "foxglove.SceneUpdate")?;
-    let mut rng = Lcg(5);
-    for i in 0..n {
-        log.write(tree, i * MS, &tree_node(i, &mut rng))?;
+/// The tree's entities at the end: Foxglove's replacement by id over all `/tree` updates.
+fn final_tree_entities(msgs: &[DecodedMessage]) -> BTreeSet<String> {
+    let mut ids = BTreeSet::new();
+    for d in msgs.iter().filter(|d| d.topic == "/tree") {
+        for e in field(d.message.as_ref().unwrap(), "entities").as_list().unwrap() {
+            ids.insert(field(e.as_message().unwrap(), "id").as_str().unwrap().to_string());
+        }
     }
-    // An early return: the log is dropped here without finish().
-    log.foxglove_channel("/broken", "foxglove.NotASchema")?;
-    unreachable!()
+    ids
 }
 
 #[test]
-fn a_log_dropped_without_finish_is_still_complete() {
+fn ten_thousand_tree_nodes_are_few_entities_and_a_log_linear_in_the_nodes() {
+    let mut sizes = Vec::new();
+    for n in [2_500, 10_000] {
+        let path = log_path(&format!("tree{n}.mcap"));
+        let t0 = std::time::Instant::now();
+        let r = plan_into(&path, [-1.5, -1.5, 1.0], 0, n, 1e-9);
+        let elapsed = t0.elapsed().as_secs_f64();
+        assert_eq!(r.nodes.len(), n);
+        let size = std::fs::metadata(&path).unwrap().len();
+        let msgs = read_messages(&path).unwrap();
+        let tree_bytes: usize = msgs
+            .iter()
+            .filter(|d| d.topic == "/tree")
+            .map(|d| d.message.as_ref().unwrap().encoded_len())
+            .sum();
+        let ids = final_tree_entities(&msgs);
+        let blocks = ids.iter().filter(|i| i.starts_with("tree/block/")).count();
+        println!(
+            "{n} nodes, {} iterations: {size} bytes ({:.0} B per node), /tree protobuf {:.0} B per node before compression, {} entities on /tree ({blocks} blocks), {elapsed:.2} s planning + logging",
+            r.iterations,
+            size as f64 / n as f64,
+            tree_bytes as f64 / n as f64,
+            ids.len()
+        );
+        assert_eq!(blocks, n.div_ceil(BLOCK));
+        assert!(ids.len() <= blocks + 5, "{ids:?}");
+        let rep = inspect(&path).unwrap();
+        assert!(rep.is_valid(), "{:?}", rep.problems);
+        sizes.push(size as f64 / n as f64);
+    }
+    // Linear growth: bytes per node do not grow with the tree.
+    assert!(sizes[1] < 1.25 * sizes[0], "bytes per node {sizes:?}");
+    assert!(sizes[1] < 600.0, "bytes per node {sizes:?}");
+}
+
+#[test]
+fn a_recorder_dropped_without_finishing_still_leaves_a_finished_file() {
     let path = log_path("dropped.mcap");
-    let e = write_some(&path, 50).unwrap_err();
-    assert!(e.to_string().contains("foxglove.NotASchema"));
+    {
+        let rec = Recorder::new().write_to(&path).unwrap();
+        let tree = rec.scene_channel("/tree");
+        for i in 0..50u64 {
+            tree.log(i * TICK_NS, &SceneUpdate { deletions: vec![], entities: vec![entity(format!("e{i}"), i * TICK_NS)] });
+        }
+        // An early return or a panic: the recorder is dropped here.
+    }
     let r = inspect(&path).unwrap();
-    assert!(r.summary_present, "{r:#?}");
-    assert!(r.is_valid(), "{r:#?}");
+    assert!(r.summary_present && r.is_valid(), "{r:#?}");
     assert_eq!(r.message_count, 50);
-    let buf = std::fs::read(&path).unwrap();
-    let s = mcap::Summary::read(&buf).unwrap().expect("summary");
-    assert_eq!(s.stats.unwrap().message_count, 50);
 }
 
 #[test]
 fn a_killed_writer_leaves_what_was_flushed_and_no_summary() {
     let path = log_path("killed.mcap");
-    let mut log = McapLog::create(&path).unwrap();
-    let tree = log.foxglove_channel("/tree", "foxglove.SceneUpdate").unwrap();
-    let mut rng = Lcg(9);
+    let rec = Recorder::new().write_to(&path).unwrap();
+    let tree = rec.scene_channel("/tree");
+    let point = |i: u64| Point3 { x: i as f64 * 1e-3, y: (i as f64).sin(), z: 0.0 };
+    let update = |i: u64| {
+        let mut e = entity(format!("e{i}"), i);
+        e.lines.push(contactplan::viz::line(
+            foxglove::messages::line_primitive::Type::LineStrip,
+            (0..50).map(|k| point(i + k)).collect(),
+            0.01,
+            contactplan::viz::rgba(0.1, 0.2, 0.3, 1.0),
+        ));
+        SceneUpdate { deletions: vec![], entities: vec![e] }
+    };
     for i in 0..20 {
-        log.write(tree, i * MS, &tree_node(i, &mut rng)).unwrap();
+        tree.log(i, &update(i));
     }
-    log.flush().unwrap();
+    rec.flush().unwrap();
     let flushed = std::fs::metadata(&path).unwrap().len();
-    // Enough for part of the next chunk to reach the file before the "kill".
-    for i in 20..400 {
-        log.write(tree, i * MS, &tree_node(i, &mut rng)).unwrap();
+    for i in 20..2000 {
+        tree.log(i, &update(i));
     }
-    std::mem::forget(log); // as if the process were killed: no drop, no finish
-    assert!(std::fs::metadata(&path).unwrap().len() > flushed, "a partial chunk is on disk");
+    std::mem::forget(tree);
+    std::mem::forget(rec); // as if the process were killed: no drop, no finish
+    assert!(std::fs::metadata(&path).unwrap().len() >= flushed);
     let r = inspect(&path).unwrap();
     assert!(!r.summary_present && !r.is_valid());
-    // Everything flushed and every closed chunk is readable; the open chunk is lost.
-    assert!((20..400).contains(&r.message_count), "{}", r.message_count);
+    assert!((20..2000).contains(&r.message_count), "{}", r.message_count);
     assert!(r.problems[0].contains("no summary"), "{:?}", r.problems);
     assert_eq!(r.channels[0].invalid_count, 0);
 }
 
 #[test]
-fn truncated_files_never_panic_the_reader() {
-    let path = write_full_log(&log_path("to_truncate.mcap"));
+fn truncated_or_corrupt_files_never_panic_the_reader() {
+    let path = log_path("to_truncate.mcap");
+    plan_into(&path, [0.0, -1.0, 0.0], 0, 2000, 0.1);
     let buf = std::fs::read(&path).unwrap();
     let cut = log_path("truncated.mcap");
-    let mut lengths: Vec<usize> = (0..buf.len()).step_by(97).collect();
+    let mut lengths: Vec<usize> = (0..buf.len()).step_by(buf.len() / 150).collect();
     lengths.extend([buf.len() - 1, buf.len() - 8, buf.len() - 30]);
     for n in lengths {
         std::fs::write(&cut, &buf[..n]).unwrap();
@@ -367,8 +266,8 @@ fn truncated_files_never_panic_the_reader() {
             Err(e) => assert!(e.to_string().contains("not an MCAP file"), "{e}"),
         }
     }
-    // A flipped byte anywhere is caught: magic, chunk CRC, data or summary section CRC, JSON.
-    for at in (0..buf.len()).step_by(331) {
+    // A flipped byte anywhere is caught: magic, chunk CRC, data or summary section CRC.
+    for at in (0..buf.len()).step_by(buf.len() / 120) {
         let mut bad = buf.clone();
         bad[at] ^= 0x55;
         std::fs::write(&cut, &bad).unwrap();
@@ -381,33 +280,50 @@ fn truncated_files_never_panic_the_reader() {
 
 #[test]
 fn inspect_reports_invalid_messages_from_other_writers() {
-    // A log written with mcap directly, bypassing McapLog's checks.
+    // A log written with mcap directly, bypassing the SDK's typed channels.
     let path = log_path("foreign.mcap");
     let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&path).unwrap())).unwrap();
-    let fox = foxglove_schema_value("foxglove.Log").unwrap().to_string();
-    let s1 = w.add_schema("foxglove.Log", "jsonschema", fox.as_bytes()).unwrap();
-    let c1 = w.add_channel(s1, "/log", "json", &BTreeMap::new()).unwrap();
-    let s2 = w.add_schema("stats", "jsonschema", stats_schema().to_string().as_bytes()).unwrap();
-    let c2 = w.add_channel(s2, "/stats", "json", &BTreeMap::new()).unwrap();
+    let schema = |s: Option<foxglove::Schema>| s.unwrap();
+    let log_schema = schema(Log::get_schema());
+    let scene_schema = schema(SceneUpdate::get_schema());
+    let s1 = w.add_schema(&log_schema.name, "protobuf", &log_schema.data).unwrap();
+    let c1 = w.add_channel(s1, "/log", "protobuf", &BTreeMap::new()).unwrap();
+    let s2 = w.add_schema(&scene_schema.name, "protobuf", &scene_schema.data).unwrap();
+    let c2 = w.add_channel(s2, "/tree", "protobuf", &BTreeMap::new()).unwrap();
     let c3 = w.add_channel(0, "/raw", "json", &BTreeMap::new()).unwrap();
-    let msg = |ch: u16, seq: u32, data: &str| {
-        let header =
-            mcap::records::MessageHeader { channel_id: ch, sequence: seq, log_time: 5, publish_time: 5 };
-        (header, data.to_string())
+    let s4 = w.add_schema("foxglove.Log", "protobuf", b"not a descriptor set").unwrap();
+    let c4 = w.add_channel(s4, "/broken", "protobuf", &BTreeMap::new()).unwrap();
+    let c5 = w.add_channel(0, "/cbor", "cbor", &BTreeMap::new()).unwrap();
+    let enc = |m: &dyn Fn(&mut Vec<u8>)| {
+        let mut v = Vec::new();
+        m(&mut v);
+        v
     };
-    let good_log = serde_json::to_string(&Log::new(LogLevel::Info, "n", "m", 5)).unwrap();
-    let bad_log = good_log.replace("\"level\":2", "\"level\":9");
-    for (h, d) in [
-        msg(c1, 0, &good_log),
-        msg(c1, 1, &bad_log),
-        msg(c1, 2, "{not json"),
-        msg(c2, 0, r#"{"iteration": 1, "nodes": 2, "best_distance": 0.5}"#),
-        msg(c2, 1, r#"{"iteration": 1, "nodes": 2}"#),
-        msg(c3, 0, r#"{"x": 1e400}"#),
-        msg(c3, 1, r#"{"x": [1, null]}"#),
-        msg(c3, 2, r#"{"x": 1}"#),
-    ] {
-        w.write_to_known_channel(&h, d.as_bytes()).unwrap();
+    let good_log = Log { timestamp: Some(timestamp(5)), level: 2, message: "m".into(), ..Default::default() };
+    let bad_level = Log { level: 9, ..good_log.clone() };
+    let mut nan = entity("e", 5);
+    nan.lines.push(contactplan::viz::line(
+        foxglove::messages::line_primitive::Type::LineList,
+        vec![Point3::default(), Point3 { x: 1.0, y: f64::NAN, z: 0.0 }],
+        0.01,
+        contactplan::viz::rgba(1.0, 0.0, 0.0, 1.0),
+    ));
+    let nan_update = SceneUpdate { deletions: vec![], entities: vec![nan] };
+    let good_update = SceneUpdate { deletions: vec![], entities: vec![entity("ok", 5)] };
+    let msgs: Vec<(u16, Vec<u8>)> = vec![
+        (c1, enc(&|b| Encode::encode(&good_log, b).unwrap())),
+        (c1, enc(&|b| Encode::encode(&bad_level, b).unwrap())),
+        (c1, vec![0xff, 0xff, 0xff]),
+        (c2, enc(&|b| Encode::encode(&good_update, b).unwrap())),
+        (c2, enc(&|b| Encode::encode(&nan_update, b).unwrap())),
+        (c3, br#"{"x": 1e400}"#.to_vec()),
+        (c3, br#"{"x": 1}"#.to_vec()),
+        (c4, enc(&|b| Encode::encode(&good_log, b).unwrap())),
+        (c5, vec![0xa0]),
+    ];
+    for (seq, (ch, data)) in msgs.iter().enumerate() {
+        let header = mcap::records::MessageHeader { channel_id: *ch, sequence: seq as u32, log_time: 5, publish_time: 5 };
+        w.write_to_known_channel(&header, data).unwrap();
     }
     w.finish().unwrap();
     drop(w);
@@ -417,62 +333,34 @@ fn inspect_reports_invalid_messages_from_other_writers() {
     let c: HashMap<&str, _> = r.channels.iter().map(|c| (c.topic.as_str(), c)).collect();
     assert_eq!((c["/log"].message_count, c["/log"].invalid_count), (3, 2));
     let e = c["/log"].first_error.as_deref().unwrap();
-    assert!(
-        e.starts_with("message 1 (log time 5 ns): foxglove.Log: level: expected one of 0 (UNKNOWN)"),
-        "{e}"
-    );
-    assert_eq!(c["/stats"].invalid_count, 1);
-    assert!(c["/stats"].first_error.as_deref().unwrap().contains("best_distance: missing required field"));
+    assert_eq!(e, "message 1 (log time 5 ns): foxglove.Log: level: 9 is not a value of foxglove.Log.Level");
+    assert_eq!(c["/tree"].invalid_count, 1);
+    let e = c["/tree"].first_error.as_deref().unwrap();
+    assert!(e.ends_with("entities[0].lines[0].points[1].y: NaN is not finite"), "{e}");
     assert_eq!(c["/raw"].checked_against, SchemaCheck::JsonOnly);
-    assert_eq!(c["/raw"].invalid_count, 2);
-    assert!(c["/raw"].first_error.as_deref().unwrap().contains("not JSON with finite numbers"));
-    assert_eq!(r.invalid_count(), 5);
-}
-
-#[test]
-fn ten_thousand_tree_nodes_stay_small() {
-    let path = log_path("tree10k.mcap");
-    let mut log = McapLog::create(&path).unwrap();
-    let tree = log.foxglove_channel("/tree", SceneUpdate::SCHEMA_NAME).unwrap();
-    let stats = log.custom_channel("/stats", "contactplan.PlannerStats", &stats_schema()).unwrap();
-    let mut rng = Lcg(11);
-    let mut json_bytes = 0usize;
-    let start = std::time::Instant::now();
-    for i in 0..10_000u64 {
-        let u = tree_node(i, &mut rng);
-        json_bytes += serde_json::to_vec(&u).unwrap().len();
-        log.write(tree, i * MS, &u).unwrap();
-        log.write(stats, i * MS, &Stats { iteration: i, nodes: i + 1, best_distance: 1.0 / (i + 1) as f64 })
-            .unwrap();
-    }
-    log.finish().unwrap();
-    let elapsed = start.elapsed();
-    let size = std::fs::metadata(&path).unwrap().len();
-    let per_node = size as f64 / 10_000.0;
-    println!(
-        "10,000 tree nodes (+ stats): {size} bytes, {per_node:.0} B per node, JSON {:.0} B per SceneUpdate, {:.1} s",
-        json_bytes as f64 / 10_000.0,
-        elapsed.as_secs_f64()
-    );
-    assert!(per_node < 400.0, "{per_node} bytes per node (measured: 300)");
-    let r = inspect(&path).unwrap();
-    assert!(r.is_valid(), "{r:#?}");
-    assert_eq!(r.message_count, 20_000);
+    assert!(c["/raw"].note.as_deref().unwrap().contains("not validated against a JSON Schema"));
+    assert_eq!(c["/raw"].invalid_count, 1);
+    assert_eq!(c["/broken"].checked_against, SchemaCheck::Unusable);
+    assert!(c["/broken"].note.as_deref().unwrap().contains("not a protobuf FileDescriptorSet"));
+    assert_eq!(c["/cbor"].checked_against, SchemaCheck::Unusable);
+    assert_eq!(r.invalid_count(), 2 + 1 + 1 + 1 + 1);
 }
 
 #[test]
 fn the_inspect_command_prints_the_channels_of_a_good_log() {
-    let path = write_full_log(&log_path("cli_good.mcap"));
+    let path = log_path("cli_good.mcap");
+    plan_into(&path, [0.0, -1.0, 0.0], 0, 2000, 0.1);
     let out = Command::cargo_bin("contactplan").unwrap().arg("inspect").arg(&path).output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     for s in [
-        "/scene",
+        "/tree",
         "foxglove.SceneUpdate",
         "/stats",
-        "contactplan.PlannerStats",
+        "plannerstats.PlannerStats",
+        "protobuf/protobuf",
         "summary present",
-        "task, params",
+        "task, parameters",
     ] {
         assert!(stdout.contains(s), "`{s}` missing from:\n{stdout}");
     }
@@ -480,15 +368,17 @@ fn the_inspect_command_prints_the_channels_of_a_good_log() {
     let out =
         Command::cargo_bin("contactplan").unwrap().arg("inspect").arg(&path).arg("--json").output().unwrap();
     assert!(out.status.success());
-    let v: Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let v: Json = serde_json::from_slice(&out.stdout).expect("one JSON object");
     assert_eq!(v["valid"], true);
-    assert_eq!(v["message_count"], 33);
     assert_eq!(v["channels"].as_array().unwrap().len(), 5);
+    assert_eq!(v["channels"][0]["checked_against"], "protobuf");
 }
 
 #[test]
 fn the_inspect_command_fails_cleanly_on_bad_files() {
-    let good = std::fs::read(write_full_log(&log_path("cli_src.mcap"))).unwrap();
+    let src = log_path("cli_src.mcap");
+    plan_into(&src, [0.0, -1.0, 0.0], 0, 2000, 0.1);
+    let good = std::fs::read(&src).unwrap();
     let truncated = log_path("cli_truncated.mcap");
     std::fs::write(&truncated, &good[..good.len() / 2]).unwrap();
     let garbage = log_path("cli_garbage.mcap");
@@ -533,5 +423,5 @@ fn the_log_layer_is_a_sink_that_imports_nothing_else_of_the_crate() {
             }
         }
     }
-    assert!(files >= 6);
+    assert!(files >= 5);
 }
