@@ -2,8 +2,9 @@
 //! MCAP logs they write.
 
 use assert_cmd::Command;
-use contactplan::log::inspect;
+use contactplan::log::{inspect, read_messages};
 use serde_json::Value;
+use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
@@ -18,18 +19,6 @@ fn json_of(args: &[&str]) -> Value {
     serde_json::from_slice(&out.stdout).expect("one JSON object")
 }
 
-/// Every message of the log parses as JSON with only finite numbers (serde_json reads no NaN).
-fn messages(path: &Path) -> Vec<(String, Value)> {
-    let buf = std::fs::read(path).unwrap();
-    let mut out = Vec::new();
-    for m in mcap::MessageStream::new(&buf).unwrap() {
-        let m = m.unwrap();
-        let v: Value = serde_json::from_slice(&m.data).expect("JSON message");
-        out.push((m.channel.topic.clone(), v));
-    }
-    out
-}
-
 fn check_log(path: &Path, topics: &[(&str, &str)]) -> contactplan::log::InspectReport {
     let r = inspect(path).unwrap();
     assert!(r.is_valid(), "{:?}", r.problems);
@@ -37,19 +26,12 @@ fn check_log(path: &Path, topics: &[(&str, &str)]) -> contactplan::log::InspectR
     for (topic, schema) in topics {
         let c = r.channels.iter().find(|c| c.topic == *topic).unwrap_or_else(|| panic!("{topic} missing"));
         assert_eq!(c.schema_name, *schema);
-        assert_eq!(c.message_encoding, "json");
+        assert_eq!(c.message_encoding, "protobuf");
         assert!(c.message_count > 0, "{topic} is empty");
     }
-    for (_, v) in messages(path) {
-        fn no_null(v: &Value) -> bool {
-            match v {
-                Value::Null => false,
-                Value::Array(a) => a.iter().all(no_null),
-                Value::Object(o) => o.values().all(no_null),
-                _ => true,
-            }
-        }
-        assert!(no_null(&v));
+    // inspect decoded and checked every message; read them back too.
+    for m in read_messages(path).unwrap() {
+        assert!(m.message.is_ok(), "{}: {:?}", m.topic, m.message.err());
     }
     r
 }
@@ -58,7 +40,7 @@ const PLAN_TOPICS: [(&str, &str); 5] = [
     ("/tree", "foxglove.SceneUpdate"),
     ("/rollouts", "foxglove.SceneUpdate"),
     ("/scene", "foxglove.SceneUpdate"),
-    ("/stats", "contactplan.PlannerStats"),
+    ("/stats", "plannerstats.PlannerStats"),
     ("/log", "foxglove.Log"),
 ];
 
@@ -118,34 +100,55 @@ fn a_time_limit_and_ctrl_c_both_leave_a_finished_valid_log() {
     assert_eq!(v["status"], "time_limit");
     check_log(&log, &PLAN_TOPICS);
 
-    let log = tmp("interrupted.mcap");
-    let child = std::process::Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
-        .args([
-            "plan",
-            "planar_hand",
-            "--max-nodes",
-            "1000000",
-            "--max-iterations",
-            "100000000",
-            "--time-limit",
-            "60",
-            "--json",
-            "--log",
-        ])
-        .arg(&log)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let killed = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    assert!(killed.success());
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["status"], "interrupted");
-    let r = check_log(&log, &PLAN_TOPICS);
-    assert!(r.message_count > 10);
+    // Ctrl-C (SIGINT) and SIGTERM stop the run after the current iteration with a finished log.
+    for signal in ["INT", "TERM"] {
+        let log = tmp(&format!("interrupted-{signal}.mcap"));
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
+            .args([
+                "plan",
+                "planar_hand",
+                "--max-nodes",
+                "1000000",
+                "--max-iterations",
+                "100000000",
+                "--time-limit",
+                "60",
+                "--json",
+                "--log",
+            ])
+            .arg(&log)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait for the readiness line: the handler is installed and the first iteration is done.
+        let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+        let mut seen = String::new();
+        loop {
+            let mut line = String::new();
+            assert!(stderr.read_line(&mut line).unwrap() > 0, "exited before planning started: {seen}");
+            seen.push_str(&line);
+            if line.starts_with("planning: started") {
+                break;
+            }
+        }
+        let killed =
+            std::process::Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let rest = std::thread::spawn(move || {
+            let mut rest = String::new();
+            std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+            rest
+        });
+        let out = child.wait_with_output().unwrap();
+        let rest = rest.join().unwrap();
+        assert!(out.status.success(), "SIG{signal}: {seen}{rest}");
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["status"], "interrupted", "SIG{signal}");
+        let r = check_log(&log, &PLAN_TOPICS);
+        let stats = r.channels.iter().find(|c| c.topic == "/stats").unwrap();
+        assert_eq!(stats.message_count, v["iterations"].as_u64().unwrap(), "SIG{signal}");
+    }
 }
 
 fn fails(args: &[&str], expect: &[&str]) {
@@ -219,7 +222,7 @@ fn sample_json_plot_and_log() {
         &log,
         &[
             ("/sampler/robots", "foxglove.SceneUpdate"),
-            ("/sampler/stats", "contactplan.SamplerStats"),
+            ("/sampler/stats", "samplerstats.SamplerStats"),
             ("/log", "foxglove.Log"),
         ],
     );
