@@ -186,7 +186,7 @@ pub struct LiveArgs {
     #[arg(long, requires = "live")]
     pub live_wait: bool,
     /// With --live: after the run, keep serving for S seconds (default: until Ctrl-C).
-    #[arg(long, requires = "live", value_name = "S")]
+    #[arg(long, requires = "live", value_name = "S", allow_hyphen_values = true)]
     pub live_linger: Option<f64>,
 }
 

@@ -176,8 +176,10 @@ pub fn run(a: PlanArgs) -> Result<()> {
                 parameters.insert("goal".to_string(), format!("{goal:?}"));
                 parameters.insert("seed".to_string(), seed.to_string());
                 RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(r)?;
+                // The channels exist (and are advertised) before waiting for a live client.
+                let log = PlanLog::new(r, m, &goal);
                 a.live.wait_for_client(r, &interrupt);
-                Some(PlanLog::new(r, m, &goal))
+                Some(log)
             }
             None => None,
         };

@@ -9,6 +9,7 @@ use contactplan::sampler::{
 };
 use contactplan::task::Task;
 use contactplan::trajopt::{OneStep, evaluate_all, metric};
+use contactplan::viz::sampler_log::SamplerLog;
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -146,9 +147,15 @@ pub fn run(a: SampleArgs) -> Result<()> {
     // The sinks (file and/or live view); the descent is logged after the run.
     let interrupt = Interrupt::install();
     let mut rec = a.live.recorder(a.log.as_deref(), &interrupt)?;
-    if let Some(r) = &rec {
-        a.live.wait_for_client(r, &interrupt);
-    }
+    let log = match &rec {
+        Some(r) => {
+            super::sample_output::metadata(r, &task, &x, &goal_pose, &settings, a.seed)?;
+            let log = SamplerLog::new(r);
+            a.live.wait_for_client(r, &interrupt);
+            Some(log)
+        }
+        None => None,
+    };
     let record = rec.is_some() || a.plot.is_some();
     let pb = progress_bar(settings.samples as u64, "sampling");
     let t0 = Instant::now();
@@ -173,14 +180,14 @@ pub fn run(a: SampleArgs) -> Result<()> {
     if let Some(path) = &a.plot {
         super::sample_output::plot(path, &task, &x, &goal_pose, &settings, &run)?;
     }
-    let log_path = match rec.as_mut() {
-        Some(r) => {
-            super::sample_output::log(r, &task, &x, &goal_pose, &settings, a.seed, &run)?;
+    let log_path = match (rec.as_mut(), &log) {
+        (Some(r), Some(log)) => {
+            log.log(m, &x, &goal_pose, &run);
             let written = r.finish_file()?;
             a.live.linger(r, &interrupt)?;
             written
         }
-        None => None,
+        _ => None,
     };
     if a.json {
         let best: Vec<_> = best_idx

@@ -7,7 +7,6 @@ use contactplan::sampler::{SamplerRun, SamplerSettings};
 use contactplan::task::Task;
 use contactplan::viz::RunInfo;
 use contactplan::log::Recorder;
-use contactplan::viz::sampler_log::log_sampler_run;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -49,17 +48,14 @@ pub fn plot(
     render_sampler_figure(path, &fig, (1500, 520)).map_err(|e| anyhow!("{e}"))
 }
 
-/// Logs the descent to the sinks of `rec` (an MCAP file, the live view) for Foxglove (see
-/// `contactplan::viz::sampler_log`).
-#[allow(clippy::too_many_arguments)]
-pub fn log(
+/// Writes the `task` and `parameters` metadata of a sampler run to `rec`.
+pub fn metadata(
     rec: &Recorder,
     task: &Task,
     x: &[f64],
     goal: &[f64],
     settings: &SamplerSettings,
     seed: u64,
-    run: &SamplerRun,
 ) -> Result<()> {
     let mut parameters = BTreeMap::new();
     parameters.insert("sampler".to_string(), serde_json::to_string(settings)?);
@@ -68,6 +64,5 @@ pub fn log(
     parameters.insert("seed".to_string(), seed.to_string());
     let info = RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters };
     info.write(rec)?;
-    log_sampler_run(rec, &task.model, x, goal, run);
     Ok(())
 }

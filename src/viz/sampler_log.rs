@@ -5,7 +5,7 @@
 //! [`SamplerStats`] with its schema in the file), and events (`/log`).
 
 use super::{Palette, add_shapes, entity, line, point, rgba, tip_points};
-use crate::log::{Recorder, timestamp};
+use crate::log::{Recorder, SceneChannel, timestamp};
 use crate::model::{Model, Role};
 use crate::sampler::SamplerRun;
 use foxglove::messages::{Color, Log, SceneEntity, SceneUpdate, line_primitive, log::Level};
@@ -54,14 +54,36 @@ fn full(x: &[f64], qa: &[f64]) -> Vec<f64> {
     x.iter().chain(qa).copied().collect()
 }
 
-/// Logs `run` (recorded with trajectories) for the object at `x` and `goal` on the channels of
-/// `rec`.
-pub fn log_sampler_run(rec: &Recorder, model: &Model, x: &[f64], goal: &[f64], run: &SamplerRun) {
-    let scene = rec.scene_channel("/sampler/scene");
-    let robots = rec.scene_channel("/sampler/robots");
-    let paths = rec.scene_channel("/sampler/paths");
-    let events = rec.channel::<Log>("/log");
-    let stats = rec.channel::<SamplerStats>("/sampler/stats");
+/// The channels of a sampler log, made before the run (so that a live client can subscribe
+/// while the sampler runs).
+pub struct SamplerLog {
+    scene: SceneChannel,
+    robots: SceneChannel,
+    paths: SceneChannel,
+    events: foxglove::Channel<Log>,
+    stats: foxglove::Channel<SamplerStats>,
+}
+
+impl SamplerLog {
+    /// The channels on `rec`.
+    pub fn new(rec: &Recorder) -> SamplerLog {
+        SamplerLog {
+            scene: rec.scene_channel("/sampler/scene"),
+            robots: rec.scene_channel("/sampler/robots"),
+            paths: rec.scene_channel("/sampler/paths"),
+            events: rec.channel("/log"),
+            stats: rec.channel("/sampler/stats"),
+        }
+    }
+
+    /// Logs `run` (recorded with trajectories) for the object at `x` and `goal`.
+    pub fn log(&self, model: &Model, x: &[f64], goal: &[f64], run: &SamplerRun) {
+        log_sampler_run(self, model, x, goal, run)
+    }
+}
+
+fn log_sampler_run(ch: &SamplerLog, model: &Model, x: &[f64], goal: &[f64], run: &SamplerRun) {
+    let SamplerLog { scene, robots, paths, events, stats } = ch;
     let n = run.samples.iter().map(|s| s.trajectory.len()).max().unwrap_or(1).saturating_sub(1);
     let qa0 = run.samples.first().map(|s| s.initial.clone()).unwrap_or_else(|| vec![0.0; model.n_a]);
     let mut object = entity("object", 0);
@@ -70,7 +92,7 @@ pub fn log_sampler_run(rec: &Recorder, model: &Model, x: &[f64], goal: &[f64], r
     let mut goal_e = entity("goal", 0);
     add_shapes(model, &full(goal, &qa0), Some(Role::Object), &ghost, &mut goal_e);
     scene.log(0, &update(vec![object, goal_e]));
-    log_event(&events, 0, format!("{} samples, {n} iterations", run.samples.len()));
+    log_event(events, 0, format!("{} samples, {n} iterations", run.samples.len()));
     let stride = n.div_ceil(MAX_TICKS).max(1);
     let mut ticks: Vec<usize> = (0..=n).step_by(stride).collect();
     if ticks.last() != Some(&n) {
@@ -125,5 +147,5 @@ pub fn log_sampler_run(rec: &Recorder, model: &Model, x: &[f64], goal: &[f64], r
             run.failures()
         ),
     };
-    log_event(&events, end, msg);
+    log_event(events, end, msg);
 }
