@@ -161,7 +161,7 @@ fn live_flags_are_checked() {
 fn sample_live_serves_the_descent() {
     let mut child = Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
         .args(["sample", "--samples", "4", "--iterations", "30", "--live", "127.0.0.1:0", "--live-wait"])
-        .args(["--live-linger", "0", "--json"])
+        .args(["--json"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -175,8 +175,5 @@ fn sample_live_serves_the_descent() {
     let u = SceneUpdate::decode(payload.as_slice()).unwrap();
     assert_eq!(u.entities.len(), 4, "one robot per sample");
     drop(ws);
-    let mut rest = String::new();
-    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
-    let status = child.wait().unwrap();
-    assert!(status.success(), "--live-linger 0 ends the process: {rest}");
+    end(child, stderr);
 }

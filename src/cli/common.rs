@@ -206,9 +206,10 @@ impl LiveArgs {
         }
     }
 
-    /// The sinks of a run: the MCAP file at `log` (if any) and the live server (if `--live`),
-    /// whose address is printed on stderr. `None` when there is neither.
-    pub fn recorder(&self, log: Option<&Path>, interrupt: &Interrupt) -> Result<Option<Recorder>> {
+    /// The sinks of a run: the MCAP file at `log` (if any), and a recorder at all when there is
+    /// a file or `--live` (the live server starts in [`LiveArgs::start`], once the channels
+    /// exist). `None` when there is neither.
+    pub fn recorder(&self, log: Option<&Path>) -> Result<Option<Recorder>> {
         let addr = self.addr()?;
         self.linger_duration()?;
         if log.is_none() && addr.is_none() {
@@ -218,20 +219,22 @@ impl LiveArgs {
         if let Some(p) = log {
             rec = rec.write_to(p)?;
         }
-        if let Some(a) = addr {
-            rec = rec.serve(a, interrupt.wakeup.clone())?;
-            let bound = rec.live_addr().expect("serving");
-            eprintln!("live view: ws://{bound} (Foxglove: Open connection -> Foxglove WebSocket)");
-        }
         Ok(Some(rec))
     }
 
-    /// With `--live-wait`: blocks until a client subscribes to a channel (or Ctrl-C).
-    pub fn wait_for_client(&self, rec: &Recorder, interrupt: &Interrupt) {
-        if self.live_wait && rec.live_addr().is_some() {
+    /// With `--live`: starts the live server (after the run's channels are made), prints its
+    /// address on stderr, and with `--live-wait` blocks until a client subscribes to a channel
+    /// (or Ctrl-C).
+    pub fn start(&self, rec: &mut Recorder, interrupt: &Interrupt) -> Result<()> {
+        let Some(addr) = self.addr()? else { return Ok(()) };
+        rec.serve(addr, interrupt.wakeup.clone())?;
+        let bound = rec.live_addr().expect("serving");
+        eprintln!("live view: ws://{bound} (Foxglove: Open connection -> Foxglove WebSocket)");
+        if self.live_wait {
             eprintln!("live view: waiting for a client to subscribe");
             interrupt.wakeup.wait_while(None, || rec.live_subscriptions() == 0 && !interrupt.is_set());
         }
+        Ok(())
     }
 
     /// After the run: keeps the live server serving the final state for `--live-linger` seconds

@@ -167,8 +167,8 @@ pub fn run(a: PlanArgs) -> Result<()> {
     let default_log = |seed: u64| PathBuf::from(format!("logs/{}-{seed}.mcap", m.name));
     let run_one = |seed: u64, log_path: Option<PathBuf>| -> Result<(PlanResult, Option<PathBuf>)> {
         // The sinks (file and/or live view) and the log drawing into them.
-        let mut rec = a.live.recorder(log_path.as_deref(), &interrupt)?;
-        let mut log = match &rec {
+        let mut rec = a.live.recorder(log_path.as_deref())?;
+        let mut log = match rec.as_mut() {
             Some(r) => {
                 let mut parameters = BTreeMap::new();
                 parameters.insert("planner".to_string(), serde_json::to_string(&settings)?);
@@ -176,9 +176,9 @@ pub fn run(a: PlanArgs) -> Result<()> {
                 parameters.insert("goal".to_string(), format!("{goal:?}"));
                 parameters.insert("seed".to_string(), seed.to_string());
                 RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(r)?;
-                // The channels exist (and are advertised) before waiting for a live client.
+                // The channels exist before the live server starts.
                 let log = PlanLog::new(r, m, &goal);
-                a.live.wait_for_client(r, &interrupt);
+                a.live.start(r, &interrupt)?;
                 Some(log)
             }
             None => None,

@@ -146,12 +146,12 @@ pub fn run(a: SampleArgs) -> Result<()> {
     };
     // The sinks (file and/or live view); the descent is logged after the run.
     let interrupt = Interrupt::install();
-    let mut rec = a.live.recorder(a.log.as_deref(), &interrupt)?;
-    let log = match &rec {
+    let mut rec = a.live.recorder(a.log.as_deref())?;
+    let log = match rec.as_mut() {
         Some(r) => {
             super::sample_output::metadata(r, &task, &x, &goal_pose, &settings, a.seed)?;
             let log = SamplerLog::new(r);
-            a.live.wait_for_client(r, &interrupt);
+            a.live.start(r, &interrupt)?;
             Some(log)
         }
         None => None,

@@ -13,7 +13,7 @@ use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Channel, ChannelId, Context, PartialMetadata, WebSocketServerHandle};
 use std::collections::{BTreeMap, HashMap};
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
@@ -65,15 +65,25 @@ impl Wakeup {
     }
 }
 
-/// The newest version of every entity of a scene channel, and the time it was logged at.
+/// The newest version of every entity of a scene channel, and the time it was logged at; kept
+/// only once a live server serves the channel.
 pub(crate) struct Latch {
     channel: Arc<Channel<SceneUpdate>>,
+    enabled: AtomicBool,
     state: Mutex<(u64, BTreeMap<String, SceneEntity>)>,
 }
 
 impl Latch {
+    /// A latch for `channel`, off until a live server registers it.
+    pub(crate) fn new(channel: Arc<Channel<SceneUpdate>>) -> Arc<Latch> {
+        Arc::new(Latch { channel, enabled: AtomicBool::new(false), state: Mutex::default() })
+    }
+
     /// Applies `update` as Foxglove does: deletions first, then entities replace by id.
     pub(crate) fn apply(&self, time_ns: u64, update: &SceneUpdate) {
+        if !self.enabled.load(Ordering::Relaxed) {
+            return;
+        }
         let mut st = self.state.lock().unwrap_or_else(PoisonError::into_inner);
         st.0 = st.0.max(time_ns);
         for d in &update.deletions {
@@ -150,14 +160,14 @@ impl Live {
         self.state.subscriptions.load(Ordering::SeqCst)
     }
 
-    pub(crate) fn latch(&self, channel: &Arc<Channel<SceneUpdate>>) -> Arc<Latch> {
-        let latch = Arc::new(Latch { channel: channel.clone(), state: Mutex::default() });
+    /// Serves `latch`'s entities to new subscribers of its channel from now on.
+    pub(crate) fn register(&self, latch: &Arc<Latch>) {
+        latch.enabled.store(true, Ordering::SeqCst);
         self.state
             .latches
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
-            .insert(channel.id(), latch.clone());
-        latch
+            .insert(latch.channel.id(), latch.clone());
     }
 }
 
@@ -174,7 +184,6 @@ impl Drop for Live {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::atomic::AtomicBool;
 
     #[test]
     fn a_wakeup_ends_a_wait_when_the_condition_changes_or_times_out() {
@@ -196,7 +205,8 @@ mod tests {
         use foxglove::messages::scene_entity_deletion::Type;
         let ctx = Context::new();
         let ch = Arc::new(ctx.channel_builder("/t").build::<SceneUpdate>());
-        let l = Latch { channel: ch, state: Mutex::default() };
+        let l = Latch::new(ch);
+        l.enabled.store(true, Ordering::SeqCst);
         let e = |id: &str, frame: &str| SceneEntity { id: id.into(), frame_id: frame.into(), ..Default::default() };
         l.apply(5, &SceneUpdate { deletions: vec![], entities: vec![e("a", "1"), e("b", "1")] });
         l.apply(3, &SceneUpdate { deletions: vec![], entities: vec![e("a", "2")] });

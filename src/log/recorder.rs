@@ -13,7 +13,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// Target uncompressed size of a chunk (1 MiB). Chunks are zstd-compressed whole: a larger chunk
 /// lets zstd find the tree blocks that are re-sent while they fill (measured on a 10,000-node
@@ -49,6 +49,7 @@ pub struct Recorder {
     ctx: Arc<Context>,
     file: Option<McapFile>,
     live: Option<Live>,
+    latches: Mutex<Vec<Arc<Latch>>>,
 }
 
 impl Default for Recorder {
@@ -60,7 +61,7 @@ impl Default for Recorder {
 impl Recorder {
     /// A recorder with no sinks yet.
     pub fn new() -> Recorder {
-        Recorder { ctx: Context::new(), file: None, live: None }
+        Recorder { ctx: Context::new(), file: None, live: None, latches: Mutex::default() }
     }
 
     /// Also writes an MCAP file at `path` (created or truncated, missing parent directories
@@ -86,12 +87,20 @@ impl Recorder {
         Ok(self)
     }
 
-    /// Also serves the run live on `addr` (port 0: the OS picks one, see
-    /// [`Recorder::live_addr`]) with the SDK's Foxglove WebSocket server. `wakeup` is notified
-    /// whenever a client subscribes to a channel.
-    pub fn serve(mut self, addr: SocketAddr, wakeup: Arc<Wakeup>) -> Result<Recorder, LogError> {
-        self.live = Some(Live::start(&self.ctx, addr, wakeup)?);
-        Ok(self)
+    /// Serves the run live on `addr` (port 0: the OS picks one, see [`Recorder::live_addr`])
+    /// with the SDK's Foxglove WebSocket server. `wakeup` is notified whenever a client
+    /// subscribes to a channel.
+    ///
+    /// Make every channel first: a channel made while a client is connected is advertised to it
+    /// before the SDK 0.30 server can route the client's subscription to it (the server answers
+    /// "Unknown channel ID" when the client is quick).
+    pub fn serve(&mut self, addr: SocketAddr, wakeup: Arc<Wakeup>) -> Result<(), LogError> {
+        let live = Live::start(&self.ctx, addr, wakeup)?;
+        for l in self.latches.lock().unwrap_or_else(PoisonError::into_inner).iter() {
+            live.register(l);
+        }
+        self.live = Some(live);
+        Ok(())
     }
 
     /// The address the live server listens on (with the actual port), if serving.
@@ -121,7 +130,11 @@ impl Recorder {
     /// or after it) receives them at once.
     pub fn scene_channel(&self, topic: &str) -> SceneChannel {
         let ch = Arc::new(self.channel::<SceneUpdate>(topic));
-        let latch = self.live.as_ref().map(|l| l.latch(&ch));
+        let latch = Latch::new(ch.clone());
+        if let Some(l) = &self.live {
+            l.register(&latch);
+        }
+        self.latches.lock().unwrap_or_else(PoisonError::into_inner).push(latch.clone());
         SceneChannel { ch, latch }
     }
 
@@ -158,15 +171,13 @@ impl Recorder {
 /// A `foxglove.SceneUpdate` channel of a [`Recorder`] (see [`Recorder::scene_channel`]).
 pub struct SceneChannel {
     ch: Arc<Channel<SceneUpdate>>,
-    latch: Option<Arc<Latch>>,
+    latch: Arc<Latch>,
 }
 
 impl SceneChannel {
     /// Logs `update` with log time `time_ns` (the entities' timestamps should be the same).
     pub fn log(&self, time_ns: u64, update: &SceneUpdate) {
-        if let Some(l) = &self.latch {
-            l.apply(time_ns, update);
-        }
+        self.latch.apply(time_ns, update);
         self.ch.log_with_time(update, time_ns);
     }
 
