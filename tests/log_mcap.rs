@@ -28,7 +28,8 @@ fn log_path(name: &str) -> PathBuf {
 /// planner going until `max_nodes`.
 fn plan_into(path: &Path, goal: [f64; 3], seed: u64, max_nodes: usize, tolerance: f64) -> PlanResult {
     let t = Task::builtin("planar_pushing").unwrap();
-    let settings = PlannerSettings { max_nodes, max_iterations: 100 * max_nodes, tolerance, ..t.planner.clone() };
+    let settings =
+        PlannerSettings { max_nodes, max_iterations: 100 * max_nodes, tolerance, ..t.planner.clone() };
     let goal_cost = t.goal_cost(&goal);
     let p = PlanProblem {
         model: &t.model,
@@ -72,9 +73,12 @@ fn nanos(ts: &Value) -> u64 {
 fn timestamps(d: &DecodedMessage) -> Vec<u64> {
     let m = d.message.as_ref().unwrap();
     match d.schema_name.as_str() {
-        "foxglove.SceneUpdate" => {
-            field(m, "entities").as_list().unwrap().iter().map(|e| nanos(&field(e.as_message().unwrap(), "timestamp"))).collect()
-        }
+        "foxglove.SceneUpdate" => field(m, "entities")
+            .as_list()
+            .unwrap()
+            .iter()
+            .map(|e| nanos(&field(e.as_message().unwrap(), "timestamp")))
+            .collect(),
         "foxglove.Log" => vec![nanos(&field(m, "timestamp"))],
         _ => Vec::new(),
     }
@@ -208,7 +212,10 @@ fn a_recorder_dropped_without_finishing_still_leaves_a_finished_file() {
         let rec = Recorder::new().write_to(&path).unwrap();
         let tree = rec.scene_channel("/tree");
         for i in 0..50u64 {
-            tree.log(i * TICK_NS, &SceneUpdate { deletions: vec![], entities: vec![entity(format!("e{i}"), i * TICK_NS)] });
+            tree.log(
+                i * TICK_NS,
+                &SceneUpdate { deletions: vec![], entities: vec![entity(format!("e{i}"), i * TICK_NS)] },
+            );
         }
         // An early return or a panic: the recorder is dropped here.
     }
@@ -322,7 +329,12 @@ fn inspect_reports_invalid_messages_from_other_writers() {
         (c5, vec![0xa0]),
     ];
     for (seq, (ch, data)) in msgs.iter().enumerate() {
-        let header = mcap::records::MessageHeader { channel_id: *ch, sequence: seq as u32, log_time: 5, publish_time: 5 };
+        let header = mcap::records::MessageHeader {
+            channel_id: *ch,
+            sequence: seq as u32,
+            log_time: 5,
+            publish_time: 5,
+        };
         w.write_to_known_channel(&header, data).unwrap();
     }
     w.finish().unwrap();

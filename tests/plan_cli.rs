@@ -132,8 +132,10 @@ fn a_time_limit_and_ctrl_c_both_leave_a_finished_valid_log() {
                 break;
             }
         }
-        let killed =
-            std::process::Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
+        let killed = std::process::Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap();
         assert!(killed.success());
         let rest = std::thread::spawn(move || {
             let mut rest = String::new();

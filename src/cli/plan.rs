@@ -1,6 +1,8 @@
 //! `contactplan plan`: the global planner, the project's main job.
 
-use super::common::{Interrupt, LiveArgs, flag_error, load_task, object_pose, parse_vec, print_json, with_threads};
+use super::common::{
+    Interrupt, LiveArgs, flag_error, load_task, object_pose, parse_vec, print_json, with_threads,
+};
 use anyhow::{Result, anyhow};
 use contactplan::model::check_vec;
 use contactplan::planner::{

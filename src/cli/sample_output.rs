@@ -2,11 +2,11 @@
 
 use super::common::{object_and_goal_outlines, plane_translation_axes, robot_unit};
 use anyhow::{Result, anyhow};
+use contactplan::log::Recorder;
 use contactplan::plot::{SamplerFigure, render_sampler_figure};
 use contactplan::sampler::{SamplerRun, SamplerSettings};
 use contactplan::task::Task;
 use contactplan::viz::RunInfo;
-use contactplan::log::Recorder;
 use std::collections::BTreeMap;
 use std::path::Path;
 

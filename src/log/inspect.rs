@@ -167,9 +167,13 @@ impl Decoder {
             Decoder::Reject(reason) => Err(reason.clone()),
             Decoder::Json => {
                 // serde_json rejects NaN, Infinity and out-of-range numbers such as 1e400.
-                let v: serde_json::Value = serde_json::from_slice(data)
-                    .map_err(|e| format!("not JSON with finite numbers: {e}"))?;
-                if json_has_null(&v) { Err("JSON with a null (a NaN or infinite number)".into()) } else { Ok(()) }
+                let v: serde_json::Value =
+                    serde_json::from_slice(data).map_err(|e| format!("not JSON with finite numbers: {e}"))?;
+                if json_has_null(&v) {
+                    Err("JSON with a null (a NaN or infinite number)".into())
+                } else {
+                    Ok(())
+                }
             }
             Decoder::Protobuf(desc) => {
                 let m = DynamicMessage::decode(desc.clone(), data)
@@ -232,7 +236,9 @@ fn check_value(v: &Value, kind: &Kind) -> Result<(), Problem> {
         Value::F64(x) if !x.is_finite() => bad(format!("{x} is not finite")),
         Value::F32(x) if !x.is_finite() => bad(format!("{x} is not finite")),
         Value::EnumNumber(n) => match kind {
-            Kind::Enum(e) if e.get_value(*n).is_none() => bad(format!("{n} is not a value of {}", e.full_name())),
+            Kind::Enum(e) if e.get_value(*n).is_none() => {
+                bad(format!("{n} is not a value of {}", e.full_name()))
+            }
             _ => Ok(()),
         },
         Value::Message(m) => check_message(m),
@@ -416,11 +422,9 @@ pub fn read_messages(path: &Path) -> Result<Vec<DecodedMessage>, LogError> {
         Scanned::Metadata(_) => {}
         Scanned::Message(h, data) => {
             let (topic, schema_name, message) = match decoders.get(&h.channel_id) {
-                Some((t, s, Decoder::Protobuf(d))) => (
-                    t.clone(),
-                    s.clone(),
-                    DynamicMessage::decode(d.clone(), data).map_err(|e| e.to_string()),
-                ),
+                Some((t, s, Decoder::Protobuf(d))) => {
+                    (t.clone(), s.clone(), DynamicMessage::decode(d.clone(), data).map_err(|e| e.to_string()))
+                }
                 Some((t, s, _)) => (t.clone(), s.clone(), Err("not a protobuf channel".to_string())),
                 None => (String::new(), String::new(), Err("no channel record".to_string())),
             };

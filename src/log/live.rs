@@ -207,10 +207,15 @@ mod tests {
         let ch = Arc::new(ctx.channel_builder("/t").build::<SceneUpdate>());
         let l = Latch::new(ch);
         l.enabled.store(true, Ordering::SeqCst);
-        let e = |id: &str, frame: &str| SceneEntity { id: id.into(), frame_id: frame.into(), ..Default::default() };
+        let e = |id: &str, frame: &str| SceneEntity {
+            id: id.into(),
+            frame_id: frame.into(),
+            ..Default::default()
+        };
         l.apply(5, &SceneUpdate { deletions: vec![], entities: vec![e("a", "1"), e("b", "1")] });
         l.apply(3, &SceneUpdate { deletions: vec![], entities: vec![e("a", "2")] });
-        let del = SceneEntityDeletion { r#type: Type::MatchingId as i32, id: "b".into(), ..Default::default() };
+        let del =
+            SceneEntityDeletion { r#type: Type::MatchingId as i32, id: "b".into(), ..Default::default() };
         l.apply(7, &SceneUpdate { deletions: vec![del], entities: vec![] });
         let st = l.state.lock().unwrap();
         assert_eq!(st.0, 7);

@@ -9,8 +9,8 @@ use crate::log::{Recorder, timestamp};
 use crate::math::{M3, V3};
 use crate::model::{Frames, Model, Role, Shape};
 use foxglove::messages::{
-    Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose, Quaternion, SceneEntity, SpherePrimitive,
-    Vector3, line_primitive,
+    Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose, Quaternion, SceneEntity,
+    SpherePrimitive, Vector3, line_primitive,
 };
 use std::collections::BTreeMap;
 
@@ -44,14 +44,22 @@ fn pose(p: &crate::math::Pose<f64>) -> Pose {
 
 /// An empty entity `id` in the `world` frame at `time_ns`, lasting until replaced.
 pub fn entity(id: impl Into<String>, time_ns: u64) -> SceneEntity {
-    SceneEntity { timestamp: Some(timestamp(time_ns)), frame_id: "world".into(), id: id.into(), ..Default::default() }
+    SceneEntity {
+        timestamp: Some(timestamp(time_ns)),
+        frame_id: "world".into(),
+        id: id.into(),
+        ..Default::default()
+    }
 }
 
 /// A sphere of `radius` at `center`.
 pub fn ball(center: Point3, radius: f64, color: Color) -> SpherePrimitive {
     let d = 2.0 * radius;
     SpherePrimitive {
-        pose: Some(Pose { position: Some(Vector3 { x: center.x, y: center.y, z: center.z }), orientation: Some(IDENTITY) }),
+        pose: Some(Pose {
+            position: Some(Vector3 { x: center.x, y: center.y, z: center.z }),
+            orientation: Some(IDENTITY),
+        }),
         size: Some(Vector3 { x: d, y: d, z: d }),
         color: Some(color),
     }
@@ -90,13 +98,7 @@ impl Default for Palette {
 
 /// Adds the shapes of the bodies with role `role` (all bodies for `None`) at configuration `q` to
 /// an entity.
-pub fn add_shapes(
-    model: &Model,
-    q: &[f64],
-    role: Option<Role>,
-    palette: &Palette,
-    e: &mut SceneEntity,
-) {
+pub fn add_shapes(model: &Model, q: &[f64], role: Option<Role>, palette: &Palette, e: &mut SceneEntity) {
     let mut frames = Frames::default();
     model.frames_into(q, &mut frames);
     for (g, geom) in model.geometries.iter().enumerate() {
@@ -112,7 +114,11 @@ pub fn add_shapes(
             }
             Shape::Box { half } => {
                 let s = half.map(|h| if h.is_finite() { 2.0 * h } else { PRISM_THICKNESS });
-                e.cubes.push(CubePrimitive { pose: Some(pose(&wp)), size: Some(vector(s)), color: Some(color) });
+                e.cubes.push(CubePrimitive {
+                    pose: Some(pose(&wp)),
+                    size: Some(vector(s)),
+                    color: Some(color),
+                });
             }
             Shape::Capsule { radius, half_length } => {
                 // A cylinder along the local x axis (Foxglove cylinders run along z) and two caps.
@@ -126,7 +132,11 @@ pub fn add_shapes(
                     color: Some(color),
                 });
                 for s in [-1.0, 1.0] {
-                    e.spheres.push(ball(point(wp.apply(&V3::cst([s * half_length, 0.0, 0.0])).re()), radius, color));
+                    e.spheres.push(ball(
+                        point(wp.apply(&V3::cst([s * half_length, 0.0, 0.0])).re()),
+                        radius,
+                        color,
+                    ));
                 }
             }
         }

@@ -247,7 +247,7 @@ impl PlanObserver for PlanLog<'_> {
             newest.spheres.push(ball(self.position(&tree[last]), 0.02, rgba(1.0, 0.1, 0.1, 1.0)));
             ents.push(newest);
             let states = self.state_entities(&tree[last].q, t);
-                self.put(Scene::Rollouts, t, states);
+            self.put(Scene::Rollouts, t, states);
         }
         self.put(Scene::Tree, t, ents);
         let best_distance = if it.best_distance.is_finite() { it.best_distance } else { -1.0 };

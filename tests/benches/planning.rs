@@ -1,11 +1,14 @@
 //! Criterion benchmarks of whole calls: the contact sampler (the reference sizes), cost
-//! landscapes, the planner's nearest-node query and 1000 planner iterations.
+//! landscapes, the planner's nearest-node query, 1000 planner iterations, and the same with the
+//! MCAP log sink (the cost of logging: at most 1.25x the time without it).
 
 use contactplan::landscape::{CellAggregation, LandscapeMethod, LandscapeSpec, compute};
+use contactplan::log::Recorder;
 use contactplan::math::DenseMat;
 use contactplan::planner::{NearestIndex, PlanProblem, PlannerSettings, Reachability, plan};
 use contactplan::sampler::{self, Method, SamplerProblem, SamplerSettings};
 use contactplan::task::Task;
+use contactplan::viz::plan_log::PlanLog;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
@@ -92,6 +95,21 @@ fn planner(c: &mut Criterion) {
         object_bounds: &t.query.object_bounds,
     };
     g.bench_function("pushing_1000_iterations", |b| b.iter(|| black_box(plan(&p, 0, None, &mut ()))));
+    // The same with the log: the SDK's MCAP writer on its own context, the file finished.
+    let dir = std::env::temp_dir().join(format!("contactplan-bench-{}", std::process::id()));
+    let path = dir.join("plan.mcap");
+    g.bench_function("pushing_1000_iterations_logged", |b| {
+        b.iter(|| {
+            let mut rec = Recorder::new().write_to(&path).unwrap();
+            let r = {
+                let mut log = PlanLog::new(&rec, &t.model, &[-1.5, -1.5, 1.0]);
+                plan(&p, 0, None, &mut log)
+            };
+            rec.finish_file().unwrap();
+            black_box(r)
+        })
+    });
+    let _ = std::fs::remove_dir_all(&dir);
     // Nearest node among 10,000.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut index = NearestIndex::new(3);
