@@ -98,7 +98,7 @@ fn cross(p: Point3, out: &mut Vec<Point3>) {
 
 /// The scene channels of a planner log.
 #[derive(Clone, Copy)]
-enum Scene {
+enum Topic {
     Tree,
     Rollouts,
     Scene,
@@ -144,11 +144,11 @@ impl<'m> PlanLog<'m> {
         }
     }
 
-    fn put(&mut self, topic: Scene, t: u64, entities: Vec<SceneEntity>) {
+    fn put(&mut self, topic: Topic, t: u64, entities: Vec<SceneEntity>) {
         let ch = match topic {
-            Scene::Tree => &self.tree,
-            Scene::Rollouts => &self.rollouts,
-            Scene::Scene => &self.scene,
+            Topic::Tree => &self.tree,
+            Topic::Rollouts => &self.rollouts,
+            Topic::Scene => &self.scene,
         };
         ch.log(t, &SceneUpdate { deletions: Vec::new(), entities });
         self.last_time = self.last_time.max(t);
@@ -219,13 +219,13 @@ impl PlanObserver for PlanLog<'_> {
         let mut goal = entity("goal", 0);
         add_shapes(self.model, &g, Some(Role::Object), &ghost, &mut goal);
         ents.push(goal);
-        self.put(Scene::Scene, 0, ents);
+        self.put(Topic::Scene, 0, ents);
         let mut marker = entity("goal", 0);
         marker.spheres.push(ball(object_space_point(self.model, &self.goal), 0.05, PATH));
         let mut changed = vec![marker];
         self.add_node(tree, 0, 0, &mut changed);
         changed.push(self.open.entity("tree/open", 0));
-        self.put(Scene::Tree, 0, changed);
+        self.put(Topic::Tree, 0, changed);
         self.event(0, Level::Info, format!("planning from {:?} to the object pose {:?}", root.q, self.goal));
     }
 
@@ -247,9 +247,9 @@ impl PlanObserver for PlanLog<'_> {
             newest.spheres.push(ball(self.position(&tree[last]), 0.02, rgba(1.0, 0.1, 0.1, 1.0)));
             ents.push(newest);
             let states = self.state_entities(&tree[last].q, t);
-            self.put(Scene::Rollouts, t, states);
+            self.put(Topic::Rollouts, t, states);
         }
-        self.put(Scene::Tree, t, ents);
+        self.put(Topic::Tree, t, ents);
         let best_distance = if it.best_distance.is_finite() { it.best_distance } else { -1.0 };
         let stats = PlannerStats {
             iteration: it.iteration as u64,
@@ -304,12 +304,12 @@ impl PlanObserver for PlanLog<'_> {
         let pts: Vec<Point3> = r.path.iter().map(|&i| self.position(&r.nodes[i])).collect();
         let mut path = entity("path", t);
         path.lines.push(line(line_primitive::Type::LineStrip, pts, 0.012, PATH));
-        self.put(Scene::Tree, t, vec![path]);
+        self.put(Topic::Tree, t, vec![path]);
         // Replay the path on /scene.
         for &i in &r.path {
             t += REPLAY_TICK_NS;
             let ents = self.state_entities(&r.nodes[i].q, t);
-            self.put(Scene::Scene, t, ents);
+            self.put(Topic::Scene, t, ents);
         }
     }
 }
