@@ -15,13 +15,14 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
 
-/// Target uncompressed size of a chunk (1 MiB). Chunks are zstd-compressed whole: a larger chunk
-/// lets zstd find the tree blocks that are re-sent while they fill (measured on a 10,000-node
-/// tree in `tests/log_mcap.rs`), and an open chunk is all that a killed process loses.
+/// Target uncompressed size of a chunk (1 MiB). Chunks are zstd-compressed whole, so the tree
+/// blocks re-sent while they fill compress against their previous versions in the same chunk;
+/// an open chunk is all that a killed process loses. Measured on 1000 pushing iterations (1.3 MB
+/// of protobuf): 1 MiB chunks give 214 kB, 4 MiB 209 kB; without compression 1.98 MB.
 pub const CHUNK_SIZE: u64 = 1 << 20;
 
-/// zstd level: 1 is the fastest; the messages are mostly doubles, which higher levels barely
-/// shrink further (measured in `tests/log_mcap.rs`).
+/// zstd level 1, the fastest: the messages are mostly doubles, which higher levels barely shrink
+/// (level 3: 210 kB instead of 214 kB on the run above, for about 5% more planning time).
 pub const ZSTD_LEVEL: u32 = 1;
 
 /// The time `ns` nanoseconds after the timeline's origin as a Foxglove timestamp (saturating
@@ -66,7 +67,9 @@ impl Recorder {
 
     /// Also writes an MCAP file at `path` (created or truncated, missing parent directories
     /// created): zstd chunks of [`CHUNK_SIZE`] at level [`ZSTD_LEVEL`], compressed on the
-    /// logging thread (no worker threads competing with the planner).
+    /// logging thread. zstd worker threads (`compression_threads`) do not help here: a chunk is
+    /// smaller than one zstd job, so the planner would wait for the job at the chunk's end anyway,
+    /// and the regrasp sampler already uses both cores of the reference machine.
     pub fn write_to(mut self, path: &Path) -> Result<Recorder, LogError> {
         let create_err = |cause| LogError::Create { path: path.to_path_buf(), cause };
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
