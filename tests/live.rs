@@ -30,6 +30,23 @@ fn wait_for_line(stderr: &mut BufReader<ChildStderr>, prefix: &str) -> String {
     }
 }
 
+/// Starts `contactplan ARGS --json` and reads its stderr until the live view's address line;
+/// returns the process, the rest of its stderr, and the address (with the actual port).
+fn spawn_live(args: &[&str]) -> (Child, BufReader<ChildStderr>, String) {
+    let mut child = Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
+        .args(args)
+        .arg("--json")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let line = wait_for_line(&mut stderr, "live view: ws://");
+    let addr = line.trim_start_matches("live view: ws://").split_whitespace().next().unwrap().to_string();
+    assert!(!addr.ends_with(":0"), "the actual port is printed: {line}");
+    (child, stderr, addr)
+}
+
 fn connect(addr: &str) -> Ws {
     let mut req = format!("ws://{addr}").into_client_request().unwrap();
     req.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
@@ -100,16 +117,7 @@ fn end(mut child: Child, mut stderr: BufReader<ChildStderr>) {
 
 #[test]
 fn plan_live_serves_the_tree_while_planning_and_the_final_path_after() {
-    let mut child = Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
-        .args(["plan", "--live", "127.0.0.1:0", "--live-wait", "--no-log", "--json"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let line = wait_for_line(&mut stderr, "live view: ws://");
-    let addr = line.trim_start_matches("live view: ws://").split_whitespace().next().unwrap().to_string();
-    assert!(!addr.ends_with(":0"), "the actual port is printed: {line}");
+    let (child, mut stderr, addr) = spawn_live(&["plan", "--live", "127.0.0.1:0", "--live-wait", "--no-log"]);
 
     // While planning: the planner waits for this subscription (--live-wait), then streams.
     let mut ws = connect(&addr);
@@ -159,16 +167,16 @@ fn live_flags_are_checked() {
 
 #[test]
 fn sample_live_serves_the_descent() {
-    let mut child = Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
-        .args(["sample", "--samples", "4", "--iterations", "30", "--live", "127.0.0.1:0", "--live-wait"])
-        .args(["--json"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let line = wait_for_line(&mut stderr, "live view: ws://");
-    let addr = line.trim_start_matches("live view: ws://").split_whitespace().next().unwrap().to_string();
+    let (child, stderr, addr) = spawn_live(&[
+        "sample",
+        "--samples",
+        "4",
+        "--iterations",
+        "30",
+        "--live",
+        "127.0.0.1:0",
+        "--live-wait",
+    ]);
     let mut ws = connect(&addr);
     let robots = handshake(&mut ws, "/sampler/robots");
     let (_, payload) = first_message(&mut ws, robots);
