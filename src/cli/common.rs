@@ -243,6 +243,7 @@ impl LiveArgs {
         if rec.live_addr().is_none() {
             return Ok(());
         }
+        rec.resend_live();
         let linger = self.linger_duration()?;
         match linger {
             Some(d) if d.is_zero() => {}

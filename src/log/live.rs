@@ -11,7 +11,7 @@ use super::error::LogError;
 use foxglove::messages::{SceneEntity, SceneUpdate};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Channel, ChannelId, Context, PartialMetadata, WebSocketServerHandle};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, PoisonError};
@@ -114,6 +114,8 @@ struct LiveState {
     wakeup: Arc<Wakeup>,
     subscriptions: AtomicUsize,
     latches: Mutex<HashMap<ChannelId, Arc<Latch>>>,
+    /// The clients (sinks) subscribed to each channel now.
+    subscribers: Mutex<HashSet<(ChannelId, foxglove::SinkId)>>,
 }
 
 impl ServerListener for LiveState {
@@ -121,11 +123,20 @@ impl ServerListener for LiveState {
         // The SDK calls this after the subscription is active: what is logged from now on
         // reaches the client, and the latched entities bring it up to date.
         let latch = self.latches.lock().unwrap_or_else(PoisonError::into_inner).get(&channel.id()).cloned();
-        if let (Some(l), Some(sink)) = (latch, client.sink_id()) {
-            l.send_to(sink);
+        if let Some(sink) = client.sink_id() {
+            if let Some(l) = latch {
+                l.send_to(sink);
+            }
+            self.subscribers.lock().unwrap_or_else(PoisonError::into_inner).insert((channel.id(), sink));
         }
         self.subscriptions.fetch_add(1, Ordering::SeqCst);
         self.wakeup.notify();
+    }
+
+    fn on_unsubscribe(&self, client: Client, channel: ChannelView) {
+        if let Some(sink) = client.sink_id() {
+            self.subscribers.lock().unwrap_or_else(PoisonError::into_inner).remove(&(channel.id(), sink));
+        }
     }
 }
 
@@ -138,8 +149,12 @@ pub(crate) struct Live {
 
 impl Live {
     pub(crate) fn start(ctx: &Arc<Context>, addr: SocketAddr, wakeup: Arc<Wakeup>) -> Result<Live, LogError> {
-        let state =
-            Arc::new(LiveState { wakeup, subscriptions: AtomicUsize::new(0), latches: Mutex::default() });
+        let state = Arc::new(LiveState {
+            wakeup,
+            subscriptions: AtomicUsize::new(0),
+            latches: Mutex::default(),
+            subscribers: Mutex::default(),
+        });
         let handle = ctx
             .websocket_server()
             .name(concat!("contactplan ", env!("CARGO_PKG_VERSION")))
@@ -158,6 +173,18 @@ impl Live {
 
     pub(crate) fn subscriptions(&self) -> usize {
         self.state.subscriptions.load(Ordering::SeqCst)
+    }
+
+    /// Sends every latched scene to every client subscribed to it now (after a run, so that a
+    /// client whose queue overflowed during the run, dropping messages, still shows the end).
+    pub(crate) fn resend(&self) {
+        let latches = self.state.latches.lock().unwrap_or_else(PoisonError::into_inner).clone();
+        let subscribers = self.state.subscribers.lock().unwrap_or_else(PoisonError::into_inner).clone();
+        for (channel, sink) in subscribers {
+            if let Some(l) = latches.get(&channel) {
+                l.send_to(sink);
+            }
+        }
     }
 
     /// Serves `latch`'s entities to new subscribers of its channel from now on.

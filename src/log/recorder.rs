@@ -116,6 +116,14 @@ impl Recorder {
         self.live.as_ref().map_or(0, Live::subscriptions)
     }
 
+    /// Sends the newest entities of every scene channel again to the live clients subscribed to
+    /// it (call at the end of a run: a slow client may have dropped messages of a long run).
+    pub fn resend_live(&self) {
+        if let Some(l) = &self.live {
+            l.resend();
+        }
+    }
+
     /// The MCAP file being written, if any.
     pub fn path(&self) -> Option<&Path> {
         self.file.as_ref().map(|f| f.path.as_path())
