@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 /// A fresh path for a test's log, under cargo's scratch directory for integration tests.
 fn log_path(name: &str) -> PathBuf {
     let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join("log_mcap").join(name);
+    std::fs::create_dir_all(p.parent().unwrap()).unwrap();
     let _ = std::fs::remove_file(&p);
     p
 }

@@ -1,6 +1,7 @@
 //! `contactplan bench`: measures the step operations on this machine, single-threaded.
 
 use super::common::{load_task, print_json};
+use super::format::{fixed, num, vector};
 use anyhow::{Result, anyhow};
 use contactplan::bench::{BenchState, representative_states};
 use contactplan::dynamics::{DynamicsSettings, ExactSolver, Gradients, Simulator, StepOutput, StepRequest};
@@ -12,14 +13,14 @@ use std::time::Instant;
 /// Arguments of `contactplan bench`.
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
-    /// Tasks to measure (reference task names or files with the same names); default both
-    /// reference tasks.
+    /// Tasks to measure (reference task names or files with the same names; repeat the flag for
+    /// several) [default: planar_pushing and planar_hand].
     #[arg(long)]
     task: Vec<PathBuf>,
     /// Timing rounds per operation (the median is reported), >= 3.
     #[arg(long, default_value_t = 31)]
     rounds: usize,
-    /// Barrier weight of the smoothed operations (default: each task's dynamics.kappa).
+    /// Barrier weight of the smoothed operations, > 0 [default: each task file's [dynamics] kappa].
     #[arg(long)]
     kappa: Option<f64>,
     /// Print one JSON object.
@@ -28,6 +29,8 @@ pub struct BenchArgs {
 }
 
 struct Measurement {
+    /// Tasks to measure (reference task names or files with the same names; repeat the flag for
+    /// several) [default: planar_pushing and planar_hand].
     task: String,
     op: &'static str,
     median_us: f64,
@@ -48,7 +51,7 @@ fn measure(
     for s in states {
         sim.step_into(&s.q, &s.u, &req, &mut out)?;
         if !out.status().is_ok() {
-            return Err(anyhow!("benchmark state q = {:?} ended with status {}", s.q, out.status()));
+            return Err(anyhow!("benchmark state q = {} ended with status {}", vector(&s.q), out.status()));
         }
         iterations += out.iterations;
     }
@@ -87,20 +90,26 @@ pub fn run(a: BenchArgs) -> Result<()> {
     } else {
         a.task.iter().map(|p| load_task(Some(p))).collect::<Result<_>>()?
     };
-    let mut results = Vec::new();
+    // Every task checked before the first measurement.
+    let mut checked = Vec::new();
     for task in &tasks {
         let states = representative_states(task);
         if states.is_empty() {
             return Err(anyhow!(
-                "--task {}: benchmarks have representative states for planar_pushing and planar_hand only (task.name = {:?})",
+                "--task {}: benchmarks have representative states for planar_pushing and planar_hand only (task.name = \"{}\")",
                 task.origin,
                 task.model.name
             ));
         }
         let kappa = a.kappa.unwrap_or(task.dynamics.kappa);
         if !(kappa.is_finite() && kappa > 0.0) {
-            return Err(anyhow!("--kappa = {kappa}: must be finite and > 0"));
+            return Err(anyhow!("--kappa = {}: must be finite and > 0", num(kappa)));
         }
+        checked.push((task, states, kappa));
+    }
+    super::common::start_work();
+    let mut results = Vec::new();
+    for (task, states, kappa) in checked {
         let clarabel = DynamicsSettings { exact_solver: ExactSolver::Clarabel, ..task.dynamics.clone() };
         let ops: [(&'static str, DynamicsSettings, StepRequest); 5] = [
             ("exact_step", task.dynamics.clone(), StepRequest::exact()),
@@ -121,11 +130,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
             .collect();
         print_json(&json!({ "results": rows, "threads": 1, "rounds": a.rounds }));
     } else {
+        println!(
+            "Time per step call, single-threaded: median and minimum over {} rounds, in microseconds;",
+            a.rounds
+        );
+        println!("iterations: the solver's mean iterations per step over the task's representative states.");
         println!("{:<16} {:<22} {:>12} {:>10} {:>12}", "task", "op", "median (us)", "min (us)", "iterations");
         for m in &results {
             println!(
-                "{:<16} {:<22} {:>12.2} {:>10.2} {:>12.1}",
-                m.task, m.op, m.median_us, m.min_us, m.iterations
+                "{:<16} {:<22} {:>12} {:>10} {:>12}",
+                m.task,
+                m.op,
+                fixed(m.median_us, 2),
+                fixed(m.min_us, 2),
+                fixed(m.iterations, 1)
             );
         }
         println!(

@@ -1,7 +1,7 @@
 //! Helpers shared by the subcommands: task loading, vector flags, JSON output, Ctrl-C, the live
 //! view.
 
-use anyhow::{Result, anyhow};
+use anyhow::{Result, anyhow, bail};
 use contactplan::log::{Recorder, Wakeup};
 use contactplan::task::Task;
 use std::net::{SocketAddr, ToSocketAddrs};
@@ -10,19 +10,117 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// Loads `--task` (a path, or the name of a built-in task); default: built-in planar pushing.
+/// The names of the built-in tasks (`Task::builtin`).
+pub const BUILTIN_TASKS: [&str; 2] = ["planar_pushing", "planar_hand"];
+
+/// Loads `--task` (a path, or the name of a built-in task); default: built-in planar pushing. A
+/// name that is neither a file nor a built-in task gets the closest built-in name and the list.
 pub fn load_task(task: Option<&Path>) -> Result<Task> {
     match task {
         None => Ok(Task::builtin("planar_pushing").expect("built-in task")),
         Some(p) => {
-            if !p.exists()
-                && let Some(t) = p.to_str().and_then(Task::builtin)
-            {
-                return Ok(t);
+            if !p.exists() {
+                let text = p.to_str().unwrap_or_default();
+                if let Some(t) = Task::builtin(text) {
+                    return Ok(t);
+                }
+                let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+                let list = BUILTIN_TASKS.join(", ");
+                if let Some(near) = super::suggest::closest(stem, &BUILTIN_TASKS) {
+                    bail!(
+                        "task `{}`: no such file or built-in task; did you mean {near}? (built-in tasks: {list})",
+                        p.display()
+                    );
+                }
+                if p.extension().is_none() && p.components().count() == 1 {
+                    bail!("task `{}`: no such file or built-in task (built-in tasks: {list})", p.display());
+                }
             }
             Ok(Task::load(p)?)
         }
     }
+}
+
+/// An inadmissible start (`check_start`'s error, its field `--start` or `query.start`): names
+/// where it came from (the flag, or the task file), the coordinate or the penetrating pair, and a
+/// fix.
+pub fn start_error(task: &Task, start: &[f64], e: contactplan::model::FieldError) -> anyhow::Error {
+    let from_flag = e.field.starts_with("--");
+    let (place, fix) = if from_flag {
+        (String::new(), "give another --start".to_string())
+    } else {
+        (format!("{}: ", task.origin), format!("edit query.start in {}, or give --start", task.origin))
+    };
+    let hint = if e.reason.contains("penetrates") {
+        format!("move the robot out of the object, or the objects apart; {fix}")
+    } else if e.reason.contains("limits") || e.reason.contains("bounds") {
+        format!("use a value inside the range; {fix}")
+    } else {
+        fix
+    };
+    // A whole-vector error shows the vector as `(a, b, c)`, not as Rust prints it.
+    let value = if e.field.ends_with(']') { e.value.clone() } else { super::format::vector(start) };
+    anyhow!("{place}{} = {value}: {} (fix: {hint})", e.field, e.reason)
+}
+
+/// Whether `--quiet` was given: no progress bar, no hints, only results and errors.
+static QUIET: AtomicBool = AtomicBool::new(false);
+/// Whether the command's work (the computation) has started: errors before it are bad input
+/// (exit 2), errors after it failures (exit 1).
+static WORKING: AtomicBool = AtomicBool::new(false);
+
+/// Sets `--quiet` for this process.
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::SeqCst);
+}
+
+/// Whether `--quiet` was given.
+pub fn quiet() -> bool {
+    QUIET.load(Ordering::SeqCst)
+}
+
+/// Marks the start of the work: every input and output has been checked.
+pub fn start_work() {
+    WORKING.store(true, Ordering::SeqCst);
+}
+
+/// Whether [`start_work`] was called.
+pub fn work_started() -> bool {
+    WORKING.load(Ordering::SeqCst)
+}
+
+/// A hint for a person (not a result): on stderr, unless `--quiet`.
+pub fn hint(text: &str) {
+    if !quiet() {
+        eprintln!("{text}");
+    }
+}
+
+/// `plan` finished without reaching the goal: not an error, exit code 3 (see `cli::exit`).
+#[derive(Debug)]
+pub struct NotReached {
+    /// The planner's final status (`node_limit`, `time_limit`, `interrupted`, ...).
+    pub status: String,
+    /// How many runs of `--seeds` did not reach, and of how many (1 of 1 for one run).
+    pub unreached: (usize, usize),
+}
+
+impl std::fmt::Display for NotReached {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (n, of) = self.unreached;
+        if of == 1 {
+            write!(f, "plan: the goal was not reached (status {}); exit code 3", self.status)
+        } else {
+            write!(f, "plan: {n} of {of} runs did not reach the goal; exit code 3")
+        }
+    }
+}
+
+impl std::error::Error for NotReached {}
+
+/// The Foxglove layout of the logs, as an absolute path (the log hint works from any folder).
+pub fn layout_path() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("planners").join("foxglove_layout.json")
 }
 
 /// Parses a comma-separated vector flag such as `--q 0,0,0,-0.65,0`, checking its length (if
@@ -50,30 +148,56 @@ pub fn print_json(v: &serde_json::Value) {
     println!("{}", serde_json::to_string_pretty(v).expect("JSON values serialize"));
 }
 
-/// A progress bar on stderr when it is a terminal (hidden otherwise).
+/// The template of the progress line: labelled fields around a bar that takes the rest of the
+/// terminal line, so the line fits 80 columns (and any wider terminal).
+const PROGRESS_TEMPLATE: &str = "{prefix} [{wide_bar}] {pos}/{len} {msg}, {elapsed} elapsed, eta {eta}";
+
+/// The label of the counted unit of a progress bar by its task.
+fn progress_unit(what: &str) -> &'static str {
+    match what {
+        "planning" => "nodes",
+        "sampling" => "samples",
+        "landscape" => "rows",
+        _ => "done",
+    }
+}
+
+/// A progress bar on stderr when it is a terminal and `--quiet` is not given (hidden otherwise):
+/// `planning [=====>    ] 120/2000 nodes, best 0.42, 3s elapsed, eta 40s`. Creating it marks
+/// the start of the work ([`start_work`]).
 pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
-    if !std::io::stderr().is_terminal() {
+    start_work();
+    if quiet() || !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
     }
     let pb = indicatif::ProgressBar::new(len);
-    let style = indicatif::ProgressStyle::with_template(
-        "{msg:12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}",
-    )
-    .map(|s| s.progress_chars("=> "))
-    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let style = indicatif::ProgressStyle::with_template(PROGRESS_TEMPLATE)
+        .map(|s| s.progress_chars("=> "))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     pb.set_style(style);
-    pb.set_message(what.to_string());
+    pb.set_prefix(what.to_string());
+    pb.set_message(progress_unit(what));
     pb
 }
 
-/// Runs `f` on a rayon pool of `threads` threads (default: rayon's global pool).
+/// Sets the message of a progress bar: its unit, then `extra` (`best 0.42`).
+pub fn progress_message(pb: &indicatif::ProgressBar, what: &str, extra: &str) {
+    pb.set_message(format!("{} ({extra})", progress_unit(what)));
+}
+
+/// Runs `f` on a rayon pool of `threads` threads (default: rayon's global pool); marks the start
+/// of the work ([`start_work`]).
 pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
     match threads {
-        None => Ok(f()),
+        None => {
+            start_work();
+            Ok(f())
+        }
         Some(0) => Err(anyhow!("--threads = 0: must be >= 1")),
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
+            start_work();
             Ok(pool.install(f))
         }
     }
@@ -202,9 +326,16 @@ pub struct LiveArgs {
 }
 
 impl LiveArgs {
+    /// Checks the live flags (address, linger) before any work.
+    pub fn check(&self) -> Result<()> {
+        self.addr()?;
+        self.linger_duration()?;
+        Ok(())
+    }
+
     fn addr(&self) -> Result<Option<SocketAddr>> {
         let Some(text) = &self.live else { return Ok(None) };
-        let bad = || anyhow!("--live = {text:?}: expected HOST:PORT, e.g. 127.0.0.1:8765");
+        let bad = || anyhow!("--live = \"{text}\": expected HOST:PORT, e.g. 127.0.0.1:8765");
         let addr = text.to_socket_addrs().map_err(|_| bad())?.next().ok_or_else(bad)?;
         Ok(Some(addr))
     }
@@ -213,7 +344,10 @@ impl LiveArgs {
         match self.live_linger {
             None => Ok(None),
             Some(s) if s.is_finite() && s >= 0.0 => Ok(Some(Duration::from_secs_f64(s))),
-            Some(s) => Err(anyhow!("--live-linger = {s}: must be a finite number of seconds >= 0")),
+            Some(s) => Err(anyhow!(
+                "--live-linger = {}: must be a finite number of seconds >= 0",
+                super::format::num(s)
+            )),
         }
     }
 
@@ -259,7 +393,10 @@ impl LiveArgs {
         match linger {
             Some(d) if d.is_zero() => {}
             Some(d) => {
-                eprintln!("live view: serving the final state for {} s (Ctrl-C stops)", d.as_secs_f64());
+                eprintln!(
+                    "live view: serving the final state for {} s (Ctrl-C stops)",
+                    super::format::num(d.as_secs_f64())
+                );
                 interrupt.wakeup.wait_while(Some(d), || !interrupt.is_set());
             }
             None => {

@@ -7,18 +7,49 @@ use std::path::PathBuf;
 /// Arguments of `contactplan inspect`.
 #[derive(clap::Args, Debug)]
 pub struct InspectArgs {
-    /// The MCAP log.
+    /// The MCAP log (required).
     log: PathBuf,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
 }
 
+/// The units of the report's numbers, printed with `--json` as its `units` field.
+#[derive(serde::Serialize)]
+struct Units {
+    file_size: &'static str,
+    start_time: &'static str,
+    end_time: &'static str,
+    first_log_time: &'static str,
+    last_log_time: &'static str,
+}
+
+const UNITS: Units = Units {
+    file_size: "bytes",
+    start_time: "ns (MCAP log time)",
+    end_time: "ns (MCAP log time)",
+    first_log_time: "ns (MCAP log time, per channel)",
+    last_log_time: "ns (MCAP log time, per channel)",
+};
+
+/// The report with its units.
+#[derive(serde::Serialize)]
+struct WithUnits<'a> {
+    #[serde(flatten)]
+    report: &'a InspectReport,
+    units: &'a Units,
+}
+
 pub fn run(a: InspectArgs) -> Result<()> {
+    // A log that is not there is bad input (exit 2); one that cannot be decoded a failed check.
+    if let Err(e) = std::fs::metadata(&a.log) {
+        return Err(anyhow!("{}: cannot read the log: {e}", a.log.display()));
+    }
+    super::common::start_work();
     let report = inspect(&a.log)?;
     if a.json {
         // Field order as in the report (`valid` near the top), not sorted as a `Value` would be.
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        println!("{}", serde_json::to_string_pretty(&WithUnits { report: &report, units: &UNITS })?);
     } else {
         print_table(&report);
     }

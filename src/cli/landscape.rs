@@ -15,28 +15,31 @@ use std::path::PathBuf;
 /// Arguments of `contactplan landscape`.
 #[derive(clap::Args, Debug)]
 pub struct LandscapeArgs {
-    /// Task file (or `planar_pushing` / `planar_hand`); default: planar pushing.
+    /// Task file (or `planar_pushing` / `planar_hand`) [default: planar_pushing].
     #[arg(long)]
     task: Option<PathBuf>,
-    /// Object pose x (default: the task's start).
+    /// Object pose x, comma-separated [default: the object part of the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     x: Option<String>,
-    /// Goal object pose (default: the task's goal).
+    /// Goal object pose, comma-separated [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     goal: Option<String>,
-    /// Cost: `analytic` (smoothed step under u = q) or `randomized` (exact rollouts of u = q + w).
+    /// Cost of each cell: `analytic` (the goal cost after one smoothed step with the command u = q,
+    /// at --kappa) or `randomized` (the mean or soft-min goal cost after exact rollouts of u = q +
+    /// w, w ~ N(0, sigma_u^2), --samples per cell).
     #[arg(long, value_parser = named::<Method>(Method::NAMES), default_value = "analytic")]
     method: Method,
-    /// Barrier weight (analytic; default: the task's sampler.kappa).
+    /// Barrier weight, analytic [default: the task file's [sampler] kappa].
     #[arg(long, allow_hyphen_values = true)]
     kappa: Option<f64>,
-    /// Command perturbation standard deviation (randomized; default: the task's sampler.sigma_u).
+    /// Command perturbation standard deviation, randomized (m or rad) [default: the task file's
+    /// [sampler] sigma_u].
     #[arg(long, allow_hyphen_values = true)]
     sigma_u: Option<f64>,
     /// Commands per cell (randomized).
     #[arg(long, default_value_t = 100)]
     samples: usize,
-    /// Sub-steps per rollout (randomized; default: the task's sampler.increments).
+    /// Sub-steps per rollout, randomized [default: the task file's [sampler] increments].
     #[arg(long)]
     increments: Option<usize>,
     /// Aggregation of the rolled-out costs (randomized).
@@ -45,33 +48,37 @@ pub struct LandscapeArgs {
     /// Cells per axis.
     #[arg(long, default_value_t = 100)]
     resolution: usize,
-    /// The two robot coordinates of the grid, by name or robot index (default: the first two).
+    /// The two robot coordinates of the grid, by name or robot index [default: the first two].
     #[arg(long)]
     axes: Option<String>,
-    /// The robot configuration the other coordinates keep (default: the task's start).
+    /// The robot configuration the other coordinates keep, comma-separated [default: the robot part
+    /// of the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     fixed: Option<String>,
-    /// Range of the horizontal axis `lo,hi` (default: the sampler workspace).
+    /// Range of the horizontal axis `lo,hi` [default: the task file's [sampler] workspace].
     #[arg(long, allow_hyphen_values = true)]
     range_x: Option<String>,
-    /// Range of the vertical axis `lo,hi` (default: the sampler workspace).
+    /// Range of the vertical axis `lo,hi` [default: the task file's [sampler] workspace].
     #[arg(long, allow_hyphen_values = true)]
     range_y: Option<String>,
     /// Seed of the randomized commands.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Worker threads (default: all cores).
+    /// Worker threads, >= 1 [default: all cores].
     #[arg(long)]
     threads: Option<usize>,
-    /// Output PNG heat map.
+    /// Output PNG heat map; its folder must exist.
     #[arg(long)]
     out: PathBuf,
-    /// Also write the numbers as CSV.
+    /// Also write the numbers as CSV; its folder must exist [default: no CSV].
     #[arg(long)]
     csv: Option<PathBuf>,
     /// Print the numbers and a summary as one JSON object.
     #[arg(long)]
     json: bool,
+    /// No progress bar and no hints: only results and errors.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 fn range(flag: &str, text: Option<&str>, default: [f64; 2]) -> Result<[f64; 2]> {
@@ -88,6 +95,10 @@ fn range(flag: &str, text: Option<&str>, default: [f64; 2]) -> Result<[f64; 2]> 
 }
 
 pub fn run(a: LandscapeArgs) -> Result<()> {
+    // Outputs first: a bad path fails before any work.
+    super::common::set_quiet(a.quiet);
+    super::output::check_output("--out", &a.out)?;
+    super::output::check_optional("--csv", a.csv.as_deref())?;
     let task = load_task(a.task.as_deref())?;
     let m = &task.model;
     let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;

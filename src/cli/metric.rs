@@ -9,13 +9,14 @@ use std::path::PathBuf;
 /// Arguments of `contactplan metric`.
 #[derive(clap::Args, Debug)]
 pub struct MetricArgs {
-    /// Task file (or `planar_pushing` / `planar_hand`); default: planar pushing.
+    /// Task file (or `planar_pushing` / `planar_hand`) [default: planar_pushing].
     #[arg(long)]
     task: Option<PathBuf>,
-    /// Object pose x (default: the object part of full configurations, else the task's start).
+    /// Object pose x, comma-separated [default: the object part of full configurations, else of the
+    /// task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     x: Option<String>,
-    /// Goal object pose (default: the task's goal).
+    /// Goal object pose, comma-separated [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     goal: Option<String>,
     /// JSON file of configurations: the output of `contactplan sample --json`, an array of
@@ -23,21 +24,26 @@ pub struct MetricArgs {
     /// an object with a `q` field).
     #[arg(long)]
     configs: PathBuf,
-    /// N of the n-best metric (default: the task's sampler.best).
+    /// N of the n-best metric, >= 1 [default: the task file's [sampler] best].
     #[arg(long)]
     best: Option<usize>,
-    /// Command cap of the one-step optimization (default: the task's trajopt.u_max).
+    /// Command cap of the one-step optimization (m or rad per step) [default: the task file's
+    /// [trajopt] u_max].
     #[arg(long)]
     u_max: Option<f64>,
-    /// Barrier weight of the linearized smoothed dynamics (default: the task's trajopt.kappa).
+    /// Barrier weight of the linearized smoothed dynamics [default: the task file's [trajopt]
+    /// kappa].
     #[arg(long)]
     kappa: Option<f64>,
-    /// Worker threads (default: all cores).
+    /// Worker threads, >= 1 [default: all cores].
     #[arg(long)]
     threads: Option<usize>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// No hints: only results and errors.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 fn floats(field: &str, v: &Value) -> Result<Vec<f64>> {
@@ -53,6 +59,7 @@ fn floats(field: &str, v: &Value) -> Result<Vec<f64>> {
 }
 
 pub fn run(a: MetricArgs) -> Result<()> {
+    super::common::set_quiet(a.quiet);
     let task = load_task(a.task.as_deref())?;
     let m = &task.model;
     let file = a.configs.display().to_string();

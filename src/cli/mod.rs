@@ -1,25 +1,46 @@
-//! Command-line interface: argument parsing and the subcommands.
+//! Command-line interface: argument parsing, the subcommands, and the exit codes.
 
 mod bench;
 mod common;
-// Shared by the subcommands (issue 11 moves every output onto them).
-#[allow(dead_code)]
 mod format;
 mod inspect;
 mod landscape;
 mod metric;
-#[allow(dead_code)]
 mod output;
 mod plan;
 mod sample;
 mod sample_output;
 mod step;
+mod suggest;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+
+/// The exit codes of every command, defined once (listed by `--help` and in the README).
+pub mod exit {
+    /// The command did its job (`plan`: the goal was reached).
+    pub const OK: i32 = 0;
+    /// The work failed after it started: a solver or I/O failure, or `inspect` found the log
+    /// invalid.
+    pub const FAILED: i32 = 1;
+    /// Bad input: the command line, a flag value, a task or input file, an output path. Found
+    /// before any work started; nothing was written.
+    pub const BAD_INPUT: i32 = 2;
+    /// `plan` finished without reaching the goal (node, iteration or time limit, or Ctrl-C):
+    /// its results are printed and its log is written. With `--seeds`: some run did not reach.
+    pub const NOT_REACHED: i32 = 3;
+}
+
+const EXIT_CODES: &str = "\
+Exit codes:
+  0  success (plan: the goal was reached)
+  1  the work failed after it started (solver or I/O failure; inspect: the log is invalid)
+  2  bad input: command line, flag value, task or input file, output path; nothing was written
+  3  plan ended without reaching the goal (a limit or Ctrl-C); results and log are complete
+";
 
 /// Planning contact-rich robot manipulation.
 #[derive(Parser, Debug)]
-#[command(name = "contactplan", version, about, long_about = None)]
+#[command(name = "contactplan", version, about, long_about = None, after_help = EXIT_CODES)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -44,13 +65,24 @@ enum Command {
     Inspect(inspect::InspectArgs),
 }
 
-/// Runs the CLI; returns the process exit code.
+/// The command definition: every value-taking flag of every subcommand accepts a negative
+/// number after a space (`--time-limit -1` reaches the range check like `--time-limit=-1`).
+fn command() -> clap::Command {
+    fn negative_numbers(c: clap::Command) -> clap::Command {
+        c.mut_args(|a| if a.get_action().takes_values() { a.allow_negative_numbers(true) } else { a })
+            .mut_subcommands(negative_numbers)
+    }
+    negative_numbers(Cli::command())
+}
+
+/// Runs the CLI; returns the process exit code (see [`exit`]).
 pub fn run() -> i32 {
-    let cli = match Cli::try_parse() {
+    let parsed = command().try_get_matches().and_then(|m| Cli::from_arg_matches(&m));
+    let cli = match parsed {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
-            return if e.use_stderr() { 2 } else { 0 };
+            return if e.use_stderr() { exit::BAD_INPUT } else { exit::OK };
         }
     };
     let result = match cli.command {
@@ -63,10 +95,57 @@ pub fn run() -> i32 {
         Command::Inspect(a) => inspect::run(a),
     };
     match result {
-        Ok(()) => 0,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            1
+        Ok(()) => exit::OK,
+        Err(e) if e.downcast_ref::<common::NotReached>().is_some() => {
+            eprintln!("{e}");
+            exit::NOT_REACHED
         }
+        Err(e) => {
+            eprintln!("error: {}", message(&e));
+            if common::work_started() { exit::FAILED } else { exit::BAD_INPUT }
+        }
+    }
+}
+
+/// The error and its causes, each said once: a cause whose text the message already contains
+/// (`cannot read: No such file or directory (os error 2)` with the `io::Error` as its source) is
+/// not repeated.
+fn message(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if c.is_empty() || text.contains(&c) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&c);
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_command_definition_is_consistent() {
+        command().debug_assert();
+    }
+
+    #[test]
+    fn os_errors_are_said_once() {
+        let io = std::io::Error::from(std::io::ErrorKind::NotFound);
+        #[derive(Debug, thiserror::Error)]
+        #[error("x.toml: cannot read: {source}")]
+        struct E {
+            source: std::io::Error,
+        }
+        let e = anyhow::Error::new(E { source: io });
+        let m = message(&e);
+        assert_eq!(m.matches("not found").count(), 1, "{m}");
+        let e = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(message(&e), "outer: inner");
     }
 }

@@ -3,6 +3,7 @@
 use super::common::{
     Interrupt, LiveArgs, flag_error, load_task, named, object_pose, parse_vec, print_json, with_threads,
 };
+use super::format::{fixed, num, vector};
 use anyhow::{Result, anyhow};
 use contactplan::planner::{
     Edge, Iteration, Node, PlanObserver, PlanProblem, PlanResult, PlannerSettings, RegraspMode, RolloutMode,
@@ -18,33 +19,33 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Arguments of `contactplan plan`.
 #[derive(clap::Args, Debug)]
 pub struct PlanArgs {
-    /// Task file, or `planar_pushing` / `planar_hand` (default: built-in planar pushing).
+    /// Task file, or `planar_pushing` / `planar_hand` [default: planar_pushing].
     task: Option<PathBuf>,
-    /// Start: the full state q, comma-separated (default: the task's query.start).
+    /// Start: the full state q, comma-separated [default: the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     start: Option<String>,
-    /// Goal object pose (default: the task's query.goal).
+    /// Goal object pose, comma-separated [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     goal: Option<String>,
     /// Seed of every random draw.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Node limit (default: the task's planner.max_nodes).
+    /// Node limit [default: the task file's [planner] max_nodes].
     #[arg(long)]
     max_nodes: Option<usize>,
-    /// Iteration limit (default: the task's planner.max_iterations).
+    /// Iteration limit [default: the task file's [planner] max_iterations].
     #[arg(long)]
     max_iterations: Option<usize>,
-    /// Wall-time limit in seconds (default: the task's planner.time_limit, none).
+    /// Wall-time limit in seconds, > 0 [default: the task file's [planner] time_limit, none].
     #[arg(long)]
     time_limit: Option<f64>,
-    /// Regrasp strategy.
+    /// Regrasp strategy [default: the task file's [planner] regrasp].
     #[arg(long, value_parser = named::<RegraspMode>(RegraspMode::NAMES))]
     regrasp: Option<RegraspMode>,
-    /// Dynamics of the extend rollouts.
+    /// Dynamics of the extend rollouts [default: the task file's [planner] rollout].
     #[arg(long, value_parser = named::<RolloutMode>(RolloutMode::NAMES))]
     rollout: Option<RolloutMode>,
-    /// MCAP log path (default: logs/<task>-<seed>.mcap).
+    /// MCAP log path; its folder must exist [default: logs/<task>-<seed>.mcap, folder created].
     #[arg(long)]
     log: Option<PathBuf>,
     /// Write no log.
@@ -52,16 +53,19 @@ pub struct PlanArgs {
     no_log: bool,
     #[command(flatten)]
     live: LiveArgs,
-    /// Worker threads of the regrasp sampler (default: all cores).
+    /// Worker threads of the regrasp sampler, >= 1 [default: all cores].
     #[arg(long)]
     threads: Option<usize>,
     /// Plan for this many seeds (`--seed`, `--seed + 1`, ...) and print a summary: reached count,
-    /// median nodes and time, time per 1000 iterations.
+    /// median nodes and time, time per 1000 iterations [default: one run].
     #[arg(long, conflicts_with = "live")]
     seeds: Option<u64>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// No progress bar and no hints: only results and errors.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 /// Feeds the log and the progress bar, and says on stderr when planning has started.
@@ -84,11 +88,17 @@ impl PlanObserver for Observers<'_, '_> {
         }
         if self.announce.swap(false, Ordering::SeqCst) {
             // Also the readiness signal the Ctrl-C test waits for.
-            self.bar.suspend(|| eprintln!("planning: started (Ctrl-C stops after the current iteration)"));
+            self.bar.suspend(|| {
+                super::common::hint("planning: started (Ctrl-C stops after the current iteration)")
+            });
         }
         self.bar.set_position(it.nodes as u64);
         if it.iteration.is_multiple_of(16) {
-            self.bar.set_message(format!("best {:.3}", it.best_distance));
+            super::common::progress_message(
+                self.bar,
+                "planning",
+                &format!("best {}", super::format::num_sig(it.best_distance, 3)),
+            );
         }
     }
     fn finished(&mut self, r: &PlanResult) {
@@ -120,7 +130,17 @@ fn settings_from(task: &contactplan::task::Task, a: &PlanArgs) -> Result<Planner
 }
 
 pub fn run(a: PlanArgs) -> Result<()> {
+    // Outputs and live flags first: a bad path fails before any work.
+    super::common::set_quiet(a.quiet);
+    super::output::check_optional("--log", a.log.as_deref())?;
+    a.live.check()?;
     let task = load_task(a.task.as_deref())?;
+    if !a.no_log && a.log.is_none() {
+        let n = a.seeds.unwrap_or(1).max(1);
+        for seed in a.seed..a.seed.saturating_add(n) {
+            super::output::prepare_default_log(&default_log_path(&task.model.name, seed))?;
+        }
+    }
     let m = &task.model;
     let names = m.coordinate_names();
     let start = match a.start.as_deref() {
@@ -128,7 +148,8 @@ pub fn run(a: PlanArgs) -> Result<()> {
         None => task.query.start.clone(),
     };
     let start_flag = if a.start.is_some() { "--start" } else { "query.start" };
-    check_start(m, &task.query.object_bounds, &start, start_flag).map_err(|e| anyhow!("{e}"))?;
+    check_start(m, &task.query.object_bounds, &start, start_flag)
+        .map_err(|e| super::common::start_error(&task, &start, e))?;
     let goal = object_pose(&task, "--goal", a.goal.as_deref(), &task.query.goal)?;
     let settings = settings_from(&task, &a)?;
     let goal_cost = task.goal_cost(&goal);
@@ -146,7 +167,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
     // finished normally.
     let interrupt = Interrupt::install();
     let announce = AtomicBool::new(true);
-    let default_log = |seed: u64| PathBuf::from(format!("logs/{}-{seed}.mcap", m.name));
+    let default_log = |seed: u64| default_log_path(&m.name, seed);
     let run_one = |seed: u64, log_path: Option<PathBuf>| -> Result<(PlanResult, Option<PathBuf>)> {
         // The sinks (file and/or live view) and the log drawing into them.
         let mut rec = a.live.recorder(log_path.as_deref())?;
@@ -231,15 +252,20 @@ pub fn run(a: PlanArgs) -> Result<()> {
         }));
     } else {
         println!("task {} ({}), seed {}", m.name, task.origin, a.seed);
-        println!("start {start:?} -> goal {goal:?} (tolerance {})", settings.tolerance);
         println!(
-            "{}: {} nodes, {} iterations, {} regrasps in {:.3} s; final distance {:.4}",
+            "start {} -> goal {} (tolerance {})",
+            vector(&start),
+            vector(&goal),
+            super::format::num(settings.tolerance)
+        );
+        println!(
+            "{}: {} nodes, {} iterations, {} regrasps in {} s; final distance {}",
             result.status,
             result.nodes.len(),
             result.iterations,
             result.regrasps,
-            result.time_s,
-            result.final_distance
+            super::format::num(result.time_s),
+            super::format::num(result.final_distance)
         );
         let steps = result.path.len().saturating_sub(1);
         let regrasps = result.path.iter().filter(|&&i| matches!(result.nodes[i].edge, Edge::Regrasp)).count();
@@ -250,10 +276,33 @@ pub fn run(a: PlanArgs) -> Result<()> {
             f.command, f.rollout, f.linearization, f.regrasp, f.no_progress, f.out_of_bounds
         );
         if let Some(p) = &written {
-            println!("log: {} (open it in Foxglove with planners/foxglove_layout.json)", p.display());
+            println!("log: {}", p.display());
+            super::common::hint(&format!(
+                "open the log in Foxglove with the layout {}",
+                super::common::layout_path().display()
+            ));
         }
     }
-    Ok(())
+    not_reached(&[result.status])
+}
+
+/// The default log path of a run: `logs/<task>-<seed>.mcap`.
+fn default_log_path(task: &str, seed: u64) -> PathBuf {
+    PathBuf::from(format!("logs/{task}-{seed}.mcap"))
+}
+
+/// Exit code 3 (see `cli::exit`) unless every run reached the goal.
+fn not_reached(statuses: &[contactplan::planner::PlanStatus]) -> Result<()> {
+    use contactplan::planner::PlanStatus;
+    let missed: Vec<&PlanStatus> = statuses.iter().filter(|s| **s != PlanStatus::Reached).collect();
+    match missed.first() {
+        None => Ok(()),
+        Some(s) => Err(super::common::NotReached {
+            status: s.as_str().to_string(),
+            unreached: (missed.len(), statuses.len()),
+        }
+        .into()),
+    }
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
@@ -278,13 +327,13 @@ fn seeds_summary(
         let (r, log) = run_one(seed)?;
         if !a.json {
             println!(
-                "seed {seed:4}: {:<15} {:6} nodes {:7} iterations {:5} regrasps {:8.3} s  distance {:.4}",
+                "seed {seed:4}: {:<15} {:6} nodes {:7} iterations {:5} regrasps {:>8} s  distance {}",
                 r.status.as_str(),
                 r.nodes.len(),
                 r.iterations,
                 r.regrasps,
-                r.time_s,
-                r.final_distance
+                fixed(r.time_s, 3),
+                num(r.final_distance)
             );
         }
         let interrupted = r.status == contactplan::planner::PlanStatus::Interrupted;
@@ -336,14 +385,15 @@ fn seeds_summary(
         }));
     } else {
         println!(
-            "reached {}/{}; median nodes {} (reached runs: {}); median time to goal {}; {:.3} s per 1000 iterations",
+            "reached {}/{}; median nodes {} (reached runs: {}); median time to goal {}; {} s per 1000 iterations",
             reached.len(),
             runs.len(),
-            median_nodes.map_or("-".into(), |v| format!("{v}")),
-            median_nodes_reached.map_or("-".into(), |v| format!("{v}")),
-            median_time_reached.map_or("-".into(), |v| format!("{v:.3} s")),
-            per_1000
+            median_nodes.map_or("-".into(), super::format::num),
+            median_nodes_reached.map_or("-".into(), super::format::num),
+            median_time_reached.map_or("-".into(), |v| format!("{} s", super::format::num(v))),
+            if per_1000.is_finite() { super::format::num(per_1000) } else { "-".into() }
         );
     }
-    Ok(())
+    let statuses: Vec<_> = runs.iter().map(|(_, r, _)| r.status).collect();
+    not_reached(&statuses)
 }

@@ -17,80 +17,91 @@ use std::time::Instant;
 /// Arguments of `contactplan sample` (every sampler parameter defaults to the task's `[sampler]`).
 #[derive(clap::Args, Debug)]
 pub struct SampleArgs {
-    /// Task file (or `planar_pushing` / `planar_hand`); default: planar pushing.
+    /// Task file (or `planar_pushing` / `planar_hand`) [default: planar_pushing].
     #[arg(long)]
     pub task: Option<PathBuf>,
-    /// Object pose x (default: the task's start).
+    /// Object pose x, comma-separated [default: the object part of the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     pub x: Option<String>,
-    /// Goal object pose (default: the task's goal).
+    /// Goal object pose, comma-separated [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     pub goal: Option<String>,
-    /// Gradient estimator.
+    /// Gradient estimator [default: the task file's [sampler] method].
     #[arg(long, value_parser = named::<Method>(Method::NAMES))]
     pub method: Option<Method>,
-    /// Number of initial samples M.
+    /// Number of initial samples M, >= 1 [default: the task file's [sampler] samples].
     #[arg(long)]
     pub samples: Option<usize>,
-    /// Descent iterations.
+    /// Descent iterations [default: the task file's [sampler] iterations].
     #[arg(long)]
     pub iterations: Option<usize>,
-    /// Number N of results (and of the n-best metric).
+    /// Number N of results (and of the n-best metric), >= 1 [default: the task file's [sampler]
+    /// best].
     #[arg(long)]
     pub best: Option<usize>,
     /// Seed of every random draw.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Position perturbation standard deviation (randomized).
+    /// Position perturbation standard deviation, randomized (m or rad) [default: the task file's
+    /// [sampler] sigma_q].
     #[arg(long)]
     pub sigma_q: Option<f64>,
-    /// Command perturbation standard deviation (randomized).
+    /// Command perturbation standard deviation, randomized (m or rad) [default: the task file's
+    /// [sampler] sigma_u].
     #[arg(long)]
     pub sigma_u: Option<f64>,
-    /// Perturbation pairs per estimate (randomized).
+    /// Perturbation pairs per estimate, randomized [default: the task file's [sampler] pairs].
     #[arg(long)]
     pub pairs: Option<usize>,
-    /// Sub-steps per rollout (randomized).
+    /// Sub-steps per rollout, randomized [default: the task file's [sampler] increments].
     #[arg(long)]
     pub increments: Option<usize>,
-    /// Aggregation of the rolled-out costs (randomized).
+    /// Aggregation of the rolled-out costs, randomized [default: the task file's [sampler]
+    /// aggregation].
     #[arg(long, value_parser = named::<Aggregation>(Aggregation::NAMES))]
     pub aggregation: Option<Aggregation>,
-    /// Barrier weight (analytic).
+    /// Barrier weight, analytic [default: the task file's [sampler] kappa].
     #[arg(long, allow_hyphen_values = true)]
     pub kappa: Option<f64>,
-    /// Command of the analytic cost: `nominal` (u = q) or `capped` (u = q + u_r*).
+    /// Command of the analytic cost: `nominal` (u = q) or `capped` (u = q + u_r*) [default: the
+    /// task file's [sampler] command].
     #[arg(long, value_parser = named::<Command>(Command::NAMES))]
     pub command: Option<Command>,
-    /// Step size (gd) or learning rate (adam).
+    /// Step size (gd) or learning rate (adam) [default: the task file's [sampler] step_size].
     #[arg(long, allow_hyphen_values = true)]
     pub step_size: Option<f64>,
-    /// Update rule.
+    /// Update rule [default: the task file's [sampler] optimizer].
     #[arg(long, value_parser = named::<Optimizer>(Optimizer::NAMES))]
     pub optimizer: Option<Optimizer>,
-    /// Smoothing schedule.
+    /// Smoothing schedule [default: the task file's [sampler] schedule].
     #[arg(long, value_parser = named::<Schedule>(Schedule::NAMES))]
     pub schedule: Option<Schedule>,
-    /// Final kappa of the geometric schedule (analytic).
+    /// Final kappa of the geometric schedule, analytic [default: the task file's [sampler]
+    /// kappa_final].
     #[arg(long)]
     pub kappa_final: Option<f64>,
-    /// Final sigma factor of the geometric schedule (randomized).
+    /// Final sigma factor of the geometric schedule, randomized [default: the task file's [sampler]
+    /// sigma_final_scale].
     #[arg(long)]
     pub sigma_final_scale: Option<f64>,
-    /// Worker threads (default: all cores).
+    /// Worker threads, >= 1 [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Write the descent trajectories to this MCAP log.
+    /// Write the descent trajectories to this MCAP log; its folder must exist [default: no log].
     #[arg(long)]
     pub log: Option<PathBuf>,
     #[command(flatten)]
     pub live: LiveArgs,
-    /// Draw the descent (trajectories, cost histogram, cost per iteration) to this PNG.
+    /// Draw the descent (trajectories, cost histogram, cost per iteration) to this PNG; its folder
+    /// must exist [default: no picture].
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// No progress bar and no hints: only results and errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// The sampler settings: the task's, overridden by the flags.
@@ -130,6 +141,11 @@ fn finite_or_null(v: f64) -> serde_json::Value {
 }
 
 pub fn run(a: SampleArgs) -> Result<()> {
+    // Outputs and live flags first: a bad path fails before any work.
+    super::common::set_quiet(a.quiet);
+    super::output::check_optional("--log", a.log.as_deref())?;
+    super::output::check_optional("--plot", a.plot.as_deref())?;
+    a.live.check()?;
     let task = load_task(a.task.as_deref())?;
     let m = &task.model;
     let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;

@@ -1,6 +1,7 @@
 //! `contactplan step`: one step, the scripting interface to the dynamics.
 
 use super::common::{load_task, parse_vec, print_json};
+use super::format::{fixed, num, num_sig};
 use anyhow::{Result, anyhow};
 use contactplan::dynamics::{Gradients, Mode, Simulator, StepRequest, StepStatus};
 use serde_json::json;
@@ -18,19 +19,19 @@ pub enum ModeArg {
 /// Arguments of `contactplan step`.
 #[derive(clap::Args, Debug)]
 pub struct StepArgs {
-    /// Task file (or `planar_pushing` / `planar_hand`); default: the built-in planar pushing task.
+    /// Task file (or `planar_pushing` / `planar_hand`) [default: planar_pushing].
     #[arg(long)]
     task: Option<PathBuf>,
-    /// Configuration q, comma-separated (objects then robots).
+    /// Configuration q, comma-separated (objects then robots; required).
     #[arg(long, allow_hyphen_values = true)]
     q: String,
-    /// Command u (absolute robot positions), comma-separated.
+    /// Command u (absolute robot positions), comma-separated (required).
     #[arg(long, allow_hyphen_values = true)]
     u: String,
     /// Exact or smoothed dynamics.
     #[arg(long, value_enum, default_value = "smoothed")]
     mode: ModeArg,
-    /// Barrier weight of the smoothed step (default: the task's dynamics.kappa).
+    /// Barrier weight of the smoothed step, > 0 [default: the task file's [dynamics] kappa].
     #[arg(long, allow_hyphen_values = true)]
     kappa: Option<f64>,
     /// Also compute A = dq+/dq and B = dq+/du (smoothed mode).
@@ -49,7 +50,7 @@ pub fn run(a: StepArgs) -> Result<()> {
     let u = parse_vec("--u", &a.u, Some((m.n_a, &names[m.n_u_obj..].join(", "))))?;
     let kappa = a.kappa.unwrap_or(task.dynamics.kappa);
     if !(kappa.is_finite() && kappa > 0.0) {
-        return Err(anyhow!("--kappa = {kappa}: must be finite and > 0"));
+        return Err(anyhow!("--kappa = {}: must be finite and > 0", num(kappa)));
     }
     let mode = match a.mode {
         ModeArg::Exact => Mode::Exact,
@@ -73,15 +74,16 @@ pub fn run(a: StepArgs) -> Result<()> {
             .filter(|c| c.phi < 0.0)
             .map(|c| {
                 let (x, y) = pair_name(c.pair);
-                format!("{x} - {y}: phi = {:.6} m", c.phi)
+                format!("{x} - {y}: phi = {} m", num(c.phi))
             })
             .collect();
         return Err(anyhow!(
-            "--q = {:?}: the start penetrates ({}) and no velocity resolves it in one step (status infeasible)",
+            "--q = \"{}\": the start penetrates ({}) and no velocity resolves it in one step (status infeasible); fix: move the bodies apart in --q",
             a.q,
             pen.join("; ")
         ));
     }
+    super::common::start_work();
     let plane = m.plane;
     if a.json {
         let contacts: Vec<_> = out
@@ -115,7 +117,7 @@ pub fn run(a: StepArgs) -> Result<()> {
             "mode      {}",
             match mode {
                 Mode::Exact => "exact".to_string(),
-                Mode::Smoothed { kappa } => format!("smoothed, kappa = {kappa}"),
+                Mode::Smoothed { kappa } => format!("smoothed, kappa = {}", num(kappa)),
             }
         );
         println!("status    {status} after {} iterations", out.iterations);
@@ -125,8 +127,8 @@ pub fn run(a: StepArgs) -> Result<()> {
         for c in &out.contacts {
             let (x, y) = pair_name(c.pair);
             println!(
-                "  {x:>14} - {y:<14} phi {:>10.6}  normal {:>18}  force {}",
-                c.phi,
+                "  {x:>14} - {y:<14} phi {:>10}  normal {:>18}  force {}",
+                fixed(c.phi, 6),
                 fmt_vec(&plane.project(c.normal)),
                 fmt_vec(&plane.project(c.force))
             );
@@ -148,11 +150,12 @@ pub fn run(a: StepArgs) -> Result<()> {
     Ok(())
 }
 
+/// A table row: every entry with 5 decimals in a column of 9.
 fn fmt_vec(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|x| format!("{x:9.5}")).collect();
+    let parts: Vec<String> = v.iter().map(|&x| format!("{:>9}", fixed(x, 5))).collect();
     format!("[{}]", parts.join(", "))
 }
 
 fn fmt_named(names: &[String], v: &[f64]) -> String {
-    names.iter().zip(v).map(|(n, x)| format!("{n}={x:.6}")).collect::<Vec<_>>().join(" ")
+    names.iter().zip(v).map(|(n, &x)| format!("{n}={}", num_sig(x, 6))).collect::<Vec<_>>().join(" ")
 }

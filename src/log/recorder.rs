@@ -65,16 +65,13 @@ impl Recorder {
         Recorder { ctx: Context::new(), file: None, live: None, latches: Mutex::default() }
     }
 
-    /// Also writes an MCAP file at `path` (created or truncated, missing parent directories
-    /// created): zstd chunks of [`CHUNK_SIZE`] at level [`ZSTD_LEVEL`], compressed on the
+    /// Also writes an MCAP file at `path` (created or truncated; its folder must exist, none is
+    /// created: the CLI creates only its default `logs/` folder, and says so): zstd chunks of [`CHUNK_SIZE`] at level [`ZSTD_LEVEL`], compressed on the
     /// logging thread. zstd worker threads (`compression_threads`) do not help here: a chunk is
     /// smaller than one zstd job, so the planner would wait for the job at the chunk's end anyway,
     /// and the regrasp sampler already uses both cores of the reference machine.
     pub fn write_to(mut self, path: &Path) -> Result<Recorder, LogError> {
         let create_err = |cause| LogError::Create { path: path.to_path_buf(), cause };
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(create_err)?;
-        }
         let file = File::create(path).map_err(create_err)?;
         let options = foxglove::McapWriteOptions::new()
             .compression(Some(foxglove::McapCompression::Zstd))

@@ -99,6 +99,7 @@ fn planner(c: &mut Criterion) {
     });
     // The same with the log: the SDK's MCAP writer on its own context, the file finished.
     let dir = std::env::temp_dir().join(format!("contactplan-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("plan.mcap");
     g.bench_function("pushing_1000_iterations_logged", |b| {
         b.iter(|| {
