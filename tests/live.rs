@@ -145,7 +145,7 @@ fn live_flags_are_checked() {
         .args(["plan", "--live", "nonsense", "--no-log"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2), "bad input");
     assert!(String::from_utf8_lossy(&out.stderr).contains("--live = \"nonsense\": expected HOST:PORT"));
     let out = Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
         .args(["plan", "--live-wait", "--no-log"])

@@ -410,7 +410,9 @@ fn the_inspect_command_fails_cleanly_on_bad_files() {
             }
             let out = cmd.output().unwrap();
             let stderr = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(1), "{}: {stderr}", p.display());
+            // A missing log is bad input (2), one that cannot be decoded a failed check (1).
+            let code = if p == &missing { 2 } else { 1 };
+            assert_eq!(out.status.code(), Some(code), "{}: {stderr}", p.display());
             assert!(!stderr.contains("panicked"), "{stderr}");
             assert!(stderr.starts_with(&format!("error: {}", p.display())), "{stderr}");
             assert!(stderr.contains(needle), "`{needle}` missing from: {stderr}");

@@ -84,19 +84,26 @@ fn plan_without_arguments_plans_the_default_task_into_logs() {
 #[test]
 fn a_time_limit_and_ctrl_c_both_leave_a_finished_valid_log() {
     let log = tmp("time_limit.mcap");
-    let v = json_of(&[
-        "plan",
-        "planar_hand",
-        "--time-limit",
-        "0.3",
-        "--max-nodes",
-        "1000000",
-        "--max-iterations",
-        "100000000",
-        "--json",
-        "--log",
-        log.to_str().unwrap(),
-    ]);
+    // A plan that ends without reaching the goal exits with code 3, its output complete.
+    let out = Command::cargo_bin("contactplan")
+        .unwrap()
+        .args([
+            "plan",
+            "planar_hand",
+            "--time-limit",
+            "0.3",
+            "--max-nodes",
+            "1000000",
+            "--max-iterations",
+            "100000000",
+            "--json",
+            "--log",
+            log.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "time_limit");
     check_log(&log, &PLAN_TOPICS);
 
@@ -144,7 +151,7 @@ fn a_time_limit_and_ctrl_c_both_leave_a_finished_valid_log() {
         });
         let out = child.wait_with_output().unwrap();
         let rest = rest.join().unwrap();
-        assert!(out.status.success(), "SIG{signal}: {seen}{rest}");
+        assert_eq!(out.status.code(), Some(3), "SIG{signal}, not reached: {seen}{rest}");
         let v: Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["status"], "interrupted", "SIG{signal}");
         let r = check_log(&log, &PLAN_TOPICS);

@@ -186,15 +186,23 @@ pub fn progress_message(pb: &indicatif::ProgressBar, what: &str, extra: &str) {
     pb.set_message(format!("{} ({extra})", progress_unit(what)));
 }
 
+/// Checks `--threads` before any work.
+pub fn check_threads(threads: Option<usize>) -> Result<()> {
+    match threads {
+        Some(0) => Err(anyhow!("--threads = 0: must be >= 1")),
+        _ => Ok(()),
+    }
+}
+
 /// Runs `f` on a rayon pool of `threads` threads (default: rayon's global pool); marks the start
 /// of the work ([`start_work`]).
 pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
+    check_threads(threads)?;
     match threads {
-        None => {
+        None | Some(0) => {
             start_work();
             Ok(f())
         }
-        Some(0) => Err(anyhow!("--threads = 0: must be >= 1")),
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
             start_work();

@@ -67,7 +67,7 @@ pub struct LandscapeArgs {
     /// Worker threads, >= 1 [default: all cores].
     #[arg(long)]
     threads: Option<usize>,
-    /// Output PNG heat map; its folder must exist.
+    /// Output PNG heat map (required); its folder must exist.
     #[arg(long)]
     out: PathBuf,
     /// Also write the numbers as CSV; its folder must exist [default: no CSV].
@@ -99,6 +99,7 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     super::common::set_quiet(a.quiet);
     super::output::check_output("--out", &a.out)?;
     super::output::check_optional("--csv", a.csv.as_deref())?;
+    super::common::check_threads(a.threads)?;
     let task = load_task(a.task.as_deref())?;
     let m = &task.model;
     let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;

@@ -21,7 +21,7 @@ pub struct MetricArgs {
     goal: Option<String>,
     /// JSON file of configurations: the output of `contactplan sample --json`, an array of
     /// configurations, or `{"configs": [...]}`; each a full state q or robot coordinates only (or
-    /// an object with a `q` field).
+    /// an object with a `q` field) (required).
     #[arg(long)]
     configs: PathBuf,
     /// N of the n-best metric, >= 1 [default: the task file's [sampler] best].
@@ -60,6 +60,7 @@ fn floats(field: &str, v: &Value) -> Result<Vec<f64>> {
 
 pub fn run(a: MetricArgs) -> Result<()> {
     super::common::set_quiet(a.quiet);
+    super::common::check_threads(a.threads)?;
     let task = load_task(a.task.as_deref())?;
     let m = &task.model;
     let file = a.configs.display().to_string();

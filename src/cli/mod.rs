@@ -85,6 +85,7 @@ pub fn run() -> i32 {
             return if e.use_stderr() { exit::BAD_INPUT } else { exit::OK };
         }
     };
+    let started = std::time::SystemTime::now();
     let result = match cli.command {
         Command::Plan(a) => plan::run(a),
         Command::Sample(a) => sample::run(a),
@@ -94,6 +95,7 @@ pub fn run() -> i32 {
         Command::Bench(a) => bench::run(a),
         Command::Inspect(a) => inspect::run(a),
     };
+    output::report_written(started);
     match result {
         Ok(()) => exit::OK,
         Err(e) if e.downcast_ref::<common::NotReached>().is_some() => {

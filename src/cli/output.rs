@@ -9,6 +9,12 @@
 
 use anyhow::{Result, bail};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::SystemTime;
+
+/// Every output path checked in this process, in order: [`report_written`] says which of them the
+/// command wrote.
+static CHECKED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 /// Checks that `path`, given with `flag`, can be written: its parent is an existing, writable
 /// folder and the path itself is not a folder. Creates nothing.
@@ -31,7 +37,31 @@ pub fn check_output(flag: &str, path: &Path) -> Result<()> {
         Ok(m) if m.permissions().readonly() => {
             bail!("{flag} {shown}: the folder {} is read-only", parent.display())
         }
-        Ok(_) => Ok(()),
+        Ok(_) => {
+            let mut checked = CHECKED.lock().unwrap_or_else(|e| e.into_inner());
+            if !checked.iter().any(|p| p == path) {
+                checked.push(path.to_path_buf());
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The checked outputs that were written since `since` (the start of the command).
+pub fn written_since(since: SystemTime) -> Vec<PathBuf> {
+    let checked = CHECKED.lock().unwrap_or_else(|e| e.into_inner());
+    checked
+        .iter()
+        .filter(|p| std::fs::metadata(p).and_then(|m| m.modified()).is_ok_and(|t| t >= since))
+        .cloned()
+        .collect()
+}
+
+/// Says on stderr, one line each, `wrote PATH` for every output the command wrote (also after an
+/// error, so that partial results are not lost from sight).
+pub fn report_written(since: SystemTime) {
+    for p in written_since(since) {
+        eprintln!("wrote {}", p.display());
     }
 }
 
@@ -74,6 +104,30 @@ mod tests {
         assert!(check_output("--out", Path::new("x.png")).is_ok());
         let e = check_output("--out", &std::env::temp_dir()).unwrap_err().to_string();
         assert!(e.contains("is a folder"), "{e}");
+    }
+
+    #[test]
+    fn written_outputs_are_the_checked_ones_modified_since() {
+        let dir = std::env::temp_dir().join(format!("contactplan-written-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (old, new, unchecked) = (dir.join("old.csv"), dir.join("new.csv"), dir.join("other.csv"));
+        std::fs::write(&old, "old").unwrap();
+        let t = SystemTime::now() + std::time::Duration::from_secs(3600);
+        std::fs::File::options()
+            .write(true)
+            .open(&old)
+            .unwrap()
+            .set_modified(SystemTime::UNIX_EPOCH)
+            .unwrap();
+        check_output("--csv", &old).unwrap();
+        check_output("--out", &new).unwrap();
+        let since = SystemTime::UNIX_EPOCH + std::time::Duration::from_secs(1);
+        std::fs::write(&new, "new").unwrap();
+        std::fs::write(&unchecked, "x").unwrap();
+        let w = written_since(since);
+        assert!(w.contains(&new) && !w.contains(&old) && !w.contains(&unchecked), "{w:?}");
+        assert!(written_since(t).is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -134,6 +134,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
     super::common::set_quiet(a.quiet);
     super::output::check_optional("--log", a.log.as_deref())?;
     a.live.check()?;
+    super::common::check_threads(a.threads)?;
     let task = load_task(a.task.as_deref())?;
     if !a.no_log && a.log.is_none() {
         let n = a.seeds.unwrap_or(1).max(1);

@@ -146,6 +146,7 @@ pub fn run(a: SampleArgs) -> Result<()> {
     super::output::check_optional("--log", a.log.as_deref())?;
     super::output::check_optional("--plot", a.plot.as_deref())?;
     a.live.check()?;
+    super::common::check_threads(a.threads)?;
     let task = load_task(a.task.as_deref())?;
     let m = &task.model;
     let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;

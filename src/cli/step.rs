@@ -22,7 +22,7 @@ pub struct StepArgs {
     /// Task file (or `planar_pushing` / `planar_hand`) [default: planar_pushing].
     #[arg(long)]
     task: Option<PathBuf>,
-    /// Configuration q, comma-separated (objects then robots; required).
+    /// Configuration q, comma-separated, objects then robots (required).
     #[arg(long, allow_hyphen_values = true)]
     q: String,
     /// Command u (absolute robot positions), comma-separated (required).
