@@ -183,7 +183,7 @@ pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
 
 /// Sets the message of a progress bar: its unit, then `extra` (`best 0.42`).
 pub fn progress_message(pb: &indicatif::ProgressBar, what: &str, extra: &str) {
-    pb.set_message(format!("{} ({extra})", progress_unit(what)));
+    pb.set_message(format!("{}, {extra}", progress_unit(what)));
 }
 
 /// Checks `--threads` before any work.
@@ -413,5 +413,42 @@ impl LiveArgs {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_progress_line_fits_80_columns_with_room_for_the_bar() {
+        // The widest realistic fields: the longest task, six-digit counts, plan's best distance,
+        // an hour's elapsed and remaining time (indicatif prints them as `59m`).
+        for what in ["planning", "sampling", "landscape"] {
+            let line = PROGRESS_TEMPLATE
+                .replace("{prefix}", what)
+                .replace("{wide_bar}", "")
+                .replace("{pos}", "100000")
+                .replace("{len}", "100000")
+                .replace("{msg}", &format!("{}, best 1.23e-5", progress_unit(what)))
+                .replace("{elapsed}", "59m")
+                .replace("{eta}", "59m");
+            assert!(line.len() <= 70, "{} columns before the bar: {line}", line.len());
+            assert!(line.contains("elapsed") && line.contains("eta"), "{line}");
+        }
+    }
+
+    #[test]
+    fn built_in_task_names_load() {
+        for name in BUILTIN_TASKS {
+            assert!(Task::builtin(name).is_some(), "{name}");
+        }
+        let e = load_task(Some(Path::new("planar_pushin"))).unwrap_err().to_string();
+        assert!(e.contains("did you mean planar_pushing?"), "{e}");
+        let e = load_task(Some(Path::new("cube"))).unwrap_err().to_string();
+        assert!(
+            e.contains("built-in tasks: planar_pushing, planar_hand") && !e.contains("did you mean"),
+            "{e}"
+        );
     }
 }

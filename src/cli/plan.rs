@@ -176,8 +176,8 @@ pub fn run(a: PlanArgs) -> Result<()> {
             Some(r) => {
                 let mut parameters = BTreeMap::new();
                 parameters.insert("planner".to_string(), serde_json::to_string(&settings)?);
-                parameters.insert("start".to_string(), format!("{start:?}"));
-                parameters.insert("goal".to_string(), format!("{goal:?}"));
+                parameters.insert("start".to_string(), serde_json::to_string(&start)?);
+                parameters.insert("goal".to_string(), serde_json::to_string(&goal)?);
                 parameters.insert("seed".to_string(), seed.to_string());
                 RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(r)?;
                 // The channels exist before the live server starts.
