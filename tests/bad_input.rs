@@ -109,7 +109,7 @@ fn cli() -> Command {
 fn fails_cleanly(args: &[&str], expect: &[&str]) {
     let out = cli().args(args).output().unwrap();
     let code = out.status.code().unwrap();
-    assert!(code != 0 && code != 101, "non-zero exit without a panic, got {code}");
+    assert_eq!(code, 2, "bad input exits with code 2 (no panic)");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
     for e in expect {
