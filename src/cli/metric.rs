@@ -1,8 +1,11 @@
 //! `contactplan metric`: the n-best metric of any set of configurations.
 
 use super::common::{flag_error, load_task, object_pose, print_json, with_threads};
+use super::format::{fixed, num, vector};
 use anyhow::{Context, Result, anyhow};
-use contactplan::trajopt::{TrajoptSettings, evaluate_all, metric};
+use contactplan::model::Model;
+use contactplan::sampler::{Admissible, Inadmissible};
+use contactplan::trajopt::{TrajoptSettings, evaluate_all, n_best};
 use serde_json::{Value, json};
 use std::path::PathBuf;
 
@@ -52,6 +55,32 @@ fn floats(field: &str, v: &Value) -> Result<Vec<f64>> {
         .collect()
 }
 
+/// Why configuration `q` (full state) is not admissible, in words naming the coordinate or pair.
+fn inadmissible(m: &Model, q: &[f64]) -> Option<String> {
+    let no = m.n_u_obj;
+    let names = m.coordinate_names();
+    let mut adm = Admissible::new(m, m.robot_limits(), 0.0);
+    match adm.check(&q[..no], &q[no..]) {
+        Ok(()) => None,
+        Err(Inadmissible::OutOfBounds { coordinate, value, bounds }) => Some(format!(
+            "robot coordinate {} = {} is outside its joint limits [{}, {}]",
+            names[no + coordinate],
+            num(value),
+            num(bounds[0]),
+            num(bounds[1])
+        )),
+        Err(Inadmissible::Penetrating { pair, phi }) => {
+            let p = &m.pairs[pair];
+            Some(format!(
+                "{} and {} penetrate (signed distance {} m)",
+                m.geometries[p.a].name,
+                m.geometries[p.b].name,
+                num(phi)
+            ))
+        }
+    }
+}
+
 pub fn run(a: MetricArgs) -> Result<()> {
     let task = load_task(a.task.as_deref())?;
     let m = &task.model;
@@ -93,7 +122,11 @@ pub fn run(a: MetricArgs) -> Result<()> {
             if let Some(x) = &x_flag
                 && v[..m.n_u_obj].iter().zip(x).any(|(a, b)| (a - b).abs() > 1e-9)
             {
-                return Err(anyhow!("{field}: object part {:?} differs from --x {x:?}", &v[..m.n_u_obj]));
+                return Err(anyhow!(
+                    "{field}: object part {} differs from --x {}",
+                    vector(&v[..m.n_u_obj]),
+                    vector(x)
+                ));
             }
             task.check_object_pose(&format!("{field} object part"), &v[..m.n_u_obj])
                 .map_err(|e| anyhow!("{e}"))?;
@@ -102,14 +135,28 @@ pub fn run(a: MetricArgs) -> Result<()> {
             x_flag.as_deref().unwrap_or(default_x).iter().chain(&v).copied().collect()
         } else {
             return Err(anyhow!(
-                "{field} = {v:?}: expected {} values (full state) or {} (robot coordinates)",
+                "{field} = {}: expected {} values (full state) or {} (robot coordinates)",
+                vector(&v),
                 m.n_q,
                 m.n_a
             ));
         };
+        if let Some(why) = inadmissible(m, &q) {
+            return Err(anyhow!("{field} = {}: not admissible: {why}", vector(&q)));
+        }
         qs.push(q);
     }
     let goal_pose = object_pose(&task, "--goal", a.goal.as_deref(), &task.query.goal)?;
+    // `sample --json` records its goal: say so when this evaluation uses another one.
+    if let Some(g) = data.get("goal").and_then(|g| floats("goal", g).ok())
+        && (g.len() != goal_pose.len() || g.iter().zip(&goal_pose).any(|(a, b)| (a - b).abs() > 1e-12))
+    {
+        eprintln!(
+            "note: {file} was sampled towards goal {}; evaluating towards {} (choose with --goal)",
+            vector(&g),
+            vector(&goal_pose)
+        );
+    }
     let goal = task.goal_cost(&goal_pose);
     let settings = TrajoptSettings {
         u_max: a.u_max.unwrap_or(task.trajopt.u_max),
@@ -117,37 +164,80 @@ pub fn run(a: MetricArgs) -> Result<()> {
         ..task.trajopt.clone()
     };
     settings.validate().map_err(|e| flag_error(e, "trajopt"))?;
-    let n = a.best.unwrap_or(task.sampler.best);
+    let (n, n_from) = match a.best {
+        Some(n) => (n, "--best"),
+        None => (task.sampler.best, "the task's sampler.best"),
+    };
     if n == 0 {
         return Err(anyhow!("--best = 0: must be >= 1"));
     }
+    if n > qs.len() {
+        return Err(anyhow!(
+            "N = {n} ({n_from}) but {file} holds {} configurations: the n-best metric needs at least N; pass --best {} or fewer",
+            qs.len(),
+            qs.len()
+        ));
+    }
     let evals = with_threads(a.threads, || evaluate_all(m, &task.dynamics, &goal, &settings, &qs))?;
-    let (ms, me) = metric(&evals, n);
+    let nb = n_best(&evals, n);
     let failures = evals.iter().filter(|e| !e.status.is_ok()).count();
-    let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    let contact_distance = task.sampler.contact_distance;
+    let mut adm = Admissible::new(m, m.robot_limits(), 0.0);
+    let phis: Vec<f64> = qs.iter().map(|q| adm.object_phi(&q[..m.n_u_obj], &q[m.n_u_obj..])).collect();
+    let in_best = |i: usize| nb.indices.contains(&i);
+    let num_or_null = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     if a.json {
         let rows: Vec<_> = qs
             .iter()
             .zip(&evals)
-            .map(|(q, e)| json!({"q": q, "u_r": e.u_r, "cost_smoothed": num(e.cost_smoothed), "cost_exact": num(e.cost_exact), "status": e.status.as_str()}))
+            .enumerate()
+            .map(|(i, (q, e))| {
+                json!({
+                    "q": q, "u_r": e.u_r, "cost_smoothed": num_or_null(e.cost_smoothed),
+                    "cost_exact": num_or_null(e.cost_exact), "status": e.status.as_str(),
+                    "in_best": in_best(i), "in_contact": phis[i] <= contact_distance,
+                    "signed_distance": num_or_null(phis[i]),
+                })
+            })
             .collect();
-        print_json(
-            &json!({"configs": rows, "metric": {"smoothed": num(ms), "exact": num(me)}, "best": n, "failures": failures, "u_max": settings.u_max, "kappa": settings.kappa}),
-        );
+        print_json(&json!({
+            "configs": rows,
+            "metric": {"smoothed": num_or_null(nb.smoothed), "exact": num_or_null(nb.exact), "n": nb.indices.len()},
+            "metric_definition": super::sample::METRIC_DEFINITION,
+            "best": n,
+            "best_indices": nb.indices,
+            "goal": goal_pose,
+            "failures": failures,
+            "u_max": settings.u_max,
+            "kappa": settings.kappa,
+        }));
     } else {
         println!(
-            "{} configurations, goal {goal_pose:?}, u_max {}, kappa {}",
+            "{} configurations, goal {}, u_max {}, kappa {}; n-best metric over the N = {} lowest smoothed costs (marked *)",
             qs.len(),
-            settings.u_max,
-            settings.kappa
+            vector(&goal_pose),
+            num(settings.u_max),
+            num(settings.kappa),
+            nb.indices.len()
         );
-        for (q, e) in qs.iter().zip(&evals) {
+        for (i, (q, e)) in qs.iter().zip(&evals).enumerate() {
             println!(
-                "  q {:?}  u_r {:?}  smoothed {:.6}  exact {:.6}  {}",
-                q, e.u_r, e.cost_smoothed, e.cost_exact, e.status
+                "{} q {}  u_r {}  smoothed {}  exact {}  {}  {}",
+                if in_best(i) { "*" } else { " " },
+                vector(q),
+                vector(&e.u_r),
+                fixed(e.cost_smoothed, 6),
+                fixed(e.cost_exact, 6),
+                super::sample::contact_text(phis[i] <= contact_distance, phis[i]),
+                e.status
             );
         }
-        println!("n-best metric (N = {n}): smoothed {ms:.6}, exact {me:.6} ({failures} failed evaluations)");
+        println!(
+            "n-best metric (N = {}): smoothed {}, exact on the same configurations {} ({failures} failed evaluations)",
+            nb.indices.len(),
+            fixed(nb.smoothed, 6),
+            fixed(nb.exact, 6)
+        );
     }
     Ok(())
 }

@@ -3,12 +3,13 @@
 use super::common::{
     Interrupt, LiveArgs, flag_error, load_task, named, object_pose, print_json, progress_bar, with_threads,
 };
+use super::format::{fixed, num, vector};
 use anyhow::Result;
 use contactplan::sampler::{
     self, Aggregation, Command, Method, Optimizer, SamplerProblem, SamplerSettings, Schedule,
 };
 use contactplan::task::Task;
-use contactplan::trajopt::{OneStep, evaluate_all, metric};
+use contactplan::trajopt::{NBest, OneStep, evaluate_all, n_best};
 use contactplan::viz::sampler_log::SamplerLog;
 use serde_json::json;
 use std::path::PathBuf;
@@ -121,12 +122,23 @@ pub fn settings_from(task: &Task, a: &SampleArgs) -> Result<SamplerSettings> {
     Ok(s)
 }
 
-fn metric_json(m: (f64, f64)) -> serde_json::Value {
-    json!({ "smoothed": finite_or_null(m.0), "exact": finite_or_null(m.1) })
+fn metric_json(m: &NBest) -> serde_json::Value {
+    json!({ "smoothed": finite_or_null(m.smoothed), "exact": finite_or_null(m.exact), "n": m.indices.len() })
 }
 
 fn finite_or_null(v: f64) -> serde_json::Value {
     if v.is_finite() { json!(v) } else { serde_json::Value::Null }
+}
+
+/// How far from the object a sample is, in words: `in contact` or `no contact (0.53 m away)`.
+pub(super) fn contact_text(in_contact: bool, phi: f64) -> String {
+    if in_contact {
+        "in contact".into()
+    } else if phi.is_finite() {
+        format!("no contact ({} m away)", num(phi))
+    } else {
+        "no contact".into()
+    }
 }
 
 pub fn run(a: SampleArgs) -> Result<()> {
@@ -163,7 +175,9 @@ pub fn run(a: SampleArgs) -> Result<()> {
     pb.finish_and_clear();
     let run = result?;
     let time_s = t0.elapsed().as_secs_f64();
-    // The n-best metric on the final and the initial samples.
+    // The n-best metric on the final and the initial samples: the same evaluation and selection
+    // as `contactplan metric` (trajopt::evaluate_all, trajopt::n_best), so that `metric` on the
+    // configurations written below reproduces these numbers exactly.
     let t1 = Instant::now();
     let full = |qa: &[f64]| -> Vec<f64> { x.iter().chain(qa).copied().collect() };
     let finals: Vec<Vec<f64>> = run.samples.iter().map(|s| full(&s.final_q)).collect();
@@ -175,8 +189,12 @@ pub fn run(a: SampleArgs) -> Result<()> {
         )
     })?;
     let metric_time_s = t1.elapsed().as_secs_f64();
-    let best_idx = run.best(settings.best).to_vec();
+    let (fm, im) = (n_best(&fe, settings.best), n_best(&ie, settings.best));
+    // The written "best" are the configurations that define the reported metric.
+    let best_idx = fm.indices.clone();
     let metric_failures = fe.iter().chain(&ie).filter(|e| !e.status.is_ok()).count();
+    let in_contact = run.samples.iter().filter(|s| s.in_contact).count();
+    let best_in_contact = best_idx.iter().filter(|&&i| run.samples[i].in_contact).count();
     if let Some(path) = &a.plot {
         super::sample_output::plot(path, &task, &x, &goal_pose, &settings, &run)?;
     }
@@ -193,19 +211,33 @@ pub fn run(a: SampleArgs) -> Result<()> {
         let best: Vec<_> = best_idx
             .iter()
             .map(|&i| {
+                let s = &run.samples[i];
                 json!({
                     "q": finals[i],
-                    "cost": finite_or_null(run.samples[i].cost),
+                    "sample": i,
+                    "cost": finite_or_null(s.cost),
                     "u_r": fe[i].u_r,
                     "metric_cost": finite_or_null(fe[i].cost_smoothed),
                     "metric_cost_exact": finite_or_null(fe[i].cost_exact),
+                    "in_contact": s.in_contact,
+                    "signed_distance": finite_or_null(s.signed_distance),
                 })
             })
             .collect();
         print_json(&json!({
             "best": best,
-            "metric": metric_json(metric(&fe, settings.best)),
-            "initial_metric": metric_json(metric(&ie, settings.best)),
+            "metric": metric_json(&fm),
+            "initial_metric": metric_json(&im),
+            "metric_definition": METRIC_DEFINITION,
+            "x": x,
+            "goal": goal_pose,
+            "contact": {
+                "distance": settings.contact_distance,
+                "in_contact": in_contact,
+                "samples": run.samples.len(),
+                "fraction": finite_or_null(run.contact_fraction()),
+                "best_in_contact": best_in_contact,
+            },
             "time_s": time_s,
             "sampler_time_s": run.time_s,
             "metric_time_s": metric_time_s,
@@ -219,37 +251,63 @@ pub fn run(a: SampleArgs) -> Result<()> {
         }));
     } else {
         let names = m.coordinate_names();
-        println!("task {} ({}), x = {x:?}, goal = {goal_pose:?}", m.name, task.origin);
+        println!("task {} ({}), x = {}, goal = {}", m.name, task.origin, vector(&x), vector(&goal_pose));
         println!(
-            "{} sampler: {} samples x {} iterations in {:.3} s ({} failed dynamics evaluations, {} samples without an admissible start)",
+            "{} sampler: {} samples x {} iterations in {} s ({} failed dynamics evaluations, {} samples without an admissible start)",
             settings.method,
             settings.samples,
             settings.iterations,
-            run.time_s,
+            fixed(run.time_s, 3),
             run.failures(),
             run.no_admissible_start
         );
         println!(
-            "best {}: (cost = the estimator's; metric = cost after the capped command u_r*)",
+            "best {} by metric cost (the configurations that define the n-best metric below; cost = the sampler's estimate, metric = smoothed cost after the capped command u_r*, exact = the same command on the exact dynamics):",
             best_idx.len()
         );
         for &i in &best_idx {
-            let q = &finals[i];
-            let qs: Vec<String> =
-                names.iter().zip(q).skip(m.n_u_obj).map(|(n, v)| format!("{n}={v:.4}")).collect();
+            let s = &run.samples[i];
+            let qs: Vec<String> = names
+                .iter()
+                .zip(&finals[i])
+                .skip(m.n_u_obj)
+                .map(|(n, v)| format!("{n}={}", fixed(*v, 4)))
+                .collect();
             println!(
-                "  {}  cost {:.6}  metric {:.6} (exact {:.6})  u_r {:?}",
+                "  {}  cost {}  metric {} (exact {})  u_r {}  {}",
                 qs.join(" "),
-                run.samples[i].cost,
-                fe[i].cost_smoothed,
-                fe[i].cost_exact,
-                fe[i].u_r.iter().map(|v| (v * 1e4).round() / 1e4).collect::<Vec<_>>()
+                fixed(s.cost, 6),
+                fixed(fe[i].cost_smoothed, 6),
+                fixed(fe[i].cost_exact, 6),
+                vector(&fe[i].u_r),
+                contact_text(s.in_contact, s.signed_distance)
             );
         }
-        let (fm, im) = (metric(&fe, settings.best), metric(&ie, settings.best));
+        let n_note = if fm.indices.len() < settings.best {
+            format!(" of the {} asked for: only {} samples were evaluated", settings.best, fm.indices.len())
+        } else {
+            String::new()
+        };
         println!(
-            "n-best metric (N = {}): initial {:.6} -> final {:.6} (exact {:.6} -> {:.6})",
-            settings.best, im.0, fm.0, im.1, fm.1
+            "n-best metric (N = {}{n_note}): initial {} -> final {} (smoothed, the report's definition); exact dynamics on the same configurations {} -> {}",
+            fm.indices.len(),
+            fixed(im.smoothed, 6),
+            fixed(fm.smoothed, 6),
+            fixed(im.exact, 6),
+            fixed(fm.exact, 6)
+        );
+        println!(
+            "in contact (robot within {} m of the object): {} of {} samples ({}), {} of the {} best",
+            num(settings.contact_distance),
+            in_contact,
+            run.samples.len(),
+            if run.samples.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{}%", num(100.0 * run.contact_fraction()))
+            },
+            best_in_contact,
+            best_idx.len()
         );
         if let Some(p) = log_path {
             println!("log: {}", p.display());
@@ -257,3 +315,6 @@ pub fn run(a: SampleArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// How the reported n-best metric is defined (written into the JSON output).
+pub(super) const METRIC_DEFINITION: &str = "n-best metric: the N configurations with the lowest smoothed cost after the capped one-step command u_r*; smoothed = their mean smoothed cost (the report's definition), exact = the same configurations' mean cost after the same command on the exact dynamics";

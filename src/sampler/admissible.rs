@@ -2,8 +2,29 @@
 //! penetrate neither the object nor the robot itself.
 
 use crate::dynamics::{Constraints, FrictionCone};
-use crate::model::Model;
+use crate::model::{Model, Role};
 use rand::{Rng, RngExt};
+
+/// Why a robot configuration is not admissible ([`Admissible::check`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Inadmissible {
+    /// Robot coordinate `coordinate` (index into `q_a`) is `value`, outside `bounds`.
+    OutOfBounds {
+        /// Index into the robot coordinates `q_a`.
+        coordinate: usize,
+        /// Its value (m or rad).
+        value: f64,
+        /// The workspace bounds `[lower, upper]` it violates (m or rad).
+        bounds: [f64; 2],
+    },
+    /// Pair `pair` (index into `Model::pairs`) is at signed distance `phi` (m), below the margin.
+    Penetrating {
+        /// Index into `Model::pairs`.
+        pair: usize,
+        /// Its signed distance (m, negative when penetrating).
+        phi: f64,
+    },
+}
 
 /// Admissibility checks for one model.
 #[derive(Clone, Debug)]
@@ -37,6 +58,42 @@ impl<'m> Admissible<'m> {
     pub fn deepest_pair(&mut self, x: &[f64], q_a: &[f64]) -> Option<(usize, f64)> {
         self.min_phi(x, q_a);
         self.cons.contacts.iter().map(|c| (c.pair, c.phi)).min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// Smallest signed distance (m) between a robot geometry and an object geometry, with the
+    /// object at `x` and the robot at `q_a`: how far the robot is from touching the object
+    /// (`inf` when no such pair is within the contact detection distance).
+    pub fn object_phi(&mut self, x: &[f64], q_a: &[f64]) -> f64 {
+        self.min_phi(x, q_a);
+        let m = self.model;
+        let role = |g: usize| m.geometries[g].body.map(|b| m.bodies[b].role);
+        self.cons
+            .contacts
+            .iter()
+            .filter(|c| {
+                let (a, b) = (role(m.pairs[c.pair].a), role(m.pairs[c.pair].b));
+                matches!(
+                    (a, b),
+                    (Some(Role::Object), Some(Role::Robot)) | (Some(Role::Robot), Some(Role::Object))
+                )
+            })
+            .map(|c| c.phi)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Checks that `q_a` is admissible with the object at `x`: every coordinate within the
+    /// workspace (the first violation is reported), then every pair at least `margin` apart (the
+    /// deepest pair is reported).
+    pub fn check(&mut self, x: &[f64], q_a: &[f64]) -> Result<(), Inadmissible> {
+        for (k, (v, b)) in q_a.iter().zip(&self.bounds).enumerate() {
+            if !(*v >= b[0] && *v <= b[1]) {
+                return Err(Inadmissible::OutOfBounds { coordinate: k, value: *v, bounds: *b });
+            }
+        }
+        match self.deepest_pair(x, q_a) {
+            Some((pair, phi)) if phi < self.margin => Err(Inadmissible::Penetrating { pair, phi }),
+            _ => Ok(()),
+        }
     }
 
     /// Whether `q_a` is inside the workspace.

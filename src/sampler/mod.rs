@@ -9,7 +9,7 @@ mod optimizer;
 mod run;
 mod settings;
 
-pub use admissible::Admissible;
+pub use admissible::{Admissible, Inadmissible};
 pub use estimator::{Analytic, Estimate, GradientEstimator, Randomized};
 pub use optimizer::Descent;
 pub use run::{SampleTrace, SamplerError, SamplerProblem, SamplerRun, run, sample_rng};

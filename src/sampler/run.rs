@@ -50,6 +50,12 @@ pub struct SampleTrace {
     pub failures: usize,
     /// Iterations whose step would have left the admissible set even after backtracking.
     pub blocked_steps: usize,
+    /// Smallest signed distance between the robot and the object at the final configuration (m;
+    /// `inf` when no robot-object pair is within the contact detection distance).
+    pub signed_distance: f64,
+    /// Whether the final configuration is in contact: `signed_distance` at most the settings'
+    /// `contact_distance`.
+    pub in_contact: bool,
 }
 
 /// The result of a sampler run.
@@ -74,6 +80,10 @@ impl SamplerRun {
     /// Total failed dynamics evaluations.
     pub fn failures(&self) -> usize {
         self.samples.iter().map(|s| s.failures).sum()
+    }
+    /// Fraction of the samples whose final configuration is in contact (`NaN` without samples).
+    pub fn contact_fraction(&self) -> f64 {
+        self.samples.iter().filter(|s| s.in_contact).count() as f64 / self.samples.len() as f64
     }
 }
 
@@ -181,6 +191,8 @@ fn descend<E: GradientEstimator>(
         costs: Vec::new(),
         failures: 0,
         blocked_steps: 0,
+        signed_distance: f64::INFINITY,
+        in_contact: false,
     };
     for it in 0..=n {
         est.estimate(p.x, &q, it.min(n.saturating_sub(1)), n, &mut rng, &mut e);
@@ -203,6 +215,8 @@ fn descend<E: GradientEstimator>(
             }
         }
     }
+    trace.signed_distance = adm.object_phi(p.x, &q);
+    trace.in_contact = trace.signed_distance <= s.contact_distance;
     trace.final_q = q;
     Some(trace)
 }

@@ -121,6 +121,11 @@ pub struct SamplerSettings {
     /// signed distance is at most this (m), > 0. Omitted: uniform over the admissible set
     /// (report Alg. 1). The planner's goal-conditioned regrasps start in contact.
     pub initial_contact_distance: Option<f64>,
+    /// A returned sample counts as in contact when its smallest signed distance between a robot
+    /// and an object geometry is at most this (m), > 0. The default 0.01 m is where the smoothed
+    /// force becomes significant: at `kappa = 100` the force along a ray, `1 / (kappa phi)`, is
+    /// then at least 1 N, enough to move the 5 kg box of planar pushing by 2 mm in a 0.1 s step.
+    pub contact_distance: f64,
     /// Rejection-sampling attempts per requested sample before giving up, >= 1.
     pub max_attempts: usize,
     /// Halvings of a descent step that would leave the admissible set before the sample stays
@@ -155,6 +160,7 @@ impl Default for SamplerSettings {
             workspace: None,
             workspace_relative_to: None,
             initial_contact_distance: None,
+            contact_distance: 0.01,
             max_attempts: 10000,
             max_backtracks: 4,
         }
@@ -236,6 +242,7 @@ impl SamplerSettings {
         check_positive("sampler.kappa_final", self.kappa_final)?;
         check_positive("sampler.sigma_final_scale", self.sigma_final_scale)?;
         check_nonnegative("sampler.margin", self.margin)?;
+        check_positive("sampler.contact_distance", self.contact_distance)?;
         for (f, b) in [("adam_beta1", self.adam_beta1), ("adam_beta2", self.adam_beta2)] {
             if !(b.is_finite() && (0.0..1.0).contains(&b)) {
                 return Err(FieldError::new(format!("sampler.{f}"), b, "must be in [0, 1)"));

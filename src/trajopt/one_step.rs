@@ -3,7 +3,7 @@
 use super::capped::capped_command;
 use super::settings::TrajoptSettings;
 use crate::dynamics::{Gradients, Mode, Simulator, StepOutput, StepRequest, StepStatus};
-use crate::goal::{GoalCost, n_best_mean};
+use crate::goal::GoalCost;
 use crate::math::DenseMat;
 
 /// The smoothed dynamics linearized at `u = q_a` (relative command `u_r = 0`).
@@ -103,12 +103,44 @@ pub fn evaluate(sim: &mut Simulator<'_>, q: &[f64], goal: &GoalCost, settings: &
     OneStep { u_r: cmd.u_r, cost_smoothed, cost_exact, status }
 }
 
-/// The n-best metric of a set of evaluated configurations: `(smoothed, exact)` means of the `n`
-/// lowest costs.
+/// The n-best metric of a set of evaluated configurations (DESIGN section 2): the `n`
+/// configurations with the lowest smoothed cost after the capped command define it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NBest {
+    /// Indices of the defining configurations, lowest smoothed cost first (ties by index). Only
+    /// configurations whose smoothed evaluation succeeded count, so there are
+    /// `min(n, successful evaluations)` of them.
+    pub indices: Vec<usize>,
+    /// The metric (the report's definition): the mean smoothed cost of `indices`; `inf` when
+    /// `indices` is empty.
+    pub smoothed: f64,
+    /// The same configurations' mean cost after the same command on the exact dynamics; `inf`
+    /// when `indices` is empty or one of them failed on the exact dynamics. Defined on the
+    /// smoothed-best set, so both numbers describe the same `n` configurations.
+    pub exact: f64,
+}
+
+/// The n-best metric of `evals` with `n` configurations (see [`NBest`]).
+pub fn n_best(evals: &[OneStep], n: usize) -> NBest {
+    let mut indices: Vec<usize> = (0..evals.len()).filter(|&i| evals[i].cost_smoothed.is_finite()).collect();
+    indices.sort_by(|&a, &b| evals[a].cost_smoothed.total_cmp(&evals[b].cost_smoothed).then(a.cmp(&b)));
+    indices.truncate(n);
+    let mean = |f: &dyn Fn(&OneStep) -> f64| {
+        if indices.is_empty() {
+            return f64::INFINITY;
+        }
+        let s: f64 = indices.iter().map(|&i| f(&evals[i])).sum();
+        if s.is_finite() { s / indices.len() as f64 } else { f64::INFINITY }
+    };
+    let smoothed = mean(&|e| e.cost_smoothed);
+    let exact = mean(&|e| e.cost_exact);
+    NBest { indices, smoothed, exact }
+}
+
+/// `(smoothed, exact)` of [`n_best`].
 pub fn metric(evals: &[OneStep], n: usize) -> (f64, f64) {
-    let s: Vec<f64> = evals.iter().map(|e| e.cost_smoothed).collect();
-    let e: Vec<f64> = evals.iter().map(|e| e.cost_exact).collect();
-    (n_best_mean(&s, n), n_best_mean(&e, n))
+    let m = n_best(evals, n);
+    (m.smoothed, m.exact)
 }
 
 /// [`evaluate`] for every full configuration in `qs`, in parallel (results in input order).
