@@ -65,9 +65,15 @@ fn plan_prints_the_documented_json_and_writes_a_valid_log() {
     let stats = r.channels.iter().find(|c| c.topic == "/stats").unwrap();
     assert_eq!(stats.message_count, v["iterations"].as_u64().unwrap(), "one stats message per iteration");
     assert!(r.metadata.contains(&"task".to_string()) && r.metadata.contains(&"parameters".to_string()));
-    // The replay on /scene has one message per path node after the start.
+    // The replay on /scene has one message per path node after the start, every tree node on
+    // the way (the printed path collapses consecutive regrasps).
     let scene = r.channels.iter().find(|c| c.topic == "/scene").unwrap();
-    assert_eq!(scene.message_count as usize, 1 + path.len());
+    let collapsed = v["collapsed_regrasps"].as_u64().unwrap() as usize;
+    assert_eq!(scene.message_count as usize, 1 + path.len() + collapsed);
+    for w in path.windows(2) {
+        let same_pose = w[0]["q"].as_array().unwrap()[..3] == w[1]["q"].as_array().unwrap()[..3];
+        assert!(!(w[0]["regrasp"] == true && w[1]["regrasp"] == true && same_pose), "{} then {}", w[0], w[1]);
+    }
 }
 
 #[test]

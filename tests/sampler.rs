@@ -7,11 +7,11 @@ use common::{hand, min_phi, pushing};
 use contactplan::dynamics::{Simulator, StepRequest, rollout};
 use contactplan::goal::GoalCost;
 use contactplan::sampler::{
-    self, Aggregation, Estimate, GradientEstimator, Method, Optimizer, Randomized, SamplerProblem,
-    SamplerRun, SamplerSettings, Schedule,
+    self, Admissible, Aggregation, Estimate, GradientEstimator, Inadmissible, Method, Optimizer, Randomized,
+    SamplerProblem, SamplerRun, SamplerSettings, Schedule,
 };
 use contactplan::task::Task;
-use contactplan::trajopt::{TrajoptSettings, evaluate, evaluate_all, metric};
+use contactplan::trajopt::{TrajoptSettings, evaluate, evaluate_all, metric, n_best};
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -378,5 +378,78 @@ proptest! {
         // minimizer itself is ill-determined along directions B cannot see).
         prop_assert!(cost(&d.u_r) <= cost(&r.u_r) + 1e-9, "dense {} vs clarabel {}", cost(&d.u_r), cost(&r.u_r));
         prop_assert!(cost(&r.u_r) - cost(&d.u_r) < 1e-7, "dense {} vs clarabel {}", cost(&d.u_r), cost(&r.u_r));
+    }
+}
+
+#[test]
+fn admissibility_check_names_the_coordinate_or_the_pair() {
+    let t = pushing();
+    let m = &t.model;
+    let mut adm = Admissible::new(m, m.robot_limits(), 0.0);
+    let x = [0.0, 0.0, 0.0];
+    assert_eq!(
+        adm.check(&x, &[-5.0, 0.0]),
+        Err(Inadmissible::OutOfBounds { coordinate: 0, value: -5.0, bounds: [-3.0, 3.0] })
+    );
+    match adm.check(&x, &[-0.55, 0.0]) {
+        Err(Inadmissible::Penetrating { pair, phi }) => {
+            let p = &m.pairs[pair];
+            let names = [m.geometries[p.a].name.as_str(), m.geometries[p.b].name.as_str()];
+            assert!(names.contains(&"pusher") && names.contains(&"box"), "{names:?}");
+            assert!((phi + 0.05).abs() < 1e-12, "{phi}");
+        }
+        other => panic!("expected a penetration, got {other:?}"),
+    }
+    assert_eq!(adm.check(&x, &[-0.61, 0.0]), Ok(()));
+    // Touching exactly is within roundoff of 0: a margin of -1e-9 m accepts it.
+    assert!(adm.min_phi(&x, &[-0.6, 0.0]).abs() < 1e-15);
+    assert_eq!(Admissible::new(m, m.robot_limits(), -1e-9).check(&x, &[-0.6, 0.0]), Ok(()));
+    assert!(adm.check(&x, &[f64::NAN, 0.0]).is_err());
+    // The robot-object distance: 0.4 m from the left face.
+    assert!((adm.object_phi(&x, &[-1.0, 0.0]) - 0.4).abs() < 1e-12);
+}
+
+#[test]
+fn samples_are_marked_in_contact_by_their_final_distance() {
+    let t = pushing();
+    let x = [0.0, 0.0, 0.0];
+    let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
+    let s = SamplerSettings { samples: 16, iterations: 300, ..t.sampler.clone() };
+    let r = run(&t, &x, &goal, &s, 1);
+    let mut adm = Admissible::new(&t.model, t.model.robot_limits(), 0.0);
+    for smp in &r.samples {
+        let phi = adm.object_phi(&x, &smp.final_q);
+        assert_eq!(smp.signed_distance, phi);
+        assert_eq!(smp.in_contact, phi <= s.contact_distance, "{phi}");
+    }
+    let k = r.samples.iter().filter(|s| s.in_contact).count();
+    assert!(k > 0 && k < r.samples.len(), "both kinds occur here: {k} of {}", r.samples.len());
+    assert_eq!(r.contact_fraction(), k as f64 / r.samples.len() as f64);
+    // A larger contact distance counts at least as many.
+    let wide = run(&t, &x, &goal, &SamplerSettings { contact_distance: 10.0, ..s.clone() }, 1);
+    assert!(wide.samples.iter().all(|s| s.in_contact));
+    let bad = SamplerSettings { contact_distance: 0.0, ..s };
+    assert!(bad.validate(2).unwrap_err().to_string().contains("sampler.contact_distance"));
+}
+
+#[test]
+fn the_metric_of_the_smoothed_best_is_the_metric_of_the_set() {
+    // The n-best of a set and of its n best alone agree (what `metric` on `sample`'s output
+    // relies on).
+    let t = pushing();
+    let x = [0.0, 0.0, 0.0];
+    let goal = t.goal_cost(&[2.0, 0.0, 0.0]);
+    let s = SamplerSettings { samples: 12, iterations: 100, ..t.sampler.clone() };
+    let r = run(&t, &x, &goal, &s, 4);
+    let full: Vec<Vec<f64>> =
+        r.samples.iter().map(|s| x.iter().chain(&s.final_q).copied().collect()).collect();
+    let all = evaluate_all(&t.model, &t.dynamics, &goal, &t.trajopt, &full);
+    let m = n_best(&all, 5);
+    let subset: Vec<Vec<f64>> = m.indices.iter().map(|&i| full[i].clone()).collect();
+    let again = n_best(&evaluate_all(&t.model, &t.dynamics, &goal, &t.trajopt, &subset), 5);
+    assert_eq!(again.indices, vec![0, 1, 2, 3, 4]);
+    assert_eq!((again.smoothed, again.exact), (m.smoothed, m.exact));
+    for &i in &m.indices {
+        assert!(all.iter().filter(|e| e.cost_smoothed < all[i].cost_smoothed).count() < 5);
     }
 }

@@ -55,11 +55,15 @@ fn floats(field: &str, v: &Value) -> Result<Vec<f64>> {
         .collect()
 }
 
+/// Signed distances above `-PENETRATION_TOLERANCE` (m) count as touching, not penetrating: a
+/// configuration placed exactly on a face has a signed distance of about -1e-17 from roundoff.
+const PENETRATION_TOLERANCE: f64 = 1e-9;
+
 /// Why configuration `q` (full state) is not admissible, in words naming the coordinate or pair.
 fn inadmissible(m: &Model, q: &[f64]) -> Option<String> {
     let no = m.n_u_obj;
     let names = m.coordinate_names();
-    let mut adm = Admissible::new(m, m.robot_limits(), 0.0);
+    let mut adm = Admissible::new(m, m.robot_limits(), -PENETRATION_TOLERANCE);
     match adm.check(&q[..no], &q[no..]) {
         Ok(()) => None,
         Err(Inadmissible::OutOfBounds { coordinate, value, bounds }) => Some(format!(

@@ -3,10 +3,11 @@
 use super::common::{
     Interrupt, LiveArgs, flag_error, load_task, named, object_pose, parse_vec, print_json, with_threads,
 };
+use super::format::{num, vector};
 use anyhow::{Result, anyhow};
 use contactplan::planner::{
     Edge, Iteration, Node, PlanObserver, PlanProblem, PlanResult, PlannerSettings, RegraspMode, RolloutMode,
-    check_start, plan,
+    check_start, collapse_regrasps, plan,
 };
 use contactplan::viz::RunInfo;
 use contactplan::viz::plan_log::PlanLog;
@@ -154,8 +155,8 @@ pub fn run(a: PlanArgs) -> Result<()> {
             Some(r) => {
                 let mut parameters = BTreeMap::new();
                 parameters.insert("planner".to_string(), serde_json::to_string(&settings)?);
-                parameters.insert("start".to_string(), format!("{start:?}"));
-                parameters.insert("goal".to_string(), format!("{goal:?}"));
+                parameters.insert("start".to_string(), serde_json::to_string(&start)?);
+                parameters.insert("goal".to_string(), serde_json::to_string(&goal)?);
                 parameters.insert("seed".to_string(), seed.to_string());
                 RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(r)?;
                 // The channels exist before the live server starts.
@@ -201,19 +202,22 @@ pub fn run(a: PlanArgs) -> Result<()> {
     }
     let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };
     let (result, written) = run_one(a.seed, log_path)?;
-    let path: Vec<Value> = result
-        .path
+    // The reported path: consecutive regrasps at one object pose collapsed into the last (the
+    // tree and the log keep them all).
+    let reported = collapse_regrasps(&result.nodes, &result.path, m.n_u_obj);
+    let collapsed = result.path.len() - reported.len();
+    let path: Vec<Value> = reported
         .iter()
         .map(|&i| {
             let n = &result.nodes[i];
             match &n.edge {
-                Edge::Root => json!({"q": n.q, "start": true}),
-                Edge::Command(u) => json!({"q": n.q, "u": u}),
-                Edge::Regrasp => json!({"q": n.q, "regrasp": true}),
+                Edge::Root => json!({"node": i, "q": n.q, "start": true}),
+                Edge::Command(u) => json!({"node": i, "q": n.q, "u": u}),
+                Edge::Regrasp => json!({"node": i, "q": n.q, "regrasp": true}),
             }
         })
         .collect();
-    let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    let finite = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     if a.json {
         print_json(&json!({
             "status": result.status.as_str(),
@@ -221,8 +225,9 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "iterations": result.iterations,
             "regrasps": result.regrasps,
             "time_s": result.time_s,
-            "final_distance": num(result.final_distance),
+            "final_distance": finite(result.final_distance),
             "path": path,
+            "collapsed_regrasps": collapsed,
             "log": written.as_ref().map(|p| p.display().to_string()),
             "task": m.name,
             "seed": a.seed,
@@ -231,7 +236,12 @@ pub fn run(a: PlanArgs) -> Result<()> {
         }));
     } else {
         println!("task {} ({}), seed {}", m.name, task.origin, a.seed);
-        println!("start {start:?} -> goal {goal:?} (tolerance {})", settings.tolerance);
+        println!(
+            "start {} -> goal {} (tolerance {})",
+            vector(&start),
+            vector(&goal),
+            num(settings.tolerance)
+        );
         println!(
             "{}: {} nodes, {} iterations, {} regrasps in {:.3} s; final distance {:.4}",
             result.status,
@@ -241,9 +251,16 @@ pub fn run(a: PlanArgs) -> Result<()> {
             result.time_s,
             result.final_distance
         );
-        let steps = result.path.len().saturating_sub(1);
-        let regrasps = result.path.iter().filter(|&&i| matches!(result.nodes[i].edge, Edge::Regrasp)).count();
-        println!("path: {steps} steps ({regrasps} regrasps)");
+        let steps = reported.len().saturating_sub(1);
+        let regrasps = reported.iter().filter(|&&i| matches!(result.nodes[i].edge, Edge::Regrasp)).count();
+        let note = if collapsed > 0 {
+            format!(
+                "; {collapsed} consecutive regrasps at the same object pose collapsed, the tree keeps them"
+            )
+        } else {
+            String::new()
+        };
+        println!("path: {steps} steps ({regrasps} regrasps{note})");
         let f = &result.failures;
         println!(
             "failures: {} commands, {} rollouts, {} linearizations, {} regrasps, {} without progress, {} out of bounds",

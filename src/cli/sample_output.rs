@@ -59,8 +59,8 @@ pub fn metadata(
 ) -> Result<()> {
     let mut parameters = BTreeMap::new();
     parameters.insert("sampler".to_string(), serde_json::to_string(settings)?);
-    parameters.insert("x".to_string(), format!("{x:?}"));
-    parameters.insert("goal".to_string(), format!("{goal:?}"));
+    parameters.insert("x".to_string(), serde_json::to_string(x)?);
+    parameters.insert("goal".to_string(), serde_json::to_string(goal)?);
     parameters.insert("seed".to_string(), seed.to_string());
     let info = RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters };
     info.write(rec)?;

@@ -6,6 +6,7 @@
 mod failure;
 mod nearest;
 mod node;
+mod path;
 mod regrasp;
 mod rrt;
 mod settings;
@@ -15,6 +16,7 @@ mod status;
 pub use failure::{PlanFailure, PlanFailures};
 pub use nearest::NearestIndex;
 pub use node::{Edge, Node, Reachability};
+pub use path::collapse_regrasps;
 pub use regrasp::Regrasper;
 pub use rrt::{Iteration, PlanObserver, PlanProblem, PlanResult, plan};
 pub use settings::{PlannerSettings, RegraspMode, RolloutMode};

@@ -90,7 +90,8 @@ pub struct PlanResult {
     pub best: usize,
     /// Its weighted distance to the goal.
     pub final_distance: f64,
-    /// Node indices from the root to `best`.
+    /// Node indices from the root to `best`, every tree node on the way (the reported path
+    /// collapses consecutive regrasps: [`super::collapse_regrasps`]).
     pub path: Vec<usize>,
     /// Failure counts.
     pub failures: PlanFailures,

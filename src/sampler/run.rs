@@ -115,14 +115,16 @@ pub fn run(
     let m = p.model;
     if p.x.len() != m.n_u_obj || !p.x.iter().all(|v| v.is_finite()) {
         return Err(SamplerError::Input(format!(
-            "x = {:?}: expected {} finite object coordinates",
-            p.x, m.n_u_obj
+            "x = {}: expected {} finite object coordinates",
+            list(p.x),
+            m.n_u_obj
         )));
     }
     if p.goal.goal.len() != m.n_u_obj || !p.goal.goal.iter().all(|v| v.is_finite()) {
         return Err(SamplerError::Input(format!(
-            "goal = {:?}: expected {} finite object coordinates",
-            p.goal.goal, m.n_u_obj
+            "goal = {}: expected {} finite object coordinates",
+            list(&p.goal.goal),
+            m.n_u_obj
         )));
     }
     p.settings.validate_for(m).map_err(|e| SamplerError::Input(e.to_string()))?;
@@ -140,6 +142,12 @@ pub fn run(
     let mut ranking: Vec<usize> = (0..samples.len()).collect();
     ranking.sort_by(|&a, &b| samples[a].cost.total_cmp(&samples[b].cost).then(a.cmp(&b)));
     Ok(SamplerRun { samples, no_admissible_start, ranking, time_s: t0.elapsed().as_secs_f64() })
+}
+
+/// `[a, b, c]` for an error message.
+fn list(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+    format!("[{}]", parts.join(", "))
 }
 
 fn run_all<E: GradientEstimator, F: Fn() -> E + Sync + Send>(

@@ -156,3 +156,31 @@ pub fn evaluate_all(
         .map_init(|| Simulator::new(model, dynamics.clone()), |sim, q| evaluate(sim, q, goal, settings))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn eval(smoothed: f64, exact: f64) -> OneStep {
+        OneStep { u_r: vec![0.0], cost_smoothed: smoothed, cost_exact: exact, status: StepStatus::Solved }
+    }
+
+    #[test]
+    fn the_smoothed_best_define_both_metrics() {
+        let evals =
+            [eval(3.0, 1.0), eval(f64::INFINITY, 0.0), eval(1.0, 5.0), eval(2.0, 2.0), eval(1.0, 4.0)];
+        let m = n_best(&evals, 3);
+        // Lowest smoothed first, ties by index; the failed evaluation never counts.
+        assert_eq!(m.indices, vec![2, 4, 3]);
+        assert_eq!(m.smoothed, 4.0 / 3.0);
+        // The exact metric is on the same three, not on the three lowest exact costs (1, 2, 4).
+        assert_eq!(m.exact, 11.0 / 3.0);
+        assert_eq!(metric(&evals, 3), (m.smoothed, m.exact));
+        // N above the successful evaluations: all of them.
+        assert_eq!(n_best(&evals, 9).indices.len(), 4);
+        // A selected configuration that failed on the exact dynamics makes the exact metric inf.
+        let m = n_best(&[eval(1.0, f64::INFINITY), eval(2.0, 2.0)], 2);
+        assert!(m.smoothed == 1.5 && m.exact.is_infinite());
+        assert!(n_best(&[], 3).smoothed.is_infinite() && n_best(&evals, 0).indices.is_empty());
+    }
+}
