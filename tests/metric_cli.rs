@@ -186,21 +186,23 @@ fn metric_rejects_configurations_outside_the_limits_or_in_penetration() {
     let file = tmp("bad.json");
     let f = file.to_str().unwrap();
     std::fs::write(&file, "[[-1, 0], [-5, 0]]").unwrap();
-    let err = fails(&metric_args(f, "1"));
+    let limits = fails(&metric_args(f, "1"));
+    let err = &limits;
     assert!(
         err.contains("configs[1]") && err.contains("pusher_x = -5") && err.contains("joint limits [-3, 3]"),
         "{err}"
     );
     std::fs::write(&file, "[[-1, 0], [-0.55, 0]]").unwrap();
-    let err = fails(&metric_args(f, "1"));
+    let penetration = fails(&metric_args(f, "1"));
+    let err = &penetration;
     assert!(err.contains("configs[1]") && err.contains("penetrate") && err.contains("-0.05 m"), "{err}");
     assert!(err.contains("box") && err.contains("pusher"), "{err}");
     // Full states are checked the same way.
     std::fs::write(&file, r#"{"configs": [{"q": [0, 0, 0, -0.55, 0]}]}"#).unwrap();
     let err = fails(&metric_args(f, "1"));
     assert!(err.contains("configs[0]") && err.contains("penetrate"), "{err}");
-    for e in [&err] {
-        assert!(!e.contains("Some(") && !e.contains("[0.0,"), "{e}");
+    for e in [&limits, &penetration, &err] {
+        assert!(!e.contains("Some(") && !e.contains("[0.0,") && !e.contains("0.0500000"), "{e}");
     }
 }
 
