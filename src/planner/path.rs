@@ -57,8 +57,8 @@ mod tests {
         // Regrasps at different object poses are not merged (never produced by the planner, but
         // the rule is about the pose).
         let mut moved = nodes.clone();
-        moved[2].q[0] = 0.5;
-        assert_eq!(collapse_regrasps(&moved, &path, 3), vec![0, 2, 3, 4, 5, 6, 7]);
+        moved[1].q[0] = 0.5;
+        assert_eq!(collapse_regrasps(&moved, &path, 3), vec![0, 1, 3, 4, 5, 6, 7]);
         assert_eq!(collapse_regrasps(&nodes, &[], 3), Vec::<usize>::new());
         assert_eq!(collapse_regrasps(&nodes, &[0, 1], 3), vec![0, 1]);
     }
