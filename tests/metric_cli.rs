@@ -34,40 +34,40 @@ fn fails(args: &[&str]) -> String {
     String::from_utf8(out.stderr).unwrap()
 }
 
-const SAMPLE: [&str; 15] = [
-    "sample",
-    "--x",
-    "0,0,0",
-    "--goal",
-    "2,0,0",
-    "--method",
-    "analytic",
-    "--samples",
-    "50",
-    "--iterations",
-    "700",
-    "--best",
-    "5",
-    "--seed",
-    "1",
-];
+/// The issue's example.
+const SAMPLE: &str =
+    "sample --x 0,0,0 --goal 2,0,0 --method analytic --samples 50 --iterations 700 --best 5 --seed 1";
+/// A short randomized run.
+const RANDOMIZED: &str = "sample --x 0,0,0 --goal 2,0,0 --method randomized --samples 12 --iterations 20 \
+                          --pairs 10 --best 4 --seed 3";
+
+/// The words of `command`.
+fn words(command: &str) -> Vec<&str> {
+    command.split_whitespace().collect()
+}
 
 fn metric_args<'a>(file: &'a str, best: &'a str) -> Vec<&'a str> {
     vec!["metric", "--x", "0,0,0", "--goal", "2,0,0", "--configs", file, "--best", best]
 }
 
+/// Runs `sample` (`args`, ending in `--json`), writes its output to `name`, runs `metric` with
+/// `--best best --json` on it; returns both outputs and the file.
+fn sample_then_metric(args: &[&str], name: &str, best: &str) -> (Value, Value, PathBuf) {
+    let text = stdout_of(args);
+    let s: Value = serde_json::from_str(&text).unwrap();
+    let file = tmp(name);
+    std::fs::write(&file, &text).unwrap();
+    let mut margs = metric_args(file.to_str().unwrap(), best);
+    margs.push("--json");
+    (s, json_of(&margs), file)
+}
+
 /// The issue's example: sample, then metric on its output.
 #[test]
 fn metric_on_the_output_of_sample_reproduces_its_numbers_exactly() {
-    let mut args = SAMPLE.to_vec();
+    let mut args = words(SAMPLE);
     args.push("--json");
-    let text = stdout_of(&args);
-    let s: Value = serde_json::from_str(&text).unwrap();
-    let file = tmp("sample.json");
-    std::fs::write(&file, &text).unwrap();
-    let mut margs = metric_args(file.to_str().unwrap(), "5");
-    margs.push("--json");
-    let m = json_of(&margs);
+    let (s, m, file) = sample_then_metric(&args, "sample.json", "5");
     assert_eq!(s["metric"]["n"], 5);
     assert_eq!(m["metric"]["n"], 5);
     for k in ["smoothed", "exact"] {
@@ -91,12 +91,18 @@ fn metric_on_the_output_of_sample_reproduces_its_numbers_exactly() {
     let mean = |k: &str| best.iter().map(|b| b[k].as_f64().unwrap()).sum::<f64>() / 5.0;
     assert!((mean("metric_cost") - s["metric"]["smoothed"].as_f64().unwrap()).abs() < 1e-12);
     assert!((mean("metric_cost_exact") - s["metric"]["exact"].as_f64().unwrap()).abs() < 1e-12);
+    // metric's own JSON is an input too, with the same result.
+    let again = tmp("metric.json");
+    std::fs::write(&again, m.to_string()).unwrap();
+    let mut margs = metric_args(again.to_str().unwrap(), "5");
+    margs.push("--json");
+    assert_eq!(json_of(&margs)["metric"], m["metric"]);
     let costs: Vec<f64> = best.iter().map(|b| b["metric_cost"].as_f64().unwrap()).collect();
     assert!(costs.windows(2).all(|w| w[0] <= w[1]), "lowest first: {costs:?}");
     // The issue's numbers: the reported metric is no longer below every listed cost.
     assert!(costs[0] <= s["metric"]["smoothed"].as_f64().unwrap());
     // The text outputs print the same numbers.
-    let sample_text = stdout_of(&SAMPLE);
+    let sample_text = stdout_of(&words(SAMPLE));
     let metric_text = stdout_of(&metric_args(file.to_str().unwrap(), "5"));
     let fixed6 = format!("{:.6}", s["metric"]["smoothed"].as_f64().unwrap());
     let exact6 = format!("{:.6}", s["metric"]["exact"].as_f64().unwrap());
@@ -111,33 +117,9 @@ fn metric_on_the_output_of_sample_reproduces_its_numbers_exactly() {
 
 #[test]
 fn a_randomized_run_reproduces_too_and_shows_samples_out_of_contact() {
-    let args = [
-        "sample",
-        "--x",
-        "0,0,0",
-        "--goal",
-        "2,0,0",
-        "--method",
-        "randomized",
-        "--samples",
-        "12",
-        "--iterations",
-        "20",
-        "--pairs",
-        "10",
-        "--best",
-        "4",
-        "--seed",
-        "3",
-        "--json",
-    ];
-    let text = stdout_of(&args);
-    let s: Value = serde_json::from_str(&text).unwrap();
-    let file = tmp("randomized.json");
-    std::fs::write(&file, &text).unwrap();
-    let mut margs = metric_args(file.to_str().unwrap(), "4");
-    margs.push("--json");
-    let m = json_of(&margs);
+    let mut args = words(RANDOMIZED);
+    args.push("--json");
+    let (s, m, _) = sample_then_metric(&args, "randomized.json", "4");
     assert_eq!(m["metric"], s["metric"]);
     // Contact: each written sample is marked by its signed distance, and the summary counts all.
     let c = &s["contact"];

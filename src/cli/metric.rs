@@ -93,7 +93,9 @@ pub fn run(a: MetricArgs) -> Result<()> {
     let data: Value = serde_json::from_str(&text).map_err(|e| anyhow!("{file}: not JSON: {e}"))?;
     let (list, key) = match &data {
         Value::Array(v) => (v.clone(), "configs"),
-        Value::Object(o) if o.contains_key("best") => {
+        // `sample --json` writes its configurations under `best`; `metric --json` under
+        // `configs` (its `best` is N).
+        Value::Object(o) if o.get("best").is_some_and(Value::is_array) => {
             (o["best"].as_array().cloned().unwrap_or_default(), "best")
         }
         Value::Object(o) if o.contains_key("configs") => {
