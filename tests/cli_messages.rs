@@ -281,8 +281,8 @@ fn commands_good_and_bad_print_no_debug_formatting_and_exit_as_documented() {
     expect(&dir, &sample, 0);
     let o = expect(&dir, &[&sample[..], &["--json"]].concat(), 0);
     std::fs::write(&configs, &o.stdout).unwrap();
-    expect(&dir, &["metric", "--configs", &configs], 0);
-    expect(&dir, &["metric", "--configs", &configs, "--json"], 0);
+    expect(&dir, &["metric", "--configs", &configs, "--best", "3"], 0);
+    expect(&dir, &["metric", "--configs", &configs, "--best", "3", "--json"], 0);
     expect(
         &dir,
         &["landscape", "--resolution", "8", "--out", &d("l.png"), "--csv", &d("l.csv"), "--json"],

@@ -7,7 +7,7 @@ use super::format::{fixed, num, vector};
 use anyhow::{Result, anyhow};
 use contactplan::planner::{
     Edge, Iteration, Node, PlanObserver, PlanProblem, PlanResult, PlannerSettings, RegraspMode, RolloutMode,
-    check_start, plan,
+    check_start, collapse_regrasps, plan,
 };
 use contactplan::viz::RunInfo;
 use contactplan::viz::plan_log::PlanLog;
@@ -223,19 +223,22 @@ pub fn run(a: PlanArgs) -> Result<()> {
     }
     let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };
     let (result, written) = run_one(a.seed, log_path)?;
-    let path: Vec<Value> = result
-        .path
+    // The reported path: consecutive regrasps at one object pose collapsed into the last (the
+    // tree and the log keep them all).
+    let reported = collapse_regrasps(&result.nodes, &result.path, m.n_u_obj);
+    let collapsed = result.path.len() - reported.len();
+    let path: Vec<Value> = reported
         .iter()
         .map(|&i| {
             let n = &result.nodes[i];
             match &n.edge {
-                Edge::Root => json!({"q": n.q, "start": true}),
-                Edge::Command(u) => json!({"q": n.q, "u": u}),
-                Edge::Regrasp => json!({"q": n.q, "regrasp": true}),
+                Edge::Root => json!({"node": i, "q": n.q, "start": true}),
+                Edge::Command(u) => json!({"node": i, "q": n.q, "u": u}),
+                Edge::Regrasp => json!({"node": i, "q": n.q, "regrasp": true}),
             }
         })
         .collect();
-    let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    let finite = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     if a.json {
         print_json(&json!({
             "status": result.status.as_str(),
@@ -243,8 +246,9 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "iterations": result.iterations,
             "regrasps": result.regrasps,
             "time_s": result.time_s,
-            "final_distance": num(result.final_distance),
+            "final_distance": finite(result.final_distance),
             "path": path,
+            "collapsed_regrasps": collapsed,
             "log": written.as_ref().map(|p| p.display().to_string()),
             "task": m.name,
             "seed": a.seed,
@@ -257,7 +261,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "start {} -> goal {} (tolerance {})",
             vector(&start),
             vector(&goal),
-            super::format::num(settings.tolerance)
+            num(settings.tolerance)
         );
         println!(
             "{}: {} nodes, {} iterations, {} regrasps in {} s; final distance {}",
@@ -265,12 +269,19 @@ pub fn run(a: PlanArgs) -> Result<()> {
             result.nodes.len(),
             result.iterations,
             result.regrasps,
-            super::format::num(result.time_s),
-            super::format::num(result.final_distance)
+            num(result.time_s),
+            num(result.final_distance)
         );
-        let steps = result.path.len().saturating_sub(1);
-        let regrasps = result.path.iter().filter(|&&i| matches!(result.nodes[i].edge, Edge::Regrasp)).count();
-        println!("path: {steps} steps ({regrasps} regrasps)");
+        let steps = reported.len().saturating_sub(1);
+        let regrasps = reported.iter().filter(|&&i| matches!(result.nodes[i].edge, Edge::Regrasp)).count();
+        let note = if collapsed > 0 {
+            format!(
+                "; {collapsed} consecutive regrasps at the same object pose collapsed, the tree keeps them"
+            )
+        } else {
+            String::new()
+        };
+        println!("path: {steps} steps ({regrasps} regrasps{note})");
         let f = &result.failures;
         println!(
             "failures: {} commands, {} rollouts, {} linearizations, {} regrasps, {} without progress, {} out of bounds",
