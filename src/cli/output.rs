@@ -38,10 +38,7 @@ pub fn check_output(flag: &str, path: &Path) -> Result<()> {
             bail!("{flag} {shown}: the folder {} is read-only", parent.display())
         }
         Ok(_) => {
-            let mut checked = CHECKED.lock().unwrap_or_else(|e| e.into_inner());
-            if !checked.iter().any(|p| p == path) {
-                checked.push(path.to_path_buf());
-            }
+            CHECKED.lock().unwrap_or_else(|e| e.into_inner()).push(path.to_path_buf());
             Ok(())
         }
     }
@@ -50,8 +47,10 @@ pub fn check_output(flag: &str, path: &Path) -> Result<()> {
 /// The checked outputs that were written since `since` (the start of the command).
 pub fn written_since(since: SystemTime) -> Vec<PathBuf> {
     let checked = CHECKED.lock().unwrap_or_else(|e| e.into_inner());
+    let mut seen = std::collections::HashSet::new();
     checked
         .iter()
+        .filter(|p| seen.insert(p.as_path()))
         .filter(|p| std::fs::metadata(p).and_then(|m| m.modified()).is_ok_and(|t| t >= since))
         .cloned()
         .collect()
