@@ -118,9 +118,16 @@ impl std::fmt::Display for NotReached {
 
 impl std::error::Error for NotReached {}
 
-/// The Foxglove layout of the logs, as an absolute path (the log hint works from any folder).
+/// The Foxglove layout of the logs, as an absolute path so that the log hint works from any
+/// folder: in the source tree the binary was built from (`cargo run`), else next to the binary
+/// (`target/release/contactplan` -> `planners/` two levels up), else the path in the source tree.
 pub fn layout_path() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("planners").join("foxglove_layout.json")
+    let rel = Path::new("planners").join("foxglove_layout.json");
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel);
+    let beside_exe = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().and_then(Path::parent).and_then(Path::parent).map(|d| d.join(&rel)));
+    [Some(source.clone()), beside_exe].into_iter().flatten().find(|p| p.is_file()).unwrap_or(source)
 }
 
 /// Parses a comma-separated vector flag such as `--q 0,0,0,-0.65,0`, checking its length (if
