@@ -15,7 +15,7 @@ fn land(t: &Task, goal: [f64; 3], method: LandscapeMethod, n: usize) -> Landscap
         method,
         seed: 3,
     };
-    compute(&t.model, &t.dynamics, &[0.0, 0.0, 0.0], &t.goal_cost(&goal), &spec, None)
+    compute(&t.model, &t.dynamics, &[0.0, 0.0, 0.0], &t.goal_cost(&goal), &spec, None).unwrap()
 }
 
 fn at(l: &Landscape, x: f64, y: f64) -> f64 {

@@ -5,8 +5,11 @@ use super::common::{
     progress_bar, robot_unit, with_threads,
 };
 use anyhow::{Context, Result, anyhow};
-use contactplan::landscape::{CellAggregation, LandscapeMethod, LandscapeSpec, compute};
-use contactplan::plot::{Heatmap, render_heatmap};
+use super::format::{num, vector};
+use contactplan::landscape::{
+    CellAggregation, CellState, Landscape, LandscapeError, LandscapeMethod, LandscapeSpec, compute,
+};
+use contactplan::plot::{Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, render_heatmap};
 use contactplan::sampler::Method;
 use serde_json::{Value, json};
 use std::io::Write;
@@ -160,11 +163,27 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
         }
     };
     let spec = LandscapeSpec { axes, ranges, resolution: a.resolution, base, method, seed: a.seed };
+    spec.validate(m).map_err(|e| match e {
+        LandscapeError::FixedOutsideLimits { coordinate, value, limits } => {
+            let from = if a.fixed.is_some() { "--fixed" } else { "the task's start" };
+            anyhow!(
+                "{from}: {coordinate} = {} is outside its joint limits [{}, {}]",
+                num(value),
+                num(limits[0]),
+                num(limits[1])
+            )
+        }
+        e => anyhow!("{e}"),
+    })?;
     let goal = task.goal_cost(&goal_pose);
     let pb = progress_bar(a.resolution as u64, "landscape");
     let land = with_threads(a.threads, || compute(m, &task.dynamics, &x, &goal, &spec, Some(&|| pb.inc(1))))?;
     pb.finish_and_clear();
+    let land = land.map_err(|e| anyhow!("{e}"))?;
     let (xn, yn) = (&robot_names[axes[0]], &robot_names[axes[1]]);
+    if land.finite_cells() == 0 {
+        return Err(no_value_error(&land, (xn, yn), ranges, &x));
+    }
     // Axes in metres when both are translations along the plane axes (the pusher): then the
     // object outline and the goal pose are drawn in the same coordinates.
     let unit = |k: usize| robot_unit(m, axes[k]);
@@ -173,20 +192,26 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     } else {
         Vec::new()
     };
-    let g: Vec<String> = goal_pose.iter().map(|v| format!("{v}")).collect();
-    let g = g.join(", ");
-    let title = match method {
-        LandscapeMethod::Analytic { kappa } => format!("analytic, kappa {kappa}, goal [{g}]"),
-        LandscapeMethod::Randomized { sigma_u, samples, increments, aggregation } => {
-            let inc = if increments > 1 { format!(", {increments} increments") } else { String::new() };
-            format!(
-                "randomized {}, sigma_u {sigma_u}, {samples} samples{inc}, goal [{g}]",
-                format!("{aggregation:?}").to_lowercase()
-            )
-        }
-    };
+    let fixed: Vec<String> = (0..m.n_a)
+        .filter(|k| !axes.contains(k))
+        .map(|k| format!("{} = {}", robot_names[k], num(spec.base[k])))
+        .collect();
+    let mut title = format!("{}\nobject {} -> goal {}", method_title(&method), vector(&x), vector(&goal_pose));
+    if !fixed.is_empty() {
+        title.push_str(&format!("\nfixed {}", fixed.join(", ")));
+    }
+    let cell_mask: Vec<Option<usize>> = land
+        .cells
+        .iter()
+        .map(|c| match c {
+            CellState::Penetrating => Some(0),
+            CellState::OutsideLimits => Some(1),
+            CellState::Failed => Some(2),
+            CellState::Value => None,
+        })
+        .collect();
     let map = Heatmap {
-        title,
+        title: title.clone(),
         x_label: format!("{xn} ({})", unit(0)),
         y_label: format!("{yn} ({})", unit(1)),
         // The heat map takes the range of the cell centres.
@@ -195,26 +220,34 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
         nx: a.resolution,
         ny: a.resolution,
         values: land.values.clone(),
+        mask: cell_mask,
+        mask_classes: vec![
+            MaskClass { label: "penetrating".into(), color: MASK_GREY },
+            MaskClass { label: "outside joint limits".into(), color: MASK_DARK_GREY },
+            MaskClass { label: "dynamics failed".into(), color: FAILED_PINK },
+        ],
         colorbar_label: "cost (x_g - x')' W (x_g - x')".into(),
         outlines,
         markers: Vec::new(),
     };
-    render_heatmap(&a.out, &map, (900, 760)).map_err(|e| anyhow!("{e}"))?;
+    render_heatmap(&a.out, &map, (900, 800)).map_err(|e| anyhow!("{e}"))?;
     if let Some(p) = &a.csv {
-        let f = std::fs::File::create(p).with_context(|| format!("{}: cannot create", p.display()))?;
+        let f = std::fs::File::create(p).with_context(|| format!("--csv {}: cannot create the file", p.display()))?;
         let mut w = std::io::BufWriter::new(f);
-        writeln!(w, "{xn},{yn},cost")?;
+        writeln!(w, "{xn},{yn},cost,cell")?;
         for (iy, y) in land.ys.iter().enumerate() {
             for (ix, xv) in land.xs.iter().enumerate() {
-                let v = land.values[iy * a.resolution + ix];
-                if v.is_finite() { writeln!(w, "{xv},{y},{v}")? } else { writeln!(w, "{xv},{y},")? }
+                let k = iy * a.resolution + ix;
+                let v = land.values[k];
+                let state = cell_name(land.cells[k]);
+                if v.is_finite() { writeln!(w, "{xv},{y},{v},{state}")? } else { writeln!(w, "{xv},{y},,{state}")? }
             }
         }
-        w.flush()?;
+        w.flush().with_context(|| format!("--csv {}: cannot write the file", p.display()))?;
     }
     let finite: Vec<f64> = land.values.iter().copied().filter(|v| v.is_finite()).collect();
     let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
-    let min_at = land.minimum().map(|(at, _)| at);
+    let minimum = land.minimum();
     if a.json {
         let rows: Vec<Vec<Value>> = (0..a.resolution)
             .map(|iy| {
@@ -226,18 +259,92 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
                     .collect()
             })
             .collect();
+        let cells: Vec<Vec<&str>> = (0..a.resolution)
+            .map(|iy| (0..a.resolution).map(|ix| cell_name(land.cells[iy * a.resolution + ix])).collect())
+            .collect();
         print_json(&json!({
-            "axes": [xn, yn], "xs": land.xs, "ys": land.ys, "values": rows,
-            "masked": land.masked, "failed": land.failed, "min": lo, "max": hi, "min_at": min_at,
+            "axes": [xn, yn],
+            "layout": format!(
+                "values[i][j] is the cost at {yn} = ys[i], {xn} = xs[j]: one row per ys value (bottom to top), \
+                 one column per xs value (left to right); null where the cell has no value (see cells)"
+            ),
+            "xs": land.xs, "ys": land.ys, "values": rows, "cells": cells,
+            "x": x, "goal": goal_pose, "fixed": spec.base, "title": title,
+            "masked": land.masked, "penetrating": land.penetrating, "outside_limits": land.outside_limits,
+            "failed": land.failed, "min": lo, "max": hi,
+            "min_at": minimum.map(|(at, _)| at),
             "time_s": land.time_s, "png": a.out.display().to_string(),
             "csv": a.csv.as_ref().map(|p| p.display().to_string()),
         }));
     } else {
+        let n = a.resolution;
         println!(
-            "{}x{} landscape over ({xn}, {yn}) in {:.3} s: cost in [{lo:.6}, {hi:.6}], minimum at {:?}, {} cells masked, {} failed",
-            a.resolution, a.resolution, land.time_s, min_at, land.masked, land.failed
+            "{n}x{n} landscape over ({xn}, {yn}) in {} s: cost from {} to {}",
+            num(land.time_s),
+            num(lo),
+            num(hi)
         );
-        println!("wrote {}", a.out.display());
+        if let Some(([mx, my], v)) = minimum {
+            println!("minimum {} at {xn} = {}, {yn} = {}", num(v), num(mx), num(my));
+        }
+        println!(
+            "cells: {} with a value, {} penetrating, {} outside the joint limits, {} failed",
+            land.finite_cells(),
+            land.penetrating,
+            land.outside_limits,
+            land.failed
+        );
+    }
+    eprintln!("wrote {}", a.out.display());
+    if let Some(p) = &a.csv {
+        eprintln!("wrote {}", p.display());
     }
     Ok(())
+}
+
+/// Colour of the cells whose dynamics failed (RGB): apart from viridis and the greys.
+const FAILED_PINK: [u8; 3] = [255, 170, 190];
+
+/// The name of a cell state in the CSV and JSON output.
+fn cell_name(c: CellState) -> &'static str {
+    match c {
+        CellState::Value => "value",
+        CellState::Penetrating => "penetrating",
+        CellState::OutsideLimits => "outside_limits",
+        CellState::Failed => "failed",
+    }
+}
+
+/// The method and its parameters, for the title.
+fn method_title(method: &LandscapeMethod) -> String {
+    match *method {
+        LandscapeMethod::Analytic { kappa } => format!("analytic, kappa {}", num(kappa)),
+        LandscapeMethod::Randomized { sigma_u, samples, increments, aggregation } => {
+            let inc = if increments > 1 { format!(", {increments} increments") } else { String::new() };
+            format!("randomized {aggregation}, sigma_u {}, {samples} samples{inc}", num(sigma_u))
+        }
+    }
+}
+
+/// The error of a landscape in which no cell has a value, saying why.
+fn no_value_error(land: &Landscape, (xn, yn): (&str, &str), ranges: [[f64; 2]; 2], x: &[f64]) -> anyhow::Error {
+    let n = land.values.len();
+    let window = format!(
+        "{xn} in [{}, {}], {yn} in [{}, {}]",
+        num(ranges[0][0]),
+        num(ranges[0][1]),
+        num(ranges[1][0]),
+        num(ranges[1][1])
+    );
+    let why = if land.outside_limits == n {
+        "every cell is outside the joint limits; choose --range-x/--range-y within them".to_string()
+    } else if land.penetrating == n {
+        format!("the robot penetrates the object at {} in every cell; move the ranges or the object (--x)", vector(x))
+    } else {
+        format!(
+            "no cell has a value: {} penetrating, {} outside the joint limits, {} with failed dynamics",
+            land.penetrating, land.outside_limits, land.failed
+        )
+    };
+    anyhow!("landscape over {window}: {why}; no file written")
 }

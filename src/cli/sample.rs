@@ -178,7 +178,7 @@ pub fn run(a: SampleArgs) -> Result<()> {
     let best_idx = run.best(settings.best).to_vec();
     let metric_failures = fe.iter().chain(&ie).filter(|e| !e.status.is_ok()).count();
     if let Some(path) = &a.plot {
-        super::sample_output::plot(path, &task, &x, &goal_pose, &settings, &run)?;
+        super::sample_output::plot(path, &task, &x, &goal_pose, &settings, &run, &best_idx)?;
     }
     let log_path = match (rec.as_mut(), &log) {
         (Some(r), Some(log)) => {

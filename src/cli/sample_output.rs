@@ -1,6 +1,7 @@
 //! The picture (`--plot`) and the MCAP log (`--log`) of a sampler run.
 
 use super::common::{object_and_goal_outlines, plane_translation_axes, robot_unit};
+use super::format::vector;
 use anyhow::{Result, anyhow};
 use contactplan::log::Recorder;
 use contactplan::plot::{SamplerFigure, render_sampler_figure};
@@ -10,9 +11,10 @@ use contactplan::viz::RunInfo;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Draws the run like the report's Fig. 6. The left panel shows the robot tips (the pusher
-/// centre) in the plane with the object outline, or the first two robot coordinates when the tips
-/// are not a pair of plane translations.
+/// Draws the run like the report's Fig. 6, highlighting the samples `best` (in order: the N best
+/// the run reports). The left panel shows the robot tips (the pusher centre) in the plane with
+/// the object outline, or the first two robot coordinates when the tips are not a pair of plane
+/// translations.
 pub fn plot(
     path: &Path,
     task: &Task,
@@ -20,7 +22,21 @@ pub fn plot(
     goal: &[f64],
     settings: &SamplerSettings,
     run: &SamplerRun,
+    best: &[usize],
 ) -> Result<()> {
+    let fig = figure(task, x, goal, settings, run, best);
+    render_sampler_figure(path, &fig, (1500, 560)).map_err(|e| anyhow!("{e}"))
+}
+
+/// The figure [`plot`] draws.
+fn figure(
+    task: &Task,
+    x: &[f64],
+    goal: &[f64],
+    settings: &SamplerSettings,
+    run: &SamplerRun,
+    best: &[usize],
+) -> SamplerFigure {
     let m = &task.model;
     let names = m.coordinate_names();
     let ws = settings.bounds(m, x);
@@ -31,10 +47,16 @@ pub fn plot(
         _ => Vec::new(),
     };
     let unit = |k: usize| robot_unit(m, k);
-    let fig = SamplerFigure {
+    SamplerFigure {
         title: format!(
-            "{} {:?} sampler, goal {goal:?}: {} samples x {} iterations",
-            m.name, settings.method, settings.samples, settings.iterations
+            "{}, {} sampler: object {} -> goal {}, {} samples x {} iterations, best {} highlighted",
+            m.name,
+            settings.method,
+            vector(x),
+            vector(goal),
+            settings.samples,
+            settings.iterations,
+            best.len()
         ),
         x_label: format!("{} ({})", names[m.n_u_obj], unit(0)),
         y_label: format!("{} ({})", names[m.n_u_obj + 1], unit(1)),
@@ -42,10 +64,9 @@ pub fn plot(
         y_range: ws[1],
         trajectories,
         costs: run.samples.iter().map(|s| s.costs.clone()).collect(),
-        best: run.best(3).to_vec(),
+        best: best.to_vec(),
         outlines,
-    };
-    render_sampler_figure(path, &fig, (1500, 520)).map_err(|e| anyhow!("{e}"))
+    }
 }
 
 /// Writes the `task` and `parameters` metadata of a sampler run to `rec`.

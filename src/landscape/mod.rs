@@ -1,5 +1,6 @@
 //! Cost landscapes (report Figs. 1-5, 10-12): the sampler's cost over a grid of two robot
-//! coordinates (the others fixed), with penetrating cells masked.
+//! coordinates (the others fixed), with cells outside the joint limits and penetrating cells
+//! masked, each kind counted and marked apart.
 //!
 //! - randomized: roll out the exact dynamics for `samples` commands `u = q + w`,
 //!   `w ~ N(0, sigma_u^2 I)`, and aggregate the costs by mean, min or max;
@@ -65,6 +66,84 @@ pub struct LandscapeSpec {
     pub seed: u64,
 }
 
+/// Bad input to [`compute`].
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LandscapeError {
+    /// A coordinate of the fixed robot configuration is outside its joint limits.
+    #[error("robot coordinate {coordinate} = {value} is outside its joint limits [{}, {}]", limits[0], limits[1])]
+    FixedOutsideLimits {
+        /// Name of the coordinate.
+        coordinate: String,
+        /// Its value (m or rad).
+        value: f64,
+        /// Its joint limits (m or rad).
+        limits: [f64; 2],
+    },
+    /// Any other inconsistent request (lengths, axes, ranges, resolution, method parameters).
+    #[error("{0}")]
+    Input(String),
+}
+
+impl LandscapeSpec {
+    /// Checks the request against `model`: two different axes among the robot coordinates, one
+    /// `base` value per robot coordinate, each finite and within its joint limits (the two axis
+    /// entries too, although every cell overwrites them), finite increasing ranges, a
+    /// resolution in [2, 2000] and method parameters in their ranges.
+    pub fn validate(&self, model: &Model) -> Result<(), LandscapeError> {
+        let input = |m: String| Err(LandscapeError::Input(m));
+        let names = model.coordinate_names();
+        let robot = &names[model.n_u_obj..];
+        if self.axes.iter().any(|&a| a >= model.n_a) || self.axes[0] == self.axes[1] {
+            return input(format!(
+                "axes = [{}, {}]: expected two different robot coordinate indices below {}",
+                self.axes[0], self.axes[1], model.n_a
+            ));
+        }
+        if self.base.len() != model.n_a {
+            return input(format!("base has {} values, expected {} ({})", self.base.len(), model.n_a, robot.join(", ")));
+        }
+        for ((v, l), name) in self.base.iter().zip(model.robot_limits()).zip(robot) {
+            if !(v.is_finite() && *v >= l[0] && *v <= l[1]) {
+                return Err(LandscapeError::FixedOutsideLimits { coordinate: name.clone(), value: *v, limits: l });
+            }
+        }
+        for (k, r) in self.ranges.iter().enumerate() {
+            if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
+                return input(format!("range of {} = [{}, {}]: must be finite and increasing", robot[self.axes[k]], r[0], r[1]));
+            }
+        }
+        if !(2..=2000).contains(&self.resolution) {
+            return input(format!("resolution = {}: must be in [2, 2000]", self.resolution));
+        }
+        match self.method {
+            LandscapeMethod::Analytic { kappa } if !(kappa.is_finite() && kappa > 0.0) => {
+                input(format!("kappa = {kappa}: must be finite and > 0"))
+            }
+            LandscapeMethod::Randomized { sigma_u, .. } if !(sigma_u.is_finite() && sigma_u > 0.0) => {
+                input(format!("sigma_u = {sigma_u}: must be finite and > 0"))
+            }
+            LandscapeMethod::Randomized { samples, increments, .. } if samples == 0 || increments == 0 => {
+                input(format!("samples = {samples}, increments = {increments}: both must be >= 1"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// What a landscape cell holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CellState {
+    /// A finite cost.
+    Value,
+    /// Masked: the robot penetrates the object or itself.
+    Penetrating,
+    /// Masked: an axis coordinate is outside its joint limits.
+    OutsideLimits,
+    /// The dynamics evaluations of the cell failed (no value).
+    Failed,
+}
+
 /// A computed landscape.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Landscape {
@@ -72,10 +151,17 @@ pub struct Landscape {
     pub xs: Vec<f64>,
     /// Cell-centre coordinates of the vertical axis.
     pub ys: Vec<f64>,
-    /// Costs, row-major (`iy * nx + ix`); `NaN` where masked (penetration) or failed.
+    /// Costs, row-major over the vertical then the horizontal axis (index `iy * nx + ix`, the
+    /// cell at `(xs[ix], ys[iy])`); `NaN` where masked or failed.
     pub values: Vec<f64>,
-    /// Masked cells (the robot penetrates the object or itself).
+    /// What each cell holds, same indexing as `values`.
+    pub cells: Vec<CellState>,
+    /// Masked cells: `penetrating + outside_limits`.
     pub masked: usize,
+    /// Cells where the robot penetrates the object or itself.
+    pub penetrating: usize,
+    /// Cells outside the joint limits of an axis coordinate (not evaluated).
+    pub outside_limits: usize,
     /// Cells whose dynamics evaluations failed.
     pub failed: usize,
     /// Wall time (s).
@@ -83,6 +169,11 @@ pub struct Landscape {
 }
 
 impl Landscape {
+    /// Cells with a finite cost.
+    pub fn finite_cells(&self) -> usize {
+        self.cells.iter().filter(|c| **c == CellState::Value).count()
+    }
+
     /// The lowest finite cell: its coordinates `[x, y]` and cost.
     pub fn minimum(&self) -> Option<([f64; 2], f64)> {
         let n = self.xs.len();
@@ -96,7 +187,9 @@ impl Landscape {
 }
 
 /// Computes a landscape with the object at `x`, in parallel over rows of cells. `progress` is
-/// called once per finished row.
+/// called once per finished row. Cells outside the joint limits are masked without evaluation,
+/// then penetrating ones; the request is checked first ([`LandscapeSpec::validate`], and `x`
+/// must hold one finite value per object coordinate).
 pub fn compute(
     model: &Model,
     dynamics: &DynamicsSettings,
@@ -104,14 +197,24 @@ pub fn compute(
     goal: &GoalCost,
     spec: &LandscapeSpec,
     progress: Option<&(dyn Fn() + Sync)>,
-) -> Landscape {
+) -> Result<Landscape, LandscapeError> {
+    spec.validate(model)?;
+    if x.len() != model.n_u_obj || x.iter().any(|v| !v.is_finite()) {
+        return Err(LandscapeError::Input(format!(
+            "object pose: expected {} finite values, got {}",
+            model.n_u_obj,
+            x.len()
+        )));
+    }
     let t0 = Instant::now();
+    let limits = model.robot_limits();
+    let outside = |k: usize, v: f64| v < limits[spec.axes[k]][0] || v > limits[spec.axes[k]][1];
     let n = spec.resolution;
     let centre = |r: [f64; 2], i: usize| r[0] + (i as f64 + 0.5) * (r[1] - r[0]) / n as f64;
     let xs: Vec<f64> = (0..n).map(|i| centre(spec.ranges[0], i)).collect();
     let ys: Vec<f64> = (0..n).map(|i| centre(spec.ranges[1], i)).collect();
     let bounds = vec![[f64::NEG_INFINITY, f64::INFINITY]; model.n_a];
-    let rows: Vec<Vec<(f64, bool, bool)>> = (0..n)
+    let rows: Vec<Vec<(f64, CellState)>> = (0..n)
         .into_par_iter()
         .map_init(
             || {
@@ -127,11 +230,16 @@ pub fn compute(
                         let mut qa = spec.base.clone();
                         qa[spec.axes[0]] = xs[ix];
                         qa[spec.axes[1]] = ys[iy];
-                        if adm.min_phi(x, &qa) < 0.0 {
-                            return (f64::NAN, true, false);
+                        if outside(0, xs[ix]) || outside(1, ys[iy]) {
+                            return (f64::NAN, CellState::OutsideLimits);
                         }
-                        let v = cell(sim, out, x, &qa, goal, spec, iy * n + ix);
-                        (v.unwrap_or(f64::NAN), false, v.is_none())
+                        if adm.min_phi(x, &qa) < 0.0 {
+                            return (f64::NAN, CellState::Penetrating);
+                        }
+                        match cell(sim, out, x, &qa, goal, spec, iy * n + ix) {
+                            Some(v) if v.is_finite() => (v, CellState::Value),
+                            _ => (f64::NAN, CellState::Failed),
+                        }
                     })
                     .collect();
                 if let Some(f) = progress {
@@ -141,16 +249,21 @@ pub fn compute(
             },
         )
         .collect();
-    let mut values = Vec::with_capacity(n * n);
-    let (mut masked, mut failed) = (0, 0);
-    for row in rows {
-        for (v, m, f) in row {
-            values.push(v);
-            masked += m as usize;
-            failed += f as usize;
-        }
-    }
-    Landscape { xs, ys, values, masked, failed, time_s: t0.elapsed().as_secs_f64() }
+    let (values, cells): (Vec<f64>, Vec<CellState>) = rows.into_iter().flatten().unzip();
+    let count = |state: CellState| cells.iter().filter(|c| **c == state).count();
+    let (penetrating, outside_limits, failed) =
+        (count(CellState::Penetrating), count(CellState::OutsideLimits), count(CellState::Failed));
+    Ok(Landscape {
+        xs,
+        ys,
+        values,
+        cells,
+        masked: penetrating + outside_limits,
+        penetrating,
+        outside_limits,
+        failed,
+        time_s: t0.elapsed().as_secs_f64(),
+    })
 }
 
 fn cell(

@@ -34,9 +34,10 @@ pub(crate) struct AxesSpec<'s> {
     pub y_integer: bool,
 }
 
-/// A rectangle of pixels relative to a drawing area: columns `left..right`, rows `top..bottom`.
+/// A rectangle of pixels (relative to a drawing area, or to the image where said): columns
+/// `left..right`, rows `top..bottom`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct PixelRect {
+pub struct PixelRect {
     /// First column.
     pub left: i32,
     /// First row.
@@ -47,6 +48,23 @@ pub(crate) struct PixelRect {
     pub bottom: i32,
 }
 
+impl PixelRect {
+    /// Whether the two rectangles share at least one pixel.
+    pub fn intersects(&self, other: &PixelRect) -> bool {
+        self.left < other.right && other.left < self.right && self.top < other.bottom && other.top < self.bottom
+    }
+
+    /// Whether `other` lies wholly inside.
+    pub fn contains_rect(&self, other: &PixelRect) -> bool {
+        other.left >= self.left && other.right <= self.right && other.top >= self.top && other.bottom <= self.bottom
+    }
+
+    /// The rectangle moved by `(dx, dy)` pixels.
+    pub fn shifted(&self, (dx, dy): (i32, i32)) -> PixelRect {
+        PixelRect { left: self.left + dx, top: self.top + dy, right: self.right + dx, bottom: self.bottom + dy }
+    }
+}
+
 /// A panel's chart and where its plotting area is.
 pub(crate) struct Axes<'a, 'b> {
     /// The chart, ticks and labels drawn, ready for data.
@@ -55,6 +73,9 @@ pub(crate) struct Axes<'a, 'b> {
     pub plot: PixelRect,
     /// The plotting area in absolute image coordinates.
     pub plot_absolute: PixelRect,
+    /// The first row below the horizontal axis description (relative to the panel's area),
+    /// where a legend reserved with `bottom_margin` goes.
+    pub below: i32,
 }
 
 /// Ticks for an axis `[lo, hi]` spanning `pixels`, as many as fit without their labels touching.
@@ -78,24 +99,29 @@ fn fitting_ticks(range: [f64; 2], pixels: u32, horizontal: bool, integer: bool, 
 }
 
 /// Builds the axes of a panel on `area`, leaving `right_margin` pixels free on the right (for a
-/// colour bar), and draws the caption, ticks, tick labels and axis descriptions (no grid).
+/// colour bar) and `bottom_margin` below the horizontal axis description (for a legend), and
+/// draws the caption (one line per `\n`), ticks, tick labels and axis descriptions (no grid).
 pub(crate) fn build_axes<'a, 'b>(
     area: &'a Area<'b>,
     spec: &AxesSpec<'_>,
     theme: &Theme,
     right_margin: u32,
+    bottom_margin: u32,
 ) -> Result<Axes<'a, 'b>, String> {
     let (width, height) = area.dim_in_pixel();
     let (tick_style, desc_style, caption_style) = (theme.tick(), theme.axis_label(), theme.caption());
     let (tick_len, gap, margin) = (theme.px(5.0), theme.px(5.0), theme.px(10.0));
     let (tick_h, desc_h) = (text::height(&tick_style), text::height(&desc_style));
-    let caption_h = if spec.caption.is_empty() { 0 } else { text::height(&caption_style) + 2 * gap };
+    let caption_lines: Vec<&str> =
+        if spec.caption.is_empty() { vec![] } else { spec.caption.split('\n').collect() };
+    let caption_line_h = text::height(&caption_style) + gap;
+    let caption_h = if caption_lines.is_empty() { 0 } else { caption_line_h * caption_lines.len() as u32 + gap };
     let desc_block = |label: &str| if label.is_empty() { 0 } else { 2 * gap + desc_h };
 
     // Vertical layout first: it fixes the plot height, which fixes the vertical ticks.
     let x_area = tick_len + gap + tick_h + desc_block(spec.x_label);
     let top = margin + caption_h;
-    let bottom = margin + x_area;
+    let bottom = margin + x_area + bottom_margin;
     let plot_h = height.saturating_sub(top + bottom).max(10);
     let y_ticks = fitting_ticks(spec.y, plot_h, false, spec.y_integer, theme);
     let y_labels = y_ticks.labels();
@@ -149,17 +175,12 @@ pub(crate) fn build_axes<'a, 'b>(
         let at = (margin as i32, centre_y);
         text::draw(area, spec.y_label, &desc_style, at, (HPos::Center, VPos::Top), Direction::Up)?;
     }
-    if !spec.caption.is_empty() {
-        text::draw(
-            area,
-            spec.caption,
-            &caption_style,
-            (centre_x, margin as i32),
-            (HPos::Center, VPos::Top),
-            Direction::Right,
-        )?;
+    for (k, line) in caption_lines.iter().enumerate() {
+        let at = (centre_x, (margin + k as u32 * caption_line_h) as i32);
+        text::draw(area, line, &caption_style, at, (HPos::Center, VPos::Top), Direction::Right)?;
     }
-    Ok(Axes { chart, plot, plot_absolute })
+    let below = plot.bottom + x_area as i32 + gap;
+    Ok(Axes { chart, plot, plot_absolute, below })
 }
 
 /// Draws the black frame around the plotting area (after the data, so it stays on top).

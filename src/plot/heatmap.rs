@@ -8,15 +8,32 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
 use super::axes::{AxesSpec, PixelRect, build_axes, draw_frame};
+use super::types::PanelLayout;
 use super::output::{Area, MEMORY, check_size, draw_to_buffer, drawing, write_png};
-use super::overlay::{Bounds, draw_legend, draw_markers, draw_outlines};
+use super::overlay::{
+    Bounds, LegendEntry, Mark, cover_outlines, draw_legend_block, draw_markers, draw_outlines, legend_block,
+    outline_entries,
+};
 use super::text::{self, Direction};
 use super::theme::{Theme, rgb};
 use super::ticks::Ticks;
 use super::types::{Outline, PlotError};
 
-/// Colour of masked (NaN) cells and of the colour bar of an all-masked map (RGB).
+/// Colour of masked (NaN) cells without a [`MaskClass`], of the colour bar of an all-masked map,
+/// and of the first mask class of landscapes (penetration), RGB.
 pub const MASK_GREY: [u8; 3] = [211, 211, 211];
+
+/// A darker grey for a second kind of masked cells (landscapes: outside the joint limits), RGB.
+pub const MASK_DARK_GREY: [u8; 3] = [140, 140, 140];
+
+/// A reason cells are masked: the colour they are drawn in and their legend entry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaskClass {
+    /// Legend entry, e.g. "penetrating".
+    pub label: String,
+    /// Cell colour (RGB, 0-255); keep it apart from viridis, e.g. [`MASK_GREY`].
+    pub color: [u8; 3],
+}
 
 /// Smallest image of one heat-map panel (pixels).
 const MIN_PANEL: (u32, u32) = (240, 180);
@@ -43,9 +60,14 @@ pub struct Heatmap {
     /// Number of cells along y (> 0).
     pub ny: usize,
     /// Cell values, row-major from the bottom row: index `iy * nx + ix`, `nx * ny` of them. NaN
-    /// marks a masked cell (light grey); +/-inf are drawn in the colour of the largest/smallest
-    /// finite value.
+    /// marks a masked cell (light grey, [`MASK_GREY`], "no value" in the legend, unless `mask`
+    /// gives its class); +/-inf are drawn in the colour of the largest/smallest finite value.
     pub values: Vec<f64>,
+    /// Why cells are masked: empty, or one entry per cell (same indexing as `values`), `None`
+    /// for a cell drawn by its value and `Some(k)` for a cell drawn in `mask_classes[k]`.
+    pub mask: Vec<Option<usize>>,
+    /// The kinds of masked cells; each one present gets a legend entry.
+    pub mask_classes: Vec<MaskClass>,
     /// Colour-bar description with units, e.g. "cost (m)".
     pub colorbar_label: String,
     /// Polylines drawn over the cells (e.g. the box at its current and goal poses).
@@ -85,9 +107,32 @@ impl Heatmap {
         (widen(self.x_range, self.nx, w), widen(self.y_range, self.ny, h))
     }
 
-    /// Smallest and largest finite value, `None` when every cell is masked or infinite.
+    /// The mask class of cell `index`, if `mask` gives one.
+    fn class_of(&self, index: usize) -> Option<usize> {
+        self.mask.get(index).copied().flatten()
+    }
+
+    /// The displayed ranges `([x_min, x_max], [y_min, y_max])`: the cells' [`Heatmap::extent`]
+    /// widened to hold every outline vertex (so that no outline is cut at the border), the
+    /// widening padded by 2 % of the span.
+    pub fn axes_range(&self) -> ([f64; 2], [f64; 2]) {
+        let (x, y) = self.extent();
+        let covered = cover_outlines(Bounds { x, y }, &self.outlines);
+        let pad = |inner: [f64; 2], outer: [f64; 2]| {
+            let margin = 0.02 * (outer[1] - outer[0]);
+            [
+                if outer[0] < inner[0] { outer[0] - margin } else { inner[0] },
+                if outer[1] > inner[1] { outer[1] + margin } else { inner[1] },
+            ]
+        };
+        (pad(x, covered.x), pad(y, covered.y))
+    }
+
+    /// Smallest and largest finite value of the unmasked cells, `None` when every cell is
+    /// masked or infinite.
     pub fn value_range(&self) -> Option<[f64; 2]> {
-        self.values.iter().filter(|v| v.is_finite()).fold(None, |acc, &v| match acc {
+        let unmasked = self.values.iter().enumerate().filter(|(i, _)| self.class_of(*i).is_none());
+        unmasked.map(|(_, v)| v).filter(|v| v.is_finite()).fold(None, |acc, &v| match acc {
             None => Some([v, v]),
             Some([lo, hi]) => Some([lo.min(v), hi.max(v)]),
         })
@@ -107,8 +152,29 @@ impl Heatmap {
                 self.nx * self.ny
             ));
         }
+        if !self.mask.is_empty() && self.mask.len() != self.values.len() {
+            return Err(format!("{} mask entries for {} cells", self.mask.len(), self.values.len()));
+        }
+        if let Some(k) = self.mask.iter().flatten().find(|&&k| k >= self.mask_classes.len()) {
+            return Err(format!("mask class {k} out of range ({} classes)", self.mask_classes.len()));
+        }
         check_range("x_range", self.x_range)?;
         check_range("y_range", self.y_range)
+    }
+
+    /// The legend: the labelled outlines, then each kind of masked cell present.
+    fn legend(&self, theme: &Theme) -> Vec<LegendEntry> {
+        let mut legend = outline_entries(&self.outlines, theme);
+        for (k, class) in self.mask_classes.iter().enumerate() {
+            if self.mask.contains(&Some(k)) {
+                legend.push(LegendEntry { label: class.label.clone(), mark: Mark::Cell(rgb(class.color)) });
+            }
+        }
+        let unclassed_nan = self.values.iter().enumerate().any(|(i, v)| v.is_nan() && self.class_of(i).is_none());
+        if unclassed_nan {
+            legend.push(LegendEntry { label: "no value".into(), mark: Mark::Cell(rgb(MASK_GREY)) });
+        }
+        legend
     }
 }
 
@@ -117,7 +183,7 @@ pub(crate) fn check_range(name: &str, r: [f64; 2]) -> Result<(), String> {
     if r[0].is_finite() && r[1].is_finite() && r[0] < r[1] {
         Ok(())
     } else {
-        Err(format!("{name} = {r:?} must be finite and increasing"))
+        Err(format!("{name} = [{}, {}] must be finite and increasing", r[0], r[1]))
     }
 }
 
@@ -152,11 +218,13 @@ impl ColorScale {
 
 /// Draws one heat-map panel filling `area`; returns where its plotting area landed (absolute
 /// image coordinates).
-fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PixelRect, String> {
+fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PanelLayout, String> {
     let (width, height) = area.dim_in_pixel();
     let theme = Theme::for_panel(width, height);
     let scale = ColorScale::of(map);
-    let (x_extent, y_extent) = map.extent();
+    let (x_extent, y_extent) = map.axes_range();
+    let legend = map.legend(&theme);
+    let block = legend_block(&legend, width as i32, &theme);
 
     // Colour-bar strip to the right of the plot: gap, bar, ticks and labels, description.
     let tick_style = theme.tick();
@@ -180,8 +248,8 @@ fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PixelRect, String> {
         x_integer: false,
         y_integer: false,
     };
-    let axes = build_axes(area, &spec, &theme, strip)?;
-    let (mut chart, plot) = (axes.chart, axes.plot);
+    let axes = build_axes(area, &spec, &theme, strip, block.height as u32)?;
+    let (mut chart, plot, below) = (axes.chart, axes.plot, axes.below);
 
     // Cells.
     let [cw, ch] = map.cell_size();
@@ -190,14 +258,18 @@ fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PixelRect, String> {
     chart
         .draw_series(cells.map(|(ix, iy)| {
             let [cx, cy] = map.cell_center(ix, iy);
-            let color = scale.and_then(|s| s.color(map.values[iy * map.nx + ix])).unwrap_or(mask);
+            let k = iy * map.nx + ix;
+            let color = match map.class_of(k) {
+                Some(c) => rgb(map.mask_classes[c].color),
+                None => scale.and_then(|s| s.color(map.values[k])).unwrap_or(mask),
+            };
             Rectangle::new([(cx - 0.5 * cw, cy - 0.5 * ch), (cx + 0.5 * cw, cy + 0.5 * ch)], color.filled())
         }))
         .map_err(drawing)?;
 
     // Overlays.
     let bounds = Bounds { x: x_extent, y: y_extent };
-    let legend = draw_outlines(&mut chart, &map.outlines, bounds, &theme)?;
+    draw_outlines(&mut chart, &map.outlines, bounds, &theme)?;
     draw_markers(&mut chart, &map.markers, bounds, &theme)?;
     let centre = ((plot.left + plot.right) / 2, (plot.top + plot.bottom) / 2);
     if scale.is_none() {
@@ -211,7 +283,8 @@ fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PixelRect, String> {
         )?;
     }
     draw_frame(area, &plot, &theme)?;
-    draw_legend(area, &plot, &legend, &theme)?;
+    let centre_x = (plot.left + plot.right) / 2;
+    let legend_rect = draw_legend_block(area, &legend, &block, centre_x, below, &theme)?;
 
     // Colour bar, as tall as the plotting area, one row of pixels per colour.
     let bar = PixelRect {
@@ -244,7 +317,12 @@ fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PixelRect, String> {
         let at = (bar.right + (cb_tick_area + 2 * small) as i32, (bar.top + bar.bottom) / 2);
         text::draw(area, &map.colorbar_label, &label_style, at, (HPos::Center, VPos::Top), Direction::Up)?;
     }
-    Ok(axes.plot_absolute)
+    let shift = (axes.plot_absolute.left - plot.left, axes.plot_absolute.top - plot.top);
+    Ok(PanelLayout {
+        plot: axes.plot_absolute,
+        legend: legend_rect.map(|r| r.shifted(shift)),
+        legend_labels: legend.into_iter().map(|e| e.label).collect(),
+    })
 }
 
 /// Checks a row of heat maps and the image size before drawing.
@@ -254,13 +332,13 @@ fn validate_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(), P
         return Err(invalid("no heat map to draw".into()));
     }
     for (i, map) in maps.iter().enumerate() {
-        map.validate().map_err(|e| invalid(format!("heat map {i} ({:?}): {e}", map.title)))?;
+        map.validate().map_err(|e| invalid(format!("heat map {i} (\"{}\"): {e}", map.title)))?;
     }
     check_size(path, size, (MIN_PANEL.0 * maps.len() as u32, MIN_PANEL.1))
 }
 
 /// Draws heat maps side by side into memory; returns the RGB pixels and each panel's plotting area.
-fn draw_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(Vec<u8>, Vec<PixelRect>), PlotError> {
+fn draw_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(Vec<u8>, Vec<PanelLayout>), PlotError> {
     validate_row(path, maps, size)?;
     let mut pixels = Vec::with_capacity(maps.len());
     let buffer = draw_to_buffer(path, size, |root| {
@@ -287,6 +365,12 @@ pub fn render_heatmap(path: &Path, map: &Heatmap, size: (u32, u32)) -> Result<()
 pub fn render_heatmap_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(), PlotError> {
     let (buffer, _) = draw_row(path, maps, size)?;
     write_png(path, size, &buffer)
+}
+
+/// Where the parts of each panel of a row of heat maps land in a `size` image (the same layout
+/// as [`render_heatmap_row`] draws), without writing anything.
+pub fn heatmap_row_layout(maps: &[Heatmap], size: (u32, u32)) -> Result<Vec<PanelLayout>, PlotError> {
+    Ok(draw_row(Path::new(MEMORY), maps, size)?.1)
 }
 
 /// Renders a heat map into memory instead of a file: the returned buffer holds `3 * width *
@@ -318,6 +402,8 @@ mod tests {
             ny,
             values,
             colorbar_label: "cost (m)".into(),
+            mask: vec![],
+            mask_classes: vec![],
             outlines: vec![],
             markers: vec![],
         }
@@ -343,7 +429,7 @@ mod tests {
     fn masked_cells_are_grey_and_others_are_not() {
         let size = (640, 480);
         let (buffer, areas) = draw_row(Path::new(MEMORY), &[ramp(true)], size).unwrap();
-        let area = &areas[0];
+        let area = &areas[0].plot;
         let (x0, x1) = (area.left, area.right);
         let ym = (area.top + area.bottom) / 2;
         let quarter = x0 + (x1 - x0) / 4;
@@ -358,7 +444,7 @@ mod tests {
     fn lowest_and_highest_cells_get_the_ends_of_viridis() {
         let size = (640, 480);
         let (buffer, areas) = draw_row(Path::new(MEMORY), &[ramp(false)], size).unwrap();
-        let area = &areas[0];
+        let area = &areas[0].plot;
         let low = pixel(&buffer, size.0, area.left + 3, area.bottom - 4);
         let high = pixel(&buffer, size.0, area.right - 4, area.top + 3);
         assert_eq!(low, [68, 1, 84]);

@@ -17,6 +17,11 @@ mod theme;
 mod ticks;
 mod types;
 
-pub use heatmap::{Heatmap, MASK_GREY, render_heatmap, render_heatmap_row, render_heatmap_to_buffer};
-pub use sampler_figure::{SamplerFigure, render_sampler_figure, render_sampler_figure_to_buffer};
-pub use types::{Outline, PlotError};
+pub use heatmap::{
+    Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, heatmap_row_layout, render_heatmap, render_heatmap_row,
+    render_heatmap_to_buffer,
+};
+pub use sampler_figure::{
+    SamplerFigure, render_sampler_figure, sampler_figure_layout, render_sampler_figure_to_buffer,
+};
+pub use types::{Outline, PanelLayout, PixelRect, PlotError};

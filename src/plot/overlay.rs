@@ -107,6 +107,8 @@ pub(crate) enum Mark {
     Dot(RGBColor),
     /// A filled square with a rim, for histogram bars.
     Patch(RGBColor),
+    /// An opaque square with a grey rim, for heat-map cells (e.g. masked ones).
+    Cell(RGBColor),
 }
 
 /// One line of a legend.
@@ -118,20 +120,33 @@ pub(crate) struct LegendEntry {
     pub mark: Mark,
 }
 
-/// Draws outlines clipped to `bounds`; returns the legend entries of the labelled ones.
+/// The legend entries of the labelled outlines, one per distinct label (an object made of
+/// several shapes is listed once).
+pub(crate) fn outline_entries(outlines: &[Outline], theme: &Theme) -> Vec<LegendEntry> {
+    let mut legend: Vec<LegendEntry> = vec![];
+    for outline in outlines {
+        if let Some(label) = &outline.label
+            && !legend.iter().any(|e| &e.label == label)
+        {
+            let mark = Mark::Line { color: rgb(outline.color), width: theme.px(2.0), dashed: outline.dashed };
+            legend.push(LegendEntry { label: label.clone(), mark });
+        }
+    }
+    legend
+}
+
+/// Draws outlines clipped to `bounds`.
 pub(crate) fn draw_outlines(
     chart: &mut Chart<'_, '_>,
     outlines: &[Outline],
     bounds: Bounds,
     theme: &Theme,
-) -> Result<Vec<LegendEntry>, String> {
+) -> Result<(), String> {
     let dash = f64::from(theme.px(8.0));
     let space = f64::from(theme.px(5.0));
     let width = theme.px(2.0);
-    let mut legend = vec![];
     for outline in outlines {
-        let color = rgb(outline.color);
-        let style = color.stroke_width(width);
+        let style = rgb(outline.color).stroke_width(width);
         for piece in bounds.clip_polyline(&outline.path()) {
             if outline.dashed {
                 chart
@@ -141,14 +156,18 @@ pub(crate) fn draw_outlines(
                 chart.draw_series(std::iter::once(PathElement::new(piece, style))).map_err(drawing)?;
             }
         }
-        if let Some(label) = &outline.label {
-            legend.push(LegendEntry {
-                label: label.clone(),
-                mark: Mark::Line { color, width, dashed: outline.dashed },
-            });
-        }
     }
-    Ok(legend)
+    Ok(())
+}
+
+/// The smallest bounds holding `bounds` and every finite outline vertex.
+pub(crate) fn cover_outlines(bounds: Bounds, outlines: &[Outline]) -> Bounds {
+    let mut b = bounds;
+    for p in outlines.iter().flat_map(|o| &o.points).filter(|p| p[0].is_finite() && p[1].is_finite()) {
+        b.x = [b.x[0].min(p[0]), b.x[1].max(p[0])];
+        b.y = [b.y[0].min(p[1]), b.y[1].max(p[1])];
+    }
+    b
 }
 
 /// Draws markers (filled circles with a black rim) at the points inside `bounds`.
@@ -169,54 +188,111 @@ pub(crate) fn draw_markers(
     Ok(())
 }
 
-/// Draws a legend box in the upper-right corner of the plotting area `plot` (pixels relative to
-/// `area`); nothing without entries.
-pub(crate) fn draw_legend(
-    area: &Area<'_>,
-    plot: &PixelRect,
-    entries: &[LegendEntry],
-    theme: &Theme,
-) -> Result<(), String> {
-    if entries.is_empty() {
-        return Ok(());
-    }
+/// Where the entries of a legend go: rows of entry indices and the pixel size of the block.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LegendBlock {
+    /// Entry indices per row, left to right.
+    rows: Vec<Vec<usize>>,
+    /// Width of each entry (mark and text, pixels).
+    widths: Vec<i32>,
+    /// Width of the widest row (pixels).
+    pub width: i32,
+    /// Height of the whole block (pixels), 0 without entries.
+    pub height: i32,
+}
+
+/// Lays out legend entries in rows no wider than `max_width` pixels (at least one entry a row).
+pub(crate) fn legend_block(entries: &[LegendEntry], max_width: i32, theme: &Theme) -> LegendBlock {
     let style = theme.tick();
-    let (inset, pad, mark_w) = (theme.ipx(8.0), theme.ipx(6.0), theme.ipx(24.0));
+    let (pad, mark_w, column_gap) = (theme.ipx(6.0), theme.ipx(24.0), theme.ipx(14.0));
     let row_h = text::height(&style) as i32 + theme.ipx(6.0);
-    let labels: Vec<String> = entries.iter().map(|e| e.label.clone()).collect();
-    let text_w = text::max_width(&labels, &style) as i32;
-    let (x1, y0) = (plot.right - 1 - inset, plot.top + inset);
-    let x0 = (x1 - (3 * pad + mark_w + text_w)).max(plot.left + 1);
-    let y1 = y0 + 2 * pad + row_h * entries.len() as i32 - theme.ipx(6.0);
-    area.draw(&Rectangle::new([(x0, y0), (x1, y1)], WHITE.mix(0.85).filled())).map_err(drawing)?;
-    area.draw(&Rectangle::new([(x0, y0), (x1, y1)], RGBColor(110, 110, 110).stroke_width(1)))
-        .map_err(drawing)?;
-    for (i, entry) in entries.iter().enumerate() {
-        let y = y0 + pad + row_h * i as i32 + (row_h - theme.ipx(6.0)) / 2;
-        let (m0, m1) = (x0 + pad, x0 + pad + mark_w);
-        match entry.mark {
-            Mark::Line { color, width, dashed } => {
-                let style = color.stroke_width(width);
-                if dashed {
-                    let dash = (mark_w / 4).max(2);
-                    area.draw(&DashedPathElement::new(vec![(m0, y), (m1, y)], dash, dash / 2 + 1, style))
-                        .map_err(drawing)?;
-                } else {
-                    area.draw(&PathElement::new(vec![(m0, y), (m1, y)], style)).map_err(drawing)?;
-                }
+    let widths: Vec<i32> =
+        entries.iter().map(|e| mark_w + pad + text::width(&e.label, &style) as i32).collect();
+    let mut rows: Vec<Vec<usize>> = vec![];
+    let mut used = 0;
+    for (i, &w) in widths.iter().enumerate() {
+        match rows.last_mut() {
+            Some(row) if used + column_gap + w <= max_width - 2 * pad => {
+                row.push(i);
+                used += column_gap + w;
             }
-            Mark::Dot(color) => {
-                area.draw(&Circle::new(((m0 + m1) / 2, y), theme.ipx(4.0), color.filled()))
-                    .map_err(drawing)?;
-            }
-            Mark::Patch(color) => {
-                let half = theme.ipx(6.0);
-                let corners = [((m0 + m1) / 2 - 2 * half, y - half), ((m0 + m1) / 2 + 2 * half, y + half)];
-                area.draw(&Rectangle::new(corners, color.mix(0.45).filled())).map_err(drawing)?;
-                area.draw(&Rectangle::new(corners, color.stroke_width(1))).map_err(drawing)?;
+            _ => {
+                rows.push(vec![i]);
+                used = w;
             }
         }
-        text::draw(area, &entry.label, &style, (m1 + pad, y), (HPos::Left, VPos::Center), Direction::Right)?;
+    }
+    let row_width = |row: &Vec<usize>| {
+        row.iter().map(|&i| widths[i]).sum::<i32>() + column_gap * (row.len() as i32 - 1) + 2 * pad
+    };
+    let width = rows.iter().map(row_width).max().unwrap_or(0);
+    let height = if rows.is_empty() { 0 } else { 2 * pad + row_h * rows.len() as i32 - theme.ipx(6.0) };
+    LegendBlock { rows, widths, width, height }
+}
+
+/// Draws a legend block with its top edge at row `top`, centred on column `centre` and kept
+/// inside the area's width; returns where it landed (relative to `area`), `None` without entries.
+pub(crate) fn draw_legend_block(
+    area: &Area<'_>,
+    entries: &[LegendEntry],
+    block: &LegendBlock,
+    centre: i32,
+    top: i32,
+    theme: &Theme,
+) -> Result<Option<PixelRect>, String> {
+    if block.rows.is_empty() {
+        return Ok(None);
+    }
+    let style = theme.tick();
+    let (pad, mark_w, column_gap) = (theme.ipx(6.0), theme.ipx(24.0), theme.ipx(14.0));
+    let row_h = text::height(&style) as i32 + theme.ipx(6.0);
+    let area_w = area.dim_in_pixel().0 as i32;
+    let x0 = (centre - block.width / 2).clamp(0, (area_w - block.width).max(0));
+    let rect = PixelRect { left: x0, top, right: x0 + block.width, bottom: top + block.height };
+    area.draw(&Rectangle::new([(rect.left, rect.top), (rect.right - 1, rect.bottom - 1)], RGBColor(110, 110, 110).stroke_width(1)))
+        .map_err(drawing)?;
+    for (r, row) in block.rows.iter().enumerate() {
+        let y = top + pad + row_h * r as i32 + (row_h - theme.ipx(6.0)) / 2;
+        let mut x = x0 + pad;
+        for &i in row {
+            let entry = &entries[i];
+            let (m0, m1) = (x, x + mark_w);
+            draw_mark(area, entry.mark, (m0, m1), y, theme)?;
+            text::draw(area, &entry.label, &style, (m1 + pad, y), (HPos::Left, VPos::Center), Direction::Right)?;
+            x += block.widths[i] + column_gap;
+        }
+    }
+    Ok(Some(rect))
+}
+
+/// Draws the symbol of a legend entry between columns `m0` and `m1`, centred on row `y`.
+fn draw_mark(area: &Area<'_>, mark: Mark, (m0, m1): (i32, i32), y: i32, theme: &Theme) -> Result<(), String> {
+    match mark {
+        Mark::Line { color, width, dashed } => {
+            let style = color.stroke_width(width);
+            if dashed {
+                let dash = ((m1 - m0) / 4).max(2);
+                area.draw(&DashedPathElement::new(vec![(m0, y), (m1, y)], dash, dash / 2 + 1, style))
+                    .map_err(drawing)?;
+            } else {
+                area.draw(&PathElement::new(vec![(m0, y), (m1, y)], style)).map_err(drawing)?;
+            }
+        }
+        Mark::Dot(color) => {
+            area.draw(&Circle::new(((m0 + m1) / 2, y), theme.ipx(4.0), color.filled())).map_err(drawing)?;
+        }
+        Mark::Patch(color) => {
+            let half = theme.ipx(6.0);
+            let corners = [((m0 + m1) / 2 - 2 * half, y - half), ((m0 + m1) / 2 + 2 * half, y + half)];
+            area.draw(&Rectangle::new(corners, color.mix(0.45).filled())).map_err(drawing)?;
+            area.draw(&Rectangle::new(corners, color.stroke_width(1))).map_err(drawing)?;
+        }
+        Mark::Cell(color) => {
+            let half = theme.ipx(6.0);
+            let corners = [((m0 + m1) / 2 - 2 * half, y - half), ((m0 + m1) / 2 + 2 * half, y + half)];
+            area.draw(&Rectangle::new(corners, color.filled())).map_err(drawing)?;
+            area.draw(&Rectangle::new(corners, RGBColor(110, 110, 110).stroke_width(1))).map_err(drawing)?;
+        }
     }
     Ok(())
 }

@@ -4,16 +4,19 @@
 
 use std::path::Path;
 
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::axes::{AxesSpec, build_axes, draw_frame};
+use super::axes::{Axes, AxesSpec, build_axes, draw_frame};
 use super::heatmap::check_range;
 use super::output::{Area, MEMORY, check_size, draw_to_buffer, drawing, write_png};
-use super::overlay::{Bounds, LegendEntry, Mark, draw_legend, draw_outlines};
+use super::overlay::{
+    Bounds, LegendEntry, Mark, cover_outlines, draw_legend_block, draw_outlines, legend_block, outline_entries,
+};
 use super::text::{self, Direction};
 use super::theme::{Theme, rgb};
-use super::types::{Outline, PlotError};
+use super::types::{Outline, PanelLayout, PlotError};
 
 /// Smallest image of a sampler figure (pixels).
 const MIN_SIZE: (u32, u32) = (600, 200);
@@ -24,9 +27,20 @@ const INITIAL: [u8; 3] = [204, 0, 0];
 const FINAL: [u8; 3] = [0, 170, 0];
 /// Colour of the cost curves of the samples that are not highlighted.
 const OTHER: [u8; 3] = [190, 190, 190];
-/// Colours of the highlighted samples, in order (cycled): neither red, green nor grey.
-const HIGHLIGHT: [[u8; 3]; 6] =
-    [[31, 119, 180], [255, 127, 14], [148, 103, 189], [23, 190, 207], [227, 119, 194], [140, 86, 75]];
+/// Colours of the highlighted samples, in order (cycled, dashed from the second round on):
+/// neither red, green nor grey.
+const HIGHLIGHT: [[u8; 3]; 10] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [148, 103, 189],
+    [23, 190, 207],
+    [227, 119, 194],
+    [140, 86, 75],
+    [188, 189, 34],
+    [0, 0, 128],
+    [255, 187, 120],
+    [0, 128, 128],
+];
 
 /// Gradient descent of a batch of samples, as drawn in the report's Fig. 6.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,8 +61,9 @@ pub struct SamplerFigure {
     /// Per sample (same order and count as `trajectories`), its cost at every iteration;
     /// non-finite costs are skipped.
     pub costs: Vec<Vec<f64>>,
-    /// Indices (into `costs`) of the samples highlighted in colour in the cost panel, e.g. the
-    /// 3 with the lowest final cost.
+    /// Indices (into `costs`) of the samples highlighted in colour in the cost panel, in order,
+    /// e.g. the N best a run reports; each gets a legend entry with its final cost, printed
+    /// with as many digits as it takes to tell the entries apart. No index twice.
     pub best: Vec<usize>,
     /// Polylines drawn under the trajectories (e.g. the box at its current and goal poses).
     pub outlines: Vec<Outline>,
@@ -69,8 +84,56 @@ impl SamplerFigure {
         if let Some(&bad) = self.best.iter().find(|&&i| i >= self.costs.len()) {
             return Err(format!("best sample {bad} out of range ({} samples)", self.costs.len()));
         }
+        if let Some((k, &i)) = self.best.iter().enumerate().find(|(k, i)| self.best[..*k].contains(i)) {
+            return Err(format!("best sample {i} listed twice (at positions {} and {k})", self.best.iter().position(|j| *j == i).unwrap_or(0)));
+        }
         Ok(())
     }
+
+    /// The displayed range of the trajectory panel: `x_range` x `y_range` widened to hold every
+    /// outline vertex (so that no outline is cut at the border), the widening padded by 2 %.
+    pub fn trajectory_range(&self) -> ([f64; 2], [f64; 2]) {
+        let inner = Bounds { x: self.x_range, y: self.y_range };
+        let covered = cover_outlines(inner, &self.outlines);
+        let pad = |inner: [f64; 2], outer: [f64; 2]| {
+            let margin = 0.02 * (outer[1] - outer[0]);
+            [
+                if outer[0] < inner[0] { outer[0] - margin } else { inner[0] },
+                if outer[1] > inner[1] { outer[1] + margin } else { inner[1] },
+            ]
+        };
+        (pad(inner.x, covered.x), pad(inner.y, covered.y))
+    }
+
+    /// The legend labels of the highlighted samples, in `best` order: `#rank sample i: final c`
+    /// with the final cost printed with the fewest significant digits (4 to 12) that tell apart
+    /// every pair of different costs.
+    pub fn best_labels(&self) -> Vec<String> {
+        let finals: Vec<Option<f64>> =
+            self.best.iter().map(|&i| self.costs[i].iter().rev().find(|c| c.is_finite()).copied()).collect();
+        let values: Vec<f64> = finals.iter().flatten().copied().collect();
+        let digits = distinguishing_digits(&values);
+        self.best
+            .iter()
+            .zip(&finals)
+            .enumerate()
+            .map(|(k, (i, c))| match c {
+                Some(c) => format!("#{} sample {i}: final {}", k + 1, format_cost(*c, digits)),
+                None => format!("#{} sample {i}: no finite cost", k + 1),
+            })
+            .collect()
+    }
+}
+
+/// The fewest significant digits (4 to 12) at which different values print differently.
+fn distinguishing_digits(values: &[f64]) -> usize {
+    (4..=12)
+        .find(|&d| {
+            values.iter().enumerate().all(|(a, &va)| {
+                values[..a].iter().all(|&vb| va == vb || format_cost(va, d) != format_cost(vb, d))
+            })
+        })
+        .unwrap_or(12)
 }
 
 /// Colour of iteration `t` of `n`: from red (first) through orange and yellow to green (last).
@@ -102,20 +165,25 @@ fn padded([lo, hi]: [f64; 2], fraction: f64) -> [f64; 2] {
 }
 
 /// Left panel: every trajectory, faint line plus points coloured by iteration, over the outlines.
-fn draw_trajectories(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result<(), String> {
+fn draw_trajectories(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result<PanelLayout, String> {
+    let mut legend = outline_entries(&fig.outlines, theme);
+    legend.push(LegendEntry { label: "first iteration".into(), mark: Mark::Dot(iteration_color(0, 2)) });
+    legend.push(LegendEntry { label: "last iteration".into(), mark: Mark::Dot(iteration_color(1, 2)) });
+    let block = legend_block(&legend, area.dim_in_pixel().0 as i32, theme);
+    let (x, y) = fig.trajectory_range();
     let spec = AxesSpec {
         caption: "descent iterations",
         x_label: &fig.x_label,
         y_label: &fig.y_label,
-        x: fig.x_range,
-        y: fig.y_range,
+        x,
+        y,
         x_integer: false,
         y_integer: false,
     };
-    let axes = build_axes(area, &spec, theme, 0)?;
+    let axes = build_axes(area, &spec, theme, 0, block.height as u32)?;
     let (mut chart, plot) = (axes.chart, axes.plot);
-    let bounds = Bounds { x: fig.x_range, y: fig.y_range };
-    let mut legend = draw_outlines(&mut chart, &fig.outlines, bounds, theme)?;
+    let bounds = Bounds { x, y };
+    draw_outlines(&mut chart, &fig.outlines, bounds, theme)?;
     let faint = RGBColor(120, 120, 120).mix(0.35).stroke_width(1);
     for trajectory in &fig.trajectories {
         chart
@@ -135,14 +203,30 @@ fn draw_trajectories(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Res
         });
         chart.draw_series(points).map_err(drawing)?;
     }
-    legend.push(LegendEntry { label: "first iteration".into(), mark: Mark::Dot(iteration_color(0, 2)) });
-    legend.push(LegendEntry { label: "last iteration".into(), mark: Mark::Dot(iteration_color(1, 2)) });
     draw_frame(area, &plot, theme)?;
-    draw_legend(area, &plot, &legend, theme)
+    finish(area, (plot, axes.plot_absolute, axes.below), &legend, &block, theme)
+}
+
+/// Draws a panel's legend below its axes; returns the panel's layout in image coordinates.
+fn finish(
+    area: &Area<'_>,
+    (plot, plot_absolute, below): (super::axes::PixelRect, super::axes::PixelRect, i32),
+    legend: &[LegendEntry],
+    block: &super::overlay::LegendBlock,
+    theme: &Theme,
+) -> Result<PanelLayout, String> {
+    let centre = (plot.left + plot.right) / 2;
+    let rect = draw_legend_block(area, legend, block, centre, below, theme)?;
+    let shift = (plot_absolute.left - plot.left, plot_absolute.top - plot.top);
+    Ok(PanelLayout {
+        plot: plot_absolute,
+        legend: rect.map(|r| r.shifted(shift)),
+        legend_labels: legend.iter().map(|e| e.label.clone()).collect(),
+    })
 }
 
 /// Middle panel: histograms of the initial and of the final costs, overlaid.
-fn draw_histogram(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result<(), String> {
+fn draw_histogram(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result<PanelLayout, String> {
     let initial: Vec<f64> =
         fig.costs.iter().filter_map(|c| c.first().copied()).filter(|v| v.is_finite()).collect();
     let last: Vec<f64> =
@@ -169,10 +253,13 @@ fn draw_histogram(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result
         x_integer: false,
         y_integer: true,
     };
-    let axes = build_axes(area, &spec, theme, 0)?;
-    let (mut chart, plot) = (axes.chart, axes.plot);
-    let mut legend = vec![];
-    for (counts, color, label) in [(&initial_counts, INITIAL, "initial"), (&last_counts, FINAL, "final")] {
+    let kinds = [(&initial_counts, INITIAL, "initial"), (&last_counts, FINAL, "final")];
+    let legend: Vec<LegendEntry> =
+        kinds.iter().map(|(_, c, l)| LegendEntry { label: (*l).into(), mark: Mark::Patch(rgb(*c)) }).collect();
+    let block = legend_block(&legend, area.dim_in_pixel().0 as i32, theme);
+    let axes = build_axes(area, &spec, theme, 0, block.height as u32)?;
+    let Axes { mut chart, plot, plot_absolute, below } = axes;
+    for (counts, color, _) in kinds {
         let color = rgb(color);
         let bars: Vec<_> = counts
             .iter()
@@ -187,7 +274,6 @@ fn draw_histogram(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result
             .draw_series(bars.iter().map(|&c| Rectangle::new(c, color.mix(0.45).filled())))
             .map_err(drawing)?;
         chart.draw_series(bars.iter().map(|&c| Rectangle::new(c, color.stroke_width(1)))).map_err(drawing)?;
-        legend.push(LegendEntry { label: label.into(), mark: Mark::Patch(color) });
     }
     if range.is_none() {
         let centre = ((plot.left + plot.right) / 2, (plot.top + plot.bottom) / 2);
@@ -201,7 +287,7 @@ fn draw_histogram(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result
         )?;
     }
     draw_frame(area, &plot, theme)?;
-    draw_legend(area, &plot, &legend, theme)
+    finish(area, (plot, plot_absolute, below), &legend, &block, theme)
 }
 
 /// The runs of consecutive finite costs of a history, as `(iteration, cost)` polylines.
@@ -222,7 +308,19 @@ fn finite_runs(costs: &[f64]) -> Vec<Vec<(f64, f64)>> {
 }
 
 /// Right panel: cost against iteration, every sample in grey, the best ones in colour.
-fn draw_cost_curves(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result<(), String> {
+fn draw_cost_curves(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result<PanelLayout, String> {
+    let width = theme.px(2.0);
+    let highlight = |k: usize| (rgb(HIGHLIGHT[k % HIGHLIGHT.len()]), k >= HIGHLIGHT.len());
+    let legend: Vec<LegendEntry> = fig
+        .best_labels()
+        .into_iter()
+        .enumerate()
+        .map(|(k, label)| {
+            let (color, dashed) = highlight(k);
+            LegendEntry { label, mark: Mark::Line { color, width, dashed } }
+        })
+        .collect();
+    let block = legend_block(&legend, area.dim_in_pixel().0 as i32, theme);
     let longest = fig.costs.iter().map(Vec::len).max().unwrap_or(0);
     let range = finite_range(fig.costs.iter().flatten().copied());
     let spec = AxesSpec {
@@ -234,10 +332,9 @@ fn draw_cost_curves(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Resu
         x_integer: true,
         y_integer: false,
     };
-    let axes = build_axes(area, &spec, theme, 0)?;
-    let (mut chart, plot) = (axes.chart, axes.plot);
+    let axes = build_axes(area, &spec, theme, 0, block.height as u32)?;
+    let Axes { mut chart, plot, plot_absolute, below } = axes;
     let grey = rgb(OTHER).stroke_width(1);
-    let mut legend = vec![];
     for (i, costs) in fig.costs.iter().enumerate() {
         if fig.best.contains(&i) {
             continue;
@@ -250,38 +347,46 @@ fn draw_cost_curves(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Resu
             .map_err(drawing)?;
         chart.draw_series(runs.into_iter().map(|run| PathElement::new(run, grey))).map_err(drawing)?;
     }
+    let (dash, space) = (f64::from(theme.px(8.0)), f64::from(theme.px(5.0)));
     for (k, &i) in fig.best.iter().enumerate() {
-        let color = rgb(HIGHLIGHT[k % HIGHLIGHT.len()]);
-        let style = color.stroke_width(theme.px(2.0));
+        let (color, dashed) = highlight(k);
+        let style = color.stroke_width(width);
         let runs = finite_runs(&fig.costs[i]);
         let dots: Vec<(f64, f64)> = runs.iter().filter(|r| r.len() == 1).map(|r| r[0]).collect();
         chart
             .draw_series(dots.into_iter().map(|p| Circle::new(p, theme.ipx(3.0), color.filled())))
             .map_err(drawing)?;
-        let last = fig.costs[i].iter().rev().find(|c| c.is_finite());
-        let label = match last {
-            Some(c) => format!("sample {i}: final {}", format_cost(*c)),
-            None => format!("sample {i}: no finite cost"),
-        };
-        chart.draw_series(runs.into_iter().map(|run| PathElement::new(run, style))).map_err(drawing)?;
-        legend.push(LegendEntry { label, mark: Mark::Line { color, width: theme.px(2.0), dashed: false } });
+        if dashed {
+            chart
+                .draw_series(runs.into_iter().map(|run| DashedPathElement::new(run, dash, space, style)))
+                .map_err(drawing)?;
+        } else {
+            chart.draw_series(runs.into_iter().map(|run| PathElement::new(run, style))).map_err(drawing)?;
+        }
     }
     draw_frame(area, &plot, theme)?;
-    draw_legend(area, &plot, &legend, theme)
+    finish(area, (plot, plot_absolute, below), &legend, &block, theme)
 }
 
-/// A cost for a legend: 3 significant digits.
-fn format_cost(c: f64) -> String {
-    let text =
-        if c != 0.0 && (c.abs() >= 1e4 || c.abs() < 1e-2) { format!("{c:.2e}") } else { format!("{c:.3}") };
+/// A cost for a legend with `digits` significant digits (fixed notation for magnitudes in
+/// [1e-2, 1e4), scientific otherwise), trailing zeros kept so that the entries line up.
+fn format_cost(c: f64, digits: usize) -> String {
+    let digits = digits.max(1);
+    let text = if c != 0.0 && (c.abs() >= 1e4 || c.abs() < 1e-2) {
+        format!("{c:.*e}", digits - 1)
+    } else {
+        let magnitude = if c == 0.0 { 0 } else { c.abs().log10().floor() as i32 };
+        format!("{c:.*}", (digits as i32 - 1 - magnitude).max(0) as usize)
+    };
     text.replace('-', "\u{2212}")
 }
 
-/// Draws the whole figure into memory.
-fn draw(path: &Path, fig: &SamplerFigure, size: (u32, u32)) -> Result<Vec<u8>, PlotError> {
+/// Draws the whole figure into memory; returns the pixels and the three panels' layouts.
+fn draw(path: &Path, fig: &SamplerFigure, size: (u32, u32)) -> Result<(Vec<u8>, Vec<PanelLayout>), PlotError> {
     fig.validate().map_err(|reason| PlotError::InvalidFigure { path: path.to_path_buf(), reason })?;
     check_size(path, size, MIN_SIZE)?;
-    draw_to_buffer(path, size, |root| {
+    let mut layouts = Vec::with_capacity(3);
+    let buffer = draw_to_buffer(path, size, |root| {
         root.fill(&WHITE).map_err(drawing)?;
         let theme = Theme::for_panel(size.0 / 3, size.1);
         let body = if fig.title.is_empty() {
@@ -296,10 +401,12 @@ fn draw(path: &Path, fig: &SamplerFigure, size: (u32, u32)) -> Result<Vec<u8>, P
         };
         let panels = body.split_evenly((1, 3));
         let theme = Theme::for_panel(panels[0].dim_in_pixel().0, panels[0].dim_in_pixel().1);
-        draw_trajectories(&panels[0], fig, &theme)?;
-        draw_histogram(&panels[1], fig, &theme)?;
-        draw_cost_curves(&panels[2], fig, &theme)
-    })
+        layouts.push(draw_trajectories(&panels[0], fig, &theme)?);
+        layouts.push(draw_histogram(&panels[1], fig, &theme)?);
+        layouts.push(draw_cost_curves(&panels[2], fig, &theme)?);
+        Ok(())
+    })?;
+    Ok((buffer, layouts))
 }
 
 /// Renders a sampler figure as a PNG file of `size` = (width, height) pixels at `path` (whose
@@ -308,15 +415,21 @@ fn draw(path: &Path, fig: &SamplerFigure, size: (u32, u32)) -> Result<Vec<u8>, P
 /// the initial and of the final costs; right, cost against iteration, grey for every sample and
 /// in colour (with a legend) for `best`. Needs at least 600 x 200 pixels.
 pub fn render_sampler_figure(path: &Path, fig: &SamplerFigure, size: (u32, u32)) -> Result<(), PlotError> {
-    let buffer = draw(path, fig, size)?;
+    let (buffer, _) = draw(path, fig, size)?;
     write_png(path, size, &buffer)
+}
+
+/// Where the parts of the three panels (trajectories, histogram, cost curves) land in a `size`
+/// image, the same layout as [`render_sampler_figure`] draws, without writing anything.
+pub fn sampler_figure_layout(fig: &SamplerFigure, size: (u32, u32)) -> Result<Vec<PanelLayout>, PlotError> {
+    Ok(draw(Path::new(MEMORY), fig, size)?.1)
 }
 
 /// Renders a sampler figure into memory instead of a file: the returned buffer holds `3 *
 /// width * height` bytes, RGB, row by row from the top-left pixel. Errors name `<in-memory
 /// buffer>`.
 pub fn render_sampler_figure_to_buffer(fig: &SamplerFigure, size: (u32, u32)) -> Result<Vec<u8>, PlotError> {
-    draw(Path::new(MEMORY), fig, size)
+    Ok(draw(Path::new(MEMORY), fig, size)?.0)
 }
 
 #[cfg(test)]

@@ -2,6 +2,20 @@
 
 use std::path::{Path, PathBuf};
 
+pub use super::axes::PixelRect;
+
+/// Where the parts of a panel landed in the image (absolute pixel coordinates), for checks of
+/// the layout without reading pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PanelLayout {
+    /// The plotting area (the data is drawn inside it, clipped to it).
+    pub plot: PixelRect,
+    /// The legend box, `None` without legend entries.
+    pub legend: Option<PixelRect>,
+    /// The legend's entries, in order.
+    pub legend_labels: Vec<String>,
+}
+
 /// A polyline drawn over a figure, e.g. the outline of the box at its current pose (solid black)
 /// or at its goal pose (dashed green).
 #[derive(Clone, Debug, PartialEq)]
