@@ -4,12 +4,12 @@ use super::common::{
     load_task, named, object_and_goal_outlines, object_pose, parse_vec, plane_translation_axes, print_json,
     progress_bar, robot_unit, with_threads,
 };
-use anyhow::{Context, Result, anyhow};
 use super::format::{num, vector};
+use anyhow::{Context, Result, anyhow};
 use contactplan::landscape::{
     CellAggregation, CellState, Landscape, LandscapeError, LandscapeMethod, LandscapeSpec, compute,
 };
-use contactplan::plot::{Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, render_heatmap};
+use contactplan::plot::{Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, Outline, render_heatmap};
 use contactplan::sampler::Method;
 use serde_json::{Value, json};
 use std::io::Write;
@@ -129,10 +129,18 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
         None => task.query.start[m.n_u_obj..].to_vec(),
         Some(t) => parse_vec("--fixed", t, Some((m.n_a, &robot_names.join(", "))))?,
     };
+    // Axes in metres when both are translations along the plane axes (the pusher): then the
+    // object outline and the goal pose are drawn in the same coordinates, and the default ranges
+    // (the sampler workspace) widen to show both outlines whole.
+    let outlines = if plane_translation_axes(m, axes) {
+        object_and_goal_outlines(m, &x, &goal_pose, &base)
+    } else {
+        Vec::new()
+    };
     let ws = task.sampler.bounds(m, &x);
     let ranges = [
-        range("--range-x", a.range_x.as_deref(), ws[axes[0]])?,
-        range("--range-y", a.range_y.as_deref(), ws[axes[1]])?,
+        range("--range-x", a.range_x.as_deref(), covering(ws[axes[0]], &outlines, 0))?,
+        range("--range-y", a.range_y.as_deref(), covering(ws[axes[1]], &outlines, 1))?,
     ];
     if a.resolution < 2 || a.resolution > 2000 {
         return Err(anyhow!("--resolution = {}: must be in [2, 2000]", a.resolution));
@@ -182,21 +190,16 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     let land = land.map_err(|e| anyhow!("{e}"))?;
     let (xn, yn) = (&robot_names[axes[0]], &robot_names[axes[1]]);
     if land.finite_cells() == 0 {
-        return Err(no_value_error(&land, (xn, yn), ranges, &x));
+        let limits = m.robot_limits();
+        return Err(no_value_error(&land, (xn, yn), ranges, [limits[axes[0]], limits[axes[1]]], &x));
     }
-    // Axes in metres when both are translations along the plane axes (the pusher): then the
-    // object outline and the goal pose are drawn in the same coordinates.
     let unit = |k: usize| robot_unit(m, axes[k]);
-    let outlines = if plane_translation_axes(m, axes) {
-        object_and_goal_outlines(m, &x, &goal_pose, &spec.base)
-    } else {
-        Vec::new()
-    };
     let fixed: Vec<String> = (0..m.n_a)
         .filter(|k| !axes.contains(k))
         .map(|k| format!("{} = {}", robot_names[k], num(spec.base[k])))
         .collect();
-    let mut title = format!("{}\nobject {} -> goal {}", method_title(&method), vector(&x), vector(&goal_pose));
+    let mut title =
+        format!("{}\nobject {} -> goal {}", method_title(&method), vector(&x), vector(&goal_pose));
     if !fixed.is_empty() {
         title.push_str(&format!("\nfixed {}", fixed.join(", ")));
     }
@@ -232,7 +235,8 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     };
     render_heatmap(&a.out, &map, (900, 800)).map_err(|e| anyhow!("{e}"))?;
     if let Some(p) = &a.csv {
-        let f = std::fs::File::create(p).with_context(|| format!("--csv {}: cannot create the file", p.display()))?;
+        let f = std::fs::File::create(p)
+            .with_context(|| format!("--csv {}: cannot create the file", p.display()))?;
         let mut w = std::io::BufWriter::new(f);
         writeln!(w, "{xn},{yn},cost,cell")?;
         for (iy, y) in land.ys.iter().enumerate() {
@@ -240,7 +244,11 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
                 let k = iy * a.resolution + ix;
                 let v = land.values[k];
                 let state = cell_name(land.cells[k]);
-                if v.is_finite() { writeln!(w, "{xv},{y},{v},{state}")? } else { writeln!(w, "{xv},{y},,{state}")? }
+                if v.is_finite() {
+                    writeln!(w, "{xv},{y},{v},{state}")?
+                } else {
+                    writeln!(w, "{xv},{y},,{state}")?
+                }
             }
         }
         w.flush().with_context(|| format!("--csv {}: cannot write the file", p.display()))?;
@@ -302,6 +310,18 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     Ok(())
 }
 
+/// `range` widened to hold coordinate `k` of every outline vertex, with 5 % of the outlines'
+/// extent to spare.
+fn covering(range: [f64; 2], outlines: &[Outline], k: usize) -> [f64; 2] {
+    let values = outlines.iter().flat_map(|o| &o.points).map(|p| p[k]).filter(|v| v.is_finite());
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+    if lo > hi {
+        return range;
+    }
+    let margin = 0.05 * (hi - lo);
+    [range[0].min(lo - margin), range[1].max(hi + margin)]
+}
+
 /// Colour of the cells whose dynamics failed (RGB): apart from viridis and the greys.
 const FAILED_PINK: [u8; 3] = [255, 170, 190];
 
@@ -327,19 +347,28 @@ fn method_title(method: &LandscapeMethod) -> String {
 }
 
 /// The error of a landscape in which no cell has a value, saying why.
-fn no_value_error(land: &Landscape, (xn, yn): (&str, &str), ranges: [[f64; 2]; 2], x: &[f64]) -> anyhow::Error {
+fn no_value_error(
+    land: &Landscape,
+    (xn, yn): (&str, &str),
+    ranges: [[f64; 2]; 2],
+    limits: [[f64; 2]; 2],
+    x: &[f64],
+) -> anyhow::Error {
     let n = land.values.len();
-    let window = format!(
-        "{xn} in [{}, {}], {yn} in [{}, {}]",
-        num(ranges[0][0]),
-        num(ranges[0][1]),
-        num(ranges[1][0]),
-        num(ranges[1][1])
-    );
+    let box_of = |r: [[f64; 2]; 2]| {
+        format!("{xn} in [{}, {}], {yn} in [{}, {}]", num(r[0][0]), num(r[0][1]), num(r[1][0]), num(r[1][1]))
+    };
+    let window = box_of(ranges);
     let why = if land.outside_limits == n {
-        "every cell is outside the joint limits; choose --range-x/--range-y within them".to_string()
+        format!(
+            "every cell is outside the joint limits ({}); choose --range-x/--range-y within them",
+            box_of(limits)
+        )
     } else if land.penetrating == n {
-        format!("the robot penetrates the object at {} in every cell; move the ranges or the object (--x)", vector(x))
+        format!(
+            "the robot penetrates the object at {} in every cell; move the ranges or the object (--x)",
+            vector(x)
+        )
     } else {
         format!(
             "no cell has a value: {} penetrating, {} outside the joint limits, {} with failed dynamics",

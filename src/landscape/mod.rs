@@ -100,16 +100,28 @@ impl LandscapeSpec {
             ));
         }
         if self.base.len() != model.n_a {
-            return input(format!("base has {} values, expected {} ({})", self.base.len(), model.n_a, robot.join(", ")));
+            return input(format!(
+                "base has {} values, expected {} ({})",
+                self.base.len(),
+                model.n_a,
+                robot.join(", ")
+            ));
         }
         for ((v, l), name) in self.base.iter().zip(model.robot_limits()).zip(robot) {
             if !(v.is_finite() && *v >= l[0] && *v <= l[1]) {
-                return Err(LandscapeError::FixedOutsideLimits { coordinate: name.clone(), value: *v, limits: l });
+                return Err(LandscapeError::FixedOutsideLimits {
+                    coordinate: name.clone(),
+                    value: *v,
+                    limits: l,
+                });
             }
         }
         for (k, r) in self.ranges.iter().enumerate() {
             if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
-                return input(format!("range of {} = [{}, {}]: must be finite and increasing", robot[self.axes[k]], r[0], r[1]));
+                return input(format!(
+                    "range of {} = [{}, {}]: must be finite and increasing",
+                    robot[self.axes[k]], r[0], r[1]
+                ));
             }
         }
         if !(2..=2000).contains(&self.resolution) {

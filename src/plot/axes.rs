@@ -51,17 +51,28 @@ pub struct PixelRect {
 impl PixelRect {
     /// Whether the two rectangles share at least one pixel.
     pub fn intersects(&self, other: &PixelRect) -> bool {
-        self.left < other.right && other.left < self.right && self.top < other.bottom && other.top < self.bottom
+        self.left < other.right
+            && other.left < self.right
+            && self.top < other.bottom
+            && other.top < self.bottom
     }
 
     /// Whether `other` lies wholly inside.
     pub fn contains_rect(&self, other: &PixelRect) -> bool {
-        other.left >= self.left && other.right <= self.right && other.top >= self.top && other.bottom <= self.bottom
+        other.left >= self.left
+            && other.right <= self.right
+            && other.top >= self.top
+            && other.bottom <= self.bottom
     }
 
     /// The rectangle moved by `(dx, dy)` pixels.
     pub fn shifted(&self, (dx, dy): (i32, i32)) -> PixelRect {
-        PixelRect { left: self.left + dx, top: self.top + dy, right: self.right + dx, bottom: self.bottom + dy }
+        PixelRect {
+            left: self.left + dx,
+            top: self.top + dy,
+            right: self.right + dx,
+            bottom: self.bottom + dy,
+        }
     }
 }
 
@@ -115,7 +126,8 @@ pub(crate) fn build_axes<'a, 'b>(
     let caption_lines: Vec<&str> =
         if spec.caption.is_empty() { vec![] } else { spec.caption.split('\n').collect() };
     let caption_line_h = text::height(&caption_style) + gap;
-    let caption_h = if caption_lines.is_empty() { 0 } else { caption_line_h * caption_lines.len() as u32 + gap };
+    let caption_h =
+        if caption_lines.is_empty() { 0 } else { caption_line_h * caption_lines.len() as u32 + gap };
     let desc_block = |label: &str| if label.is_empty() { 0 } else { 2 * gap + desc_h };
 
     // Vertical layout first: it fixes the plot height, which fixes the vertical ticks.

@@ -8,7 +8,6 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
 use super::axes::{AxesSpec, PixelRect, build_axes, draw_frame};
-use super::types::PanelLayout;
 use super::output::{Area, MEMORY, check_size, draw_to_buffer, drawing, write_png};
 use super::overlay::{
     Bounds, LegendEntry, Mark, cover_outlines, draw_legend_block, draw_markers, draw_outlines, legend_block,
@@ -17,6 +16,7 @@ use super::overlay::{
 use super::text::{self, Direction};
 use super::theme::{Theme, rgb};
 use super::ticks::Ticks;
+use super::types::PanelLayout;
 use super::types::{Outline, PlotError};
 
 /// Colour of masked (NaN) cells without a [`MaskClass`], of the colour bar of an all-masked map,
@@ -170,7 +170,8 @@ impl Heatmap {
                 legend.push(LegendEntry { label: class.label.clone(), mark: Mark::Cell(rgb(class.color)) });
             }
         }
-        let unclassed_nan = self.values.iter().enumerate().any(|(i, v)| v.is_nan() && self.class_of(i).is_none());
+        let unclassed_nan =
+            self.values.iter().enumerate().any(|(i, v)| v.is_nan() && self.class_of(i).is_none());
         if unclassed_nan {
             legend.push(LegendEntry { label: "no value".into(), mark: Mark::Cell(rgb(MASK_GREY)) });
         }
@@ -338,7 +339,11 @@ fn validate_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(), P
 }
 
 /// Draws heat maps side by side into memory; returns the RGB pixels and each panel's plotting area.
-fn draw_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(Vec<u8>, Vec<PanelLayout>), PlotError> {
+fn draw_row(
+    path: &Path,
+    maps: &[Heatmap],
+    size: (u32, u32),
+) -> Result<(Vec<u8>, Vec<PanelLayout>), PlotError> {
     validate_row(path, maps, size)?;
     let mut pixels = Vec::with_capacity(maps.len());
     let buffer = draw_to_buffer(path, size, |root| {

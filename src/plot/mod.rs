@@ -22,6 +22,6 @@ pub use heatmap::{
     render_heatmap_to_buffer,
 };
 pub use sampler_figure::{
-    SamplerFigure, render_sampler_figure, sampler_figure_layout, render_sampler_figure_to_buffer,
+    SamplerFigure, render_sampler_figure, render_sampler_figure_to_buffer, sampler_figure_layout,
 };
 pub use types::{Outline, PanelLayout, PixelRect, PlotError};

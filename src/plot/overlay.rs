@@ -249,8 +249,11 @@ pub(crate) fn draw_legend_block(
     let area_w = area.dim_in_pixel().0 as i32;
     let x0 = (centre - block.width / 2).clamp(0, (area_w - block.width).max(0));
     let rect = PixelRect { left: x0, top, right: x0 + block.width, bottom: top + block.height };
-    area.draw(&Rectangle::new([(rect.left, rect.top), (rect.right - 1, rect.bottom - 1)], RGBColor(110, 110, 110).stroke_width(1)))
-        .map_err(drawing)?;
+    area.draw(&Rectangle::new(
+        [(rect.left, rect.top), (rect.right - 1, rect.bottom - 1)],
+        RGBColor(110, 110, 110).stroke_width(1),
+    ))
+    .map_err(drawing)?;
     for (r, row) in block.rows.iter().enumerate() {
         let y = top + pad + row_h * r as i32 + (row_h - theme.ipx(6.0)) / 2;
         let mut x = x0 + pad;
@@ -258,7 +261,14 @@ pub(crate) fn draw_legend_block(
             let entry = &entries[i];
             let (m0, m1) = (x, x + mark_w);
             draw_mark(area, entry.mark, (m0, m1), y, theme)?;
-            text::draw(area, &entry.label, &style, (m1 + pad, y), (HPos::Left, VPos::Center), Direction::Right)?;
+            text::draw(
+                area,
+                &entry.label,
+                &style,
+                (m1 + pad, y),
+                (HPos::Left, VPos::Center),
+                Direction::Right,
+            )?;
             x += block.widths[i] + column_gap;
         }
     }

@@ -12,7 +12,8 @@ use super::axes::{Axes, AxesSpec, build_axes, draw_frame};
 use super::heatmap::check_range;
 use super::output::{Area, MEMORY, check_size, draw_to_buffer, drawing, write_png};
 use super::overlay::{
-    Bounds, LegendEntry, Mark, cover_outlines, draw_legend_block, draw_outlines, legend_block, outline_entries,
+    Bounds, LegendEntry, Mark, cover_outlines, draw_legend_block, draw_outlines, legend_block,
+    outline_entries,
 };
 use super::text::{self, Direction};
 use super::theme::{Theme, rgb};
@@ -85,7 +86,10 @@ impl SamplerFigure {
             return Err(format!("best sample {bad} out of range ({} samples)", self.costs.len()));
         }
         if let Some((k, &i)) = self.best.iter().enumerate().find(|(k, i)| self.best[..*k].contains(i)) {
-            return Err(format!("best sample {i} listed twice (at positions {} and {k})", self.best.iter().position(|j| *j == i).unwrap_or(0)));
+            return Err(format!(
+                "best sample {i} listed twice (at positions {} and {k})",
+                self.best.iter().position(|j| *j == i).unwrap_or(0)
+            ));
         }
         Ok(())
     }
@@ -254,8 +258,10 @@ fn draw_histogram(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result
         y_integer: true,
     };
     let kinds = [(&initial_counts, INITIAL, "initial"), (&last_counts, FINAL, "final")];
-    let legend: Vec<LegendEntry> =
-        kinds.iter().map(|(_, c, l)| LegendEntry { label: (*l).into(), mark: Mark::Patch(rgb(*c)) }).collect();
+    let legend: Vec<LegendEntry> = kinds
+        .iter()
+        .map(|(_, c, l)| LegendEntry { label: (*l).into(), mark: Mark::Patch(rgb(*c)) })
+        .collect();
     let block = legend_block(&legend, area.dim_in_pixel().0 as i32, theme);
     let axes = build_axes(area, &spec, theme, 0, block.height as u32)?;
     let Axes { mut chart, plot, plot_absolute, below } = axes;
@@ -382,7 +388,11 @@ fn format_cost(c: f64, digits: usize) -> String {
 }
 
 /// Draws the whole figure into memory; returns the pixels and the three panels' layouts.
-fn draw(path: &Path, fig: &SamplerFigure, size: (u32, u32)) -> Result<(Vec<u8>, Vec<PanelLayout>), PlotError> {
+fn draw(
+    path: &Path,
+    fig: &SamplerFigure,
+    size: (u32, u32),
+) -> Result<(Vec<u8>, Vec<PanelLayout>), PlotError> {
     fig.validate().map_err(|reason| PlotError::InvalidFigure { path: path.to_path_buf(), reason })?;
     check_size(path, size, MIN_SIZE)?;
     let mut layouts = Vec::with_capacity(3);

@@ -70,7 +70,12 @@ fn landscapes(c: &mut Criterion) {
             seed: 0,
         };
         g.bench_function(name, |b| {
-            b.iter(|| black_box(compute(&t.model, &t.dynamics, &[0.0, 0.0, 0.0], &goal, &spec, None).expect("a valid landscape")))
+            b.iter(|| {
+                black_box(
+                    compute(&t.model, &t.dynamics, &[0.0, 0.0, 0.0], &goal, &spec, None)
+                        .expect("a valid landscape"),
+                )
+            })
         });
     }
     g.finish();
