@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use contactplan::plot::{
-    Heatmap, MASK_GREY, Outline, PlotError, SamplerFigure, render_heatmap, render_heatmap_row,
-    render_heatmap_to_buffer, render_sampler_figure, render_sampler_figure_to_buffer,
+    Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, Outline, PanelLayout, PixelRect, PlotError, SamplerFigure,
+    heatmap_row_layout, render_heatmap, render_heatmap_row, render_heatmap_to_buffer, render_sampler_figure,
+    render_sampler_figure_to_buffer, sampler_figure_layout,
 };
 
 /// A fresh output path in the temporary directory, unique per test.
@@ -56,6 +57,8 @@ fn landscape(title: &str, goal_x: f64) -> Heatmap {
         ny,
         values: vec![],
         colorbar_label: "cost d(x_g, x+) (m)".into(),
+        mask: vec![],
+        mask_classes: vec![],
         outlines: vec![
             box_outline(0.0, 0.0, 0.0, [0, 0, 0], false, "box"),
             box_outline(goal_x, 0.0, 0.3, [0, 150, 0], true, "goal"),
@@ -235,4 +238,114 @@ fn non_png_names_and_bad_figures_are_refused() {
     let err = render_heatmap(&path, &bad, (400, 300)).unwrap_err();
     assert!(matches!(err, PlotError::InvalidFigure { .. }) && err.path() == path, "{err}");
     assert!(!path.exists());
+}
+
+/// The legend of every panel lies inside the image and off every plotting area, so it covers
+/// no data (trajectories, cells, curves are drawn inside the plotting areas only).
+fn assert_legends_clear(layouts: &[PanelLayout], size: (u32, u32)) {
+    let image = PixelRect { left: 0, top: 0, right: size.0 as i32, bottom: size.1 as i32 };
+    for (k, panel) in layouts.iter().enumerate() {
+        let legend = panel.legend.unwrap_or_else(|| panic!("panel {k} has a legend"));
+        assert!(image.contains_rect(&legend), "panel {k}: legend {legend:?} leaves the image");
+        for (j, other) in layouts.iter().enumerate() {
+            assert!(
+                !legend.intersects(&other.plot),
+                "legend of panel {k} {legend:?} covers plot {j} {:?}",
+                other.plot
+            );
+        }
+    }
+}
+
+#[test]
+fn the_descent_figure_highlights_every_best_sample_asked_for_with_labels_that_differ() {
+    let mut fig = sampler();
+    // Five best whose final costs agree to 5 digits: the labels still tell them apart.
+    fig.best = vec![9, 3, 27, 41, 12];
+    for (k, &i) in fig.best.iter().enumerate() {
+        let last = fig.costs[i].len() - 1;
+        fig.costs[i][last] = 3.98968 + 1e-6 * k as f64;
+    }
+    let labels = fig.best_labels();
+    assert_eq!(labels.len(), 5);
+    for (k, (label, i)) in labels.iter().zip(&fig.best).enumerate() {
+        assert!(label.starts_with(&format!("#{} sample {i}:", k + 1)), "{label}");
+        assert!(labels[..k].iter().all(|l| l.split(':').nth(1) != label.split(':').nth(1)), "{labels:?}");
+    }
+    let size = (1500, 560);
+    let layouts = sampler_figure_layout(&fig, size).unwrap();
+    assert_eq!(layouts.len(), 3);
+    assert_eq!(layouts[2].legend_labels, labels, "the cost panel's legend lists the best, in order");
+    assert_legends_clear(&layouts, size);
+    // Twelve best (more than the palette) still all get an entry, and the legend still fits.
+    fig.best = (0..12).collect();
+    let layouts = sampler_figure_layout(&fig, size).unwrap();
+    assert_eq!(layouts[2].legend_labels.len(), 12);
+    assert_legends_clear(&layouts, size);
+    fig.best = vec![3, 3];
+    assert!(matches!(sampler_figure_layout(&fig, size), Err(PlotError::InvalidFigure { .. })));
+}
+
+#[test]
+fn outlines_beyond_the_data_stay_inside_the_drawn_area() {
+    let mut map = landscape("goal at the border", 2.0);
+    let (x, y) = map.axes_range();
+    let (cx, cy) = map.extent();
+    assert!(x[1] > cx[1] + 0.4, "widened to the goal outline: {x:?} vs {cx:?}");
+    assert_eq!((x[0], y), (cx[0], cy), "nothing else widened");
+    for p in map.outlines.iter().flat_map(|o| &o.points) {
+        assert!(p[0] >= x[0] && p[0] <= x[1] && p[1] >= y[0] && p[1] <= y[1], "{p:?} outside {x:?} x {y:?}");
+    }
+    map.outlines.clear();
+    assert_eq!(map.axes_range(), map.extent());
+    let fig = sampler();
+    let (x, y) = fig.trajectory_range();
+    for p in fig.outlines.iter().flat_map(|o| &o.points) {
+        assert!(p[0] >= x[0] && p[0] <= x[1] && p[1] >= y[0] && p[1] <= y[1], "{p:?} outside {x:?} x {y:?}");
+    }
+}
+
+#[test]
+fn mask_kinds_are_drawn_apart_and_listed_in_the_legend() {
+    let (w, h) = (700u32, 600u32);
+    let mut map = landscape("two kinds of mask", 2.0);
+    map.outlines.clear();
+    map.markers.clear();
+    // Left third outside the limits, the box penetrating, the rest values.
+    map.mask = (0..map.values.len())
+        .map(|k| {
+            if k % map.nx < map.nx / 3 {
+                Some(1)
+            } else if map.values[k].is_nan() {
+                Some(0)
+            } else {
+                None
+            }
+        })
+        .collect();
+    map.mask_classes = vec![
+        MaskClass { label: "penetrating".into(), color: MASK_GREY },
+        MaskClass { label: "outside joint limits".into(), color: MASK_DARK_GREY },
+    ];
+    let layout = &heatmap_row_layout(std::slice::from_ref(&map), (w, h)).unwrap()[0];
+    assert_eq!(layout.legend_labels, ["penetrating", "outside joint limits"]);
+    assert_legends_clear(std::slice::from_ref(layout), (w, h));
+    let rgb = render_heatmap_to_buffer(&map, (w, h)).unwrap();
+    let pixel = |x: i32, y: i32| {
+        let i = 3 * (y as usize * w as usize + x as usize);
+        [rgb[i], rgb[i + 1], rgb[i + 2]]
+    };
+    let p = layout.plot;
+    let (mid_x, mid_y) = ((p.left + p.right) / 2, (p.top + p.bottom) / 2);
+    assert_eq!(pixel(p.left + (p.right - p.left) / 6, mid_y), MASK_DARK_GREY);
+    assert_eq!(pixel(mid_x, mid_y), MASK_GREY, "the box in the middle penetrates");
+    let free = pixel(p.right - 5, p.top + 5);
+    assert!(free != MASK_GREY && free != MASK_DARK_GREY && free != [255, 255, 255]);
+    // Without classes, NaN cells are listed as having no value.
+    let plain = landscape("plain", 2.0);
+    let layout = &heatmap_row_layout(std::slice::from_ref(&plain), (w, h)).unwrap()[0];
+    assert_eq!(layout.legend_labels, ["box", "goal", "no value"]);
+    let mut bad = map.clone();
+    bad.mask[0] = Some(2);
+    assert!(matches!(render_heatmap_to_buffer(&bad, (w, h)), Err(PlotError::InvalidFigure { .. })));
 }

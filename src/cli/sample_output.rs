@@ -87,3 +87,43 @@ pub fn metadata(
     info.write(rec)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use contactplan::sampler::{self, Method, SamplerProblem};
+
+    #[test]
+    fn the_figure_highlights_the_best_it_is_given_under_a_clean_title() {
+        let task = Task::builtin("planar_pushing").unwrap();
+        let settings = SamplerSettings {
+            method: Method::Analytic,
+            samples: 12,
+            iterations: 20,
+            best: 5,
+            ..task.sampler.clone()
+        };
+        let (x, goal) = ([0.1 + 0.2, 0.0, 0.0], [2.0, 0.0, std::f64::consts::PI]);
+        let cost = task.goal_cost(&goal);
+        let problem = SamplerProblem {
+            model: &task.model,
+            dynamics: &task.dynamics,
+            x: &x,
+            goal: &cost,
+            settings: &settings,
+            trajopt: &task.trajopt,
+        };
+        let run = sampler::run(&problem, 1, true, None).unwrap();
+        // Any five, in a given order (the run's own ranking reversed): the figure keeps them.
+        let best: Vec<usize> = run.best(5).iter().rev().copied().collect();
+        let fig = figure(&task, &x, &goal, &settings, &run, &best);
+        assert_eq!(fig.best, best);
+        assert_eq!(fig.best_labels().len(), 5);
+        assert_eq!(fig.trajectories.len(), 12);
+        assert!(fig.title.contains("object (0.3, 0, 0) -> goal (2, 0, 3.142)"), "{}", fig.title);
+        assert!(fig.title.contains("analytic sampler") && fig.title.contains("best 5"), "{}", fig.title);
+        for bad in ["[", "Some(", "Analytic", "0.30000000000000004"] {
+            assert!(!fig.title.contains(bad), "`{bad}` in {}", fig.title);
+        }
+    }
+}

@@ -56,9 +56,17 @@ pub(crate) fn write_png(path: &Path, size: (u32, u32), rgb: &[u8]) -> Result<(),
     if !is_png {
         return Err(failed("the file name must end in .png".into()));
     }
+    // The encoder's own errors print as Rust debug text (`ImageError(IoError(Os { .. }))`): check
+    // the folder and open the file first, so that the usual failures read as one sentence.
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        return Err(failed(format!("the folder {} does not exist", parent.display())));
+    }
+    std::fs::File::create(path).map_err(|e| failed(e.to_string()))?;
+    let encoder = |_| failed("the PNG encoder could not write the image".into());
     let mut backend = BitMapBackend::new(path, size);
-    backend.blit_bitmap((0, 0), size, rgb).map_err(|e| failed(e.to_string()))?;
-    backend.present().map_err(|e| failed(e.to_string()))
+    backend.blit_bitmap((0, 0), size, rgb).map_err(encoder)?;
+    backend.present().map_err(encoder)
 }
 
 /// Converts a plotters drawing error into the message of a [`PlotError::Draw`].
