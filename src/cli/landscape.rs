@@ -198,8 +198,7 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
         .filter(|k| !axes.contains(k))
         .map(|k| format!("{} = {}", robot_names[k], num(spec.base[k])))
         .collect();
-    let mut title =
-        format!("{}\nobject {} -> goal {}", method_title(&method), vector(&x), vector(&goal_pose));
+    let mut title = format!("{}\nobject {} → goal {}", method_title(&method), vector(&x), vector(&goal_pose));
     if !fixed.is_empty() {
         title.push_str(&format!("\nfixed {}", fixed.join(", ")));
     }
@@ -338,10 +337,10 @@ fn cell_name(c: CellState) -> &'static str {
 /// The method and its parameters, for the title.
 fn method_title(method: &LandscapeMethod) -> String {
     match *method {
-        LandscapeMethod::Analytic { kappa } => format!("analytic, kappa {}", num(kappa)),
+        LandscapeMethod::Analytic { kappa } => format!("analytic, κ = {}", num(kappa)),
         LandscapeMethod::Randomized { sigma_u, samples, increments, aggregation } => {
             let inc = if increments > 1 { format!(", {increments} increments") } else { String::new() };
-            format!("randomized {aggregation}, sigma_u {}, {samples} samples{inc}", num(sigma_u))
+            format!("randomized ({aggregation} of {samples} rollouts{inc}), σ_u = {}", num(sigma_u))
         }
     }
 }

@@ -25,7 +25,9 @@ pub fn plot(
     best: &[usize],
 ) -> Result<()> {
     let fig = figure(task, x, goal, settings, run, best);
-    render_sampler_figure(path, &fig, (1500, 560)).map_err(|e| anyhow!("{e}"))
+    render_sampler_figure(path, &fig, (1500, 560)).map_err(|e| anyhow!("{e}"))?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
 }
 
 /// The figure [`plot`] draws.
@@ -49,7 +51,7 @@ fn figure(
     let unit = |k: usize| robot_unit(m, k);
     SamplerFigure {
         title: format!(
-            "{}, {} sampler: object {} -> goal {}, {} samples x {} iterations, best {} highlighted",
+            "{}, {} sampler: object {} → goal {}, {} samples × {} iterations, best {} highlighted",
             m.name,
             settings.method,
             vector(x),
@@ -120,7 +122,7 @@ mod tests {
         assert_eq!(fig.best, best);
         assert_eq!(fig.best_labels().len(), 5);
         assert_eq!(fig.trajectories.len(), 12);
-        assert!(fig.title.contains("object (0.3, 0, 0) -> goal (2, 0, 3.142)"), "{}", fig.title);
+        assert!(fig.title.contains("object (0.3, 0, 0) → goal (2, 0, 3.142)"), "{}", fig.title);
         assert!(fig.title.contains("analytic sampler") && fig.title.contains("best 5"), "{}", fig.title);
         for bad in ["[", "Some(", "Analytic", "0.30000000000000004"] {
             assert!(!fig.title.contains(bad), "`{bad}` in {}", fig.title);
