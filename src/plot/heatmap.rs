@@ -45,7 +45,7 @@ const MIN_PANEL: (u32, u32) = (240, 180);
 /// extends half a spacing on either side, so the axes show the ranges widened by half a cell.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Heatmap {
-    /// Panel title, e.g. "σ_u = 0.1".
+    /// Panel title, e.g. "σ_u = 0.1"; one line per `\n`.
     pub title: String,
     /// Horizontal axis description with units, e.g. "pusher x (m)".
     pub x_label: String,
@@ -357,9 +357,11 @@ fn draw_row(
 }
 
 /// Renders a heat map as a PNG file of `size` = (width, height) pixels at `path` (whose name must
-/// end in `.png`): viridis cells over the grid, masked cells light grey ([`MASK_GREY`]), a
-/// colour bar spanning the finite values, axes with ticks and the given descriptions, outlines
-/// and markers on top, the title above.
+/// end in `.png`): viridis cells over the grid, masked cells in their class's colour (or light
+/// grey, [`MASK_GREY`]), a colour bar spanning the finite values, axes with ticks and the given
+/// descriptions over [`Heatmap::axes_range`] (the cells widened to show every outline whole),
+/// outlines and markers on top, the title above and a legend (outlines, then each kind of masked
+/// cell present) below the axes, off the data.
 pub fn render_heatmap(path: &Path, map: &Heatmap, size: (u32, u32)) -> Result<(), PlotError> {
     render_heatmap_row(path, std::slice::from_ref(map), size)
 }

@@ -423,7 +423,8 @@ fn draw(
 /// name must end in `.png`), three panels side by side: left, every trajectory with points
 /// coloured from red (first iteration) to green (last) over the outlines; middle, histograms of
 /// the initial and of the final costs; right, cost against iteration, grey for every sample and
-/// in colour (with a legend) for `best`. Needs at least 600 x 200 pixels.
+/// in colour for `best`. Each panel's legend sits below its axes, off the data. Needs at least
+/// 600 x 200 pixels.
 pub fn render_sampler_figure(path: &Path, fig: &SamplerFigure, size: (u32, u32)) -> Result<(), PlotError> {
     let (buffer, _) = draw(path, fig, size)?;
     write_png(path, size, &buffer)
