@@ -213,7 +213,7 @@ pub fn run(a: SampleArgs) -> Result<()> {
     let in_contact = run.samples.iter().filter(|s| s.in_contact).count();
     let best_in_contact = best_idx.iter().filter(|&&i| run.samples[i].in_contact).count();
     if let Some(path) = &a.plot {
-        super::sample_output::plot(path, &task, &x, &goal_pose, &settings, &run)?;
+        super::sample_output::plot(path, &task, &x, &goal_pose, &settings, &run, &best_idx)?;
     }
     let log_path = match (rec.as_mut(), &log) {
         (Some(r), Some(log)) => {

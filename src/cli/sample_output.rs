@@ -1,6 +1,7 @@
 //! The picture (`--plot`) and the MCAP log (`--log`) of a sampler run.
 
 use super::common::{object_and_goal_outlines, plane_translation_axes, robot_unit};
+use super::format::vector;
 use anyhow::{Result, anyhow};
 use contactplan::log::Recorder;
 use contactplan::plot::{SamplerFigure, render_sampler_figure};
@@ -10,9 +11,10 @@ use contactplan::viz::RunInfo;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Draws the run like the report's Fig. 6. The left panel shows the robot tips (the pusher
-/// centre) in the plane with the object outline, or the first two robot coordinates when the tips
-/// are not a pair of plane translations.
+/// Draws the run like the report's Fig. 6, highlighting the samples `best` (in order: the N best
+/// the run reports). The left panel shows the robot tips (the pusher centre) in the plane with
+/// the object outline, or the first two robot coordinates when the tips are not a pair of plane
+/// translations.
 pub fn plot(
     path: &Path,
     task: &Task,
@@ -20,7 +22,23 @@ pub fn plot(
     goal: &[f64],
     settings: &SamplerSettings,
     run: &SamplerRun,
+    best: &[usize],
 ) -> Result<()> {
+    let fig = figure(task, x, goal, settings, run, best);
+    render_sampler_figure(path, &fig, (1500, 560)).map_err(|e| anyhow!("{e}"))?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+/// The figure [`plot`] draws.
+fn figure(
+    task: &Task,
+    x: &[f64],
+    goal: &[f64],
+    settings: &SamplerSettings,
+    run: &SamplerRun,
+    best: &[usize],
+) -> SamplerFigure {
     let m = &task.model;
     let names = m.coordinate_names();
     let ws = settings.bounds(m, x);
@@ -31,10 +49,16 @@ pub fn plot(
         _ => Vec::new(),
     };
     let unit = |k: usize| robot_unit(m, k);
-    let fig = SamplerFigure {
+    SamplerFigure {
         title: format!(
-            "{} {:?} sampler, goal {goal:?}: {} samples x {} iterations",
-            m.name, settings.method, settings.samples, settings.iterations
+            "{}, {} sampler: object {} → goal {}, {} samples × {} iterations, best {} highlighted",
+            m.name,
+            settings.method,
+            vector(x),
+            vector(goal),
+            settings.samples,
+            settings.iterations,
+            best.len()
         ),
         x_label: format!("{} ({})", names[m.n_u_obj], unit(0)),
         y_label: format!("{} ({})", names[m.n_u_obj + 1], unit(1)),
@@ -42,10 +66,9 @@ pub fn plot(
         y_range: ws[1],
         trajectories,
         costs: run.samples.iter().map(|s| s.costs.clone()).collect(),
-        best: run.best(3).to_vec(),
+        best: best.to_vec(),
         outlines,
-    };
-    render_sampler_figure(path, &fig, (1500, 520)).map_err(|e| anyhow!("{e}"))
+    }
 }
 
 /// Writes the `task` and `parameters` metadata of a sampler run to `rec`.
@@ -65,4 +88,44 @@ pub fn metadata(
     let info = RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters };
     info.write(rec)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use contactplan::sampler::{self, Method, SamplerProblem};
+
+    #[test]
+    fn the_figure_highlights_the_best_it_is_given_under_a_clean_title() {
+        let task = Task::builtin("planar_pushing").unwrap();
+        let settings = SamplerSettings {
+            method: Method::Analytic,
+            samples: 12,
+            iterations: 20,
+            best: 5,
+            ..task.sampler.clone()
+        };
+        let (x, goal) = ([0.1 + 0.2, 0.0, 0.0], [2.0, 0.0, std::f64::consts::PI]);
+        let cost = task.goal_cost(&goal);
+        let problem = SamplerProblem {
+            model: &task.model,
+            dynamics: &task.dynamics,
+            x: &x,
+            goal: &cost,
+            settings: &settings,
+            trajopt: &task.trajopt,
+        };
+        let run = sampler::run(&problem, 1, true, None).unwrap();
+        // Any five, in a given order (the run's own ranking reversed): the figure keeps them.
+        let best: Vec<usize> = run.best(5).iter().rev().copied().collect();
+        let fig = figure(&task, &x, &goal, &settings, &run, &best);
+        assert_eq!(fig.best, best);
+        assert_eq!(fig.best_labels().len(), 5);
+        assert_eq!(fig.trajectories.len(), 12);
+        assert!(fig.title.contains("object (0.3, 0, 0) → goal (2, 0, 3.142)"), "{}", fig.title);
+        assert!(fig.title.contains("analytic sampler") && fig.title.contains("best 5"), "{}", fig.title);
+        for bad in ["[", "Some(", "Analytic", "0.30000000000000004"] {
+            assert!(!fig.title.contains(bad), "`{bad}` in {}", fig.title);
+        }
+    }
 }
