@@ -161,6 +161,33 @@ fn metric_refuses_more_best_than_configurations() {
     assert_eq!(text.lines().filter(|l| l.starts_with('*')).count(), 4, "{text}");
     let text = stdout_of(&metric_args(f, "2"));
     assert_eq!(text.lines().filter(|l| l.starts_with('*')).count(), 2, "{text}");
+    // Without --best, the task's N (5) is capped at the 4 configurations, and that is said.
+    let out = output(&["metric", "--x", "0,0,0", "--goal", "2,0,0", "--configs", f, "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let m: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(m["metric"]["n"], 4, "{m}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("N = 4"));
+}
+
+/// Without --best, `metric` takes the N that `sample --json` recorded.
+#[test]
+fn metric_takes_the_n_recorded_by_sample() {
+    let text = stdout_of(&words(&format!("{} --json", RANDOMIZED.replace("--best 4", "--best 3"))));
+    let s: Value = serde_json::from_str(&text).unwrap();
+    let file = tmp("recorded.json");
+    std::fs::write(&file, &text).unwrap();
+    let m = json_of(&[
+        "metric",
+        "--x",
+        "0,0,0",
+        "--goal",
+        "2,0,0",
+        "--configs",
+        file.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(m["metric"]["n"], 3, "{m}");
+    assert_eq!(m["metric"]["smoothed"], s["metric"]["smoothed"]);
 }
 
 #[test]

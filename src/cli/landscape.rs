@@ -54,14 +54,17 @@ pub struct LandscapeArgs {
     /// The two robot coordinates of the grid, by name or robot index [default: the first two].
     #[arg(long)]
     axes: Option<String>,
-    /// The robot configuration the other coordinates keep, comma-separated [default: the robot part
-    /// of the task file's [query] start].
+    /// The robot configuration the other coordinates keep, comma-separated, each value within its
+    /// joint limits (the two axis entries are overwritten) [default: the robot part of the task
+    /// file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     fixed: Option<String>,
-    /// Range of the horizontal axis `lo,hi` [default: the task file's [sampler] workspace].
+    /// Range of the horizontal axis `lo,hi` [default: the task file's [sampler] workspace,
+    /// widened to show the object and goal outlines whole].
     #[arg(long, allow_hyphen_values = true)]
     range_x: Option<String>,
-    /// Range of the vertical axis `lo,hi` [default: the task file's [sampler] workspace].
+    /// Range of the vertical axis `lo,hi` [default: the task file's [sampler] workspace,
+    /// widened to show the object and goal outlines whole].
     #[arg(long, allow_hyphen_values = true)]
     range_y: Option<String>,
     /// Seed of the randomized commands.
@@ -73,10 +76,12 @@ pub struct LandscapeArgs {
     /// Output PNG heat map (required); its folder must exist.
     #[arg(long)]
     out: PathBuf,
-    /// Also write the numbers as CSV; its folder must exist [default: no CSV].
+    /// Also write the numbers as CSV (columns x, y, cost, cell: value / penetrating /
+    /// outside_limits / failed); its folder must exist [default: no CSV].
     #[arg(long)]
     csv: Option<PathBuf>,
-    /// Print the numbers and a summary as one JSON object.
+    /// Print the numbers and a summary as one JSON object: `values[i][j]` is the cost at
+    /// (xs[j], ys[i]), one row per ys value from the bottom, null where masked (field `layout`).
     #[arg(long)]
     json: bool,
     /// No progress bar and no hints: only results and errors.
@@ -314,10 +319,7 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
             land.failed
         );
     }
-    eprintln!("wrote {}", a.out.display());
-    if let Some(p) = &a.csv {
-        eprintln!("wrote {}", p.display());
-    }
+    // `wrote PATH` is said once for every checked output (cli::output::report_written).
     Ok(())
 }
 

@@ -27,7 +27,8 @@ pub struct MetricArgs {
     /// an object with a `q` field) (required).
     #[arg(long)]
     configs: PathBuf,
-    /// N of the n-best metric, >= 1 [default: the task file's [sampler] best].
+    /// N of the n-best metric, >= 1, at most the number of configurations [default: the N
+    /// recorded by `sample --json`, else the task file's [sampler] best, capped at the count].
     #[arg(long)]
     best: Option<usize>,
     /// Command cap of the one-step optimization (m or rad per step) [default: the task file's
@@ -178,9 +179,21 @@ pub fn run(a: MetricArgs) -> Result<()> {
         ..task.trajopt.clone()
     };
     settings.validate().map_err(|e| flag_error(e, "trajopt"))?;
-    let (n, n_from) = match a.best {
-        Some(n) => (n, "--best"),
-        None => (task.sampler.best, "the task's sampler.best"),
+    // Without --best: the N that `sample --json` recorded with its metric, else the task's,
+    // capped at the number of configurations (an explicit --best is never changed).
+    let recorded = data.pointer("/metric/n").and_then(Value::as_u64).map(|n| n as usize);
+    let (n, n_from) = match (a.best, recorded) {
+        (Some(n), _) => (n, "--best"),
+        (None, Some(n)) => (n, "the N recorded in the file"),
+        (None, None) if task.sampler.best > qs.len() => {
+            eprintln!(
+                "note: N = {} (all configurations of {file}; the task's sampler.best is {})",
+                qs.len(),
+                task.sampler.best
+            );
+            (qs.len(), "the number of configurations")
+        }
+        (None, None) => (task.sampler.best, "the task's sampler.best"),
     };
     if n == 0 {
         return Err(anyhow!("--best = 0: must be >= 1"));

@@ -25,9 +25,8 @@ pub fn plot(
     best: &[usize],
 ) -> Result<()> {
     let fig = figure(task, x, goal, settings, run, best);
-    render_sampler_figure(path, &fig, (1500, 560)).map_err(|e| anyhow!("{e}"))?;
-    eprintln!("wrote {}", path.display());
-    Ok(())
+    // `wrote PATH` is said once for every checked output (cli::output::report_written).
+    render_sampler_figure(path, &fig, (1500, 560)).map_err(|e| anyhow!("{e}"))
 }
 
 /// The figure [`plot`] draws.
