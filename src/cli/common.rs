@@ -201,21 +201,19 @@ pub fn check_threads(threads: Option<usize>) -> Result<()> {
     }
 }
 
-/// Runs `f` on a rayon pool of `threads` threads (default: rayon's global pool); marks the start
+/// Runs `f` on a worker of a rayon pool of `threads` threads (default: one per core); marks the start
 /// of the work ([`start_work`]).
 pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
     check_threads(threads)?;
-    match threads {
-        None | Some(0) => {
-            start_work();
-            Ok(f())
-        }
-        Some(n) => {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
-            start_work();
-            Ok(pool.install(f))
-        }
-    }
+    // `f` always runs on a worker of the pool (`install`), never beside it on the main thread:
+    // otherwise the main thread and every worker compete for the cores whenever `f` does
+    // serial work between parallel sections (the planner between regrasps, its log), and the
+    // workers' spinning slows that serial work down (measured: 20 pushing seeds with the log
+    // 1.2-1.3x the time without it on the global pool of 2 threads, 1.1x on this pool).
+    // 0 threads: rayon's default, one per core.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
+    start_work();
+    Ok(pool.install(f))
 }
 
 /// The object pose flag (`--x` or `--goal`): parsed, checked against the task's object bounds;
