@@ -7,7 +7,7 @@ use assert_cmd::Command;
 use contactplan::log::{DecodedMessage, Recorder, SchemaCheck, inspect, read_messages, timestamp};
 use contactplan::planner::{PlanProblem, PlanResult, PlannerSettings, plan};
 use contactplan::task::Task;
-use contactplan::viz::plan_log::{BLOCK, PlanLog, TICK_NS, TOPICS};
+use contactplan::viz::plan_log::{BLOCK, PlanLog, SUB_BLOCK, TICK_NS, TOPICS};
 use contactplan::viz::{RunInfo, entity};
 use foxglove::Encode;
 use foxglove::messages::{Log, Point3, SceneUpdate};
@@ -195,7 +195,8 @@ fn ten_thousand_tree_nodes_are_few_entities_and_a_log_linear_in_the_nodes() {
             tree_bytes as f64 / n as f64,
             ids.len()
         );
-        assert_eq!(blocks, n.div_ceil(BLOCK));
+        // Nodes join their block SUB_BLOCK at a time; the rest stay in `tree/open`.
+        assert_eq!(blocks, (n / SUB_BLOCK * SUB_BLOCK).div_ceil(BLOCK));
         assert!(ids.len() <= blocks + 5, "{ids:?}");
         let rep = inspect(&path).unwrap();
         assert!(rep.is_valid(), "{:?}", rep.problems);

@@ -35,14 +35,14 @@ pub fn num(x: f64) -> String {
     num_sig(x, 4)
 }
 
-/// `x` with exactly `decimals` decimals for a table column, `-0.000` printed as `0.000`; values
-/// too small or too large for the column switch to 3 significant digits in scientific notation.
+/// `x` with exactly `decimals` decimals for a table column: what rounds to zero prints as
+/// `0.000` (never `-0.000`, never `5.28e-16` from round-off in a column of `0.83531`), values of
+/// 1e9 and more switch to 3 significant digits in scientific notation.
 pub fn fixed(x: f64, decimals: usize) -> String {
     if !x.is_finite() {
         return num(x);
     }
-    let tiny = x != 0.0 && x.abs() < 0.5 * 10f64.powi(-(decimals as i32));
-    if tiny || x.abs() >= 1e9 {
+    if x.abs() >= 1e9 {
         return num_sig(x, 3);
     }
     let s = format!("{x:.decimals$}");
@@ -90,13 +90,13 @@ mod tests {
 
     #[test]
     fn columns_have_fixed_decimals_and_no_negative_zero() {
-        assert_eq!(fixed(-0.000001, 5), "-1e-6");
-        assert_eq!(fixed(-0.000004, 5), "-4e-6");
+        assert_eq!(fixed(-0.000001, 5), "0.00000");
+        assert_eq!(fixed(5.28e-16, 5), "0.00000");
         assert_eq!(fixed(0.0, 5), "0.00000");
         assert_eq!(fixed(-0.0, 3), "0.000");
         assert_eq!(fixed(3.7776123, 4), "3.7776");
-        assert_eq!(fixed(-0.00004, 4), "-4e-5");
         assert_eq!(fixed(-0.00006, 4), "-0.0001");
+        assert_eq!(fixed(2.5e9, 2), "2.5e9");
     }
 
     #[test]

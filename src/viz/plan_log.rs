@@ -35,8 +35,10 @@ use std::collections::BTreeSet;
 pub const TICK_NS: u64 = 10_000_000;
 /// Nanoseconds per step of the path replay.
 pub const REPLAY_TICK_NS: u64 = 200_000_000;
-/// Nodes per tree entity.
-pub const BLOCK: usize = 256;
+/// Nodes per tree entity: 64 keeps the re-sent block small (1000 pushing iterations: logging
+/// 1.14-1.21x the planning time without it, 1.25x with 256 nodes), and 10,000 nodes are still
+/// only about 160 entities.
+pub const BLOCK: usize = 64;
 /// Nodes gathered in `tree/open` before they join their block's entity (divides [`BLOCK`]).
 pub const SUB_BLOCK: usize = 16;
 
@@ -226,7 +228,11 @@ impl PlanObserver for PlanLog<'_> {
         self.add_node(tree, 0, 0, &mut changed);
         changed.push(self.open.entity("tree/open", 0));
         self.put(Topic::Tree, 0, changed);
-        self.event(0, Level::Info, format!("planning from {:?} to the object pose {:?}", root.q, self.goal));
+        self.event(
+            0,
+            Level::Info,
+            format!("planning from {} to the object pose {}", numbers(&root.q), numbers(&self.goal)),
+        );
     }
 
     fn iteration(&mut self, it: &Iteration, tree: &[Node]) {
@@ -288,14 +294,14 @@ impl PlanObserver for PlanLog<'_> {
             t,
             level,
             format!(
-                "{}: {} nodes, {} iterations, {} regrasps, {:.3} s, final distance {:.4}; failures {:?}",
+                "{}: {} nodes, {} iterations, {} regrasps, {:.3} s, final distance {:.4}; failures {}",
                 r.status,
                 r.nodes.len(),
                 r.iterations,
                 r.regrasps,
                 r.time_s,
                 r.final_distance,
-                r.failures
+                serde_json::to_string(&r.failures).unwrap_or_default()
             ),
         );
         if r.nodes.is_empty() {
@@ -312,4 +318,17 @@ impl PlanObserver for PlanLog<'_> {
             self.put(Topic::Scene, t, ents);
         }
     }
+}
+
+/// `(a, b, c)` with at most 4 decimals, trailing zeros trimmed: log text, not Rust debug output.
+fn numbers(v: &[f64]) -> String {
+    let parts: Vec<String> = v
+        .iter()
+        .map(|x| {
+            let s = format!("{x:.4}");
+            let s = s.trim_end_matches('0').trim_end_matches('.');
+            if s == "-0" { "0".to_string() } else { s.to_string() }
+        })
+        .collect();
+    format!("({})", parts.join(", "))
 }

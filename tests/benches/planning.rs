@@ -99,8 +99,11 @@ fn planner(c: &mut Criterion) {
         goal: &goal,
         object_bounds: &t.query.object_bounds,
     };
+    // As the CLI runs it: on a worker of a rayon pool (the regrasp sampler's pool), so that the
+    // planner's serial work does not compete with idle workers for the cores.
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     g.bench_function("pushing_1000_iterations", |b| {
-        b.iter(|| black_box(plan(&p, 0, None, &mut ()).unwrap()))
+        b.iter(|| pool.install(|| black_box(plan(&p, 0, None, &mut ()).unwrap())))
     });
     // The same with the log: the SDK's MCAP writer on its own context, the file finished.
     let dir = std::env::temp_dir().join(format!("contactplan-bench-{}", std::process::id()));
@@ -108,13 +111,15 @@ fn planner(c: &mut Criterion) {
     let path = dir.join("plan.mcap");
     g.bench_function("pushing_1000_iterations_logged", |b| {
         b.iter(|| {
-            let mut rec = Recorder::new().write_to(&path).unwrap();
-            let r = {
-                let mut log = PlanLog::new(&rec, &t.model, &[-1.5, -1.5, 1.0]);
-                plan(&p, 0, None, &mut log).unwrap()
-            };
-            rec.finish_file().unwrap();
-            black_box(r)
+            pool.install(|| {
+                let mut rec = Recorder::new().write_to(&path).unwrap();
+                let r = {
+                    let mut log = PlanLog::new(&rec, &t.model, &[-1.5, -1.5, 1.0]);
+                    plan(&p, 0, None, &mut log).unwrap()
+                };
+                rec.finish_file().unwrap();
+                black_box(r)
+            })
         })
     });
     let _ = std::fs::remove_dir_all(&dir);
