@@ -4,7 +4,7 @@
 
 use super::rrt::PlanProblem;
 use crate::model::{FieldError, Model, check_bounds, check_vec};
-use crate::sampler::Admissible;
+use crate::sampler::{Admissible, Inadmissible};
 
 /// Checks the start configuration `start` (the full `q`), named `what` in the error: `n_q`
 /// finite values, the object pose within `object_bounds`, the robot within its joint limits, and
@@ -23,32 +23,37 @@ pub fn check_start(
             return Err(FieldError::new(
                 format!("{what}[{i}]"),
                 v,
-                format!("object coordinate {} is outside the object bounds {b:?}", names[i]),
+                format!("object coordinate {} is outside the object bounds [{}, {}]", names[i], b[0], b[1]),
             ));
         }
     }
-    for (k, (v, l)) in start[no..].iter().zip(model.robot_limits()).enumerate() {
-        if *v < l[0] || *v > l[1] {
+    // The robot part: the sampler's admissibility check (joint limits, then the deepest pair).
+    let mut adm = Admissible::new(model, model.robot_limits(), 0.0);
+    match adm.check(&start[..no], &start[no..]) {
+        Ok(()) => {}
+        Err(Inadmissible::OutOfBounds { coordinate: k, value, bounds: l }) => {
             return Err(FieldError::new(
                 format!("{what}[{}]", no + k),
-                v,
-                format!("robot coordinate {} is outside its joint limits {l:?}", names[no + k]),
+                value,
+                format!(
+                    "robot coordinate {} is outside its joint limits [{}, {}]",
+                    names[no + k],
+                    l[0],
+                    l[1]
+                ),
             ));
         }
-    }
-    let mut adm = Admissible::new(model, model.robot_limits(), 0.0);
-    if let Some((pair, phi)) = adm.deepest_pair(&start[..no], &start[no..])
-        && phi < 0.0
-    {
-        let p = &model.pairs[pair];
-        return Err(FieldError::new(
-            what,
-            start,
-            format!(
-                "the start penetrates: {} - {} at signed distance {phi:.6} m",
-                model.geometries[p.a].name, model.geometries[p.b].name
-            ),
-        ));
+        Err(Inadmissible::Penetrating { pair, phi }) => {
+            let p = &model.pairs[pair];
+            return Err(FieldError::new(
+                what,
+                start,
+                format!(
+                    "the start penetrates: {} - {} at signed distance {phi:.6} m",
+                    model.geometries[p.a].name, model.geometries[p.b].name
+                ),
+            ));
+        }
     }
     Ok(())
 }
