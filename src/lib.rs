@@ -26,5 +26,6 @@ pub mod planner;
 pub mod plot;
 pub mod sampler;
 pub mod task;
+pub mod text;
 pub mod trajopt;
 pub mod viz;

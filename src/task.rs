@@ -136,14 +136,14 @@ impl Task {
         Task::parse(&text, &origin)
     }
 
-    /// The built-in task with this name (`planar_pushing` or `planar_hand`).
+    /// The names of the built-in tasks, in the order [`Task::builtin`] knows them.
+    pub const BUILTIN_NAMES: [&'static str; 2] = ["planar_pushing", "planar_hand"];
+
+    /// The built-in task with this name (one of [`Task::BUILTIN_NAMES`]).
     pub fn builtin(name: &str) -> Option<Task> {
-        let text = match name {
-            "planar_pushing" => PLANAR_PUSHING,
-            "planar_hand" => PLANAR_HAND,
-            _ => return None,
-        };
-        Some(Task::parse(text, &format!("built-in:{name}")).expect("built-in tasks are valid"))
+        let texts = [PLANAR_PUSHING, PLANAR_HAND];
+        let k = Task::BUILTIN_NAMES.iter().position(|&n| n == name)?;
+        Some(Task::parse(texts[k], &format!("built-in:{name}")).expect("built-in tasks are valid"))
     }
 
     /// Parses and validates task text; `origin` names it in errors.

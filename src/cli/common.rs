@@ -10,9 +10,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// The names of the built-in tasks (`Task::builtin`).
-pub const BUILTIN_TASKS: [&str; 2] = ["planar_pushing", "planar_hand"];
-
 /// Loads `--task` (a path, or the name of a built-in task); default: built-in planar pushing. A
 /// name that is neither a file nor a built-in task gets the closest built-in name and the list.
 pub fn load_task(task: Option<&Path>) -> Result<Task> {
@@ -25,8 +22,8 @@ pub fn load_task(task: Option<&Path>) -> Result<Task> {
                     return Ok(t);
                 }
                 let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
-                let list = BUILTIN_TASKS.join(", ");
-                if let Some(near) = super::suggest::closest(stem, &BUILTIN_TASKS) {
+                let list = Task::BUILTIN_NAMES.join(", ");
+                if let Some(near) = super::suggest::closest(stem, &Task::BUILTIN_NAMES) {
                     bail!(
                         "task `{}`: no such file or built-in task; did you mean {near}? (built-in tasks: {list})",
                         p.display()
@@ -148,6 +145,11 @@ pub fn parse_vec(flag: &str, text: &str, len: Option<(usize, &str)>) -> Result<V
         return Err(anyhow!("{flag} = {text:?}: expected {n} values ({what}), got {}", v.len()));
     }
     Ok(v)
+}
+
+/// `v` as a JSON number, or `null` when it is not finite (JSON has no inf or NaN).
+pub fn finite_or_null(v: f64) -> serde_json::Value {
+    if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null }
 }
 
 /// Prints a JSON value on stdout.
@@ -368,9 +370,8 @@ impl LiveArgs {
     /// a file or `--live` (the live server starts in [`LiveArgs::start`], once the channels
     /// exist). `None` when there is neither.
     pub fn recorder(&self, log: Option<&Path>) -> Result<Option<Recorder>> {
-        let addr = self.addr()?;
-        self.linger_duration()?;
-        if log.is_none() && addr.is_none() {
+        self.check()?;
+        if log.is_none() && self.live.is_none() {
             return Ok(None);
         }
         let mut rec = Recorder::new();
@@ -445,7 +446,7 @@ mod tests {
 
     #[test]
     fn built_in_task_names_load() {
-        for name in BUILTIN_TASKS {
+        for name in Task::BUILTIN_NAMES {
             assert!(Task::builtin(name).is_some(), "{name}");
         }
         let e = load_task(Some(Path::new("planar_pushin"))).unwrap_err().to_string();

@@ -1,8 +1,8 @@
 //! `contactplan landscape`: cost landscapes over two robot coordinates (report Figs. 1-5, 10-12).
 
 use super::common::{
-    load_task, named, object_and_goal_outlines, object_pose, parse_vec, plane_translation_axes, print_json,
-    progress_bar, robot_unit, with_threads,
+    finite_or_null, load_task, named, object_and_goal_outlines, object_pose, parse_vec,
+    plane_translation_axes, print_json, progress_bar, robot_unit, with_threads,
 };
 use super::format::{num, vector};
 use anyhow::{Context, Result, anyhow};
@@ -275,12 +275,7 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     if a.json {
         let rows: Vec<Vec<Value>> = (0..a.resolution)
             .map(|iy| {
-                (0..a.resolution)
-                    .map(|ix| {
-                        let v = land.values[iy * a.resolution + ix];
-                        if v.is_finite() { json!(v) } else { Value::Null }
-                    })
-                    .collect()
+                (0..a.resolution).map(|ix| finite_or_null(land.values[iy * a.resolution + ix])).collect()
             })
             .collect();
         let cells: Vec<Vec<&str>> = (0..a.resolution)

@@ -1,6 +1,6 @@
 //! `contactplan metric`: the n-best metric of any set of configurations.
 
-use super::common::{flag_error, load_task, object_pose, print_json, with_threads};
+use super::common::{finite_or_null, flag_error, load_task, object_pose, print_json, with_threads};
 use super::format::{fixed, num, vector};
 use anyhow::{Context, Result, anyhow};
 use contactplan::model::Model;
@@ -66,11 +66,10 @@ fn floats(field: &str, v: &Value) -> Result<Vec<f64>> {
 /// configuration placed exactly on a face has a signed distance of about -1e-17 from roundoff.
 const PENETRATION_TOLERANCE: f64 = 1e-9;
 
-/// Why configuration `q` (full state) is not admissible, in words naming the coordinate or pair.
-fn inadmissible(m: &Model, q: &[f64]) -> Option<String> {
+/// Why configuration `q` (full state) is not admissible under `adm` (the model's joint limits,
+/// margin `-PENETRATION_TOLERANCE`), in words naming the coordinate or pair.
+fn inadmissible(adm: &mut Admissible<'_>, m: &Model, names: &[String], q: &[f64]) -> Option<String> {
     let no = m.n_u_obj;
-    let names = m.coordinate_names();
-    let mut adm = Admissible::new(m, m.robot_limits(), -PENETRATION_TOLERANCE);
     match adm.check(&q[..no], &q[no..]) {
         Ok(()) => None,
         Err(Inadmissible::OutOfBounds { coordinate, value, bounds }) => Some(format!(
@@ -124,6 +123,8 @@ pub fn run(a: MetricArgs) -> Result<()> {
         None => None,
     };
     let default_x = &task.query.start[..m.n_u_obj];
+    let names = m.coordinate_names();
+    let mut adm = Admissible::new(m, m.robot_limits(), -PENETRATION_TOLERANCE);
     let mut qs = Vec::new();
     for (i, c) in list.iter().enumerate() {
         let field = format!("{file}: {key}[{i}]");
@@ -156,7 +157,7 @@ pub fn run(a: MetricArgs) -> Result<()> {
                 m.n_a
             ));
         };
-        if let Some(why) = inadmissible(m, &q) {
+        if let Some(why) = inadmissible(&mut adm, m, &names, &q) {
             return Err(anyhow!("{field} = {}: not admissible: {why}", vector(&q)));
         }
         qs.push(q);
@@ -209,10 +210,8 @@ pub fn run(a: MetricArgs) -> Result<()> {
     let nb = n_best(&evals, n);
     let failures = evals.iter().filter(|e| !e.status.is_ok()).count();
     let contact_distance = task.sampler.contact_distance;
-    let mut adm = Admissible::new(m, m.robot_limits(), 0.0);
     let phis: Vec<f64> = qs.iter().map(|q| adm.object_phi(&q[..m.n_u_obj], &q[m.n_u_obj..])).collect();
     let in_best = |i: usize| nb.indices.contains(&i);
-    let num_or_null = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     if a.json {
         let rows: Vec<_> = qs
             .iter()
@@ -220,16 +219,16 @@ pub fn run(a: MetricArgs) -> Result<()> {
             .enumerate()
             .map(|(i, (q, e))| {
                 json!({
-                    "q": q, "u_r": e.u_r, "cost_smoothed": num_or_null(e.cost_smoothed),
-                    "cost_exact": num_or_null(e.cost_exact), "status": e.status.as_str(),
+                    "q": q, "u_r": e.u_r, "cost_smoothed": finite_or_null(e.cost_smoothed),
+                    "cost_exact": finite_or_null(e.cost_exact), "status": e.status.as_str(),
                     "in_best": in_best(i), "in_contact": phis[i] <= contact_distance,
-                    "signed_distance": num_or_null(phis[i]),
+                    "signed_distance": finite_or_null(phis[i]),
                 })
             })
             .collect();
         print_json(&json!({
             "configs": rows,
-            "metric": {"smoothed": num_or_null(nb.smoothed), "exact": num_or_null(nb.exact), "n": nb.indices.len()},
+            "metric": {"smoothed": finite_or_null(nb.smoothed), "exact": finite_or_null(nb.exact), "n": nb.indices.len()},
             "metric_definition": super::sample::METRIC_DEFINITION,
             "best": n,
             "best_indices": nb.indices,

@@ -2,7 +2,6 @@
 
 mod bench;
 mod common;
-mod format;
 mod inspect;
 mod landscape;
 mod metric;
@@ -12,6 +11,9 @@ mod sample;
 mod sample_output;
 mod step;
 mod suggest;
+
+// The number formatting every output uses (the library's, shared with the logs and errors).
+use contactplan::text as format;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 

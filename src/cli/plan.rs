@@ -1,7 +1,8 @@
 //! `contactplan plan`: the global planner, the project's main job.
 
 use super::common::{
-    Interrupt, LiveArgs, flag_error, load_task, named, object_pose, parse_vec, print_json, with_threads,
+    Interrupt, LiveArgs, finite_or_null, flag_error, load_task, named, object_pose, parse_vec, print_json,
+    with_threads,
 };
 use super::format::{fixed, num, vector};
 use anyhow::{Result, anyhow};
@@ -238,7 +239,6 @@ pub fn run(a: PlanArgs) -> Result<()> {
             }
         })
         .collect();
-    let finite = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
     if a.json {
         print_json(&json!({
             "status": result.status.as_str(),
@@ -246,7 +246,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "iterations": result.iterations,
             "regrasps": result.regrasps,
             "time_s": result.time_s,
-            "final_distance": finite(result.final_distance),
+            "final_distance": finite_or_null(result.final_distance),
             "path": path,
             "collapsed_regrasps": collapsed,
             "log": written.as_ref().map(|p| p.display().to_string()),
@@ -382,7 +382,7 @@ fn seeds_summary(
                 json!({
                     "seed": seed, "status": r.status.as_str(), "nodes": r.nodes.len(), "iterations": r.iterations,
                     "regrasps": r.regrasps, "time_s": r.time_s,
-                    "final_distance": if r.final_distance.is_finite() { json!(r.final_distance) } else { Value::Null },
+                    "final_distance": finite_or_null(r.final_distance),
                     "log": log.as_ref().map(|p| p.display().to_string()),
                 })
             })
@@ -392,7 +392,7 @@ fn seeds_summary(
             "summary": {
                 "seeds": runs.len(), "reached": reached.len(), "median_nodes": num(median_nodes),
                 "median_nodes_reached": num(median_nodes_reached), "median_time_s_reached": num(median_time_reached),
-                "time_per_1000_iterations_s": if per_1000.is_finite() { json!(per_1000) } else { Value::Null },
+                "time_per_1000_iterations_s": finite_or_null(per_1000),
             }
         }));
     } else {

@@ -1,7 +1,8 @@
 //! `contactplan sample`: the goal-conditioned contact sampler.
 
 use super::common::{
-    Interrupt, LiveArgs, flag_error, load_task, named, object_pose, print_json, progress_bar, with_threads,
+    Interrupt, LiveArgs, finite_or_null, flag_error, load_task, named, object_pose, print_json, progress_bar,
+    with_threads,
 };
 use super::format::{fixed, num, vector};
 use anyhow::Result;
@@ -135,10 +136,6 @@ pub fn settings_from(task: &Task, a: &SampleArgs) -> Result<SamplerSettings> {
 
 fn metric_json(m: &NBest) -> serde_json::Value {
     json!({ "smoothed": finite_or_null(m.smoothed), "exact": finite_or_null(m.exact), "n": m.indices.len() })
-}
-
-fn finite_or_null(v: f64) -> serde_json::Value {
-    if v.is_finite() { json!(v) } else { serde_json::Value::Null }
 }
 
 /// How far from the object a sample is, in words: `in contact` or `no contact (0.53 m away)`.

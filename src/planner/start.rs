@@ -5,6 +5,7 @@
 use super::rrt::PlanProblem;
 use crate::model::{FieldError, Model, check_bounds, check_vec};
 use crate::sampler::{Admissible, Inadmissible};
+use crate::text::num;
 
 /// Checks the start configuration `start` (the full `q`), named `what` in the error: `n_q`
 /// finite values, the object pose within `object_bounds`, the robot within its joint limits, and
@@ -23,7 +24,12 @@ pub fn check_start(
             return Err(FieldError::new(
                 format!("{what}[{i}]"),
                 v,
-                format!("object coordinate {} is outside the object bounds [{}, {}]", names[i], b[0], b[1]),
+                format!(
+                    "object coordinate {} is outside the object bounds [{}, {}]",
+                    names[i],
+                    num(b[0]),
+                    num(b[1])
+                ),
             ));
         }
     }
@@ -38,8 +44,8 @@ pub fn check_start(
                 format!(
                     "robot coordinate {} is outside its joint limits [{}, {}]",
                     names[no + k],
-                    l[0],
-                    l[1]
+                    num(l[0]),
+                    num(l[1])
                 ),
             ));
         }

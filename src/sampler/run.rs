@@ -8,6 +8,7 @@ use super::settings::{Method, SamplerSettings};
 use crate::dynamics::DynamicsSettings;
 use crate::goal::GoalCost;
 use crate::model::Model;
+use crate::text::vector;
 use crate::trajopt::TrajoptSettings;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -116,14 +117,14 @@ pub fn run(
     if p.x.len() != m.n_u_obj || !p.x.iter().all(|v| v.is_finite()) {
         return Err(SamplerError::Input(format!(
             "x = {}: expected {} finite object coordinates",
-            list(p.x),
+            vector(p.x),
             m.n_u_obj
         )));
     }
     if p.goal.goal.len() != m.n_u_obj || !p.goal.goal.iter().all(|v| v.is_finite()) {
         return Err(SamplerError::Input(format!(
             "goal = {}: expected {} finite object coordinates",
-            list(&p.goal.goal),
+            vector(&p.goal.goal),
             m.n_u_obj
         )));
     }
@@ -142,12 +143,6 @@ pub fn run(
     let mut ranking: Vec<usize> = (0..samples.len()).collect();
     ranking.sort_by(|&a, &b| samples[a].cost.total_cmp(&samples[b].cost).then(a.cmp(&b)));
     Ok(SamplerRun { samples, no_admissible_start, ranking, time_s: t0.elapsed().as_secs_f64() })
-}
-
-/// `[a, b, c]` for an error message.
-fn list(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|x| x.to_string()).collect();
-    format!("[{}]", parts.join(", "))
 }
 
 fn run_all<E: GradientEstimator, F: Fn() -> E + Sync + Send>(

@@ -101,13 +101,25 @@ impl Default for Palette {
 pub fn add_shapes(model: &Model, q: &[f64], role: Option<Role>, palette: &Palette, e: &mut SceneEntity) {
     let mut frames = Frames::default();
     model.frames_into(q, &mut frames);
+    add_shapes_at(model, &frames, role, palette, e);
+}
+
+/// [`add_shapes`] with the bodies' frames already computed (`Model::frames_into`), for drawing
+/// several roles of one configuration.
+pub fn add_shapes_at(
+    model: &Model,
+    frames: &Frames<f64>,
+    role: Option<Role>,
+    palette: &Palette,
+    e: &mut SceneEntity,
+) {
     for (g, geom) in model.geometries.iter().enumerate() {
         let r = geom.body.map(|b| model.bodies[b].role);
         if role.is_some() && r != role {
             continue;
         }
         let color = if r == Some(Role::Object) { palette.object } else { palette.robot };
-        let wp = model.geometry_pose(&frames, g);
+        let wp = model.geometry_pose(frames, g);
         match geom.shape {
             Shape::Sphere { radius } => {
                 e.spheres.push(ball(point(wp.pos.re()), radius, color));

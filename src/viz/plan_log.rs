@@ -23,10 +23,11 @@
 //! Each message's timestamp equals its log time on a synthetic timeline: iteration `k` at
 //! `(k + 1) * TICK_NS`, so the 3D panel scrubs through the tree growth.
 
-use super::{Palette, add_shapes, ball, entity, line, object_space_point, rgba};
+use super::{Palette, add_shapes, add_shapes_at, ball, entity, line, object_space_point, rgba};
 use crate::log::{Recorder, SceneChannel, timestamp};
-use crate::model::{Model, Role};
+use crate::model::{Frames, Model, Role};
 use crate::planner::{Edge, Iteration, Node, PlanObserver, PlanResult, PlanStatus};
+use crate::text::vector;
 use foxglove::Channel;
 use foxglove::messages::{Color, Log, Point3, SceneEntity, SceneUpdate, line_primitive, log::Level};
 use std::collections::BTreeSet;
@@ -200,11 +201,13 @@ impl<'m> PlanLog<'m> {
     }
 
     fn state_entities(&self, q: &[f64], t: u64) -> Vec<SceneEntity> {
+        let mut frames = Frames::default();
+        self.model.frames_into(q, &mut frames);
         [("object", Role::Object), ("robot", Role::Robot)]
             .into_iter()
             .map(|(id, role)| {
                 let mut e = entity(id, t);
-                add_shapes(self.model, q, Some(role), &Palette::default(), &mut e);
+                add_shapes_at(self.model, &frames, Some(role), &Palette::default(), &mut e);
                 e
             })
             .collect()
@@ -231,7 +234,7 @@ impl PlanObserver for PlanLog<'_> {
         self.event(
             0,
             Level::Info,
-            format!("planning from {} to the object pose {}", numbers(&root.q), numbers(&self.goal)),
+            format!("planning from {} to the object pose {}", vector(&root.q), vector(&self.goal)),
         );
     }
 
@@ -318,17 +321,4 @@ impl PlanObserver for PlanLog<'_> {
             self.put(Topic::Scene, t, ents);
         }
     }
-}
-
-/// `(a, b, c)` with at most 4 decimals, trailing zeros trimmed: log text, not Rust debug output.
-fn numbers(v: &[f64]) -> String {
-    let parts: Vec<String> = v
-        .iter()
-        .map(|x| {
-            let s = format!("{x:.4}");
-            let s = s.trim_end_matches('0').trim_end_matches('.');
-            if s == "-0" { "0".to_string() } else { s.to_string() }
-        })
-        .collect();
-    format!("({})", parts.join(", "))
 }

@@ -1,7 +1,8 @@
 //! Numbers as a reader wants them: a precision that fits the value, never `0.6200000000000001`,
 //! `-0.00000` or `2.350896778391056e-5`, and never Rust debug formatting (`Some(..)`, `[..]` of
-//! raw floats). Every human-readable output of the CLI prints numbers through these functions;
-//! JSON output keeps full precision.
+//! raw floats). Every human-readable output (the CLI's, the logs' event texts, error messages)
+//! prints numbers through these functions; JSON output keeps full precision. A leaf module: it
+//! depends on nothing and every layer may use it.
 
 /// `x` with `sig` significant digits (at least 1), trailing zeros trimmed: `0.62`, `3.1416`,
 /// `-1.5`, `1200`, `2.351e-5`, `inf`. Values that round to zero print as `0` (never `-0`).
