@@ -241,16 +241,16 @@ pub fn object_pose(
 pub fn plane_translation_axes(m: &contactplan::model::Model, axes: [usize; 2]) -> bool {
     use contactplan::model::JointKind;
     m.plane.axes().is_some_and(|(e1, e2)| {
-        let j = |k: usize| m.joints.get(m.n_u_obj + axes[k]).map(|j| j.kind);
+        let j = |k: usize| m.robot_joints().get(axes[k]).map(|j| j.kind);
         matches!((j(0), j(1)), (Some(JointKind::Prismatic { axis: a0 }), Some(JointKind::Prismatic { axis: a1 })) if a0 == e1 && a1 == e2)
     })
 }
 
 /// The unit of robot coordinate `k` (`m` or `rad`).
 pub fn robot_unit(m: &contactplan::model::Model, k: usize) -> &'static str {
-    match m.joints[m.n_u_obj + k].kind {
+    match m.robot_joints()[k].kind {
         contactplan::model::JointKind::Prismatic { .. } => "m",
-        contactplan::model::JointKind::Revolute { .. } => "rad",
+        _ => "rad",
     }
 }
 

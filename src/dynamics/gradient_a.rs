@@ -7,7 +7,7 @@ use super::constraints::Constraints;
 use super::problem::CostMatrix;
 use super::settings::DynamicsSettings;
 use crate::math::{DenseMat, Dual, Real, cholesky_solve_in_place, dot};
-use crate::model::Model;
+use crate::model::{Frames, Model};
 
 /// Buffers for passes with `N` lanes.
 #[derive(Clone, Debug, Default)]
@@ -18,6 +18,10 @@ pub struct DualWorkspace<const N: usize> {
     s: Vec<Dual<N>>,
     w: Vec<Dual<N>>,
     col: Vec<f64>,
+    frames: Frames<Dual<N>>,
+    mass: Vec<Dual<N>>,
+    dq: Vec<f64>,
+    out: Vec<f64>,
 }
 
 /// The solved step that `A` differentiates.
@@ -59,17 +63,30 @@ pub fn columns<const N: usize>(
         }),
     );
     ws.cons.build(m, p.settings.friction_cone, p.settings.n_d, h, &ws.q);
-    // grad F = kappa (Q v - tau(q)) + sum_r rows_r' * dbarrier/ds_r
+    // grad F = kappa (Q(q) v - tau(q)) + sum_r rows_r' * dbarrier/ds_r
+    let nvo = m.n_v_obj;
+    if m.mass_varies() {
+        m.object_mass_matrix_at(&ws.q, &mut ws.frames, &mut ws.mass);
+    }
+    let eps = m.mass_scale(h);
     ws.grad.clear();
     for i in 0..n {
-        let qv = dot(&p.cost.q[i * n..(i + 1) * n], p.v);
-        let tau_i = if i < m.n_u_obj {
+        let qv = if i < nvo && m.mass_varies() {
+            let mut acc = Dual::cst(0.0);
+            for c in 0..nvo {
+                acc += ws.mass[i * nvo + c] * (eps * p.v[c]);
+            }
+            acc
+        } else {
+            Dual::cst(dot(&p.cost.q[i * n..(i + 1) * n], p.v))
+        };
+        let tau_i = if i < nvo {
             Dual::cst(h * m.gravity_force()[i])
         } else {
-            let k = i - m.n_u_obj;
+            let k = i - nvo;
             (Dual::cst(p.u[k]) - ws.q[m.n_u_obj + k]) * (h * m.kp[k])
         };
-        ws.grad.push((Dual::cst(qv) - tau_i) * p.kappa);
+        ws.grad.push((qv - tau_i) * p.kappa);
     }
     let rows = ws.cons.n_rows();
     ws.s.clear();
@@ -93,8 +110,19 @@ pub fn columns<const N: usize>(
         ws.col.extend(ws.grad.iter().map(|g| -g.d[lane]));
         cholesky_solve_in_place(p.h_factor, n, &mut ws.col);
         let k = start + lane;
-        for i in 0..nq {
-            *a.at_mut(i, k - col_offset) = if i == k { 1.0 } else { 0.0 } + h * ws.col[i];
+        if m.has_ball_joint() {
+            ws.dq.clear();
+            ws.dq.resize(nq, 0.0);
+            ws.dq[k] = 1.0;
+            ws.out.resize(nq, 0.0);
+            m.integrate_derivative(p.q, p.v, &ws.dq, &ws.col, h, &mut ws.out);
+            for i in 0..nq {
+                *a.at_mut(i, k - col_offset) = ws.out[i];
+            }
+        } else {
+            for i in 0..nq {
+                *a.at_mut(i, k - col_offset) = if i == k { 1.0 } else { 0.0 } + h * ws.col[i];
+            }
         }
     }
 }

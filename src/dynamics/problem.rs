@@ -15,24 +15,34 @@ pub struct CostMatrix {
 }
 
 impl CostMatrix {
-    /// Builds `Q` for a model and time step.
+    /// Builds `Q` for a model and time step, with the object mass matrix at the neutral
+    /// configuration (scaled by [`crate::model::Model::mass_scale`]).
     pub fn new(model: &crate::model::Model, h: f64) -> CostMatrix {
         let n = model.n_v;
-        let nu = model.n_u_obj;
         let mut q = vec![0.0; n * n];
-        for r in 0..nu {
-            for c in 0..nu {
-                q[r * n + c] = model.mass_matrix()[r * nu + c];
-            }
-        }
         for (k, kp) in model.kp.iter().enumerate() {
-            let i = nu + k;
+            let i = model.n_v_obj + k;
             q[i * n + i] = h * h * kp;
         }
-        let mut q_chol = q.clone();
-        let ok = cholesky_in_place(&mut q_chol, n);
+        let mut c = CostMatrix { n_v: n, q, q_chol: Vec::new() };
+        c.set_mass(model, model.mass_matrix(), h);
+        c
+    }
+
+    /// Sets the object block to `eps M_u` for the true mass matrix `m_u` (`n_v_obj` square) and
+    /// refactors.
+    pub fn set_mass(&mut self, model: &crate::model::Model, m_u: &[f64], h: f64) {
+        let (n, nu) = (self.n_v, model.n_v_obj);
+        let eps = model.mass_scale(h);
+        for r in 0..nu {
+            for c in 0..nu {
+                self.q[r * n + c] = eps * m_u[r * nu + c];
+            }
+        }
+        self.q_chol.clear();
+        self.q_chol.extend_from_slice(&self.q);
+        let ok = cholesky_in_place(&mut self.q_chol, n);
         assert!(ok, "Q is positive definite by construction (masses, inertias, kp > 0)");
-        CostMatrix { n_v: n, q, q_chol }
     }
 }
 
@@ -42,6 +52,7 @@ pub fn fill_tau(model: &crate::model::Model, h: f64, q: &[f64], u: &[f64], tau: 
     tau.extend(model.gravity_force().iter().map(|g| h * g));
     for (k, kp) in model.kp.iter().enumerate() {
         tau.push(h * kp * (u[k] - q[model.n_u_obj + k]));
+        // (the robot coordinates follow the n_u_obj object position coordinates in q)
     }
 }
 

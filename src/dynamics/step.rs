@@ -242,6 +242,13 @@ impl<'m> Simulator<'m> {
                 "A and B are computed for the smoothed step (mode smoothed)",
             ));
         }
+        if self.model.mass_varies() {
+            let mut frames = crate::model::Frames::default();
+            self.model.object_mass_matrix_at(q, &mut frames, &mut self.col);
+            let m_u = std::mem::take(&mut self.col);
+            self.cost.set_mass(self.model, &m_u, self.settings.h);
+            self.col = m_u;
+        }
         let s = &self.settings;
         fill_tau(self.model, s.h, q, u, &mut self.tau);
         self.cons.build(self.model, s.friction_cone, s.n_d, s.h, q);
@@ -285,7 +292,7 @@ impl<'m> Simulator<'m> {
                 if !smoothed::hessian_factor(&self.cost, &self.tau, kappa, &self.bar, &mut self.newton) {
                     out.status = Some(StepStatus::NumericalError);
                 } else {
-                    out.b = Some(self.gradient_b(kappa));
+                    out.b = Some(self.gradient_b(q, kappa));
                     let m = self.model;
                     match req.gradients {
                         Gradients::AB => out.a = Some(self.gradient_a(q, u, kappa, 0..m.n_q)),
@@ -440,18 +447,50 @@ impl<'m> Simulator<'m> {
         }
     }
 
-    /// `B = kappa h^2 H^-1[:, robot] K_a` (with `H` factored in the Newton workspace).
-    fn gradient_b(&mut self, kappa: f64) -> DenseMat {
+    /// `B = dq+/du`: `dv/du = kappa h^2 H^-1[:, robot] K_a` (with `H` factored in the Newton
+    /// workspace), mapped through the integration (`h dv/du`, and the quaternion update's
+    /// derivative with its renormalization for ball joints).
+    fn gradient_b(&mut self, q: &[f64], kappa: f64) -> DenseMat {
         let m = self.model;
-        let (n, nu, h) = (m.n_v, m.n_u_obj, self.settings.h);
+        let (n, nu, h) = (m.n_v, m.n_v_obj, self.settings.h);
         let mut b = DenseMat::zeros(m.n_q, m.n_a);
+        let zero = vec![0.0; m.n_q];
+        let mut dq = vec![0.0; m.n_q];
         for k in 0..m.n_a {
             self.col.clear();
             self.col.resize(n, 0.0);
             self.col[nu + k] = 1.0;
             cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
-            for i in 0..n {
-                *b.at_mut(i, k) = kappa * h * h * m.kp[k] * self.col[i];
+            let scale = kappa * h * h * m.kp[k];
+            self.col.iter_mut().for_each(|x| *x *= scale);
+            if m.has_ball_joint() {
+                m.integrate_derivative(q, &self.newton.v, &zero, &self.col, h, &mut dq);
+                for (i, d) in dq.iter().enumerate() {
+                    *b.at_mut(i, k) = *d;
+                }
+            } else {
+                for i in 0..n {
+                    *b.at_mut(i, k) = h * self.col[i];
+                }
+            }
+        }
+        b
+    }
+
+    /// The object rows of `h dv/du` (`n_v_obj x n_a`): how a command change moves the object in
+    /// its tangent space (rotation vector and translation for a free body), from the last
+    /// smoothed step's factored Hessian.
+    pub fn object_velocity_gradient(&mut self, kappa: f64) -> DenseMat {
+        let m = self.model;
+        let (n, nu, h) = (m.n_v, m.n_v_obj, self.settings.h);
+        let mut b = DenseMat::zeros(nu, m.n_a);
+        for k in 0..m.n_a {
+            self.col.clear();
+            self.col.resize(n, 0.0);
+            self.col[nu + k] = 1.0;
+            cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
+            for i in 0..nu {
+                *b.at_mut(i, k) = h * kappa * h * h * m.kp[k] * self.col[i];
             }
         }
         b

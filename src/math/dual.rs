@@ -69,6 +69,16 @@ impl<const N: usize> Real for Dual<N> {
     fn ln(self) -> Self {
         self.chain(self.v.ln(), 1.0 / self.v)
     }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        // d atan2(y, x) = (x dy - y dx) / (x^2 + y^2)
+        let r2 = self.v * self.v + x.v * x.v;
+        let mut out = Dual::cst(self.v.atan2(x.v));
+        for k in 0..N {
+            out.d[k] = (x.v * self.d[k] - self.v * x.d[k]) / r2;
+        }
+        out
+    }
 }
 
 impl<const N: usize> Add for Dual<N> {

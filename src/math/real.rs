@@ -37,6 +37,8 @@ pub trait Real:
     fn cos(self) -> Self;
     /// Natural logarithm.
     fn ln(self) -> Self;
+    /// Four-quadrant arctangent of `self / x` (rad).
+    fn atan2(self, x: Self) -> Self;
     /// Absolute value (derivative of the sign branch taken at the value).
     fn abs(self) -> Self {
         if self.re() < 0.0 { -self } else { self }
@@ -75,6 +77,10 @@ impl Real for f64 {
     #[inline(always)]
     fn ln(self) -> Self {
         f64::ln(self)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        f64::atan2(self, x)
     }
     #[inline(always)]
     fn abs(self) -> Self {

@@ -23,6 +23,9 @@ pub struct Body {
     pub parent: Option<usize>,
     /// Position of the joint frame in the parent frame (m, 3D).
     pub origin: [f64; 3],
+    /// Orientation of the joint frame in the parent frame (rotation matrix rows); the identity
+    /// unless the task or model file gives one.
+    pub origin_rot: [[f64; 3]; 3],
     /// Elementary joints (indices into `Model::joints`), applied in order after `origin`.
     pub joints: Vec<usize>,
     /// Mass (kg); objects only.

@@ -5,7 +5,8 @@ use super::{
     Body, FieldError, Geometry, Joint, JointKind, JointType, Model, ModelSpec, Plane, Role, Shape, ShapeSpec,
     check_finite, check_nonnegative, check_positive, check_vec,
 };
-use crate::math::{M3, Pose, V3};
+use super::kinematics::IDENTITY;
+use crate::math::{M3, Pose, V3, rot_from_rpy};
 use std::collections::HashMap;
 
 struct Ctx {
@@ -34,6 +35,17 @@ impl Ctx {
         }
         Ok([a[0] / n, a[1] / n, a[2] / n])
     }
+    /// A 3D orientation from roll, pitch, yaw (rad); `None` is the identity.
+    fn rpy(&self, field: &str, rpy: &Option<Vec<f64>>) -> Result<[[f64; 3]; 3], FieldError> {
+        match rpy {
+            None => Ok(IDENTITY),
+            Some(v) if self.plane.axes().is_none() => {
+                check_vec(field, v, 3)?;
+                Ok(rot_from_rpy([v[0], v[1], v[2]]))
+            }
+            Some(v) => Err(FieldError::new(field, v, "`rpy` is for 3D tasks only (planar tasks: `angle`)")),
+        }
+    }
     fn rotation(&self, field: &str, angle: Option<f64>) -> Result<Pose<f64>, FieldError> {
         let mut p = Pose::identity();
         if let Some(a) = angle {
@@ -60,7 +72,7 @@ fn shape(
             check_positive(&format!("{field}.radius"), *radius)?;
             (name, position, Pose::identity(), Shape::Sphere { radius: *radius })
         }
-        ShapeSpec::Box { name, size, position, angle } => {
+        ShapeSpec::Box { name, size, position, angle, rpy } => {
             let f = format!("{field}.size");
             check_vec(&f, size, ctx.plane.dim())?;
             for &x in size {
@@ -82,12 +94,15 @@ fn shape(
                     }
                 }
             }
-            (name, position, ctx.rotation(&format!("{field}.angle"), *angle)?, Shape::Box { half })
+            let mut pose = ctx.rotation(&format!("{field}.angle"), *angle)?;
+            pose.rot = pose.rot.mul_m(&M3::cst(ctx.rpy(&format!("{field}.rpy"), rpy)?));
+            (name, position, pose, Shape::Box { half })
         }
-        ShapeSpec::Capsule { name, radius, length, position, angle } => {
+        ShapeSpec::Capsule { name, radius, length, position, angle, rpy } => {
             check_positive(&format!("{field}.radius"), *radius)?;
             check_positive(&format!("{field}.length"), *length)?;
             let mut pose = ctx.rotation(&format!("{field}.angle"), *angle)?;
+            pose.rot = pose.rot.mul_m(&M3::cst(ctx.rpy(&format!("{field}.rpy"), rpy)?));
             // The capsule's segment runs along the frame's first axis; in a plane that is
             // the plane's first axis, so rotate the frame so local x maps onto e1.
             if let Some((a, b)) = ctx.plane.axes() {
@@ -173,13 +188,17 @@ pub(super) fn build(spec: &ModelSpec) -> Result<Model, FieldError> {
     let mut geometries = Vec::new();
     let mut joint_names: HashMap<String, String> = HashMap::new();
     let axis_names = sys.plane.axis_names();
+    let (mut n_q, mut n_v) = (0usize, 0usize);
     for (k, &i) in order.iter().enumerate() {
         let b = &spec.bodies[i];
         let f = format!("bodies[{i}]");
         check_nonnegative(&format!("{f}.friction"), b.friction)?;
         let origin = ctx.point(&format!("{f}.origin"), &b.origin)?;
-        // Joints.
+        let origin_rot = ctx.rpy(&format!("{f}.rpy"), &b.rpy)?;
+        // Joints, in coordinate order; `kinematic` lists them in the order they act (a free
+        // joint's quaternion comes first in `q` but acts after the translation).
         let mut specs: Vec<ElementarySpec> = Vec::new();
+        let mut kinematic: Option<Vec<usize>> = None;
         if let Some(sh) = &b.joint {
             if !b.joints.is_empty() {
                 return Err(FieldError::new(
@@ -204,6 +223,29 @@ pub(super) fn build(spec: &ModelSpec) -> Result<Model, FieldError> {
                     ));
                     specs.push((format!("{}_theta", b.name), JointKind::Revolute { axis: n }, None, None));
                 }
+                ("free", None, _) => {
+                    if b.role != Role::Object {
+                        return Err(FieldError::new(
+                            format!("{f}.joint"),
+                            sh,
+                            "free joints are for objects (robots are position-controlled joint by joint)",
+                        ));
+                    }
+                    specs.push((format!("{}_q", b.name), JointKind::Ball, None, None));
+                    for (k, a) in ["x", "y", "z"].iter().enumerate() {
+                        let mut axis = [0.0; 3];
+                        axis[k] = 1.0;
+                        specs.push((format!("{}_{a}", b.name), JointKind::Prismatic { axis }, None, None));
+                    }
+                    kinematic = Some(vec![1, 2, 3, 0]);
+                }
+                ("free", Some(_), _) => {
+                    return Err(FieldError::new(
+                        format!("{f}.joint"),
+                        sh,
+                        "`free` needs a 3D task (task.plane = \"3d\"); planar tasks use `planar`",
+                    ));
+                }
                 ("planar", None, _) => {
                     return Err(FieldError::new(
                         format!("{f}.joint"),
@@ -215,7 +257,7 @@ pub(super) fn build(spec: &ModelSpec) -> Result<Model, FieldError> {
                     return Err(FieldError::new(
                         format!("{f}.joint"),
                         sh,
-                        "unknown joint shorthand (expected `planar`)",
+                        "unknown joint shorthand (expected `planar` or `free`)",
                     ));
                 }
             }
@@ -298,8 +340,12 @@ pub(super) fn build(spec: &ModelSpec) -> Result<Model, FieldError> {
                 (Role::Object, None) => 0.0,
             };
             body_joints.push(joints.len());
-            let n = joints.len();
-            joints.push(Joint { name, kind, body: k, q_index: n, v_index: n, limits, kp });
+            joints.push(Joint { name, kind, body: k, q_index: n_q, v_index: n_v, limits, kp });
+            n_q += kind.nq();
+            n_v += kind.nv();
+        }
+        if let Some(order) = kinematic {
+            body_joints = order.iter().map(|&o| body_joints[o]).collect();
         }
         let kinds: Vec<JointKind> = body_joints.iter().map(|&j| joints[j].kind).collect();
         let (mass, inertia) = super::mass::body_mass(&f, b, sys.plane, parents[i].is_some(), &kinds)?;
@@ -315,6 +361,7 @@ pub(super) fn build(spec: &ModelSpec) -> Result<Model, FieldError> {
             role: b.role,
             parent: parents[i].map(|p| new_index[&p]),
             origin,
+            origin_rot,
             joints: body_joints,
             mass,
             inertia,
@@ -340,13 +387,17 @@ pub(super) fn build(spec: &ModelSpec) -> Result<Model, FieldError> {
             }
         }
     }
-    let n_q = joints.len();
-    let n_u_obj = joints.iter().filter(|j| bodies[j.body].role == Role::Object).count();
+    let objects = || joints.iter().filter(|j| bodies[j.body].role == Role::Object);
+    let n_u_obj = objects().map(|j| j.kind.nq()).sum::<usize>();
+    let n_v_obj = objects().map(|j| j.kind.nv()).sum::<usize>();
     let n_a = n_q - n_u_obj;
     if n_a == 0 {
         return Err(FieldError::missing("bodies", "a task needs at least one robot joint"));
     }
-    let kp = joints[n_u_obj..].iter().map(|j| j.kp).collect();
+    let kp = joints[joints.len() - n_a..].iter().map(|j| j.kp).collect();
+    if let Some(s) = sys.unactuated_mass_scale {
+        check_positive("task.unactuated_mass_scale", s)?;
+    }
     let mut chains: Vec<Vec<usize>> = Vec::new();
     for b in &bodies {
         let mut c: Vec<usize> = b.joints.clone();
@@ -372,17 +423,20 @@ pub(super) fn build(spec: &ModelSpec) -> Result<Model, FieldError> {
         pairs,
         max_distance,
         n_q,
-        n_v: n_q,
+        n_v,
         n_u_obj,
+        n_v_obj,
         n_a,
         kp,
+        unactuated_mass_scale: sys.unactuated_mass_scale,
         mass_matrix: Vec::new(),
         gravity_force: Vec::new(),
+        mass_varies: false,
         chains,
         pair_columns: Vec::new(),
     };
     model.pair_columns = super::pairs::pair_columns(&model);
-    (model.mass_matrix, model.gravity_force) = super::mass::object_mass(&model, gravity)?;
+    (model.mass_matrix, model.gravity_force, model.mass_varies) = super::mass::object_mass(&model, gravity)?;
     super::pairs::check_supported(&model)?;
     Ok(model)
 }

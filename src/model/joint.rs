@@ -1,10 +1,11 @@
-//! Elementary one-degree-of-freedom joints.
+//! Elementary joints.
 //!
 //! A body's motion relative to its parent is a chain of elementary joints applied in order after
 //! the body's fixed `origin` offset. A planar joint is the chain prismatic(e1), prismatic(e2),
-//! revolute(normal). Each joint owns one position coordinate (index into `q`) and one velocity
-//! coordinate (index into `v`); the two are kept apart so that joints with `n_q != n_v`
-//! (quaternion free joints) fit the same model.
+//! revolute(normal); a 3D free joint is prismatic(x), prismatic(y), prismatic(z), ball. A
+//! prismatic or revolute joint owns one position coordinate (index into `q`) and one velocity
+//! coordinate (index into `v`); a ball joint owns four position coordinates (a unit quaternion)
+//! and three velocity coordinates (an angular velocity), so `n_q != n_v` for models with one.
 
 /// Kind of an elementary joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -19,24 +20,50 @@ pub enum JointKind {
         /// Unit axis (3D, in the frame before the joint).
         axis: [f64; 3],
     },
+    /// Free rotation about the origin of the frame before the joint: position coordinates the
+    /// unit quaternion `[qw, qx, qy, qz]` of the body in that frame, velocity coordinates the
+    /// angular velocity in that frame (for a free object: the world frame).
+    Ball,
+}
+
+impl JointKind {
+    /// Number of position coordinates (1, or 4 for a ball joint).
+    pub fn nq(&self) -> usize {
+        if matches!(self, JointKind::Ball) { 4 } else { 1 }
+    }
+    /// Number of velocity coordinates (1, or 3 for a ball joint).
+    pub fn nv(&self) -> usize {
+        if matches!(self, JointKind::Ball) { 3 } else { 1 }
+    }
 }
 
 /// An elementary joint with its coordinate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
-    /// Coordinate name (e.g. `box_x`, `right_j1`), unique in the model.
+    /// Coordinate name (e.g. `box_x`, `right_j1`), unique in the model. A ball joint's four
+    /// coordinates are named `<name>w`, `<name>x`, `<name>y`, `<name>z` (e.g. `ball_qw`).
     pub name: String,
     /// Kind and axis.
     pub kind: JointKind,
     /// Index of the body the joint moves.
     pub body: usize,
-    /// Index of its position coordinate in `q`.
+    /// Index of its (first) position coordinate in `q`.
     pub q_index: usize,
-    /// Index of its velocity coordinate in `v`.
+    /// Index of its (first) velocity coordinate in `v`.
     pub v_index: usize,
     /// Position limits `[lower, upper]` (m or rad); `[-inf, inf]` when unlimited. Limits are
     /// not part of the dynamics; samplers and planners respect them.
     pub limits: [f64; 2],
     /// Stiffness of the position controller (N/m or N m/rad), robots only; `0` for objects.
     pub kp: f64,
+}
+
+impl Joint {
+    /// Names of its position coordinates.
+    pub fn coordinate_names(&self) -> Vec<String> {
+        match self.kind {
+            JointKind::Ball => ["w", "x", "y", "z"].iter().map(|c| format!("{}{c}", self.name)).collect(),
+            _ => vec![self.name.clone()],
+        }
+    }
 }

@@ -19,6 +19,7 @@ mod spec;
 pub use body::{Body, Role};
 pub use error::{FieldError, check_bounds, check_finite, check_nonnegative, check_positive, check_vec};
 pub use joint::{Joint, JointKind};
+use crate::math::{Real, quat_integrate};
 pub use kinematics::Frames;
 pub use named::UnknownName;
 pub(crate) use named::named_enum;
@@ -50,17 +51,26 @@ pub struct Model {
     pub n_q: usize,
     /// Number of velocity coordinates.
     pub n_v: usize,
-    /// Number of object (unactuated) coordinates; they come first.
+    /// Number of object (unactuated) position coordinates; they come first in `q`.
     pub n_u_obj: usize,
+    /// Number of object (unactuated) velocity coordinates; they come first in `v` (equal to
+    /// `n_u_obj` unless an object has a quaternion joint).
+    pub n_v_obj: usize,
     /// Number of robot (actuated) coordinates = length of the command `u`.
     pub n_a: usize,
     /// Robot stiffness, one per robot coordinate (`K_a` diagonal).
     pub kp: Vec<f64>,
+    /// Pang et al.'s quasi-dynamic mass scaling `s` (`unactuated_mass_scale`): the object mass
+    /// matrix in the cost becomes `eps M_u`, `eps = min(Kp) h^2 / max(diag M_u) / s`; `None` keeps
+    /// the true mass matrix. Gravity always acts with the true mass.
+    pub unactuated_mass_scale: Option<f64>,
     // Caches derived from the above by `from_spec`; read through the accessors.
     /// Object mass matrix `M_u` (n_u_obj x n_u_obj, row-major).
     mass_matrix: Vec<f64>,
     /// Generalized gravity force on the object coordinates (`tau_u_ext`).
     gravity_force: Vec<f64>,
+    /// Whether `M_u` depends on `q`.
+    mass_varies: bool,
     /// For each body, the joints that move it (its own and its ancestors').
     chains: Vec<Vec<usize>>,
     /// For each pair, the velocity coordinates its contact Jacobian can involve (sorted).
@@ -82,18 +92,71 @@ impl Model {
 
     /// Names of the coordinates, in `q` order.
     pub fn coordinate_names(&self) -> Vec<String> {
-        self.joints.iter().map(|j| j.name.clone()).collect()
+        self.joints.iter().flat_map(|j| j.coordinate_names()).collect()
+    }
+
+    /// The robot joints, in `q_a` order (one coordinate each).
+    pub fn robot_joints(&self) -> &[Joint] {
+        &self.joints[self.joints.len() - self.n_a..]
     }
 
     /// Joint limits of the robot coordinates (in `q_a` order).
     pub fn robot_limits(&self) -> Vec<[f64; 2]> {
-        self.joints[self.n_u_obj..].iter().map(|j| j.limits).collect()
+        self.robot_joints().iter().map(|j| j.limits).collect()
     }
 
-    /// Integrates `q+ = q (+) h v` (for every joint kind present, `q + h v`).
-    pub fn integrate(&self, q: &[f64], v: &[f64], h: f64, out: &mut [f64]) {
+    /// Whether some joint is a ball (quaternion) joint, so that `n_q != n_v`.
+    pub fn has_ball_joint(&self) -> bool {
+        self.n_q != self.n_v
+    }
+
+    /// Integrates `q+ = q (+) h v`: `q + h v` for prismatic and revolute joints, and
+    /// `normalize(Q + h/2 [0; w] (x) Q)` (with `Q` normalized first) for ball joints.
+    pub fn integrate<T: Real>(&self, q: &[T], v: &[T], h: f64, out: &mut [T]) {
         for j in &self.joints {
-            out[j.q_index] = q[j.q_index] + h * v[j.v_index];
+            let (i, k) = (j.q_index, j.v_index);
+            match j.kind {
+                JointKind::Ball => {
+                    let next = quat_integrate(&[q[i], q[i + 1], q[i + 2], q[i + 3]], &[v[k], v[k + 1], v[k + 2]], h);
+                    out[i..i + 4].copy_from_slice(&next);
+                }
+                _ => out[i] = q[i] + v[k] * h,
+            }
+        }
+    }
+
+    /// The directional derivative of [`Model::integrate`] at `(q, v)` along `(dq, dv)` into `out`
+    /// (length `n_q`): `dq + h dv` for prismatic and revolute joints, the derivative of the
+    /// normalized quaternion update (renormalization included) for ball joints.
+    pub fn integrate_derivative(&self, q: &[f64], v: &[f64], dq: &[f64], dv: &[f64], h: f64, out: &mut [f64]) {
+        use crate::math::Dual;
+        for j in &self.joints {
+            let (i, k) = (j.q_index, j.v_index);
+            match j.kind {
+                JointKind::Ball => {
+                    let d = |x: f64, dx: f64| Dual::<1> { v: x, d: [dx] };
+                    let qd = [d(q[i], dq[i]), d(q[i + 1], dq[i + 1]), d(q[i + 2], dq[i + 2]), d(q[i + 3], dq[i + 3])];
+                    let w = [d(v[k], dv[k]), d(v[k + 1], dv[k + 1]), d(v[k + 2], dv[k + 2])];
+                    let next = quat_integrate(&qd, &w, h);
+                    for c in 0..4 {
+                        out[i + c] = next[c].d[0];
+                    }
+                }
+                _ => out[i] = dq[i] + h * dv[k],
+            }
+        }
+    }
+
+    /// `q` with every quaternion normalized (a zero quaternion becomes the identity).
+    pub fn normalize_q(&self, q: &mut [f64]) {
+        for j in self.joints.iter().filter(|j| j.kind == JointKind::Ball) {
+            let i = j.q_index;
+            let n = q[i..i + 4].iter().map(|x| x * x).sum::<f64>().sqrt();
+            if n > 0.0 && n.is_finite() {
+                q[i..i + 4].iter_mut().for_each(|x| *x /= n);
+            } else {
+                q[i..i + 4].copy_from_slice(&[1.0, 0.0, 0.0, 0.0]);
+            }
         }
     }
 
@@ -105,7 +168,8 @@ impl Model {
         }
     }
 
-    /// Object mass matrix `M_u` (`n_u_obj` x `n_u_obj`, row-major; kg, kg m^2).
+    /// Object mass matrix `M_u` (`n_v_obj` x `n_v_obj`, row-major; kg, kg m^2) at the identity
+    /// orientation of every quaternion joint; see [`Model::mass_varies`].
     pub fn mass_matrix(&self) -> &[f64] {
         &self.mass_matrix
     }
@@ -113,6 +177,12 @@ impl Model {
     /// Generalized gravity force on the object coordinates (`tau_u_ext`; N, N m).
     pub fn gravity_force(&self) -> &[f64] {
         &self.gravity_force
+    }
+
+    /// Whether `M_u` depends on `q`: an object with a ball joint and an inertia that is not a
+    /// multiple of the identity (`diag(R I R', m I)`). The dynamics then evaluate it per step.
+    pub fn mass_varies(&self) -> bool {
+        self.mass_varies
     }
 
     /// The joints that move body `b`: its own and its ancestors'.

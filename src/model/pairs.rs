@@ -78,7 +78,20 @@ pub(super) fn contact_pairs(
                 let parent = |g: &Geometry| g.body.and_then(|b| bodies[b].parent);
                 let adjacent = (ga.body.is_some() && parent(ga) == gb.body)
                     || (gb.body.is_some() && parent(gb) == ga.body);
-                if adjacent {
+                // With `exclude_ancestors`, also bodies on one chain (one finger; palm and finger).
+                let ancestor = |x: Option<usize>, y: Option<usize>| {
+                    let (Some(x), Some(y)) = (x, y) else { return false };
+                    let mut b = bodies[y].parent;
+                    while let Some(p) = b {
+                        if p == x {
+                            return true;
+                        }
+                        b = bodies[p].parent;
+                    }
+                    false
+                };
+                let related = ancestor(ga.body, gb.body) || ancestor(gb.body, ga.body);
+                if adjacent || (cs.exclude_ancestors && related) {
                     continue;
                 }
             }
@@ -110,7 +123,12 @@ pub(super) fn pair_columns(model: &Model) -> Vec<Vec<usize>> {
             let mut c: Vec<usize> = [p.a, p.b]
                 .iter()
                 .filter_map(|&g| model.geometries[g].body)
-                .flat_map(|b| model.chains[b].iter().map(|&j| model.joints[j].v_index))
+                .flat_map(|b| {
+                    model.chains[b].iter().flat_map(|&j| {
+                        let joint = &model.joints[j];
+                        joint.v_index..joint.v_index + joint.kind.nv()
+                    })
+                })
                 .collect();
             c.sort_unstable();
             c.dedup();

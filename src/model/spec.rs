@@ -21,6 +21,11 @@ pub struct SystemSpec {
     /// Gravity acting on objects (m/s^2, task coordinates); robots are gravity compensated.
     #[serde(default)]
     pub gravity: Option<Vec<f64>>,
+    /// Pang et al.'s quasi-dynamic mass scaling `s` > 0: the object mass matrix in the step's cost
+    /// becomes `eps M_u` with `eps = min(Kp) h^2 / max(diag M_u) / s` (gravity keeps the true
+    /// mass). Omitted: the true mass matrix.
+    #[serde(default)]
+    pub unactuated_mass_scale: Option<f64>,
 }
 
 /// One `[[bodies]]` entry.
@@ -37,8 +42,15 @@ pub struct BodySpec {
     /// Position of the joint frame in the parent frame (m, task coordinates); default zero.
     #[serde(default)]
     pub origin: Option<Vec<f64>>,
+    /// Orientation of the joint frame in the parent frame as roll, pitch, yaw (rad,
+    /// `R = Rz(yaw) Ry(pitch) Rx(roll)`); 3D tasks only; default none.
+    #[serde(default)]
+    pub rpy: Option<Vec<f64>>,
     /// Joint shorthand: `planar` (x, y, theta in the task plane; coordinates `<name>_x`,
-    /// `<name>_y`, `<name>_theta` with the plane's axis names). Excludes `joints`.
+    /// `<name>_y`, `<name>_theta` with the plane's axis names), or `free` in 3D (a unit
+    /// quaternion and a position in the world frame: coordinates `<name>_qw`, `<name>_qx`,
+    /// `<name>_qy`, `<name>_qz`, `<name>_x`, `<name>_y`, `<name>_z`; velocities the world
+    /// angular velocity and the origin's velocity). Excludes `joints`.
     #[serde(default)]
     pub joint: Option<String>,
     /// Elementary joints applied in order after `origin`.
@@ -48,7 +60,9 @@ pub struct BodySpec {
     #[serde(default)]
     pub mass: Option<f64>,
     /// Rotational inertia about the body origin (kg m^2): a number (about the plane normal) for
-    /// planar tasks, `[Ixx, Iyy, Izz]` (principal, body frame) in 3D; objects only, > 0.
+    /// planar tasks; in 3D `[Ixx, Iyy, Izz]` (principal, body frame) or the full symmetric
+    /// positive definite 3x3 matrix (rows, body frame); objects only. A free body's origin is its
+    /// centre of mass.
     #[serde(default)]
     pub inertia: Option<InertiaSpec>,
     /// Coulomb friction coefficient of the body's surfaces, >= 0 (pairs use the harmonic mean).
@@ -66,6 +80,8 @@ pub enum InertiaSpec {
     Scalar(f64),
     /// Principal moments about the body axes (kg m^2).
     Principal(Vec<f64>),
+    /// The full matrix in the body frame (rows; kg m^2).
+    Matrix(Vec<Vec<f64>>),
 }
 
 /// One elementary joint.
@@ -128,6 +144,9 @@ pub enum ShapeSpec {
         /// Rotation in the body frame (rad, about the plane normal); planar tasks only.
         #[serde(default)]
         angle: Option<f64>,
+        /// Orientation in the body frame as roll, pitch, yaw (rad); 3D tasks only.
+        #[serde(default)]
+        rpy: Option<Vec<f64>>,
     },
     /// A capsule (a stadium in planar tasks) along its frame's first axis.
     Capsule {
@@ -144,6 +163,10 @@ pub enum ShapeSpec {
         /// Rotation in the body frame (rad, about the plane normal); planar tasks only.
         #[serde(default)]
         angle: Option<f64>,
+        /// Orientation in the body frame as roll, pitch, yaw (rad; the segment runs along the
+        /// rotated first axis); 3D tasks only.
+        #[serde(default)]
+        rpy: Option<Vec<f64>>,
     },
 }
 
@@ -175,8 +198,13 @@ pub struct ContactsSpec {
     /// (every geometry pair between the two named sets is added).
     #[serde(default)]
     pub include: Vec<[String; 2]>,
-    /// Contact detection distance (m), > 0: pairs farther apart than this are left out of a step.
-    /// Omitted: unlimited (every pair always counts; the smoothed force acts at any distance).
+    /// Leave out robot-robot pairs of bodies where one is an ancestor of the other (two links
+    /// of one finger, the palm and a finger), not only parent and child.
+    #[serde(default)]
+    pub exclude_ancestors: bool,
+    /// Contact detection tolerance (m), > 0: a pair takes part in a step (exact and smoothed)
+    /// only when its signed distance at the start of the step is at most this. Omitted:
+    /// unlimited (every pair always counts; the smoothed force acts at any distance).
     #[serde(default)]
     pub max_distance: Option<f64>,
 }
@@ -187,7 +215,13 @@ fn yes() -> bool {
 
 impl Default for ContactsSpec {
     fn default() -> Self {
-        ContactsSpec { robot_robot: true, exclude: Vec::new(), include: Vec::new(), max_distance: None }
+        ContactsSpec {
+            robot_robot: true,
+            exclude: Vec::new(),
+            include: Vec::new(),
+            exclude_ancestors: false,
+            max_distance: None,
+        }
     }
 }
 
