@@ -90,7 +90,7 @@ impl DynamicsSettings {
                 "planar tasks use exactly 2 friction rays (+t, -t)",
             ));
         }
-        if !planar && self.n_d < 3 {
+        if !planar && self.friction_cone == FrictionCone::Pyramid && self.n_d < 3 {
             return Err(FieldError::new("dynamics.n_d", self.n_d, "3D pyramids need at least 3 rays"));
         }
         if self.newton_max_iterations == 0 {

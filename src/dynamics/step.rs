@@ -447,7 +447,7 @@ impl<'m> Simulator<'m> {
         }
     }
 
-    /// `B = dq+/du`: `dv/du = kappa h^2 H^-1[:, robot] K_a` (with `H` factored in the Newton
+    /// `B = dq+/du`: `dv/du = kappa h H^-1[:, robot] K_a` (with `H` factored in the Newton
     /// workspace), mapped through the integration (`h dv/du`, and the quaternion update's
     /// derivative with its renormalization for ball joints).
     fn gradient_b(&mut self, q: &[f64], kappa: f64) -> DenseMat {
@@ -461,7 +461,7 @@ impl<'m> Simulator<'m> {
             self.col.resize(n, 0.0);
             self.col[nu + k] = 1.0;
             cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
-            let scale = kappa * h * h * m.kp[k];
+            let scale = kappa * h * m.kp[k];
             self.col.iter_mut().for_each(|x| *x *= scale);
             if m.has_ball_joint() {
                 m.integrate_derivative(q, &self.newton.v, &zero, &self.col, h, &mut dq);
@@ -490,7 +490,7 @@ impl<'m> Simulator<'m> {
             self.col[nu + k] = 1.0;
             cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
             for i in 0..nu {
-                *b.at_mut(i, k) = h * kappa * h * h * m.kp[k] * self.col[i];
+                *b.at_mut(i, k) = kappa * h * h * m.kp[k] * self.col[i];
             }
         }
         b
