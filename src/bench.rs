@@ -33,8 +33,9 @@ pub fn min_object_robot_phi(model: &Model, q: &[f64]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// The benchmark states of a reference task (`planar_pushing`, `planar_hand`): eight states with
-/// the robot 5 mm from the object and a command pressing into it (with some sliding).
+/// The benchmark states of a reference task (`planar_pushing`, `planar_hand`,
+/// `allegro_hand_ball`): eight states with the robot in or near contact with the object and a
+/// command pressing into it (with some sliding).
 pub fn representative_states(task: &Task) -> Vec<BenchState> {
     let m = &task.model;
     let gap = 0.005;
@@ -96,6 +97,28 @@ pub fn representative_states(task: &Task) -> Vec<BenchState> {
                 bisect_gap_hand(m, &mut q, 4, 0.0, -2.4, gap);
                 bisect_gap_hand(m, &mut q, 6, 0.0, 2.4, gap);
                 let u = vec![q[3] + 0.05 * (f - 0.5), q[4] - 0.12, q[5] - 0.05 * (f - 0.5), q[6] + 0.08];
+                out.push(BenchState { q, u });
+            }
+            out
+        }
+        "allegro_hand_ball" => {
+            // The ball held in the hand (the task's start grasp) turned about the vertical to
+            // several yaws, every finger joint moved a little (deterministically), and commands
+            // that close the fingers by 0.1 rad on their flexion joints and twist the others.
+            let start = &task.query.start;
+            let mut out = Vec::new();
+            for i in 0..8 {
+                let mut q = start.clone();
+                let yaw = 0.4 * i as f64;
+                q[..4].copy_from_slice(&[(0.5 * yaw).cos(), 0.0, 0.0, (0.5 * yaw).sin()]);
+                let na = m.n_a;
+                let mut u = Vec::with_capacity(na);
+                for k in 0..na {
+                    let qk = &mut q[m.n_u_obj + k];
+                    *qk += 0.03 * (1.7 * i as f64 + k as f64).sin();
+                    let close = if k % 4 == 0 { 0.05 * (0.9 * i as f64 + k as f64).cos() } else { 0.1 };
+                    u.push(*qk + close);
+                }
                 out.push(BenchState { q, u });
             }
             out

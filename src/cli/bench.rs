@@ -96,7 +96,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         let states = representative_states(task);
         if states.is_empty() {
             return Err(anyhow!(
-                "--task {}: benchmarks have representative states for planar_pushing and planar_hand only (task.name = \"{}\")",
+                "--task {}: benchmarks have representative states for planar_pushing, planar_hand and allegro_hand_ball only (task.name = \"{}\")",
                 task.origin,
                 task.model.name
             ));

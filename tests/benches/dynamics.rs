@@ -8,8 +8,14 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 fn dynamics(c: &mut Criterion) {
-    for name in ["planar_pushing", "planar_hand"] {
-        let task = Task::builtin(name).unwrap();
+    let allegro = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("planners/allegro_hand_ball.toml");
+    let tasks = [
+        Task::builtin("planar_pushing").unwrap(),
+        Task::builtin("planar_hand").unwrap(),
+        Task::load(&allegro).unwrap(),
+    ];
+    for task in &tasks {
+        let name = task.model.name.as_str();
         let states = representative_states(&task);
         let kappa = task.dynamics.kappa;
         let clarabel = DynamicsSettings { exact_solver: ExactSolver::Clarabel, ..task.dynamics.clone() };
