@@ -5,7 +5,8 @@
 
 use crate::dynamics::DynamicsSettings;
 use crate::model::{
-    BodySpec, ContactsSpec, FieldError, Model, ModelSpec, SystemSpec, WorldSpec, check_bounds, check_vec,
+    BodySpec, ContactsSpec, FieldError, Model, ModelFileSpec, ModelSpec, SystemSpec, WorldSpec,
+    append_model_bodies, check_bounds, check_vec,
 };
 use crate::planner::PlannerSettings;
 use crate::sampler::SamplerSettings;
@@ -43,8 +44,13 @@ pub struct TaskFile {
     /// `[dynamics]`.
     #[serde(default)]
     pub dynamics: DynamicsSettings,
-    /// `[[bodies]]`.
+    /// `[[bodies]]` (may be empty when `[[models]]` gives the bodies).
+    #[serde(default)]
     pub bodies: Vec<BodySpec>,
+    /// `[[models]]`: robots and objects from SDF or URDF files (paths relative to the task
+    /// file's directory), appended after `[[bodies]]`.
+    #[serde(default)]
+    pub models: Vec<ModelFileSpec>,
     /// `[world]`.
     #[serde(default)]
     pub world: WorldSpec,
@@ -133,7 +139,8 @@ impl Task {
         let origin = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|source| TaskError::Io { origin: origin.clone(), source })?;
-        Task::parse(&text, &origin)
+        let base = path.parent().unwrap_or(Path::new(""));
+        Task::parse_in(&text, &origin, Some(base))
     }
 
     /// The names of the built-in tasks, in the order [`Task::builtin`] knows them.
@@ -146,13 +153,41 @@ impl Task {
         Some(Task::parse(texts[k], &format!("built-in:{name}")).expect("built-in tasks are valid"))
     }
 
-    /// Parses and validates task text; `origin` names it in errors.
+    /// Parses and validates task text; `origin` names it in errors. `[[models]]` paths are
+    /// relative to the directory of `origin` when it names a file, else to the current
+    /// directory; built-in tasks (`built-in:<name>`) cannot have `[[models]]`.
     pub fn parse(text: &str, origin: &str) -> Result<Task, TaskError> {
-        let file: TaskFile = toml::from_str(text).map_err(|e| TaskError::Parse {
+        let base = if origin.starts_with("built-in:") {
+            None
+        } else if Path::new(origin).is_file() {
+            Some(Path::new(origin).parent().unwrap_or(Path::new("")))
+        } else {
+            Some(Path::new(""))
+        };
+        Task::parse_in(text, origin, base)
+    }
+
+    /// [`Task::parse`] with `[[models]]` paths relative to `base` (`None`: a built-in task,
+    /// which cannot have `[[models]]`).
+    fn parse_in(text: &str, origin: &str, base: Option<&Path>) -> Result<Task, TaskError> {
+        let mut file: TaskFile = toml::from_str(text).map_err(|e| TaskError::Parse {
             origin: origin.into(),
             message: e.to_string().trim_end().to_string(),
         })?;
         let field = |error: FieldError| TaskError::Field { origin: origin.into(), error };
+        match base {
+            Some(base) => {
+                append_model_bodies(&file.models, base, file.task.plane, &mut file.bodies).map_err(field)?;
+            }
+            None if !file.models.is_empty() => {
+                return Err(field(FieldError::new(
+                    "models",
+                    &file.models[0].file,
+                    "built-in tasks cannot take model files (they are planar TOML only)",
+                )));
+            }
+            None => {}
+        }
         let spec =
             ModelSpec { system: file.task, bodies: file.bodies, world: file.world, contacts: file.contacts };
         let model = Model::from_spec(&spec).map_err(field)?;

@@ -1,0 +1,126 @@
+//! URDF files, read with the `urdf-rs` crate.
+//!
+//! Joint origins are parent-to-child transforms (the joint frame is the child link's frame);
+//! axes are in the joint frame (default `1 0 0`); inertial and collision origins are in the link
+//! frame. Joint types revolute, prismatic, fixed and continuous (with the entry's
+//! `continuous_limits`); floating, planar and spherical joints and mimic joints are errors.
+//! Collision geometry: sphere, box and capsule (along the local z axis, as Drake's extension);
+//! cylinder and mesh are unsupported. The text is first checked with `roxmltree`, for malformed
+//! XML with a line number and for the lines named in later errors.
+
+use super::model_file::{
+    RawCollision, RawGeometry, RawInertial, RawJoint, RawJointKind, RawLink, RawModel, inertia_in_link,
+    inertia_matrix, pose_from_xyz_rpy,
+};
+use crate::math::Pose;
+use std::collections::HashMap;
+
+fn pose(p: &urdf_rs::Pose) -> Pose<f64> {
+    pose_from_xyz_rpy(p.xyz.0, p.rpy.0)
+}
+
+/// Parses URDF text into the loader's intermediate model; the error names the element (with
+/// its line where known) and the reason.
+pub(super) fn parse(text: &str) -> Result<RawModel, String> {
+    let doc = roxmltree::Document::parse(text).map_err(|e| format!("malformed XML: {e}"))?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(format!(
+            "line {}: root element <{}>: expected <robot>",
+            doc.text_pos_at(root.range().start).row,
+            root.tag_name().name()
+        ));
+    }
+    // Lines of links (and their collisions) and joints, by name.
+    let mut lines: HashMap<(&str, String), u32> = HashMap::new();
+    let mut collision_lines: HashMap<(String, usize), u32> = HashMap::new();
+    for c in root.children().filter(|c| c.is_element()) {
+        let tag = c.tag_name().name();
+        let line = doc.text_pos_at(c.range().start).row;
+        if let Some(name) = c.attribute("name")
+            && (tag == "link" || tag == "joint")
+        {
+            lines.entry((tag, name.to_string())).or_insert(line);
+            if tag == "link" {
+                for (k, col) in
+                    c.children().filter(|e| e.is_element() && e.tag_name().name() == "collision").enumerate()
+                {
+                    collision_lines.insert((name.to_string(), k), doc.text_pos_at(col.range().start).row);
+                }
+            }
+            if tag == "joint" && c.children().any(|e| e.is_element() && e.tag_name().name() == "mimic") {
+                return Err(format!("line {line}: joint \"{name}\" mimic: mimic joints are not supported"));
+            }
+        }
+    }
+    let robot = urdf_rs::read_from_string(text).map_err(|e| format!("not a valid URDF robot: {e}"))?;
+    let at = |tag: &'static str, name: &str| match lines.get(&(tag, name.to_string())) {
+        Some(l) => format!("line {l}: {tag} \"{name}\""),
+        None => format!("{tag} \"{name}\""),
+    };
+    let mut raw = RawModel::default();
+    for l in &robot.links {
+        let link_at = at("link", &l.name);
+        let i = &l.inertial;
+        let inertia =
+            [i.inertia.ixx, i.inertia.ixy, i.inertia.ixz, i.inertia.iyy, i.inertia.iyz, i.inertia.izz];
+        let given = i.mass.value != 0.0 || inertia.iter().any(|x| *x != 0.0);
+        let inertial = given.then(|| {
+            let p = pose(&i.origin);
+            let m = inertia_matrix(inertia[0], inertia[1], inertia[2], inertia[3], inertia[4], inertia[5]);
+            RawInertial {
+                at: format!("{link_at} inertial"),
+                mass: i.mass.value,
+                com: p.pos.re(),
+                inertia: inertia_in_link(&p.rot, &m),
+            }
+        });
+        let mut collisions = Vec::new();
+        for (k, c) in l.collision.iter().enumerate() {
+            let name = c.name.clone().filter(|n| !n.is_empty()).unwrap_or_else(|| format!("collision_{k}"));
+            let geometry = match &c.geometry {
+                urdf_rs::Geometry::Sphere { radius } => RawGeometry::Sphere(*radius),
+                urdf_rs::Geometry::Box { size } => RawGeometry::Box(size.0),
+                urdf_rs::Geometry::Capsule { radius, length } => RawGeometry::Capsule(*radius, *length),
+                urdf_rs::Geometry::Cylinder { .. } => RawGeometry::Unsupported("cylinder".into()),
+                urdf_rs::Geometry::Mesh { .. } => RawGeometry::Unsupported("mesh".into()),
+            };
+            let line =
+                collision_lines.get(&(l.name.clone(), k)).map_or(String::new(), |n| format!("line {n}: "));
+            collisions.push(RawCollision {
+                name: name.clone(),
+                at: format!("{line}link \"{}\" collision \"{name}\"", l.name),
+                pose: pose(&c.origin),
+                geometry,
+                friction: None,
+            });
+        }
+        raw.links.push(RawLink { name: l.name.clone(), at: link_at, inertial, collisions });
+    }
+    for j in &robot.joints {
+        use urdf_rs::JointType as T;
+        let kind = match j.joint_type {
+            T::Revolute => RawJointKind::Revolute,
+            T::Prismatic => RawJointKind::Prismatic,
+            T::Fixed => RawJointKind::Fixed,
+            T::Continuous => RawJointKind::Continuous,
+            T::Floating => RawJointKind::Other("floating".into()),
+            T::Planar => RawJointKind::Other("planar".into()),
+            T::Spherical => RawJointKind::Other("spherical".into()),
+        };
+        // urdf-rs gives 0, 0 for a missing <limit>; URDF 1.2 gives infinities.
+        let l = &j.limit;
+        let limits = (l.lower != 0.0 || l.upper != 0.0).then_some([l.lower, l.upper]);
+        raw.joints.push(RawJoint {
+            name: j.name.clone(),
+            at: at("joint", &j.name),
+            kind,
+            parent: j.parent.link.clone(),
+            child: j.child.link.clone(),
+            parent_to_child: pose(&j.origin),
+            axis: j.axis.xyz.0,
+            limits,
+        });
+    }
+    Ok(raw)
+}
