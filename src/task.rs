@@ -19,17 +19,26 @@ pub const PLANAR_PUSHING: &str = include_str!("../planners/planar_pushing.toml")
 pub const PLANAR_HAND: &str = include_str!("../planners/planar_hand.toml");
 
 /// `[query]`: the default start, goal and bounds of the task.
+///
+/// Object poses are in `q` coordinates (a unit quaternion `[qw, qx, qy, qz]` per free body,
+/// normalized on load; a norm further than [`crate::model::QUATERNION_NORM_TOLERANCE`] from 1 is
+/// an error); weights and bounds are per object tangent coordinate (`n_v_obj` values: for a free
+/// body rotation then position).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QuerySpec {
     /// Start configuration, the full `q` (objects then robots).
     pub start: Vec<f64>,
-    /// Goal object pose `q_u`.
+    /// Goal object pose `q_u` (`n_u_obj` values).
     pub goal: Vec<f64>,
-    /// Bounds `[lower, upper]` of each object coordinate (subgoal sampling, goal checks).
+    /// Bounds `[lower, upper]` of each object sampling coordinate, one per object tangent
+    /// coordinate: the coordinate itself for a scalar one (m, rad), roll, pitch, yaw (rad,
+    /// `R = Rz(yaw) Ry(pitch) Rx(roll)`) for a quaternion block. Subgoals are drawn uniformly in
+    /// this box; the goal's and the start's scalar coordinates must lie in it (orientations are
+    /// not checked: the box is where subgoals are drawn).
     pub object_bounds: Vec<[f64; 2]>,
-    /// Diagonal of the weight `W` of the object distance `(x_g - x)' W (x_g - x)`, each >= 0,
-    /// one per object coordinate; default all 1.
+    /// Diagonal of the weight `W` of the object distance `e' W e` (`e` the tangent-space error
+    /// `x_g (-) x`), each >= 0, one per object tangent coordinate; default all 1.
     #[serde(default)]
     pub goal_weights: Option<Vec<f64>>,
 }
@@ -173,7 +182,7 @@ impl Task {
         let query = validate_query(&model, &file.query).map_err(field)?;
         file.sampler.validate_for(&model).map_err(field)?;
         file.trajopt.validate().map_err(field)?;
-        file.planner.validate_for(model.n_u_obj).map_err(field)?;
+        file.planner.validate_for(model.n_v_obj).map_err(field)?;
         Ok(Task {
             origin: origin.into(),
             source: text.into(),
@@ -193,54 +202,74 @@ impl Task {
 }
 
 fn validate_query(model: &Model, q: &QuerySpec) -> Result<Query, FieldError> {
+    let layout = model.object_layout();
     check_vec("query.start", &q.start, model.n_q)?;
-    check_vec("query.goal", &q.goal, model.n_u_obj)?;
-    check_bounds("query.object_bounds", &q.object_bounds, model.n_u_obj, "one per object coordinate")?;
+    layout.check_pose("query.start", &q.start[..model.n_u_obj])?;
+    layout.check_pose("query.goal", &q.goal)?;
+    check_bounds(
+        "query.object_bounds",
+        &q.object_bounds,
+        model.n_v_obj,
+        "one per object tangent coordinate; roll, pitch, yaw for a quaternion",
+    )?;
     let weights = match &q.goal_weights {
         Some(w) => {
-            check_vec("query.goal_weights", w, model.n_u_obj)?;
+            check_vec("query.goal_weights", w, model.n_v_obj)?;
             if w.iter().any(|x| *x < 0.0) || w.iter().all(|x| *x == 0.0) {
                 return Err(FieldError::new("query.goal_weights", w, "weights must be >= 0, not all zero"));
             }
             w.clone()
         }
-        None => vec![1.0; model.n_u_obj],
+        None => vec![1.0; model.n_v_obj],
     };
-    for (i, (g, b)) in q.goal.iter().zip(&q.object_bounds).enumerate() {
-        if *g < b[0] || *g > b[1] {
-            return Err(FieldError::new(
-                format!("query.goal[{i}]"),
-                g,
-                format!("outside query.object_bounds[{i}] = {b:?}"),
-            ));
+    check_scalar_bounds(&layout, &q.goal, &q.object_bounds, |q, v, g, b| {
+        FieldError::new(format!("query.goal[{q}]"), g, format!("outside query.object_bounds[{v}] = {b:?}"))
+    })?;
+    let mut start = q.start.clone();
+    layout.normalize(&mut start[..model.n_u_obj]);
+    let mut goal = q.goal.clone();
+    layout.normalize(&mut goal);
+    Ok(Query { start, goal, object_bounds: q.object_bounds.clone(), goal_weights: weights })
+}
+
+/// Checks the scalar coordinates of the object pose `x` against `bounds` (indexed by tangent
+/// coordinate); quaternion blocks are not checked (their bounds are a roll-pitch-yaw sampling
+/// box). `err(q_index, bound_index, value, bounds)` makes the error.
+fn check_scalar_bounds(
+    layout: &crate::model::ObjectLayout,
+    x: &[f64],
+    bounds: &[[f64; 2]],
+    err: impl Fn(usize, usize, f64, [f64; 2]) -> FieldError,
+) -> Result<(), FieldError> {
+    for b in &layout.blocks {
+        if let crate::model::ObjectBlock::Scalar { q, v } = *b {
+            let (x, bv) = (x[q], bounds[v]);
+            if x < bv[0] || x > bv[1] {
+                return Err(err(q, v, x, bv));
+            }
         }
     }
-    Ok(Query {
-        start: q.start.clone(),
-        goal: q.goal.clone(),
-        object_bounds: q.object_bounds.clone(),
-        goal_weights: weights,
-    })
+    Ok(())
 }
 
 impl Task {
-    /// The goal cost for an object goal pose (the task's weights).
+    /// The goal cost for an object goal pose (`n_u_obj` values; the task's weights).
     pub fn goal_cost(&self, goal: &[f64]) -> crate::goal::GoalCost {
-        crate::goal::GoalCost::new(goal.to_vec(), self.query.goal_weights.clone())
+        crate::goal::GoalCost::new(self.model.object_layout(), goal.to_vec(), self.query.goal_weights.clone())
     }
 
-    /// Checks an object pose against the object bounds; `what` names it in the error.
+    /// Checks an object pose (`n_u_obj` values in `q` coordinates) against the object bounds
+    /// (scalar coordinates only) and its quaternions for unit norm; `what` names it in the
+    /// error.
     pub fn check_object_pose(&self, what: &str, x: &[f64]) -> Result<(), FieldError> {
-        check_vec(what, x, self.model.n_u_obj)?;
-        for (i, (v, b)) in x.iter().zip(&self.query.object_bounds).enumerate() {
-            if *v < b[0] || *v > b[1] {
-                return Err(FieldError::new(
-                    format!("{what}[{i}]"),
-                    v,
-                    format!("outside the object bounds {b:?} (query.object_bounds[{i}] of the task)"),
-                ));
-            }
-        }
-        Ok(())
+        let layout = self.model.object_layout();
+        layout.check_pose(what, x)?;
+        check_scalar_bounds(&layout, x, &self.query.object_bounds, |q, v, x, b| {
+            FieldError::new(
+                format!("{what}[{q}]"),
+                x,
+                format!("outside the object bounds {b:?} (query.object_bounds[{v}] of the task)"),
+            )
+        })
     }
 }

@@ -41,7 +41,7 @@ proptest! {
     fn kd_tree_nearest_equals_brute_force(seed in 0u64..1000, n in 1usize..600, dupes in 0usize..80) {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let mut index = NearestIndex::new(3);
+        let mut index = NearestIndex::new(contactplan::model::ObjectLayout::scalar(3));
         let shared: Vec<f64> = vec![0.1, -0.2, 0.3];
         for i in 0..n + dupes {
             // Some nodes share one prediction exactly (more than a KD-tree bucket holds).
@@ -201,7 +201,7 @@ fn plan_validates_its_problem_and_check_start_names_what_is_wrong() {
     };
     let e = plan(&p, 0, None, &mut ()).unwrap_err();
     assert_eq!((e.field.as_str(), e.value.as_str()), ("planner.p_goal", "2.0"), "{e}");
-    let short = contactplan::goal::GoalCost { goal: vec![0.0, -1.0], weights: vec![1.0; 2] };
+    let short = contactplan::goal::GoalCost::scalar(vec![0.0, -1.0], vec![1.0; 2]);
     let e = plan(&PlanProblem { settings: &t.planner, goal: &short, ..p }, 0, None, &mut ()).unwrap_err();
     assert_eq!(e.field, "goal", "{e}");
 

@@ -361,7 +361,7 @@ proptest! {
     ) {
         use contactplan::math::DenseMat;
         use contactplan::trajopt::{capped_command, capped_command_clarabel};
-        let goal = GoalCost::new(g, w);
+        let goal = GoalCost::scalar(g, w);
         let bx = DenseMat { rows: 3, cols: 4, data: b };
         let limits = vec![[-1.2, 1.2]; 4];
         let d = capped_command(&goal, &c, &bx, &qa, &limits, u_max, 1e-6);

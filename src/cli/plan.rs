@@ -126,7 +126,7 @@ fn settings_from(task: &contactplan::task::Task, a: &PlanArgs) -> Result<Planner
     if let Some(v) = a.rollout {
         s.rollout = v;
     }
-    s.validate_for(task.model.n_u_obj).map_err(|e| flag_error(e, "planner"))?;
+    s.validate_for(task.model.n_v_obj).map_err(|e| flag_error(e, "planner"))?;
     Ok(s)
 }
 

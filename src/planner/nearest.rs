@@ -8,8 +8,17 @@
 //! the query falls back to brute force when the radii would cover most nodes anyway. Nodes whose
 //! predictions coincide exactly (regrasps that leave the object alone) share one KD-tree point:
 //! kiddo's fixed leaf buckets cannot hold more than their size of identical points.
+//!
+//! With quaternion blocks the metric lives in the tangent space, `d = e' Sigma^-1 e` with
+//! `e = x (-) c_u`, and the KD-trees hold an embedding `E(c_u)` with `|E(x) - E(c_u)|^2 <= |e|^2`
+//! ([`ObjectLayout::embed`]: a quaternion `Q` becomes `2 Q`, canonicalized `w >= 0` for stored
+//! points). Since `Q` and `-Q` are the same orientation, a query searches with every sign variant
+//! of `x`'s quaternions (two for one free body); for each node one variant satisfies the bound, so
+//! `d >= |E_s(x) - E(c_u)|^2 / lambda_max` for some `s` and the search stays exact. For planar
+//! objects the embedding is the identity and there is one variant.
 
 use super::node::Reachability;
+use crate::model::ObjectLayout;
 use kiddo::{KdTree, SquaredEuclidean};
 use std::collections::HashMap;
 
@@ -70,15 +79,16 @@ impl Class {
         Class { index, groups: Vec::new(), group_of: HashMap::new(), lambda: 0.0, nodes: 0 }
     }
 
-    fn push(&mut self, id: usize, r: &Reachability) {
-        let key: Vec<u64> = r.c_u.iter().map(|v| v.to_bits()).collect();
+    /// Adds node `id` whose embedded prediction is `point`.
+    fn push(&mut self, id: usize, r: &Reachability, point: &[f64]) {
+        let key: Vec<u64> = point.iter().map(|v| v.to_bits()).collect();
         match self.group_of.get(&key) {
             Some(&g) => self.groups[g].push(id),
             None => {
                 let g = self.groups.len();
                 self.groups.push(vec![id]);
                 self.group_of.insert(key, g);
-                each!(&mut self.index, t => t.add(&arr(&r.c_u), g as u64), none => ());
+                each!(&mut self.index, t => t.add(&arr(point), g as u64), none => ());
             }
         }
         self.lambda = self.lambda.max(r.lambda_max);
@@ -102,6 +112,7 @@ impl Class {
 
 /// The nodes' reachability ellipsoids, indexed for nearest queries.
 pub struct NearestIndex {
+    layout: ObjectLayout,
     dim: usize,
     items: Vec<Reachability>,
     classes: Vec<Class>,
@@ -110,9 +121,16 @@ pub struct NearestIndex {
 }
 
 impl NearestIndex {
-    /// An empty index for `dim` object coordinates.
-    pub fn new(dim: usize) -> NearestIndex {
-        NearestIndex { dim, items: Vec::new(), classes: Vec::new(), class_of: HashMap::new() }
+    /// An empty index for objects laid out as `layout` (`ObjectLayout::scalar(3)` for a planar
+    /// object).
+    pub fn new(layout: ObjectLayout) -> NearestIndex {
+        let dim = layout.embedding_dim();
+        NearestIndex { layout, dim, items: Vec::new(), classes: Vec::new(), class_of: HashMap::new() }
+    }
+
+    /// The object layout the metric uses.
+    pub fn layout(&self) -> &ObjectLayout {
+        &self.layout
     }
 
     /// Number of nodes.
@@ -137,7 +155,9 @@ impl NearestIndex {
                 self.classes.len() - 1
             }
         };
-        self.classes[c].push(id, &r);
+        let mut point = vec![0.0; self.dim];
+        self.layout.embed(&r.c_u, None, &mut point);
+        self.classes[c].push(id, &r, &point);
         self.items.push(r);
     }
 
@@ -153,7 +173,7 @@ impl NearestIndex {
             if !keep(i) {
                 continue;
             }
-            let d = r.distance(x);
+            let d = r.distance(&self.layout, x);
             if best.is_none_or(|(_, b)| d < b) {
                 best = Some((i, d));
             }
@@ -179,39 +199,57 @@ impl NearestIndex {
                 if !keep(i) {
                     continue;
                 }
-                let d = self.items[i].distance(x);
+                let d = self.items[i].distance(&self.layout, x);
                 if best.is_none_or(|(bi, bd)| d < bd || (d == bd && i < bi)) {
                     *best = Some((i, d));
                 }
             }
         };
+        // The query's embedded sign variants (one without quaternions).
+        let variants: Vec<Vec<f64>> = if self.layout.balls == 0 {
+            vec![x[..self.dim].to_vec()]
+        } else {
+            (0..self.layout.embedding_variants())
+                .map(|s| {
+                    let mut e = vec![0.0; self.dim];
+                    self.layout.embed(x, Some(s), &mut e);
+                    e
+                })
+                .collect()
+        };
         // A first d* from a few neighbours of every class.
         for class in &self.classes {
-            for g in class.nearest_groups(x, 4) {
-                consider(&mut best, class, g);
+            for e in &variants {
+                for g in class.nearest_groups(e, 4) {
+                    consider(&mut best, class, g);
+                }
             }
         }
         let Some((_, first)) = best else {
             // Nothing accepted among the neighbours: scan all.
             return self.nearest_brute_force_where(x, keep);
         };
-        // Radii: only nodes with |x - c|^2 <= d* lambda can beat d*. When they would cover most
-        // of the nodes, the plain scan is cheaper.
+        // Radii: only nodes with |E(x) - E(c)|^2 <= d* lambda can beat d*. When they would cover
+        // most of the nodes, the plain scan is cheaper. With quaternions a small absolute slack
+        // covers the rounding of the embedding near zero angle.
         let covered: usize = self.classes.iter().filter(|c| first * c.lambda > 0.0).map(|c| c.nodes).sum();
         if covered == 0 {
             return best;
         }
+        let slack = if self.layout.balls == 0 { 0.0 } else { 1e-20 };
         let mut visited = 0usize;
         for class in &self.classes {
-            let d_star = best.map_or(f64::INFINITY, |b| b.1);
-            let r2 = d_star * class.lambda * (1.0 + 1e-9);
-            let found = class.groups_within(x, r2);
-            visited += found.len();
-            if visited > n / 2 {
-                return self.nearest_brute_force_where(x, keep);
-            }
-            for g in found {
-                consider(&mut best, class, g);
+            for e in &variants {
+                let d_star = best.map_or(f64::INFINITY, |b| b.1);
+                let r2 = d_star * class.lambda * (1.0 + 1e-9) + slack;
+                let found = class.groups_within(e, r2);
+                visited += found.len();
+                if visited > n / 2 {
+                    return self.nearest_brute_force_where(x, keep);
+                }
+                for g in found {
+                    consider(&mut best, class, g);
+                }
             }
         }
         best

@@ -1,6 +1,7 @@
 //! Tree nodes with their smoothed linearization and reachability metric.
 
 use crate::math::DenseMat;
+use crate::model::ObjectLayout;
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// How a node was reached from its parent.
@@ -14,20 +15,22 @@ pub enum Edge {
     Regrasp,
 }
 
-/// The reachability ellipsoid of a node: `d(x) = (x - c_u)' Sigma_u^-1 (x - c_u)` with
-/// `Sigma_u = B_u B_u' + eps I`, centred on the node's prediction `c_u`.
+/// The reachability ellipsoid of a node: `d(x) = e' Sigma_u^-1 e` with `e = x (-) c_u` the
+/// tangent-space object error of `x` from the node's prediction `c_u` (`x - c_u` for scalar
+/// coordinates) and `Sigma_u = B_u B_u' + eps I`, `B_u` the tangent-space object rows of `B`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reachability {
-    /// Predicted object pose under the nominal command.
+    /// Predicted object pose under the nominal command (`n_u_obj` values, `q` coordinates).
     pub c_u: Vec<f64>,
-    /// `Sigma_u^-1` (row-major, `n_obj x n_obj`).
+    /// `Sigma_u^-1` (row-major, `n_v_obj x n_v_obj`).
     pub sigma_inv: Vec<f64>,
     /// Largest eigenvalue of `Sigma_u` (the KD-tree lower bound uses it).
     pub lambda_max: f64,
 }
 
 impl Reachability {
-    /// From the prediction `c_u` and the object rows of `B`.
+    /// From the prediction `c_u` (`q` coordinates) and the tangent-space object rows of `B`
+    /// (`n_v_obj x n_a`, [`crate::trajopt::Linearization::b_tan`]).
     pub fn new(c_u: &[f64], b_u: &DenseMat, eps: f64) -> Reachability {
         let n = b_u.rows;
         let b = DMatrix::from_row_slice(n, b_u.cols, &b_u.data);
@@ -44,18 +47,40 @@ impl Reachability {
         Reachability { c_u: c_u.to_vec(), sigma_inv, lambda_max }
     }
 
-    /// The metric distance of `x` from this node.
+    /// The metric distance of the object pose `x` (`q` coordinates) from this node; `layout`
+    /// is the object layout the node was made for.
     #[inline]
-    pub fn distance(&self, x: &[f64]) -> f64 {
-        let n = self.c_u.len();
+    pub fn distance(&self, layout: &ObjectLayout, x: &[f64]) -> f64 {
+        if layout.balls == 0 {
+            let n = self.c_u.len();
+            let mut d = 0.0;
+            for r in 0..n {
+                let dr = x[r] - self.c_u[r];
+                let mut s = 0.0;
+                for c in 0..n {
+                    s += self.sigma_inv[r * n + c] * (x[c] - self.c_u[c]);
+                }
+                d += dr * s;
+            }
+            return d;
+        }
+        let n = layout.n_v;
+        let mut buf = [0.0; 16];
+        let mut heap = Vec::new();
+        let e: &mut [f64] = if n <= buf.len() {
+            &mut buf[..n]
+        } else {
+            heap.resize(n, 0.0);
+            &mut heap
+        };
+        layout.error(x, &self.c_u, e);
         let mut d = 0.0;
         for r in 0..n {
-            let dr = x[r] - self.c_u[r];
             let mut s = 0.0;
             for c in 0..n {
-                s += self.sigma_inv[r * n + c] * (x[c] - self.c_u[c]);
+                s += self.sigma_inv[r * n + c] * e[c];
             }
-            d += dr * s;
+            d += e[r] * s;
         }
         d
     }
@@ -72,8 +97,11 @@ pub struct Node {
     pub edge: Edge,
     /// Smoothed next state under the nominal command `u = q_a` (`c`).
     pub c: Vec<f64>,
-    /// `B = dq+/du` at the nominal command.
+    /// `B = dq+/du` at the nominal command (`q` coordinates).
     pub b: DenseMat,
+    /// The tangent-space object rows of `B` (`n_v_obj x n_a`; what extensions and the
+    /// reachability metric use).
+    pub b_tan: DenseMat,
     /// The reachability metric.
     pub reach: Reachability,
     /// Iteration that added it.

@@ -34,6 +34,7 @@ mod tests {
             edge,
             c: q.to_vec(),
             reach: Reachability::new(&q[..3], &b, 1e-2),
+            b_tan: b.clone(),
             b,
             iteration: 0,
         }

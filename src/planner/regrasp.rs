@@ -20,8 +20,9 @@ pub struct Regrasper<'a> {
     pub sampler: SamplerSettings,
     /// Planner settings.
     pub settings: &'a PlannerSettings,
-    /// Goal weights.
-    pub weights: Vec<f64>,
+    /// The objective candidates descend on and are chosen by: its weights and object layout
+    /// (its goal is replaced by each subgoal).
+    pub objective: GoalCost,
     admissible: Admissible<'a>,
 }
 
@@ -34,7 +35,7 @@ impl<'a> Regrasper<'a> {
         trajopt: &'a TrajoptSettings,
         sampler: &SamplerSettings,
         settings: &'a PlannerSettings,
-        weights: Vec<f64>,
+        objective: GoalCost,
     ) -> Self {
         let sampler = SamplerSettings {
             samples: settings.regrasp_samples,
@@ -44,11 +45,12 @@ impl<'a> Regrasper<'a> {
             ..sampler.clone()
         };
         let admissible = Admissible::new(model, model.robot_limits(), sampler.margin);
-        Regrasper { model, dynamics, trajopt, sampler, settings, weights, admissible }
+        Regrasper { model, dynamics, trajopt, sampler, settings, objective, admissible }
     }
 
-    /// A new robot configuration for the object at `x`, towards `subgoal`; `None` when none was
-    /// found. Draws its seed from `rng`.
+    /// A new robot configuration for the object at `x`, towards `subgoal` (both object poses in
+    /// `q` coordinates, quaternions normalized); `None` when none was found. Draws its seed from
+    /// `rng`.
     pub fn regrasp<R: Rng>(&mut self, x: &[f64], subgoal: &[f64], rng: &mut R) -> Option<Vec<f64>> {
         match self.settings.regrasp {
             RegraspMode::None => None,
@@ -62,7 +64,7 @@ impl<'a> Regrasper<'a> {
                 )
             }
             RegraspMode::Goal => {
-                let goal = GoalCost::new(subgoal.to_vec(), self.weights.clone());
+                let goal = self.objective.towards(subgoal);
                 let p = SamplerProblem {
                     model: self.model,
                     dynamics: self.dynamics,

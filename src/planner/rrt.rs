@@ -11,7 +11,7 @@ use super::start::check_start;
 use super::status::PlanStatus;
 use crate::dynamics::{DynamicsSettings, Mode, Simulator, StepOutput, StepRequest};
 use crate::goal::GoalCost;
-use crate::model::{FieldError, Model};
+use crate::model::{FieldError, Model, ObjectBlock};
 use crate::sampler::SamplerSettings;
 use crate::trajopt::{TrajoptSettings, capped_command, linearize};
 use rand::{RngExt, SeedableRng};
@@ -34,9 +34,10 @@ pub struct PlanProblem<'a> {
     pub settings: &'a PlannerSettings,
     /// Start configuration.
     pub start: &'a [f64],
-    /// Goal object pose and weights.
+    /// Goal object pose and weights (with the model's object layout).
     pub goal: &'a GoalCost,
-    /// Bounds of the object coordinates for subgoals.
+    /// Bounds of the object sampling coordinates for subgoals, one per object tangent
+    /// coordinate (roll, pitch, yaw for a quaternion block; see [`crate::task::QuerySpec`]).
     pub object_bounds: &'a [[f64; 2]],
 }
 
@@ -45,7 +46,7 @@ pub struct PlanProblem<'a> {
 pub struct Iteration {
     /// Iteration number (from 0).
     pub iteration: usize,
-    /// The subgoal (object pose).
+    /// The subgoal (object pose, `q` coordinates).
     pub subgoal: Vec<f64>,
     /// Whether the subgoal was the goal.
     pub towards_goal: bool,
@@ -105,8 +106,12 @@ struct Planner<'a> {
     index: NearestIndex,
     failures: PlanFailures,
     limits: Vec<[f64; 2]>,
-    /// Weights of the one-step objective (extensions and goal-conditioned regrasps).
-    weights: Vec<f64>,
+    /// The one-step objective's weights and layout (extensions and goal-conditioned regrasps);
+    /// its goal is replaced by each subgoal.
+    objective: GoalCost,
+    /// Start positions of the object origins (coordinate index, value), per body, for
+    /// `max_object_travel`.
+    origins: Vec<Vec<(usize, f64)>>,
 }
 
 impl<'a> Planner<'a> {
@@ -118,10 +123,9 @@ impl<'a> Planner<'a> {
             self.failures.record(PlanFailure::Linearization);
             return None;
         }
-        let b_u = lin.b_object(m.n_u_obj);
-        let reach = Reachability::new(&lin.c[..m.n_u_obj], &b_u, self.p.settings.eps);
+        let reach = Reachability::new(&lin.c[..m.n_u_obj], &lin.b_tan, self.p.settings.eps);
         self.index.push(reach.clone());
-        self.nodes.push(Node { q, parent, edge, c: lin.c, b: lin.b, reach, iteration });
+        self.nodes.push(Node { q, parent, edge, c: lin.c, b: lin.b, b_tan: lin.b_tan, reach, iteration });
         Some(self.nodes.len() - 1)
     }
 
@@ -129,11 +133,11 @@ impl<'a> Planner<'a> {
         let m = self.p.model;
         let no = m.n_u_obj;
         let node = &self.nodes[i];
-        let goal = GoalCost::new(subgoal.to_vec(), self.weights.clone());
+        let goal = self.objective.towards(subgoal);
         let cmd = capped_command(
             &goal,
             &node.c[..no],
-            &node.b.top_rows(no),
+            &node.b_tan,
             &node.q[no..],
             &self.limits,
             self.p.trajopt.u_max,
@@ -167,18 +171,36 @@ impl<'a> Planner<'a> {
         let Some((_, u, next)) = best else {
             return Err(self.failures.record(PlanFailure::Rollout));
         };
-        // States whose object leaves the planning bounds, or whose robot is pushed past its joint
+        // States whose object leaves the planning bounds (or, with `max_object_travel`, whose
+        // object origin moved too far from its start), or whose robot is pushed past its joint
         // limits (limits are not part of the dynamics), are invalid: a standard RRT state-space
         // check; for the hand it also keeps the unsupported ball from drifting out of reach.
         let limits = &self.limits;
         let robot_out = next[no..].iter().zip(limits).any(|(v, l)| *v < l[0] - 1e-9 || *v > l[1] + 1e-9);
-        if robot_out || next[..no].iter().zip(self.p.object_bounds).any(|(v, b)| *v < b[0] || *v > b[1]) {
+        if robot_out || !self.object_valid(&next) {
             return Err(self.failures.record(PlanFailure::OutOfBounds));
         }
         if next.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-12) {
             return Err(self.failures.record(PlanFailure::NoProgress));
         }
         self.add(next, Some(i), Edge::Command(u), iteration).ok_or(PlanFailure::Linearization)
+    }
+
+    /// Whether the object part of `q` is a valid state: within `max_object_travel` of the start
+    /// when that is set, else every scalar object coordinate within the object bounds.
+    fn object_valid(&self, q: &[f64]) -> bool {
+        match self.p.settings.max_object_travel {
+            Some(r) => self
+                .origins
+                .iter()
+                .all(|o| o.iter().map(|&(i, s)| (q[i] - s) * (q[i] - s)).sum::<f64>() <= r * r),
+            None => self.objective.layout.blocks.iter().all(|b| match *b {
+                ObjectBlock::Scalar { q: i, v } => {
+                    q[i] >= self.p.object_bounds[v][0] && q[i] <= self.p.object_bounds[v][1]
+                }
+                ObjectBlock::Ball { .. } => true,
+            }),
+        }
     }
 
     /// A regrasp at node `i` towards `subgoal`.
@@ -250,10 +272,19 @@ pub fn plan(
         sim: Simulator::new(m, p.dynamics.clone()),
         out: StepOutput::default(),
         nodes: Vec::new(),
-        index: NearestIndex::new(no),
+        index: NearestIndex::new(p.goal.layout.clone()),
         failures: PlanFailures::default(),
         limits: m.robot_limits(),
-        weights: s.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone()),
+        objective: GoalCost::new(
+            p.goal.layout.clone(),
+            p.goal.goal.clone(),
+            s.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone()),
+        ),
+        origins: m
+            .object_origins()
+            .into_iter()
+            .map(|o| o.into_iter().map(|i| (i, p.start[i])).collect())
+            .collect(),
     };
     let finish = |planner: Planner<'_>,
                   status: PlanStatus,
@@ -291,7 +322,11 @@ pub fn plan(
         observer.finished(&result);
         result
     };
-    if check_start(m, p.object_bounds, p.start, "start").is_err()
+    // With `max_object_travel` the object bounds are only the subgoal box: the start may be
+    // outside it.
+    let unbounded = vec![[f64::NEG_INFINITY, f64::INFINITY]; m.n_v_obj];
+    let start_bounds = if s.max_object_travel.is_some() { &unbounded[..] } else { p.object_bounds };
+    if check_start(m, start_bounds, p.start, "start").is_err()
         || planner.add(p.start.to_vec(), None, Edge::Root, 0).is_none()
     {
         return Ok(finish(planner, PlanStatus::InvalidStart, 0, 0, observer));
@@ -302,7 +337,7 @@ pub fn plan(
         return Ok(finish(planner, PlanStatus::Reached, 0, 0, observer));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, planner.weights.clone());
+    let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, planner.objective.clone());
     let mut regrasps = 0;
     let mut tried = vec![false; 1];
     let mut goal_regrasps: Vec<usize> = vec![0; 1];
@@ -317,7 +352,10 @@ pub fn plan(
         let subgoal: Vec<f64> = if towards_goal {
             p.goal.goal.clone()
         } else {
-            p.object_bounds.iter().map(|b| rng.random_range(b[0]..=b[1])).collect()
+            let sample: Vec<f64> = p.object_bounds.iter().map(|b| rng.random_range(b[0]..=b[1])).collect();
+            let mut x = vec![0.0; no];
+            p.goal.layout.from_sampling(&sample, &mut x);
+            x
         };
         // Goal-directed iterations: a goal-directed extension is deterministic, so each node
         // makes at most one (`tried`). When the node nearest to the goal has tried, a regrasp

@@ -60,7 +60,7 @@ pub struct PlannerSettings {
     pub connect_steps: usize,
     /// Weights of the planner's one-step objective — the least-squares command of extensions and
     /// the cost goal-conditioned regrasps descend on and are chosen by (diagonal, one per object
-    /// coordinate, each >= 0); omitted: the goal weights. Weighting the position above the angle
+    /// tangent coordinate, each >= 0); omitted: the goal weights. Weighting the position above the angle
     /// keeps the planar hand's unsupported ball in place while the fingers turn it.
     pub extend_weights: Option<Vec<f64>>,
     /// Scales of the capped command tried by an extension; the rollout closest to the subgoal is
@@ -72,6 +72,13 @@ pub struct PlannerSettings {
     /// Extensions whose capped command is below this in every coordinate (m or rad) are skipped
     /// as no progress, >= 0.
     pub min_command: f64,
+    /// Largest distance (m), > 0, the origin of each object body (its translational coordinates:
+    /// `x, y, z` of a free body) may move from its start position; a state beyond it is invalid
+    /// and not added. When set, the object bounds are only the box subgoals are drawn from (a
+    /// state may leave it, at any orientation); omitted: a state is valid while its object's
+    /// scalar coordinates stay within the object bounds (orientations of quaternion blocks are
+    /// never bounded).
+    pub max_object_travel: Option<f64>,
 }
 
 impl Default for PlannerSettings {
@@ -94,12 +101,13 @@ impl Default for PlannerSettings {
             goal_regrasps: 10,
             command_scales: vec![1.0],
             extend_weights: None,
+            max_object_travel: None,
         }
     }
 }
 
 impl PlannerSettings {
-    /// Checks every field's range, with `n_obj` object coordinates.
+    /// Checks every field's range, with `n_obj` object tangent coordinates (`n_v_obj`).
     pub fn validate_for(&self, n_obj: usize) -> Result<(), FieldError> {
         self.validate()?;
         if let Some(w) = &self.extend_weights {
@@ -137,6 +145,9 @@ impl PlannerSettings {
         }
         if let Some(t) = self.time_limit {
             check_positive("planner.time_limit", t)?;
+        }
+        if let Some(t) = self.max_object_travel {
+            check_positive("planner.max_object_travel", t)?;
         }
         for (f, v) in [
             ("max_nodes", self.max_nodes),

@@ -3,13 +3,15 @@
 //! problem's inputs and settings. The planner and the command line use the same checks.
 
 use super::rrt::PlanProblem;
-use crate::model::{FieldError, Model, check_bounds, check_vec};
+use crate::model::{FieldError, Model, ObjectBlock, check_bounds, check_vec};
 use crate::sampler::{Admissible, Inadmissible};
 use crate::text::num;
 
 /// Checks the start configuration `start` (the full `q`), named `what` in the error: `n_q`
-/// finite values, the object pose within `object_bounds`, the robot within its joint limits, and
-/// no pair penetrating (the error names the deepest pair and its signed distance).
+/// finite values, unit quaternions, the object's scalar coordinates within `object_bounds` (one
+/// per object tangent coordinate; a quaternion's roll-pitch-yaw bounds are a subgoal box and not
+/// checked), the robot within its joint limits, and no pair penetrating (the error names the
+/// deepest pair and its signed distance).
 pub fn check_start(
     model: &Model,
     object_bounds: &[[f64; 2]],
@@ -19,7 +21,13 @@ pub fn check_start(
     check_vec(what, start, model.n_q)?;
     let names = model.coordinate_names();
     let no = model.n_u_obj;
-    for (i, (v, b)) in start[..no].iter().zip(object_bounds).enumerate() {
+    let layout = model.object_layout();
+    layout.check_pose(what, &start[..no])?;
+    for (i, v) in layout.blocks.iter().filter_map(|b| match *b {
+        ObjectBlock::Scalar { q, v } => Some((q, v)),
+        ObjectBlock::Ball { .. } => None,
+    }) {
+        let (b, v) = (object_bounds[v], &start[i]);
         if *v < b[0] || *v > b[1] {
             return Err(FieldError::new(
                 format!("{what}[{i}]"),
@@ -72,10 +80,23 @@ impl PlanProblem<'_> {
     pub fn validate(&self) -> Result<(), FieldError> {
         let m = self.model;
         check_vec("start", self.start, m.n_q)?;
-        check_vec("goal", &self.goal.goal, m.n_u_obj)?;
-        check_vec("goal_weights", &self.goal.weights, m.n_u_obj)?;
-        check_bounds("object_bounds", self.object_bounds, m.n_u_obj, "one per object coordinate")?;
-        self.settings.validate_for(m.n_u_obj)?;
+        let layout = m.object_layout();
+        layout.check_pose("goal", &self.goal.goal)?;
+        check_vec("goal_weights", &self.goal.weights, m.n_v_obj)?;
+        if self.goal.layout != layout {
+            return Err(FieldError::new(
+                "goal",
+                &self.goal.goal,
+                "the goal cost's object layout is not the model's (make it with Task::goal_cost)",
+            ));
+        }
+        check_bounds(
+            "object_bounds",
+            self.object_bounds,
+            m.n_v_obj,
+            "one per object tangent coordinate; roll, pitch, yaw for a quaternion",
+        )?;
+        self.settings.validate_for(m.n_v_obj)?;
         self.sampler.validate_for(m)?;
         self.trajopt.validate()?;
         Ok(())

@@ -44,7 +44,9 @@ pub trait GradientEstimator {
 }
 
 /// First order (report eq. 16): the cost `C(q_a) = d(x_g, f(x, q_a, u))` of the smoothed step
-/// and the gradient `-2 (A_xq + B_x)' W (x_g - x')` at that command.
+/// and the gradient `(A_xq + B_x)' grad_x d(x_g, x')` at that command (`A_xq`, `B_x` the object
+/// rows in `q` coordinates, `grad_x d` the goal cost's gradient in `q` coordinates
+/// ([`GoalCost::gradient`]): `-2 W (x_g - x')` for planar objects).
 ///
 /// - Command `nominal` (`u = q_a`): this is the exact gradient of `C` (checked against central
 ///   differences in `tests/sampler_gradients.rs`).
@@ -132,7 +134,7 @@ impl GradientEstimator for Analytic<'_> {
             let c = capped_command(
                 self.goal,
                 &lin.c[..no],
-                &lin.b_object(no),
+                &lin.b_tan,
                 q_a,
                 &limits,
                 self.trajopt.u_max,

@@ -22,7 +22,8 @@ pub struct SamplerProblem<'a> {
     pub model: &'a Model,
     /// Its dynamics settings.
     pub dynamics: &'a DynamicsSettings,
-    /// Object pose `x`.
+    /// Object pose `x` (`n_u_obj` values, `q` coordinates; quaternions of unit norm within
+    /// [`crate::model::QUATERNION_NORM_TOLERANCE`], normalized before use).
     pub x: &'a [f64],
     /// Goal cost on the object pose.
     pub goal: &'a GoalCost,
@@ -114,20 +115,31 @@ pub fn run(
     progress: Option<&(dyn Fn() + Sync)>,
 ) -> Result<SamplerRun, SamplerError> {
     let m = p.model;
-    if p.x.len() != m.n_u_obj || !p.x.iter().all(|v| v.is_finite()) {
+    let layout = m.object_layout();
+    if p.x.len() != m.n_u_obj || !p.x.iter().all(|v| v.is_finite()) || layout.check_quaternions(p.x).is_err()
+    {
         return Err(SamplerError::Input(format!(
-            "x = {}: expected {} finite object coordinates",
+            "x = {}: expected {} finite object coordinates (unit quaternions)",
             vector(p.x),
             m.n_u_obj
         )));
     }
-    if p.goal.goal.len() != m.n_u_obj || !p.goal.goal.iter().all(|v| v.is_finite()) {
+    if p.goal.goal.len() != m.n_u_obj
+        || !p.goal.goal.iter().all(|v| v.is_finite())
+        || p.goal.layout != layout
+        || p.goal.weights.len() != m.n_v_obj
+    {
         return Err(SamplerError::Input(format!(
-            "goal = {}: expected {} finite object coordinates",
+            "goal = {}: expected {} finite object coordinates and {} weights, the model's object layout",
             vector(&p.goal.goal),
-            m.n_u_obj
+            m.n_u_obj,
+            m.n_v_obj
         )));
     }
+    // The object pose with its quaternions normalized (unchanged for planar objects).
+    let mut x = p.x.to_vec();
+    layout.normalize(&mut x);
+    let p = &SamplerProblem { x: &x, ..*p };
     p.settings.validate_for(m).map_err(|e| SamplerError::Input(e.to_string()))?;
     let t0 = Instant::now();
     let samples: Vec<Option<SampleTrace>> = match p.settings.method {

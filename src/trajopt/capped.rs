@@ -1,4 +1,5 @@
-//! The capped least-squares command: `min_u ||x_g - c - B u||^2_W + reg |u|^2` subject to
+//! The capped least-squares command: `min_u ||e0 - B u||^2_W + reg |u|^2` (`e0 = x_g (-) c` the
+//! object error in the tangent space, `B` the tangent-space object rows) subject to
 //! `|u_k| <= u_max` and the joint limits `lo <= q_a + u <= hi`: a small box QP, solved by the
 //! dense active-set method ([`super::solve_box_qp`]) with Clarabel as the fallback and reference.
 
@@ -12,15 +13,17 @@ use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverSt
 pub struct CappedCommand {
     /// The relative command `u_r*` (length `n_a`).
     pub u_r: Vec<f64>,
-    /// The linear prediction `c + B u_r*` of the object pose.
+    /// The linear prediction `c (+) B u_r*` of the object pose (`q` coordinates; `c + B u_r*` for
+    /// scalar coordinates, `exp(B u_r*) (x) Q_c` for a quaternion block).
     pub predicted: Vec<f64>,
     /// `Solved` / `AlmostSolved`, or the failure (then `u_r` is zero).
     pub status: StepStatus,
 }
 
-/// Solves the capped least-squares problem. `c` is the predicted object pose at `u_r = 0`,
-/// `b_x` the object rows of `B` (`n_obj x n_a`), `q_a` the robot configuration and `limits` its
-/// joint limits. A robot coordinate outside its limits may only move back towards them.
+/// Solves the capped least-squares problem. `c` is the predicted object pose at `u_r = 0` (`q`
+/// coordinates, `n_u_obj` values), `b_x` the tangent-space object rows of `B` (`n_v_obj x n_a`,
+/// [`super::Linearization::b_tan`]), `q_a` the robot configuration and `limits` its joint
+/// limits. A robot coordinate outside its limits may only move back towards them.
 pub fn capped_command(
     goal: &GoalCost,
     c: &[f64],
@@ -58,7 +61,10 @@ fn solve(
     clarabel_only: bool,
 ) -> CappedCommand {
     let (no, na) = (b_x.rows, b_x.cols);
-    // P = 2 (B'WB + reg I), q = -2 B'W (x_g - c).
+    let nq = goal.goal.len();
+    let mut e0 = vec![0.0; no];
+    goal.error(c, &mut e0);
+    // P = 2 (B'WB + reg I), q = -2 B'W e0.
     let mut p = vec![0.0; na * na];
     let mut q = vec![0.0; na];
     for i in 0..na {
@@ -71,7 +77,7 @@ fn solve(
         }
         let mut s = 0.0;
         for r in 0..no {
-            s += b_x.at(r, i) * goal.weights[r] * (goal.goal[r] - c[r]);
+            s += b_x.at(r, i) * goal.weights[r] * e0[r];
         }
         q[i] = -2.0 * s;
     }
@@ -82,9 +88,12 @@ fn solve(
         lo[k] = (-u_max).max((limits[k][0] - q_a[k]).min(0.0));
         hi[k] = u_max.min((limits[k][1] - q_a[k]).max(0.0));
     }
-    let fail = |status| CappedCommand { u_r: vec![0.0; na], predicted: c[..no].to_vec(), status };
+    let fail = |status| CappedCommand { u_r: vec![0.0; na], predicted: c[..nq].to_vec(), status };
     let predict = |u_r: &[f64]| -> Vec<f64> {
-        (0..no).map(|r| c[r] + (0..na).map(|k| b_x.at(r, k) * u_r[k]).sum::<f64>()).collect()
+        let delta: Vec<f64> = (0..no).map(|r| (0..na).map(|k| b_x.at(r, k) * u_r[k]).sum::<f64>()).collect();
+        let mut out = vec![0.0; nq];
+        goal.layout.retract(c, &delta, &mut out);
+        out
     };
     if !clarabel_only && let Some(u_r) = super::solve_box_qp(&p, &q, &lo, &hi) {
         let predicted = predict(&u_r);
@@ -148,14 +157,14 @@ mod tests {
     #[test]
     fn unconstrained_optimum_inside_the_cap_is_exact_and_the_cap_binds_otherwise() {
         // x+ = c + u (identity B): the optimum is u = x_g - c when within the cap.
-        let goal = GoalCost::new(vec![0.1, -0.2], vec![1.0, 1.0]);
+        let goal = GoalCost::scalar(vec![0.1, -0.2], vec![1.0, 1.0]);
         let mut b = DenseMat::zeros(2, 2);
         *b.at_mut(0, 0) = 1.0;
         *b.at_mut(1, 1) = 1.0;
         let lim = [[-5.0, 5.0], [-5.0, 5.0]];
         let r = capped_command(&goal, &[0.0, 0.0], &b, &[0.0, 0.0], &lim, 0.3, 0.0);
         assert!((r.u_r[0] - 0.1).abs() < 1e-7 && (r.u_r[1] + 0.2).abs() < 1e-7, "{:?}", r.u_r);
-        let far = GoalCost::new(vec![2.0, -0.1], vec![1.0, 1.0]);
+        let far = GoalCost::scalar(vec![2.0, -0.1], vec![1.0, 1.0]);
         let r = capped_command(&far, &[0.0, 0.0], &b, &[0.0, 0.0], &lim, 0.3, 0.0);
         assert!((r.u_r[0] - 0.3).abs() < 1e-9 && (r.u_r[1] + 0.1).abs() < 1e-7, "{:?}", r.u_r);
         // Joint limit closer than the cap.

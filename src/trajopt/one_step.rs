@@ -11,14 +11,17 @@ use crate::math::DenseMat;
 pub struct Linearization {
     /// Next full state under the nominal command, `f_smoothed(q, q_a)`.
     pub c: Vec<f64>,
-    /// `B = dq+/du` (`n_q x n_a`).
+    /// `B = dq+/du` (`n_q x n_a`, `q` coordinates).
     pub b: DenseMat,
+    /// The object rows of `B` in the tangent space, `h dv_u/du` (`n_v_obj x n_a`: a rotation
+    /// vector per quaternion block, then translations; for planar tasks the object rows of `B`).
+    pub b_tan: DenseMat,
     /// Status of the smoothed step.
     pub status: StepStatus,
 }
 
 impl Linearization {
-    /// The object rows of `B` (`n_obj x n_a`).
+    /// The object rows of `B` in `q` coordinates (`n_obj x n_a`).
     pub fn b_object(&self, n_obj: usize) -> DenseMat {
         self.b.top_rows(n_obj)
     }
@@ -31,8 +34,21 @@ pub fn linearize(sim: &mut Simulator<'_>, q: &[f64], kappa: f64, out: &mut StepO
     let res = sim.step_into(q, &u, &StepRequest::smoothed(kappa, Gradients::B), out);
     let status = if res.is_ok() { out.status() } else { StepStatus::NumericalError };
     match (&out.b, status.is_ok()) {
-        (Some(b), true) => Linearization { c: out.q_next.clone(), b: b.clone(), status },
-        _ => Linearization { c: q.to_vec(), b: DenseMat::zeros(m.n_q, m.n_a), status },
+        (Some(b), true) => {
+            // Without quaternions the tangent rows are the q rows (the same numbers, bit for bit).
+            let b_tan = if m.n_u_obj == m.n_v_obj {
+                b.top_rows(m.n_u_obj)
+            } else {
+                sim.object_velocity_gradient(kappa)
+            };
+            Linearization { c: out.q_next.clone(), b: b.clone(), b_tan, status }
+        }
+        _ => Linearization {
+            c: q.to_vec(),
+            b: DenseMat::zeros(m.n_q, m.n_a),
+            b_tan: DenseMat::zeros(m.n_v_obj, m.n_a),
+            status,
+        },
     }
 }
 
@@ -69,7 +85,7 @@ pub fn evaluate(sim: &mut Simulator<'_>, q: &[f64], goal: &GoalCost, settings: &
     let cmd = capped_command(
         goal,
         &lin.c[..no],
-        &lin.b_object(no),
+        &lin.b_tan,
         &q[no..],
         &limits,
         settings.u_max,

@@ -125,7 +125,7 @@ fn planner(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
     // Nearest node among 10,000.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let mut index = NearestIndex::new(3);
+    let mut index = NearestIndex::new(contactplan::model::ObjectLayout::scalar(3));
     for _ in 0..10_000 {
         let cu: Vec<f64> = (0..3).map(|_| rng.random_range(-2.0..2.0)).collect();
         let b = DenseMat { rows: 3, cols: 2, data: (0..6).map(|_| rng.random_range(-0.3..0.3)).collect() };
