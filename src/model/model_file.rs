@@ -368,7 +368,7 @@ fn pose_finite(at: &str, what: &str, p: &Pose<f64>) -> Result<(), Fail> {
     finite(at, what, &v)
 }
 
-fn weld_pose(spec: &ModelFileSpec, index: usize, w: &WeldSpec) -> Result<(Vec<f64>, Option<Vec<f64>>), Fail> {
+fn weld_pose(index: usize, w: &WeldSpec) -> Result<(Vec<f64>, Option<Vec<f64>>), Fail> {
     let f = |k: &str| format!("models[{index}].weld.{k}");
     let xyz = w.xyz.clone().unwrap_or_else(|| vec![0.0; 3]);
     super::check_vec(&f("xyz"), &xyz, 3).map_err(Fail::Field)?;
@@ -376,7 +376,7 @@ fn weld_pose(spec: &ModelFileSpec, index: usize, w: &WeldSpec) -> Result<(Vec<f6
         (Some(_), Some(_)) => {
             return Err(Fail::Field(FieldError::new(
                 f("rpy_deg"),
-                &w.rpy_deg,
+                w.rpy_deg.as_deref().unwrap_or_default(),
                 "give either `rpy` or `rpy_deg`, not both",
             )));
         }
@@ -390,7 +390,6 @@ fn weld_pose(spec: &ModelFileSpec, index: usize, w: &WeldSpec) -> Result<(Vec<f6
         }
         (None, None) => None,
     };
-    let _ = spec;
     Ok((xyz, rpy))
 }
 
@@ -644,7 +643,7 @@ fn convert(spec: &ModelFileSpec, index: usize, raw: &RawModel) -> Result<(Vec<Bo
         let friction = friction.map_or(default_friction, |(mu, _)| mu);
         let body = match parent_joint[li] {
             None if welded => {
-                let (xyz, rpy) = weld_pose(spec, index, spec.weld.as_ref().unwrap_or(&WeldSpec::default()))?;
+                let (xyz, rpy) = weld_pose(index, spec.weld.as_ref().unwrap_or(&WeldSpec::default()))?;
                 BodySpec {
                     name: link.name.clone(),
                     role,
