@@ -763,3 +763,31 @@ fn bad_urdf_files_are_errors() {
     );
     has(&e, &["joint \"j\" mimic", "not supported"]);
 }
+
+#[test]
+fn task_text_resolves_model_paths_against_its_origin() {
+    let text = std::fs::read_to_string(data("allegro_min.toml")).unwrap();
+    // An origin that names the file: relative to its directory.
+    let origin = data("allegro_min.toml").display().to_string();
+    let from_file = Task::parse(&text, &origin).unwrap_or_else(|e| panic!("{e}"));
+    // Any other origin: relative to the current directory (the package root under cargo test).
+    let cwd = std::env::current_dir().unwrap();
+    let inline = text.replace("../../planners/models/", "planners/models/");
+    let parsed = if cwd == Path::new(env!("CARGO_MANIFEST_DIR")) {
+        Task::parse(&inline, "inline text").unwrap_or_else(|e| panic!("{e}"))
+    } else {
+        from_file.clone()
+    };
+    assert_eq!(parsed.model.coordinate_names(), from_file.model.coordinate_names());
+    assert_eq!(parsed.model.geometries.len(), 20);
+    // The same text with the task file's relative paths fails from elsewhere, naming the path.
+    let e = Task::parse(&text, "inline text").unwrap_err().to_string();
+    has(
+        &e,
+        &[
+            "models[0].file",
+            "../../planners/models/allegro_hand_description_right_spheres.sdf",
+            "cannot read",
+        ],
+    );
+}
