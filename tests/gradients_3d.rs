@@ -13,7 +13,8 @@ use contactplan::task::Task;
 use proptest::prelude::*;
 
 fn task(cone: &str) -> Task {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pairs_3d.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pairs_3d.toml")).unwrap();
     let text = text.replace("friction_cone = \"icecream\"", &format!("friction_cone = \"{cone}\"\nn_d = 4"));
     Task::parse(&text, "pairs_3d").unwrap()
 }

@@ -105,7 +105,9 @@ fn allegro_hand_ball_matches_reference_steps() {
         // The pairs within the tolerance, by body names, with their signed distances.
         let mut cons = contactplan::dynamics::Constraints::<f64>::default();
         cons.build(m, task.dynamics.friction_cone, task.dynamics.n_d, task.dynamics.h, &q);
-        let key = |a: &str, b: &str| if a <= b { (a.to_string(), b.to_string()) } else { (b.to_string(), a.to_string()) };
+        let key = |a: &str, b: &str| {
+            if a <= b { (a.to_string(), b.to_string()) } else { (b.to_string(), a.to_string()) }
+        };
         let mut ours: Vec<(String, String, f64)> = cons
             .contacts
             .iter()
