@@ -351,18 +351,26 @@ impl<'m> Simulator<'m> {
             _ => false,
         };
         self.newton.v.clear();
+        let mut from_zero = false;
         match (warm_ok, warm) {
             (true, Some(w)) => self.newton.v.extend_from_slice(w),
             _ => {
                 self.newton.v.resize(n, 0.0);
-                if !smoothed::strictly_feasible(&self.bar, &self.newton.v, &mut self.newton.s)
-                    && !self.phase1()
-                {
+                from_zero = smoothed::strictly_feasible(&self.bar, &self.newton.v, &mut self.newton.s);
+                if !from_zero && !self.phase1() {
                     return (StepStatus::Infeasible, 0);
                 }
             }
         }
         let o = smoothed::newton(&self.cost, &self.tau, kappa, &self.bar, &self.settings, &mut self.newton);
+        // `v = 0` can be feasible by a hair (a body resting on another at a gap of 1e-15 m: the
+        // barrier's Hessian is then too ill-conditioned to factor). Start again from phase 1,
+        // which keeps every contact in by the phase-1 margin.
+        if from_zero && o.status == StepStatus::NumericalError && self.phase1() {
+            let again =
+                smoothed::newton(&self.cost, &self.tau, kappa, &self.bar, &self.settings, &mut self.newton);
+            return (again.status, o.iterations + again.iterations);
+        }
         (o.status, o.iterations)
     }
 
@@ -447,9 +455,9 @@ impl<'m> Simulator<'m> {
         }
     }
 
-    /// `B = dq+/du`: `dv/du = kappa h^2 H^-1[:, robot] K_a` (with `H` factored in the Newton
-    /// workspace), mapped through the integration (`h dv/du`, and the quaternion update's
-    /// derivative with its renormalization for ball joints).
+    /// `B = dq+/du`: `dv/du = kappa h H^-1[:, robot] K_a` (with `H` factored in the Newton
+    /// workspace), mapped through the integration (`h dv/du = kappa h^2 H^-1 K_a` for scalar
+    /// joints, and the quaternion update's derivative with its renormalization for ball joints).
     fn gradient_b(&mut self, q: &[f64], kappa: f64) -> DenseMat {
         let m = self.model;
         let (n, nu, h) = (m.n_v, m.n_v_obj, self.settings.h);
@@ -461,16 +469,17 @@ impl<'m> Simulator<'m> {
             self.col.resize(n, 0.0);
             self.col[nu + k] = 1.0;
             cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
-            let scale = kappa * h * h * m.kp[k];
-            self.col.iter_mut().for_each(|x| *x *= scale);
             if m.has_ball_joint() {
+                // dv/du = kappa h H^-1[:, robot] K_a; dq+ = h dv for scalar joints.
+                let scale = kappa * h * m.kp[k];
+                self.col.iter_mut().for_each(|x| *x *= scale);
                 m.integrate_derivative(q, &self.newton.v, &zero, &self.col, h, &mut dq);
                 for (i, d) in dq.iter().enumerate() {
                     *b.at_mut(i, k) = *d;
                 }
             } else {
                 for i in 0..n {
-                    *b.at_mut(i, k) = h * self.col[i];
+                    *b.at_mut(i, k) = kappa * h * h * m.kp[k] * self.col[i];
                 }
             }
         }
@@ -490,7 +499,7 @@ impl<'m> Simulator<'m> {
             self.col[nu + k] = 1.0;
             cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
             for i in 0..nu {
-                *b.at_mut(i, k) = h * kappa * h * h * m.kp[k] * self.col[i];
+                *b.at_mut(i, k) = kappa * h * h * m.kp[k] * self.col[i];
             }
         }
         b
