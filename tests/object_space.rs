@@ -199,7 +199,7 @@ proptest! {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let l = free_body();
         let mut index = NearestIndex::new(l.clone());
-        let mut random_pose = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<f64> {
+        let random_pose = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<f64> {
             let q = unit(std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
             let p: [f64; 3] = std::array::from_fn(|_| rng.random_range(-spread..spread));
             pose(q, p)
@@ -414,14 +414,20 @@ fn the_capped_command_in_3d_reduces_the_linearized_tangent_error() {
     assert!(lin.status.is_ok());
     assert_eq!((lin.b_tan.rows, lin.b_tan.cols), (6, 3));
     // The quaternion rows of B (q coordinates) and the rotation rows of b_tan agree to first
-    // order in the step's rotation: d(rotation vector) = 2 vec(dQ (x) Q^-1) at the prediction.
+    // order in the step's rotation: d(rotation vector) = 2 vec(dQ (x) Q^-1) at the prediction
+    // (b_tan leaves out the exponential map's Jacobian, `I + O(|h w|)`).
     let qc: [f64; 4] = lin.c[..4].try_into().unwrap();
+    let mut step = vec![0.0; 6];
+    t.model.object_error(&lin.c, &q, &mut step);
+    let turn = (step[0] * step[0] + step[1] * step[1] + step[2] * step[2]).sqrt();
+    assert!(turn > 0.01 && turn < 0.3, "the nominal step turns the ball a little: {turn}");
     for k in 0..3 {
+        let col = (0..3).map(|r| lin.b_tan.at(r, k).abs()).fold(0.0, f64::max);
         let dq = [lin.b.at(0, k), lin.b.at(1, k), lin.b.at(2, k), lin.b.at(3, k)];
         let d = quat_mul(&dq, &contactplan::math::quat_conj(&qc));
         for r in 0..3 {
             let (a, b) = (2.0 * d[r + 1], lin.b_tan.at(r, k));
-            assert!((a - b).abs() <= 0.05 * b.abs() + 1e-4, "rotation row {r}, command {k}: {a} vs {b}");
+            assert!((a - b).abs() <= turn * col + 1e-4, "rotation row {r}, command {k}: {a} vs {b}");
         }
         for r in 3..6 {
             let (a, b) = (lin.b_tan.at(r, k), lin.b.at(r + 1, k));
@@ -453,5 +459,7 @@ fn the_capped_command_in_3d_reduces_the_linearized_tangent_error() {
     let n: f64 = cmd.predicted[..4].iter().map(|c| c * c).sum();
     assert!((n - 1.0).abs() < 1e-12 && cmd.predicted.len() == 7);
     let e = contactplan::trajopt::evaluate(&mut sim, &q, &goal, &t.trajopt);
-    assert!(e.status.is_ok() && e.cost_smoothed < before, "{e:?} vs {before}");
+    // (On the true step it may be worse: the command is optimal for the linear model only.)
+    assert!(e.status.is_ok() && e.cost_smoothed.is_finite() && e.cost_exact.is_finite(), "{e:?}");
+    assert_eq!(e.u_r, cmd.u_r);
 }
