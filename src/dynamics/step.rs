@@ -167,6 +167,10 @@ pub struct Simulator<'m> {
     lambda: Vec<f64>,
     s: Vec<f64>,
     col: Vec<f64>,
+    /// Phase-1 rows of the pyramids inscribed in the cones.
+    p1_g: DenseMat,
+    p1_c: Vec<f64>,
+    p1_pattern: super::problem::RowPattern,
 }
 
 impl<'m> Simulator<'m> {
@@ -188,6 +192,9 @@ impl<'m> Simulator<'m> {
             lambda: Vec::new(),
             s: Vec::new(),
             col: Vec::new(),
+            p1_g: DenseMat::zeros(0, 0),
+            p1_c: Vec::new(),
+            p1_pattern: Default::default(),
         }
     }
 
@@ -377,18 +384,48 @@ impl<'m> Simulator<'m> {
     /// Finds a strictly feasible start: the exact problem with every next signed distance pushed
     /// in by the phase-1 margin (tried at 1x, 1e-2x, 1e-4x the margin).
     fn phase1(&mut self) -> bool {
+        let friction = self.cons.friction;
+        let rpc = friction.rows_per_contact();
+        // For the cone, the dense QP over the inscribed pyramid `w0 >= +-w1 +- w2` (its feasible
+        // points are strictly inside the cone once w0 is pushed in by the margin): our own dense
+        // solver, with Clarabel on the cone itself only as a fallback.
+        let pyramid = matches!(self.bar.cone, Cone::Lorentz { .. });
+        if pyramid {
+            self.inscribed_pyramid();
+        }
         let s = &self.settings;
         for shrink in [1.0, 1e-2, 1e-4] {
             let margin = s.phase1_margin * shrink / s.h;
             let mut c = self.bar.c.clone();
-            let friction = &self.cons.friction;
-            let rpc = friction.rows_per_contact();
             for (k, contact) in self.cons.contacts.iter().enumerate() {
                 for r in 0..rpc {
                     c[k * rpc + r] -= margin * friction.phi_weight(contact.mu, r);
                 }
             }
-            let v = if self.bar.cone == Cone::Nonnegative {
+            let dense = if pyramid {
+                let per = self.p1_c.len() / self.cons.contacts.len().max(1);
+                let mut cp = self.p1_c.clone();
+                for (k, contact) in self.cons.contacts.iter().enumerate() {
+                    for r in 0..per {
+                        cp[k * per + r] -= margin * friction.phi_weight(contact.mu, 0);
+                    }
+                }
+                let o = dense_qp::solve(
+                    &self.cost,
+                    &self.tau,
+                    &self.p1_g,
+                    &self.p1_pattern,
+                    &cp,
+                    s.exact_tol.max(1e-8),
+                    s.exact_max_iterations,
+                    &mut self.qp,
+                );
+                // Any strictly feasible point will do: a loose tolerance, and the last iterate
+                // even when the solve stopped short.
+                o.status.is_ok()
+                    || o.status == StepStatus::NumericalError
+                    || o.status == StepStatus::IterationLimit
+            } else {
                 let o = dense_qp::solve(
                     &self.cost,
                     &self.tau,
@@ -399,33 +436,62 @@ impl<'m> Simulator<'m> {
                     s.exact_max_iterations,
                     &mut self.qp,
                 );
-                if o.status.is_ok() { Some(self.qp.v.clone()) } else { None }
-            } else {
-                None
+                o.status.is_ok()
             };
-            let v = match v {
-                Some(v) => Some(v),
-                None => {
-                    let o = exact_clarabel::solve(
-                        &self.cost,
-                        &self.tau,
-                        &self.bar.g,
-                        &c,
-                        self.bar.cone,
-                        s.exact_tol,
-                        s.exact_max_iterations,
-                    );
-                    if o.status.is_ok() { Some(o.v) } else { None }
-                }
-            };
-            if let Some(v) = v
-                && smoothed::strictly_feasible(&self.bar, &v, &mut self.newton.s)
-            {
-                self.newton.v = v;
+            let finite = self.qp.v.len() == self.model.n_v && self.qp.v.iter().all(|x| x.is_finite());
+            if dense && finite && smoothed::strictly_feasible(&self.bar, &self.qp.v, &mut self.newton.s) {
+                self.newton.v.clone_from(&self.qp.v);
                 return true;
+            }
+            if pyramid {
+                let o = exact_clarabel::solve(
+                    &self.cost,
+                    &self.tau,
+                    &self.bar.g,
+                    &c,
+                    self.bar.cone,
+                    s.exact_tol,
+                    s.exact_max_iterations,
+                );
+                if o.status.is_ok() && smoothed::strictly_feasible(&self.bar, &o.v, &mut self.newton.s) {
+                    self.newton.v = o.v;
+                    return true;
+                }
             }
         }
         false
+    }
+
+    /// The rows `w0 + s1 w1 + s2 w2 >= 0` (every sign combination) of the pyramid inscribed in
+    /// each contact's Lorentz cone, into `p1_g`, `p1_c`, `p1_pattern`.
+    fn inscribed_pyramid(&mut self) {
+        let rpc = self.cons.friction.rows_per_contact();
+        let per = 1usize << (rpc - 1);
+        let n = self.model.n_v;
+        self.p1_g.reset(0, n);
+        self.p1_c.clear();
+        for k in 0..self.cons.contacts.len() {
+            for signs in 0..per {
+                let sign = |r: usize| if (signs >> (r - 1)) & 1 == 1 { -1.0 } else { 1.0 };
+                let base = k * rpc;
+                let mut off = self.bar.c[base];
+                for r in 1..rpc {
+                    off += sign(r) * self.bar.c[base + r];
+                }
+                self.p1_c.push(off);
+                let start = self.p1_g.data.len();
+                self.p1_g.data.extend_from_slice(self.bar.g.row(base));
+                for r in 1..rpc {
+                    let (sr, row) = (sign(r), self.bar.g.row(base + r));
+                    for (x, y) in self.p1_g.data[start..].iter_mut().zip(row) {
+                        *x += sr * y;
+                    }
+                }
+                self.p1_g.rows += 1;
+            }
+        }
+        let model = self.model;
+        self.p1_pattern.rebuild(self.cons.contacts.iter().map(|c| model.pair_columns(c.pair)), per);
     }
 
     /// Impulses per row of the smoothed solution (the barrier's, [`Cone::impulses`]).
