@@ -115,11 +115,12 @@ impl std::fmt::Display for NotReached {
 
 impl std::error::Error for NotReached {}
 
-/// The Foxglove layout of the logs, as an absolute path so that the log hint works from any
-/// folder: in the source tree the binary was built from (`cargo run`), else next to the binary
-/// (`target/release/contactplan` -> `planners/` two levels up), else the path in the source tree.
-pub fn layout_path() -> std::path::PathBuf {
-    let rel = Path::new("planners").join("foxglove_layout.json");
+/// The Foxglove layout `file` (a name under `planners/`, `contactplan::viz::layout_file`) of the
+/// logs, as an absolute path so that the log hint works from any folder: in the source tree the
+/// binary was built from (`cargo run`), else next to the binary (`target/release/contactplan` ->
+/// `planners/` two levels up), else the path in the source tree.
+pub fn layout_path(file: &str) -> std::path::PathBuf {
+    let rel = Path::new("planners").join(file);
     let source = Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel);
     let beside_exe = std::env::current_exe()
         .ok()

@@ -291,7 +291,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             println!("log: {}", p.display());
             super::common::hint(&format!(
                 "open the log in Foxglove with the layout {}",
-                super::common::layout_path().display()
+                super::common::layout_path(contactplan::viz::layout_file(m)).display()
             ));
         }
     }

@@ -1,11 +1,11 @@
 //! `Model::from_spec`: names, body order, joints and shapes from a task's system description,
 //! every field validated. Contact pairs and mass properties have their own files.
 
+use super::kinematics::IDENTITY;
 use super::{
     Body, FieldError, Geometry, Joint, JointKind, JointType, Model, ModelSpec, Plane, Role, Shape, ShapeSpec,
     check_finite, check_nonnegative, check_positive, check_vec,
 };
-use super::kinematics::IDENTITY;
 use crate::math::{M3, Pose, V3, rot_from_rpy};
 use std::collections::HashMap;
 

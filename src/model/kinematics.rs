@@ -38,7 +38,8 @@ impl Model {
                 Some(p) => out.body[p],
                 None => Pose::identity(),
             };
-            let rot = if b.origin_rot == IDENTITY { parent.rot } else { parent.rot.mul_m(&M3::cst(b.origin_rot)) };
+            let rot =
+                if b.origin_rot == IDENTITY { parent.rot } else { parent.rot.mul_m(&M3::cst(b.origin_rot)) };
             let mut pose = Pose { rot, pos: parent.apply(&V3::cst(b.origin)) };
             for &j in &b.joints {
                 let joint = &self.joints[j];

@@ -53,7 +53,9 @@ pub(super) fn body_mass(
                         check_vec(&format!("{inf}[{r}]"), row, 3)?;
                         m3[r].copy_from_slice(row);
                     }
-                    let sym = (0..3).all(|r| (0..3).all(|c| (m3[r][c] - m3[c][r]).abs() <= 1e-12 * m3[r][r].abs().max(1e-300)));
+                    let sym = (0..3).all(|r| {
+                        (0..3).all(|c| (m3[r][c] - m3[c][r]).abs() <= 1e-12 * m3[r][r].abs().max(1e-300))
+                    });
                     let mut chol: Vec<f64> = m3.iter().flatten().copied().collect();
                     if !sym || !crate::math::cholesky_in_place(&mut chol, 3) {
                         return Err(FieldError::new(inf, rows, "must be symmetric positive definite"));
@@ -114,7 +116,10 @@ pub(super) fn body_mass(
 /// (m/s^2), and whether `M_u` depends on `q` (a ball joint with an anisotropic inertia). The
 /// gravity force never depends on `q`: objects are attached to the world, prismatic joints come
 /// before rotations, and the body origin is the centre of mass.
-pub(super) fn object_mass(model: &Model, gravity: [f64; 3]) -> Result<(Vec<f64>, Vec<f64>, bool), FieldError> {
+pub(super) fn object_mass(
+    model: &Model,
+    gravity: [f64; 3],
+) -> Result<(Vec<f64>, Vec<f64>, bool), FieldError> {
     let n = model.n_v_obj;
     let q0 = model.neutral_q();
     let mut frames = Frames::default();

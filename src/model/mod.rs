@@ -16,10 +16,10 @@ mod plane;
 mod shape;
 mod spec;
 
+use crate::math::{Real, quat_integrate};
 pub use body::{Body, Role};
 pub use error::{FieldError, check_bounds, check_finite, check_nonnegative, check_positive, check_vec};
 pub use joint::{Joint, JointKind};
-use crate::math::{Real, quat_integrate};
 pub use kinematics::Frames;
 pub use named::UnknownName;
 pub(crate) use named::named_enum;
@@ -117,7 +117,8 @@ impl Model {
             let (i, k) = (j.q_index, j.v_index);
             match j.kind {
                 JointKind::Ball => {
-                    let next = quat_integrate(&[q[i], q[i + 1], q[i + 2], q[i + 3]], &[v[k], v[k + 1], v[k + 2]], h);
+                    let next =
+                        quat_integrate(&[q[i], q[i + 1], q[i + 2], q[i + 3]], &[v[k], v[k + 1], v[k + 2]], h);
                     out[i..i + 4].copy_from_slice(&next);
                 }
                 _ => out[i] = q[i] + v[k] * h,
@@ -128,14 +129,27 @@ impl Model {
     /// The directional derivative of [`Model::integrate`] at `(q, v)` along `(dq, dv)` into `out`
     /// (length `n_q`): `dq + h dv` for prismatic and revolute joints, the derivative of the
     /// normalized quaternion update (renormalization included) for ball joints.
-    pub fn integrate_derivative(&self, q: &[f64], v: &[f64], dq: &[f64], dv: &[f64], h: f64, out: &mut [f64]) {
+    pub fn integrate_derivative(
+        &self,
+        q: &[f64],
+        v: &[f64],
+        dq: &[f64],
+        dv: &[f64],
+        h: f64,
+        out: &mut [f64],
+    ) {
         use crate::math::Dual;
         for j in &self.joints {
             let (i, k) = (j.q_index, j.v_index);
             match j.kind {
                 JointKind::Ball => {
                     let d = |x: f64, dx: f64| Dual::<1> { v: x, d: [dx] };
-                    let qd = [d(q[i], dq[i]), d(q[i + 1], dq[i + 1]), d(q[i + 2], dq[i + 2]), d(q[i + 3], dq[i + 3])];
+                    let qd = [
+                        d(q[i], dq[i]),
+                        d(q[i + 1], dq[i + 1]),
+                        d(q[i + 2], dq[i + 2]),
+                        d(q[i + 3], dq[i + 3]),
+                    ];
                     let w = [d(v[k], dv[k]), d(v[k + 1], dv[k + 1]), d(v[k + 2], dv[k + 2])];
                     let next = quat_integrate(&qd, &w, h);
                     for c in 0..4 {

@@ -6,11 +6,13 @@ pub mod plan_log;
 pub mod sampler_log;
 
 use crate::log::{Recorder, timestamp};
+use crate::math::quat_log;
 use crate::math::{M3, V3};
+use crate::model::JointKind;
 use crate::model::{Frames, Model, Role, Shape};
 use foxglove::messages::{
-    Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose, Quaternion, SceneEntity,
-    SpherePrimitive, Vector3, line_primitive,
+    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose, Quaternion,
+    SceneEntity, SpherePrimitive, TextPrimitive, Vector3, line_primitive,
 };
 use std::collections::BTreeMap;
 
@@ -84,20 +86,83 @@ pub fn line(kind: line_primitive::Type, points: Vec<Point3>, thickness: f64, col
 /// Colours of the drawn bodies.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Palette {
-    /// Objects.
+    /// Objects (the orientation triads of objects take its alpha).
     pub object: Color,
     /// Robot links.
     pub robot: Color,
+    /// World-fixed geometry (a table).
+    pub world: Color,
 }
 
 impl Default for Palette {
     fn default() -> Self {
-        Palette { object: rgba(0.85, 0.6, 0.2, 0.9), robot: rgba(0.25, 0.45, 0.9, 0.9) }
+        Palette {
+            object: rgba(0.85, 0.6, 0.2, 0.9),
+            robot: rgba(0.25, 0.45, 0.9, 0.9),
+            world: rgba(0.55, 0.55, 0.55, 0.6),
+        }
     }
 }
 
-/// Adds the shapes of the bodies with role `role` (all bodies for `None`) at configuration `q` to
-/// an entity.
+/// Colours (red, green, blue) of the orientation triad's arrows along the body's x, y and z axes.
+pub const TRIAD_RGB: [[f64; 3]; 3] = [[0.9, 0.1, 0.1], [0.1, 0.75, 0.1], [0.1, 0.3, 0.95]];
+/// Length of the orientation triad's arrows relative to the body's size ([`body_size`]).
+pub const TRIAD_SCALE: f64 = 1.5;
+
+/// The size of body `b` (m): the largest distance from the body origin of a point of its shapes
+/// (infinite box extents left out); 0 for a body without shapes.
+pub fn body_size(model: &Model, b: usize) -> f64 {
+    let norm = |v: [f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    model.bodies[b]
+        .geometries
+        .iter()
+        .map(|&g| {
+            let geom = &model.geometries[g];
+            let reach = match geom.shape {
+                Shape::Sphere { radius } => radius,
+                Shape::Box { half } => norm(half.map(|h| if h.is_finite() { h } else { 0.0 })),
+                Shape::Capsule { radius, half_length } => radius + half_length,
+            };
+            norm(geom.local.pos.re()) + reach
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The bodies with a ball (quaternion) joint, which get an orientation triad when drawn.
+pub fn ball_bodies(model: &Model) -> Vec<usize> {
+    (0..model.bodies.len())
+        .filter(|&b| model.bodies[b].joints.iter().any(|&j| model.joints[j].kind == JointKind::Ball))
+        .collect()
+}
+
+/// The rotations taking an arrow's +x (Foxglove's arrow direction) to the body's x, y and z axes.
+fn triad_axes() -> [M3<f64>; 3] {
+    use std::f64::consts::FRAC_PI_2;
+    [M3::identity(), M3::rotation([0.0, 0.0, 1.0], FRAC_PI_2), M3::rotation([0.0, 1.0, 0.0], -FRAC_PI_2)]
+}
+
+/// Adds the orientation triad of body `b` at its world pose `body` to an entity: three arrows from
+/// the body origin along its x (red), y (green) and z (blue) axes, [`TRIAD_SCALE`] times the
+/// body's size long (0.1 m for a body without shapes), with opacity `alpha` in `0..=1`.
+pub fn add_triad(model: &Model, b: usize, body: &crate::math::Pose<f64>, alpha: f64, e: &mut SceneEntity) {
+    let size = body_size(model, b);
+    let length = if size > 0.0 { TRIAD_SCALE * size } else { 0.1 };
+    for (axis, rgb) in triad_axes().iter().zip(TRIAD_RGB) {
+        let p = crate::math::Pose { rot: body.rot.mul_m(axis), pos: body.pos };
+        e.arrows.push(ArrowPrimitive {
+            pose: Some(pose(&p)),
+            shaft_length: 0.8 * length,
+            shaft_diameter: 0.06 * length,
+            head_length: 0.2 * length,
+            head_diameter: 0.14 * length,
+            color: Some(rgba(rgb[0], rgb[1], rgb[2], alpha)),
+        });
+    }
+}
+
+/// Adds the shapes of the bodies with role `role` (all bodies and the world for `None`) at
+/// configuration `q` to an entity, with the orientation triad ([`add_triad`]) of every object
+/// body with a ball joint.
 pub fn add_shapes(model: &Model, q: &[f64], role: Option<Role>, palette: &Palette, e: &mut SceneEntity) {
     let mut frames = Frames::default();
     model.frames_into(q, &mut frames);
@@ -113,12 +178,34 @@ pub fn add_shapes_at(
     palette: &Palette,
     e: &mut SceneEntity,
 ) {
+    add_geometries(model, frames, |r| role.is_none() || r == role, palette, e);
+    if matches!(role, None | Some(Role::Object)) {
+        for b in ball_bodies(model) {
+            if model.bodies[b].role == Role::Object {
+                add_triad(model, b, &frames.body[b], palette.object.a, e);
+            }
+        }
+    }
+}
+
+/// Adds the geometries whose body role (`None`: the world) passes `keep`.
+fn add_geometries(
+    model: &Model,
+    frames: &Frames<f64>,
+    keep: impl Fn(Option<Role>) -> bool,
+    palette: &Palette,
+    e: &mut SceneEntity,
+) {
     for (g, geom) in model.geometries.iter().enumerate() {
         let r = geom.body.map(|b| model.bodies[b].role);
-        if role.is_some() && r != role {
+        if !keep(r) {
             continue;
         }
-        let color = if r == Some(Role::Object) { palette.object } else { palette.robot };
+        let color = match r {
+            Some(Role::Object) => palette.object,
+            Some(Role::Robot) => palette.robot,
+            None => palette.world,
+        };
         let wp = model.geometry_pose(frames, g);
         match geom.shape {
             Shape::Sphere { radius } => {
@@ -155,6 +242,18 @@ pub fn add_shapes_at(
     }
 }
 
+/// The world-fixed geometry (a table) as entity `world` at `time_ns`, or `None` when the model
+/// has none (planar tasks usually).
+pub fn world_entity(model: &Model, palette: &Palette, time_ns: u64) -> Option<SceneEntity> {
+    if model.geometries.iter().all(|g| g.body.is_some()) {
+        return None;
+    }
+    let mut e = entity("world", time_ns);
+    // World geometry poses do not depend on the bodies' frames.
+    add_geometries(model, &Frames::default(), |r| r.is_none(), palette, &mut e);
+    Some(e)
+}
+
 /// The points that trace the robot's motion: the centre of the last shape of every robot body
 /// without children (the pusher, each fingertip).
 pub fn tip_points(model: &Model, q: &[f64]) -> Vec<[f64; 3]> {
@@ -171,18 +270,135 @@ pub fn tip_points(model: &Model, q: &[f64]) -> Vec<[f64; 3]> {
         .collect()
 }
 
-/// Where an object pose is drawn in the tree view ("object space"): in a planar task the first
-/// two object coordinates in the plane and the third (the angle, in rad) along the plane normal;
-/// in 3D the first three.
-pub fn object_space_point(model: &Model, x: &[f64]) -> Point3 {
-    let c = |i: usize| x.get(i).copied().unwrap_or(0.0);
-    match (model.plane.axes(), model.plane.normal()) {
-        (Some(_), Some(n)) => {
-            let p = model.plane.embed(&[c(0), c(1)]);
-            point([p[0] + n[0] * c(2), p[1] + n[1] * c(2), p[2] + n[2] * c(2)])
+/// How the tree view places an object pose ("object space").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ObjectSpace {
+    /// A planar task: the first two object coordinates in the plane, the third (the angle, rad)
+    /// along the plane normal.
+    Planar,
+    /// An object with a ball joint: the rotation vector ([`quat_log`], axis times angle in rad,
+    /// `|r| <= pi`) of the quaternion at object coordinates `q_index..q_index + 4` (the first ball
+    /// joint of the objects), so that a yaw of pi is the point (0, 0, pi).
+    RotationVector {
+        /// Index of the quaternion's `qw` in the object pose.
+        q_index: usize,
+    },
+    /// Other 3D tasks: the first three object coordinates.
+    Coordinates,
+}
+
+impl ObjectSpace {
+    /// The object space of `model`.
+    pub fn of(model: &Model) -> ObjectSpace {
+        if model.plane.axes().is_some() {
+            return ObjectSpace::Planar;
         }
-        _ => point([c(0), c(1), c(2)]),
+        model
+            .joints
+            .iter()
+            .find(|j| j.kind == JointKind::Ball && j.q_index + 4 <= model.n_u_obj)
+            .map_or(ObjectSpace::Coordinates, |j| ObjectSpace::RotationVector { q_index: j.q_index })
     }
+
+    /// The point of object pose `x` (missing coordinates count as 0; a zero or non-finite
+    /// quaternion as the identity).
+    pub fn point(&self, model: &Model, x: &[f64]) -> Point3 {
+        let c = |i: usize| x.get(i).copied().unwrap_or(0.0);
+        match self {
+            ObjectSpace::Planar => {
+                let n = model.plane.normal().unwrap_or([0.0, 0.0, 1.0]);
+                let p = model.plane.embed(&[c(0), c(1)]);
+                point([p[0] + n[0] * c(2), p[1] + n[1] * c(2), p[2] + n[2] * c(2)])
+            }
+            ObjectSpace::RotationVector { q_index: i } => {
+                let q = [c(*i), c(i + 1), c(i + 2), c(i + 3)];
+                let n2: f64 = q.iter().map(|v| v * v).sum();
+                if n2 > 0.0 && n2.is_finite() { point(quat_log(&q)) } else { point([0.0; 3]) }
+            }
+            ObjectSpace::Coordinates => point([c(0), c(1), c(2)]),
+        }
+    }
+
+    /// The axis names and unit drawn by [`ObjectSpace::axes_entity`].
+    pub fn axis_labels(&self) -> [&'static str; 3] {
+        match self {
+            ObjectSpace::Planar => ["1st coordinate", "2nd coordinate", "angle (rad)"],
+            ObjectSpace::RotationVector { .. } => ["rx (rad)", "ry (rad)", "rz (rad)"],
+            ObjectSpace::Coordinates => ["x (m)", "y (m)", "z (m)"],
+        }
+    }
+
+    /// The entity `tree/axes` that tells a user what the tree view shows: for a rotation-vector
+    /// space its three axes from -pi to pi, labelled `rx (rad)`, `ry (rad)`, `rz (rad)`, the
+    /// circles of radius pi in the three coordinate planes (the space is the ball `|r| <= pi`)
+    /// and a title; for other 3D spaces the axes (length 1) with their labels. `None` for planar
+    /// tasks, whose tree view is unchanged.
+    pub fn axes_entity(&self, time_ns: u64) -> Option<SceneEntity> {
+        use std::f64::consts::PI;
+        let (extent, title) = match self {
+            ObjectSpace::Planar => return None,
+            ObjectSpace::RotationVector { .. } => {
+                (PI, "tree: object rotation vector r = log(q) (axis x angle, rad; |r| <= pi)")
+            }
+            ObjectSpace::Coordinates => (1.0, "tree: object coordinates 1-3"),
+        };
+        let mut e = entity("tree/axes", time_ns);
+        let grey = rgba(0.75, 0.75, 0.75, 0.7);
+        let mut axes = Vec::new();
+        for k in 0..3 {
+            let mut a = [0.0; 3];
+            a[k] = -extent;
+            axes.push(point(a));
+            a[k] = extent;
+            axes.push(point(a));
+        }
+        e.lines.push(line(line_primitive::Type::LineList, axes, 0.004, grey));
+        if matches!(self, ObjectSpace::RotationVector { .. }) {
+            for (i, j) in [(0, 1), (1, 2), (0, 2)] {
+                let pts = (0..=96)
+                    .map(|s| {
+                        let t = 2.0 * PI * s as f64 / 96.0;
+                        let mut p = [0.0; 3];
+                        p[i] = PI * t.cos();
+                        p[j] = PI * t.sin();
+                        point(p)
+                    })
+                    .collect();
+                e.lines.push(line(line_primitive::Type::LineStrip, pts, 0.003, rgba(0.75, 0.75, 0.75, 0.3)));
+            }
+        }
+        let white = rgba(0.95, 0.95, 0.95, 1.0);
+        for (k, name) in self.axis_labels().iter().enumerate() {
+            let mut p = [0.0; 3];
+            p[k] = 1.08 * extent;
+            e.texts.push(label(point(p), name, 14.0, white));
+        }
+        e.texts.push(label(point([0.0, 0.0, 1.3 * extent]), title, 14.0, white));
+        Some(e)
+    }
+}
+
+/// Where an object pose is drawn in the tree view: [`ObjectSpace::point`] of the model's space.
+pub fn object_space_point(model: &Model, x: &[f64]) -> Point3 {
+    ObjectSpace::of(model).point(model, x)
+}
+
+/// A text label at `p` facing the camera, `font_px` pixels high.
+pub fn label(p: Point3, text: &str, font_px: f64, color: Color) -> TextPrimitive {
+    TextPrimitive {
+        pose: Some(Pose { position: Some(Vector3 { x: p.x, y: p.y, z: p.z }), orientation: Some(IDENTITY) }),
+        billboard: true,
+        font_size: font_px,
+        scale_invariant: true,
+        color: Some(color),
+        text: text.to_string(),
+    }
+}
+
+/// The Foxglove layout (file name under `planners/`) for the logs of `model`: a 3D task's scene
+/// is centimetres across and seen in perspective, a planar task's metres across and from above.
+pub fn layout_file(model: &Model) -> &'static str {
+    if model.plane.axes().is_some() { "foxglove_layout.json" } else { "foxglove_layout_3d.json" }
 }
 
 /// What a log records about its run: where the task came from, its TOML text, and the run's

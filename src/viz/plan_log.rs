@@ -1,7 +1,10 @@
 //! The log of a planning run, written as the planner runs (it is a [`PlanObserver`]), to the
 //! sinks of a [`Recorder`] (an MCAP file, the live view, or both):
 //!
-//! - `/tree` (`foxglove.SceneUpdate`): the tree growing in object space, one tick per iteration.
+//! - `/tree` (`foxglove.SceneUpdate`): the tree growing in object space ([`ObjectSpace`]: a
+//!   planar task's x, y in the plane and theta along the normal; for an object with a ball joint
+//!   the rotation vector of its quaternion in rad, so a yaw of pi is the point (0, 0, pi), with
+//!   the labelled axes and the `|r| = pi` circles in `tree/axes`), one tick per iteration.
 //!   Edges are grouped into line-list entities by blocks of [`BLOCK`] nodes (`tree/block/<k>`:
 //!   one line list of command edges, blue, and one of regrasp marks, orange: a regrasp keeps the
 //!   object pose, so its edge has no length and is drawn as a small cross). The newest nodes of a
@@ -12,8 +15,12 @@
 //!   they repeat within a chunk. The subgoal and the newest node are marked; the final path is
 //!   drawn green at the end.
 //! - `/rollouts` (`foxglove.SceneUpdate`): the object and the robot at the newest node;
-//! - `/scene` (`foxglove.SceneUpdate`): the start and the goal, then, after the tree growth, the
-//!   final path replayed step by step;
+//! - `/scene` (`foxglove.SceneUpdate`): the start (`object`, `robot`), the goal (`goal`, the
+//!   object as a green ghost) and the world-fixed geometry (`world`, when there is any), then,
+//!   after the tree growth, the final path replayed step by step. Every geometry is drawn at its
+//!   3D world pose (spheres, boxes as cubes, capsules as a cylinder and two spheres; a planar
+//!   task's prisms [`super::PRISM_THICKNESS`] thick); an object with a ball joint carries its
+//!   orientation triad (arrows along its x, y, z axes in red, green, blue; [`super::add_triad`]);
 //! - `/stats` ([`PlannerStats`], schema stored in the file): iteration, nodes, regrasps and best
 //!   distance to the goal, for a Plot panel;
 //! - `/log` (`foxglove.Log`): events (start, regrasps, the first failure of each kind, the goal
@@ -23,7 +30,7 @@
 //! Each message's timestamp equals its log time on a synthetic timeline: iteration `k` at
 //! `(k + 1) * TICK_NS`, so the 3D panel scrubs through the tree growth.
 
-use super::{Palette, add_shapes, add_shapes_at, ball, entity, line, object_space_point, rgba};
+use super::{ObjectSpace, Palette, add_shapes, add_shapes_at, ball, entity, label, line, rgba, world_entity};
 use crate::log::{Recorder, SceneChannel, timestamp};
 use crate::model::{Frames, Model, Role};
 use crate::planner::{Edge, Iteration, Node, PlanObserver, PlanResult, PlanStatus};
@@ -110,6 +117,7 @@ enum Topic {
 /// A planner log being written.
 pub struct PlanLog<'m> {
     model: &'m Model,
+    space: ObjectSpace,
     goal: Vec<f64>,
     tree: SceneChannel,
     rollouts: SceneChannel,
@@ -132,6 +140,7 @@ impl<'m> PlanLog<'m> {
     pub fn new(rec: &Recorder, model: &'m Model, goal: &[f64]) -> PlanLog<'m> {
         PlanLog {
             model,
+            space: ObjectSpace::of(model),
             goal: goal.to_vec(),
             tree: rec.scene_channel("/tree"),
             rollouts: rec.scene_channel("/rollouts"),
@@ -171,7 +180,7 @@ impl<'m> PlanLog<'m> {
     }
 
     fn position(&self, n: &Node) -> Point3 {
-        object_space_point(self.model, &n.q[..self.model.n_u_obj])
+        self.space.point(self.model, &n.q[..self.model.n_u_obj])
     }
 
     /// Adds node `j` to the open sub-block; returns the tree entities that changed.
@@ -224,10 +233,16 @@ impl PlanObserver for PlanLog<'_> {
         let mut goal = entity("goal", 0);
         add_shapes(self.model, &g, Some(Role::Object), &ghost, &mut goal);
         ents.push(goal);
+        ents.extend(world_entity(self.model, &Palette::default(), 0));
         self.put(Topic::Scene, 0, ents);
         let mut marker = entity("goal", 0);
-        marker.spheres.push(ball(object_space_point(self.model, &self.goal), 0.05, PATH));
+        let at = self.space.point(self.model, &self.goal);
+        marker.spheres.push(ball(at, 0.05, PATH));
         let mut changed = vec![marker];
+        if let Some(axes) = self.space.axes_entity(0) {
+            changed[0].texts.push(label(at, "goal", 14.0, PATH));
+            changed.push(axes);
+        }
         self.add_node(tree, 0, 0, &mut changed);
         changed.push(self.open.entity("tree/open", 0));
         self.put(Topic::Tree, 0, changed);
@@ -249,7 +264,7 @@ impl PlanObserver for PlanLog<'_> {
         }
         let sub_color = if it.towards_goal { PATH } else { rgba(0.6, 0.6, 0.6, 0.8) };
         let mut sub = entity("subgoal", t);
-        sub.spheres.push(ball(object_space_point(self.model, &it.subgoal), 0.03, sub_color));
+        sub.spheres.push(ball(self.space.point(self.model, &it.subgoal), 0.03, sub_color));
         ents.push(sub);
         if let Some(&last) = it.added.last() {
             let mut newest = entity("newest", t);

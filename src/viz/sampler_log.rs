@@ -1,10 +1,11 @@
 //! The log of a contact-sampler run, written to the sinks of a [`Recorder`] after the run: the
-//! object and the goal (`/sampler/scene`), every sample's robot per tick (`/sampler/robots`, red
+//! object, the goal and the world-fixed geometry (`/sampler/scene`; in 3D the object with its
+//! orientation triad), every sample's robot per tick (`/sampler/robots`, red
 //! at the first iteration to green at the last), the paths of the robot tips so far
 //! (`/sampler/paths`), per-tick cost statistics a Plot panel can graph (`/sampler/stats`,
 //! [`SamplerStats`] with its schema in the file), and events (`/log`).
 
-use super::{Palette, add_shapes, entity, line, point, rgba, tip_points};
+use super::{Palette, add_shapes, entity, line, point, rgba, tip_points, world_entity};
 use crate::log::{Recorder, SceneChannel, timestamp};
 use crate::model::{Model, Role};
 use crate::sampler::SamplerRun;
@@ -91,7 +92,9 @@ fn log_sampler_run(ch: &SamplerLog, model: &Model, x: &[f64], goal: &[f64], run:
     let ghost = Palette { object: rgba(0.2, 0.7, 0.2, 0.35), ..Palette::default() };
     let mut goal_e = entity("goal", 0);
     add_shapes(model, &full(goal, &qa0), Some(Role::Object), &ghost, &mut goal_e);
-    scene.log(0, &update(vec![object, goal_e]));
+    let mut ents = vec![object, goal_e];
+    ents.extend(world_entity(model, &Palette::default(), 0));
+    scene.log(0, &update(ents));
     log_event(events, 0, format!("{} samples, {n} iterations", run.samples.len()));
     let stride = n.div_ceil(MAX_TICKS).max(1);
     let mut ticks: Vec<usize> = (0..=n).step_by(stride).collect();
