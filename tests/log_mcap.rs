@@ -441,3 +441,432 @@ fn the_log_layer_is_a_sink_that_imports_nothing_else_of_the_crate() {
     }
     assert!(files >= 5);
 }
+
+// ---------------------------------------------------------------------------------------------
+// 3D tasks: the scene at the model's poses, the tree in rotation-vector space, the sampler log.
+
+use contactplan::dynamics::{Simulator, StepRequest};
+use contactplan::math::{M3, Pose as ModelPose, V3, quat_log, quat_to_rot};
+use contactplan::model::{Frames, Model, Role, Shape};
+use contactplan::planner::{Edge, Iteration, Node, PlanFailures, PlanObserver, PlanStatus, Reachability};
+use contactplan::sampler::{SampleTrace, SamplerRun};
+use contactplan::viz::sampler_log::SamplerLog;
+use contactplan::viz::{ObjectSpace, TRIAD_SCALE, object_space_point};
+use foxglove::messages::{Pose, SceneEntity};
+
+fn task_3d() -> Task {
+    Task::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ball_finger_3d.toml")).unwrap()
+}
+
+/// States along a few exact steps from the task's start: the finger pushes the ball off-centre
+/// (below and beside its centre), so that it rolls and turns about a general axis.
+fn rolled_states(t: &Task, steps: usize) -> Vec<Vec<f64>> {
+    let m = &t.model;
+    let mut sim = Simulator::new(m, t.dynamics.clone());
+    let mut q = t.query.start.clone();
+    let mut out = vec![q.clone()];
+    for _ in 0..steps {
+        let qa = &q[m.n_u_obj..];
+        let u = [qa[0] + 0.03, qa[1] + 0.01, qa[2] - 0.01];
+        let r = sim.step(&q, &u, &StepRequest::exact()).unwrap();
+        assert!(r.status().is_ok(), "{:?}", r.status());
+        q = r.q_next;
+        out.push(q.clone());
+    }
+    out
+}
+
+/// A tree node (no linearization: the log draws only its configuration and edge).
+fn node(m: &Model, q: Vec<f64>, parent: Option<usize>, edge: Edge, iteration: usize) -> Node {
+    let n = m.n_u_obj;
+    Node {
+        c: q.clone(),
+        b: contactplan::math::DenseMat::zeros(m.n_q, m.n_a),
+        reach: Reachability { c_u: q[..n].to_vec(), sigma_inv: vec![0.0; n * n], lambda_max: 1.0 },
+        q,
+        parent,
+        edge,
+        iteration,
+    }
+}
+
+/// Every message of `topic` as the SDK's typed scene update.
+fn scene_updates(msgs: &[DecodedMessage], topic: &str) -> Vec<SceneUpdate> {
+    msgs.iter()
+        .filter(|d| d.topic == topic)
+        .map(|d| SceneUpdate::decode(d.message.as_ref().unwrap().encode_to_vec().as_slice()).unwrap())
+        .collect()
+}
+
+/// The entities at the end of `updates` (replacement by id).
+fn final_entities(updates: &[SceneUpdate]) -> BTreeMap<String, SceneEntity> {
+    let mut out = BTreeMap::new();
+    for u in updates {
+        for e in &u.entities {
+            out.insert(e.id.clone(), e.clone());
+        }
+    }
+    out
+}
+
+fn by_id<'a>(u: &'a SceneUpdate, id: &str) -> &'a SceneEntity {
+    u.entities.iter().find(|e| e.id == id).unwrap_or_else(|| panic!("no entity {id}"))
+}
+
+fn close(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+}
+
+fn xyz(p: &foxglove::messages::Point3) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+/// The position and rotation (rows) of a Foxglove pose.
+fn pose_parts(p: &Pose) -> ([f64; 3], [[f64; 3]; 3]) {
+    let v = p.position.as_ref().unwrap();
+    let q = p.orientation.as_ref().unwrap();
+    let r = quat_to_rot(&[q.w, q.x, q.y, q.z]);
+    ([v.x, v.y, v.z], [r.r[0].re(), r.r[1].re(), r.r[2].re()])
+}
+
+fn rows(m: &M3<f64>) -> [[f64; 3]; 3] {
+    [m.r[0].re(), m.r[1].re(), m.r[2].re()]
+}
+
+fn same_rot(a: [[f64; 3]; 3], b: [[f64; 3]; 3]) -> bool {
+    a.iter().zip(b).all(|(ra, rb)| close(*ra, rb, 1e-9))
+}
+
+/// Checks that `e` draws exactly the geometries of `role` at configuration `q`: a sphere per
+/// sphere at its centre, a cube per box at its pose with its full size, a cylinder and two end
+/// spheres per capsule; and, for the object, the triad of each ball-joint body along its axes.
+fn assert_drawn_at(m: &Model, q: &[f64], role: Role, e: &SceneEntity) {
+    let mut frames = Frames::default();
+    m.frames_into(q, &mut frames);
+    let (mut spheres, mut cubes, mut cylinders) = (Vec::new(), Vec::new(), Vec::new());
+    for (g, geom) in m.geometries.iter().enumerate() {
+        if geom.body.map(|b| m.bodies[b].role) != Some(role) {
+            continue;
+        }
+        let wp = m.geometry_pose(&frames, g);
+        match geom.shape {
+            Shape::Sphere { radius } => spheres.push((wp.pos.re(), radius)),
+            Shape::Box { half } => cubes.push((wp, half)),
+            Shape::Capsule { radius, half_length } => {
+                for s in [-1.0, 1.0] {
+                    spheres.push((wp.apply(&V3::cst([s * half_length, 0.0, 0.0])).re(), radius));
+                }
+                cylinders.push((wp, radius, half_length));
+            }
+        }
+    }
+    assert_eq!(e.spheres.len(), spheres.len(), "{}: spheres", e.id);
+    for (s, (c, r)) in e.spheres.iter().zip(&spheres) {
+        let (p, _) = pose_parts(s.pose.as_ref().unwrap());
+        assert!(close(p, *c, 1e-9), "{}: sphere at {p:?}, the model's at {c:?}", e.id);
+        let size = s.size.as_ref().unwrap();
+        assert!(close([size.x, size.y, size.z], [2.0 * r; 3], 1e-12));
+    }
+    assert_eq!(e.cubes.len(), cubes.len(), "{}: cubes", e.id);
+    for (c, (wp, half)) in e.cubes.iter().zip(&cubes) {
+        assert!(half.iter().all(|h| h.is_finite()), "3D boxes are finite");
+        let (p, r) = pose_parts(c.pose.as_ref().unwrap());
+        assert!(close(p, wp.pos.re(), 1e-9) && same_rot(r, rows(&wp.rot)), "{}: cube pose", e.id);
+        let size = c.size.as_ref().unwrap();
+        assert!(close([size.x, size.y, size.z], half.map(|h| 2.0 * h), 1e-12), "{}: cube size", e.id);
+    }
+    assert_eq!(e.cylinders.len(), cylinders.len(), "{}: cylinders", e.id);
+    for (c, (wp, radius, half_length)) in e.cylinders.iter().zip(&cylinders) {
+        // Foxglove cylinders run along their z axis: it is the capsule's x axis.
+        let (p, r) = pose_parts(c.pose.as_ref().unwrap());
+        let z = [r[0][2], r[1][2], r[2][2]];
+        assert!(close(p, wp.pos.re(), 1e-9) && close(z, wp.rot.col(0).re(), 1e-9), "{}: cylinder", e.id);
+        let size = c.size.as_ref().unwrap();
+        assert!(close([size.x, size.y, size.z], [2.0 * radius, 2.0 * radius, 2.0 * half_length], 1e-12));
+    }
+    let balls: Vec<usize> = (0..m.bodies.len())
+        .filter(|&b| m.bodies[b].role == role && role == Role::Object)
+        .filter(|&b| {
+            m.bodies[b].joints.iter().any(|&j| m.joints[j].kind == contactplan::model::JointKind::Ball)
+        })
+        .collect();
+    assert_eq!(e.arrows.len(), 3 * balls.len(), "{}: a triad per ball-joint object", e.id);
+    for (k, a) in e.arrows.iter().enumerate() {
+        let body: &ModelPose<f64> = &frames.body[balls[k / 3]];
+        let (p, r) = pose_parts(a.pose.as_ref().unwrap());
+        // An arrow points along its pose's x axis: the body's axis k.
+        let x = [r[0][0], r[1][0], r[2][0]];
+        assert!(close(p, body.pos.re(), 1e-9), "{}: arrow {k} starts at {p:?}", e.id);
+        assert!(close(x, body.rot.col(k % 3).re(), 1e-9), "{}: arrow {k} along {x:?}", e.id);
+        let size = contactplan::viz::body_size(m, balls[k / 3]);
+        assert!((a.shaft_length + a.head_length - TRIAD_SCALE * size).abs() < 1e-12);
+        let c = a.color.as_ref().unwrap();
+        let rgb = [c.r, c.g, c.b];
+        let dominant = (0..3).max_by(|&i, &j| rgb[i].total_cmp(&rgb[j])).unwrap();
+        assert_eq!(dominant, k % 3, "{}: x red, y green, z blue", e.id);
+    }
+}
+
+#[test]
+fn the_test_task_is_3d_with_a_ball_joint_and_yaw_pi_is_the_point_0_0_pi() {
+    let t = task_3d();
+    let m = &t.model;
+    assert!(m.has_ball_joint() && (m.n_u_obj, m.n_v_obj, m.n_a) == (7, 6, 3));
+    assert_eq!(ObjectSpace::of(m), ObjectSpace::RotationVector { q_index: 0 });
+    let yaw_pi = [0.0, 0.0, 0.0, 1.0, 0.1, 0.2, 0.3];
+    let p = object_space_point(m, &yaw_pi);
+    assert!(close(xyz(&p), [0.0, 0.0, std::f64::consts::PI], 1e-12), "{p:?}");
+    // q and -q are the same point (away from angle pi, where r and -r are one rotation); the
+    // identity is the origin.
+    let (s, c) = 0.6f64.sin_cos();
+    let (a, b) = ([c, 0.6 * s, 0.0, 0.8 * s], [-c, -0.6 * s, 0.0, -0.8 * s]);
+    let pa = xyz(&object_space_point(m, &[a[0], a[1], a[2], a[3], 0.0, 0.0, 0.0]));
+    let pb = xyz(&object_space_point(m, &[b[0], b[1], b[2], b[3], 0.0, 0.0, 0.0]));
+    assert!(close(pa, [0.72, 0.0, 0.96], 1e-12) && close(pa, pb, 1e-12), "{pa:?} {pb:?}");
+    assert!(close(xyz(&object_space_point(m, &t.query.start[..7])), [0.0; 3], 0.0));
+    // Planar tasks keep x, y in the plane and theta along the normal.
+    let pushing = Task::builtin("planar_pushing").unwrap();
+    assert_eq!(ObjectSpace::of(&pushing.model), ObjectSpace::Planar);
+    assert!(ObjectSpace::Planar.axes_entity(0).is_none());
+    assert!(close(xyz(&object_space_point(&pushing.model, &[0.3, -0.2, 1.1])), [0.3, -0.2, 1.1], 0.0));
+    let hand = Task::builtin("planar_hand").unwrap();
+    assert!(close(xyz(&object_space_point(&hand.model, &[0.3, -0.2, 1.1])), [1.1, 0.3, -0.2], 1e-15));
+}
+
+/// Logs a hand-made tree of `states` (a command chain, then a regrasp at the last object pose)
+/// and its path replay for the 3D task into `path`; returns the tree.
+fn log_3d_tree(t: &Task, states: &[Vec<f64>], path: &Path) -> Vec<Node> {
+    let m = &t.model;
+    let mut tree = vec![node(m, states[0].clone(), None, Edge::Root, 0)];
+    for (k, q) in states.iter().enumerate().skip(1) {
+        tree.push(node(m, q.clone(), Some(k - 1), Edge::Command(q[m.n_u_obj..].to_vec()), k));
+    }
+    let mut regrasp = states.last().unwrap().clone();
+    regrasp[m.n_u_obj + 2] += 0.05;
+    tree.push(node(m, regrasp, Some(states.len() - 1), Edge::Regrasp, states.len()));
+    let mut rec = Recorder::new().write_to(path).unwrap();
+    {
+        let mut log = PlanLog::new(&rec, m, &t.query.goal);
+        log.started(&tree[..1]);
+        for j in 1..tree.len() {
+            let it = Iteration {
+                iteration: j - 1,
+                subgoal: t.query.goal.clone(),
+                towards_goal: true,
+                nearest: j - 1,
+                added: vec![j],
+                failure: None,
+                nodes: j + 1,
+                best_distance: 1.0 / j as f64,
+            };
+            log.iteration(&it, &tree[..=j]);
+        }
+        log.finished(&contactplan::planner::PlanResult {
+            status: PlanStatus::NodeLimit,
+            nodes: tree.clone(),
+            iterations: tree.len() - 1,
+            regrasps: 1,
+            time_s: 0.0,
+            best: tree.len() - 1,
+            final_distance: 0.5,
+            path: (0..tree.len()).collect(),
+            failures: PlanFailures::default(),
+        });
+    }
+    rec.finish_file().unwrap();
+    tree
+}
+
+#[test]
+fn a_3d_plan_log_draws_every_geometry_at_the_models_pose_and_the_tree_in_rotation_vectors() {
+    let t = task_3d();
+    let m = &t.model;
+    let states = rolled_states(&t, 6);
+    let turned = quat_log(&[states[6][0], states[6][1], states[6][2], states[6][3]]);
+    let angle = turned.iter().map(|x| x * x).sum::<f64>().sqrt();
+    assert!(angle > 0.05 && turned.iter().filter(|x| x.abs() > 1e-3).count() >= 2, "{turned:?}");
+    let path = log_path("plan_3d.mcap");
+    let tree = log_3d_tree(&t, &states, &path);
+    let rep = inspect(&path).unwrap();
+    assert!(rep.is_valid(), "{rep:#?}");
+    assert_eq!(rep.channels.len(), TOPICS.len());
+    let msgs = read_messages(&path).unwrap();
+
+    // /scene: start, goal and table, then the path replayed, every geometry at its pose.
+    let scene = scene_updates(&msgs, "/scene");
+    assert_eq!(scene.len(), 1 + tree.len());
+    let first = &scene[0];
+    assert_drawn_at(m, &states[0], Role::Object, by_id(first, "object"));
+    assert_drawn_at(m, &states[0], Role::Robot, by_id(first, "robot"));
+    let mut goal_q = t.query.goal.clone();
+    goal_q.extend_from_slice(&states[0][m.n_u_obj..]);
+    let goal = by_id(first, "goal");
+    assert_drawn_at(m, &goal_q, Role::Object, goal);
+    assert!(goal.arrows.iter().all(|a| a.color.as_ref().unwrap().a < 0.5), "the goal is a ghost");
+    let world = by_id(first, "world");
+    assert_eq!((world.cubes.len(), world.spheres.len()), (1, 0), "the table");
+    let (p, _) = pose_parts(world.cubes[0].pose.as_ref().unwrap());
+    let size = world.cubes[0].size.as_ref().unwrap();
+    assert!(close(p, [0.0, 0.0, -0.02], 1e-12) && close([size.x, size.y, size.z], [0.6, 0.6, 0.04], 1e-12));
+    for (u, n) in scene[1..].iter().zip(&tree) {
+        assert_eq!(u.entities.len(), 2);
+        assert_drawn_at(m, &n.q, Role::Object, by_id(u, "object"));
+        assert_drawn_at(m, &n.q, Role::Robot, by_id(u, "robot"));
+    }
+    // /rollouts: the newest node's state per iteration.
+    let rollouts = scene_updates(&msgs, "/rollouts");
+    assert_eq!(rollouts.len(), tree.len() - 1);
+    for (u, n) in rollouts.iter().zip(&tree[1..]) {
+        assert_drawn_at(m, &n.q, Role::Object, by_id(u, "object"));
+    }
+
+    // /tree: the nodes at their quaternions' rotation vectors.
+    let rv = |q: &[f64]| quat_log(&[q[0], q[1], q[2], q[3]]);
+    let ents = final_entities(&scene_updates(&msgs, "/tree"));
+    let ids: Vec<&str> = ents.keys().map(|s| s.as_str()).collect();
+    assert_eq!(ids, ["goal", "newest", "path", "subgoal", "tree/axes", "tree/open"]);
+    let open = &ents["tree/open"];
+    assert_eq!(open.lines.len(), 2, "command edges and regrasp marks");
+    let command: Vec<[f64; 3]> = open.lines[0].points.iter().map(xyz).collect();
+    let regrasp: Vec<[f64; 3]> = open.lines[1].points.iter().map(xyz).collect();
+    let mean = |p: &[[f64; 3]]| {
+        let n = p.len() as f64;
+        [0, 1, 2].map(|k| p.iter().map(|v| v[k]).sum::<f64>() / n)
+    };
+    // The root's cross, then one segment per command edge from its parent.
+    assert_eq!(command.len(), 6 + 2 * (states.len() - 1));
+    assert!(close(mean(&command[..6]), rv(&states[0]), 1e-12));
+    for (k, seg) in command[6..].chunks(2).enumerate() {
+        assert!(close(seg[0], rv(&states[k]), 1e-12) && close(seg[1], rv(&states[k + 1]), 1e-12), "edge {k}");
+    }
+    assert_eq!(regrasp.len(), 6);
+    assert!(close(mean(&regrasp), rv(states.last().unwrap()), 1e-12));
+    let goal_rv = rv(&t.query.goal);
+    assert!(close(goal_rv, [0.0, 0.0, 0.2], 1e-12), "{goal_rv:?}");
+    let goal_mark = &ents["goal"];
+    assert!(close(pose_parts(goal_mark.spheres[0].pose.as_ref().unwrap()).0, goal_rv, 1e-12));
+    assert_eq!(goal_mark.texts[0].text, "goal");
+    let path_pts: Vec<[f64; 3]> = ents["path"].lines[0].points.iter().map(xyz).collect();
+    assert_eq!(path_pts.len(), tree.len());
+    for (p, n) in path_pts.iter().zip(&tree) {
+        assert!(close(*p, rv(&n.q), 1e-12));
+    }
+    let newest = pose_parts(ents["newest"].spheres[0].pose.as_ref().unwrap()).0;
+    assert!(close(newest, rv(&tree.last().unwrap().q), 1e-12));
+    // The axes say what the space is.
+    let labels: Vec<&str> = ents["tree/axes"].texts.iter().map(|t| t.text.as_str()).collect();
+    for l in ["rx (rad)", "ry (rad)", "rz (rad)"] {
+        assert!(labels.contains(&l), "{labels:?}");
+    }
+    assert!(labels.iter().any(|l| l.contains("rotation vector")), "{labels:?}");
+}
+
+#[test]
+fn a_3d_sampler_log_draws_each_samples_robot_at_its_pose() {
+    let t = task_3d();
+    let m = &t.model;
+    let x = t.query.start[..m.n_u_obj].to_vec();
+    let qa0 = t.query.start[m.n_u_obj..].to_vec();
+    let trace = |dy: f64| {
+        let trajectory: Vec<Vec<f64>> =
+            (0..4).map(|k| vec![qa0[0] + 0.005 * k as f64, qa0[1] + dy, qa0[2] - 0.004 * k as f64]).collect();
+        SampleTrace {
+            initial: trajectory[0].clone(),
+            final_q: trajectory[3].clone(),
+            initial_cost: 2.0,
+            cost: 1.0 + dy,
+            trajectory,
+            costs: vec![2.0, 1.6, 1.3, 1.0 + dy],
+            failures: 0,
+            blocked_steps: 0,
+            signed_distance: 0.001,
+            in_contact: true,
+        }
+    };
+    let run = SamplerRun {
+        samples: vec![trace(0.0), trace(0.03)],
+        no_admissible_start: 0,
+        ranking: vec![0, 1],
+        time_s: 0.1,
+    };
+    let path = log_path("sampler_3d.mcap");
+    let mut rec = Recorder::new().write_to(&path).unwrap();
+    SamplerLog::new(&rec).log(m, &x, &t.query.goal, &run);
+    rec.finish_file().unwrap();
+    let rep = inspect(&path).unwrap();
+    assert!(rep.is_valid(), "{rep:#?}");
+    let msgs = read_messages(&path).unwrap();
+    let full = |qa: &[f64]| x.iter().chain(qa).copied().collect::<Vec<f64>>();
+    let scene = scene_updates(&msgs, "/sampler/scene");
+    assert_eq!(scene.len(), 1);
+    assert_drawn_at(m, &full(&qa0), Role::Object, by_id(&scene[0], "object"));
+    let mut goal_q = t.query.goal.clone();
+    goal_q.extend_from_slice(&qa0);
+    assert_drawn_at(m, &goal_q, Role::Object, by_id(&scene[0], "goal"));
+    assert_eq!(by_id(&scene[0], "world").cubes.len(), 1);
+    let robots = scene_updates(&msgs, "/sampler/robots");
+    let paths = scene_updates(&msgs, "/sampler/paths");
+    assert_eq!((robots.len(), paths.len()), (4, 4), "one tick per iteration");
+    for (it, (u, p)) in robots.iter().zip(&paths).enumerate() {
+        for (i, s) in run.samples.iter().enumerate() {
+            let q = full(&s.trajectory[it]);
+            assert_drawn_at(m, &q, Role::Robot, by_id(u, &format!("sample/{i}")));
+            // The tip's path so far ends at the tip's centre.
+            let tip = by_id(p, &format!("path/{i}"));
+            assert_eq!(tip.lines.len(), 1, "one robot leaf body: the finger");
+            let end = xyz(tip.lines[0].points.last().unwrap());
+            let mut frames = Frames::default();
+            m.frames_into(&q, &mut frames);
+            let g = m.bodies[m.body_index("finger").unwrap()].geometries.last().copied().unwrap();
+            assert!(close(end, m.geometry_pose(&frames, g).pos.re(), 1e-12));
+        }
+    }
+}
+
+#[test]
+fn planar_logs_have_no_triads_axes_or_world_entity() {
+    let path = log_path("plan_planar_entities.mcap");
+    plan_into(&path, [0.0, -1.0, 0.0], 0, 300, 0.1);
+    let msgs = read_messages(&path).unwrap();
+    for topic in ["/tree", "/scene", "/rollouts"] {
+        for u in scene_updates(&msgs, topic) {
+            for e in &u.entities {
+                assert!(e.arrows.is_empty() && e.texts.is_empty(), "{topic}: {}", e.id);
+                assert!(!["world", "tree/axes"].contains(&e.id.as_str()), "{topic}: {}", e.id);
+            }
+        }
+    }
+    // The planar drawing: the box a prism of the planar thickness, the pusher a sphere.
+    let scene = scene_updates(&msgs, "/scene");
+    let object = by_id(&scene[0], "object");
+    assert_eq!((object.cubes.len(), object.spheres.len()), (1, 0));
+    let size = object.cubes[0].size.as_ref().unwrap();
+    assert_eq!([size.x, size.y, size.z], [1.0, 1.0, contactplan::viz::PRISM_THICKNESS]);
+}
+
+#[test]
+fn every_layout_is_json_with_the_logs_topics_and_3d_tasks_get_a_perspective_close_up() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("planners");
+    let t3 = task_3d();
+    let planar = Task::builtin("planar_pushing").unwrap();
+    assert_eq!(contactplan::viz::layout_file(&planar.model), "foxglove_layout.json");
+    assert_eq!(contactplan::viz::layout_file(&t3.model), "foxglove_layout_3d.json");
+    for file in ["foxglove_layout.json", "foxglove_layout_3d.json"] {
+        let v: Json = serde_json::from_str(&std::fs::read_to_string(dir.join(file)).unwrap()).unwrap();
+        let c = &v["configById"];
+        for topic in TOPICS.iter().filter(|t| t.starts_with("/tree") || t.starts_with("/scene")) {
+            let shown = ["3D!tree", "3D!scene"].iter().any(|p| c[p]["topics"][topic]["visible"] == true);
+            assert!(shown, "{file}: {topic} shown nowhere");
+        }
+        assert_eq!(c["3D!tree"]["topics"]["/tree"]["visible"], true);
+    }
+    let v: Json =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("foxglove_layout_3d.json")).unwrap()).unwrap();
+    let cam = &v["configById"]["3D!scene"]["cameraState"];
+    assert_eq!(cam["perspective"], true);
+    let d = cam["distance"].as_f64().unwrap();
+    // The camera frames the task's scene: a few times its largest body.
+    let size =
+        (0..t3.model.bodies.len()).map(|b| contactplan::viz::body_size(&t3.model, b)).fold(0.0, f64::max);
+    assert!((2.0 * size..40.0 * size).contains(&d), "distance {d} for bodies of {size} m");
+}
