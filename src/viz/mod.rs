@@ -6,10 +6,8 @@ pub mod plan_log;
 pub mod sampler_log;
 
 use crate::log::{Recorder, timestamp};
-use crate::math::quat_log;
-use crate::math::{M3, V3};
-use crate::model::JointKind;
-use crate::model::{Frames, Model, Role, Shape};
+use crate::math::{M3, V3, quat_log};
+use crate::model::{Frames, JointKind, Model, Role, Shape};
 use foxglove::messages::{
     ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose, Quaternion,
     SceneEntity, SpherePrimitive, TextPrimitive, Vector3, line_primitive,
