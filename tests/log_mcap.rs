@@ -482,6 +482,7 @@ fn node(m: &Model, q: Vec<f64>, parent: Option<usize>, edge: Edge, iteration: us
     Node {
         c: q.clone(),
         b: contactplan::math::DenseMat::zeros(m.n_q, m.n_a),
+        b_tan: contactplan::math::DenseMat::zeros(m.n_v_obj, m.n_a),
         reach: Reachability { c_u: q[..n].to_vec(), sigma_inv: vec![0.0; n * n], lambda_max: 1.0 },
         q,
         parent,

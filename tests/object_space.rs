@@ -321,7 +321,7 @@ fn a_3d_plan_rolls_the_ball_to_its_goal_and_replays_through_the_exact_step() {
             Edge::Regrasp => {
                 regrasps += 1;
                 assert_eq!(a.q[..7], b.q[..7], "a regrasp keeps the object pose");
-                assert!(check_start(&t.model, &t.query.object_bounds, &b.q, "q").is_ok());
+                assert!(check_start(&t.model, &t.query.object_bounds, &b.q, 0.0, "q").is_ok());
             }
             Edge::Root => panic!("only the first node is the root"),
         }

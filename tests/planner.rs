@@ -109,7 +109,7 @@ fn every_path_step_replays_through_the_dynamics() {
                     regrasps += 1;
                     assert_eq!(a.q[..no], b.q[..no], "a regrasp keeps the object pose");
                     assert!(
-                        check_start(&t.model, &t.query.object_bounds, &b.q, "q").is_ok(),
+                        check_start(&t.model, &t.query.object_bounds, &b.q, 0.0, "q").is_ok(),
                         "regrasp configurations are admissible"
                     );
                 }
@@ -206,16 +206,16 @@ fn plan_validates_its_problem_and_check_start_names_what_is_wrong() {
     assert_eq!(e.field, "goal", "{e}");
 
     let b = &t.query.object_bounds;
-    assert!(check_start(&t.model, b, &t.query.start, "start").is_ok());
-    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -0.55, 0.0], "start").unwrap_err();
+    assert!(check_start(&t.model, b, &t.query.start, 0.0, "start").is_ok());
+    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -0.55, 0.0], 0.0, "start").unwrap_err();
     assert!(e.reason.contains("penetrates: box - pusher at signed distance -0.05"), "{e}");
-    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -3.5, 0.0], "start").unwrap_err();
+    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -3.5, 0.0], 0.0, "start").unwrap_err();
     assert!(
         e.field == "start[3]" && e.reason.contains("pusher_x") && e.reason.contains("joint limits"),
         "{e}"
     );
-    let e = check_start(&t.model, b, &[0.0, 2.5, 0.0, -0.7, 0.0], "start").unwrap_err();
+    let e = check_start(&t.model, b, &[0.0, 2.5, 0.0, -0.7, 0.0], 0.0, "start").unwrap_err();
     assert!(e.field == "start[1]" && e.reason.contains("box_y") && e.reason.contains("object bounds"), "{e}");
-    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -0.7], "start").unwrap_err();
+    let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -0.7], 0.0, "start").unwrap_err();
     assert!(e.reason.contains("expected 5 values"), "{e}");
 }

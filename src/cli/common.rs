@@ -234,6 +234,38 @@ pub fn object_pose(
         None => default.to_vec(),
     };
     task.check_object_pose(flag, &v).map_err(|e| anyhow!("{e}"))?;
+    let mut v = v;
+    m.object_layout().normalize(&mut v);
+    Ok(v)
+}
+
+/// The goal pose from `--goal` (object coordinates: a quaternion `qw, qx, qy, qz` then the
+/// position for a free body) or `--goal-rpy` (roll, pitch, yaw in rad then the position, per free
+/// body; other object coordinates as they are); the task's goal when neither is given.
+pub fn goal_pose(
+    task: &contactplan::task::Task,
+    goal: Option<&str>,
+    goal_rpy: Option<&str>,
+) -> Result<Vec<f64>> {
+    let m = &task.model;
+    let Some(text) = goal_rpy else {
+        return object_pose(task, "--goal", goal, &task.query.goal);
+    };
+    if goal.is_some() {
+        return Err(anyhow!("--goal-rpy: give either --goal or --goal-rpy, not both"));
+    }
+    if m.object_layout().balls == 0 {
+        return Err(anyhow!(
+            "--goal-rpy = \"{text}\": the task's objects have no quaternion (free) joint; give the goal with --goal"
+        ));
+    }
+    let s = parse_vec(
+        "--goal-rpy",
+        text,
+        Some((m.n_v_obj, "roll, pitch, yaw (rad), then x, y, z (m) for each free body")),
+    )?;
+    let v = m.object_from_sampling(&s);
+    task.check_object_pose("--goal-rpy", &v).map_err(|e| anyhow!("{e}"))?;
     Ok(v)
 }
 

@@ -1,6 +1,8 @@
 //! `contactplan metric`: the n-best metric of any set of configurations.
 
-use super::common::{finite_or_null, flag_error, load_task, object_pose, print_json, with_threads};
+use super::common::{
+    finite_or_null, flag_error, goal_pose, load_task, object_pose, print_json, with_threads,
+};
 use super::format::{fixed, num, vector};
 use anyhow::{Context, Result, anyhow};
 use contactplan::model::Model;
@@ -19,9 +21,12 @@ pub struct MetricArgs {
     /// task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     x: Option<String>,
-    /// Goal object pose, comma-separated [default: the task file's [query] goal].
+    /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     goal: Option<String>,
+    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
+    goal_rpy: Option<String>,
     /// JSON file of configurations: the output of `contactplan sample --json`, an array of
     /// configurations, or `{"configs": [...]}`; each a full state q or robot coordinates only (or
     /// an object with a `q` field) (required).
@@ -162,7 +167,7 @@ pub fn run(a: MetricArgs) -> Result<()> {
         }
         qs.push(q);
     }
-    let goal_pose = object_pose(&task, "--goal", a.goal.as_deref(), &task.query.goal)?;
+    let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     // `sample --json` records its goal: say so when this evaluation uses another one.
     if let Some(g) = data.get("goal").and_then(|g| floats("goal", g).ok())
         && (g.len() != goal_pose.len() || g.iter().zip(&goal_pose).any(|(a, b)| (a - b).abs() > 1e-12))

@@ -1,7 +1,7 @@
 //! `contactplan plan`: the global planner, the project's main job.
 
 use super::common::{
-    Interrupt, LiveArgs, finite_or_null, flag_error, load_task, named, object_pose, parse_vec, print_json,
+    Interrupt, LiveArgs, finite_or_null, flag_error, goal_pose, load_task, named, parse_vec, print_json,
     with_threads,
 };
 use super::format::{fixed, num, vector};
@@ -25,9 +25,12 @@ pub struct PlanArgs {
     /// Start: the full state q, comma-separated [default: the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     start: Option<String>,
-    /// Goal object pose, comma-separated [default: the task file's [query] goal].
+    /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     goal: Option<String>,
+    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
+    goal_rpy: Option<String>,
     /// Seed of every random draw.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -150,9 +153,9 @@ pub fn run(a: PlanArgs) -> Result<()> {
         None => task.query.start.clone(),
     };
     let start_flag = if a.start.is_some() { "--start" } else { "query.start" };
-    check_start(m, &task.query.object_bounds, &start, start_flag)
+    check_start(m, &task.query.object_bounds, &start, task.planner.start_penetration, start_flag)
         .map_err(|e| super::common::start_error(&task, &start, e))?;
-    let goal = object_pose(&task, "--goal", a.goal.as_deref(), &task.query.goal)?;
+    let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     let settings = settings_from(&task, &a)?;
     let goal_cost = task.goal_cost(&goal);
     let problem = PlanProblem {

@@ -1,8 +1,8 @@
 //! `contactplan sample`: the goal-conditioned contact sampler.
 
 use super::common::{
-    Interrupt, LiveArgs, finite_or_null, flag_error, load_task, named, object_pose, print_json, progress_bar,
-    with_threads,
+    Interrupt, LiveArgs, finite_or_null, flag_error, goal_pose, load_task, named, object_pose, print_json,
+    progress_bar, with_threads,
 };
 use super::format::{fixed, num, vector};
 use anyhow::Result;
@@ -25,9 +25,12 @@ pub struct SampleArgs {
     /// Object pose x, comma-separated [default: the object part of the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     pub x: Option<String>,
-    /// Goal object pose, comma-separated [default: the task file's [query] goal].
+    /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     pub goal: Option<String>,
+    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
+    pub goal_rpy: Option<String>,
     /// Gradient estimator [default: the task file's [sampler] method].
     #[arg(long, value_parser = named::<Method>(Method::NAMES))]
     pub method: Option<Method>,
@@ -159,7 +162,7 @@ pub fn run(a: SampleArgs) -> Result<()> {
     let task = load_task(a.task.as_deref())?;
     let m = &task.model;
     let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;
-    let goal_pose = object_pose(&task, "--goal", a.goal.as_deref(), &task.query.goal)?;
+    let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     let settings = settings_from(&task, &a)?;
     let goal = task.goal_cost(&goal_pose);
     let problem = SamplerProblem {

@@ -56,11 +56,12 @@ impl<'a> Regrasper<'a> {
             RegraspMode::None => None,
             RegraspMode::Random => {
                 self.admissible.bounds = self.sampler.bounds(self.model, x);
-                self.admissible.sample(
+                self.admissible.sample_with(
                     x,
                     rng,
                     self.sampler.max_attempts,
                     Some(self.settings.contact_distance),
+                    self.sampler.repair,
                 )
             }
             RegraspMode::Goal => {

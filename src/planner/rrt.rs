@@ -326,7 +326,7 @@ pub fn plan(
     // outside it.
     let unbounded = vec![[f64::NEG_INFINITY, f64::INFINITY]; m.n_v_obj];
     let start_bounds = if s.max_object_travel.is_some() { &unbounded[..] } else { p.object_bounds };
-    if check_start(m, start_bounds, p.start, "start").is_err()
+    if check_start(m, start_bounds, p.start, s.start_penetration, "start").is_err()
         || planner.add(p.start.to_vec(), None, Edge::Root, 0).is_none()
     {
         return Ok(finish(planner, PlanStatus::InvalidStart, 0, 0, observer));

@@ -79,6 +79,10 @@ pub struct PlannerSettings {
     /// scalar coordinates stay within the object bounds (orientations of quaternion blocks are
     /// never bounded).
     pub max_object_travel: Option<f64>,
+    /// Penetration the start may have (m), >= 0: pairs of the start configuration may
+    /// overlap by up to this much (the steps resolve it: their phase 1 finds a separating
+    /// velocity); 0 rejects any penetration.
+    pub start_penetration: f64,
 }
 
 impl Default for PlannerSettings {
@@ -102,6 +106,7 @@ impl Default for PlannerSettings {
             command_scales: vec![1.0],
             extend_weights: None,
             max_object_travel: None,
+            start_penetration: 0.0,
         }
     }
 }
@@ -134,6 +139,7 @@ impl PlannerSettings {
         check_positive("planner.eps", self.eps)?;
         check_positive("planner.contact_distance", self.contact_distance)?;
         check_nonnegative("planner.min_command", self.min_command)?;
+        check_nonnegative("planner.start_penetration", self.start_penetration)?;
         if self.command_scales.is_empty()
             || self.command_scales.iter().any(|c| !(c.is_finite() && *c > 0.0 && *c <= 1.0))
         {

@@ -10,12 +10,14 @@ use crate::text::num;
 /// Checks the start configuration `start` (the full `q`), named `what` in the error: `n_q`
 /// finite values, unit quaternions, the object's scalar coordinates within `object_bounds` (one
 /// per object tangent coordinate; a quaternion's roll-pitch-yaw bounds are a subgoal box and not
-/// checked), the robot within its joint limits, and no pair penetrating (the error names the
-/// deepest pair and its signed distance).
+/// checked), the robot within its joint limits, and no pair penetrating by more than
+/// `penetration` (m, the planner's `start_penetration`; the error names the deepest pair and its
+/// signed distance).
 pub fn check_start(
     model: &Model,
     object_bounds: &[[f64; 2]],
     start: &[f64],
+    penetration: f64,
     what: &str,
 ) -> Result<(), FieldError> {
     check_vec(what, start, model.n_q)?;
@@ -42,7 +44,7 @@ pub fn check_start(
         }
     }
     // The robot part: the sampler's admissibility check (joint limits, then the deepest pair).
-    let mut adm = Admissible::new(model, model.robot_limits(), 0.0);
+    let mut adm = Admissible::new(model, model.robot_limits(), -penetration);
     match adm.check(&start[..no], &start[no..]) {
         Ok(()) => {}
         Err(Inadmissible::OutOfBounds { coordinate: k, value, bounds: l }) => {
@@ -63,8 +65,10 @@ pub fn check_start(
                 what,
                 start,
                 format!(
-                    "the start penetrates: {} - {} at signed distance {phi:.6} m",
-                    model.geometries[p.a].name, model.geometries[p.b].name
+                    "the start penetrates: {} - {} at signed distance {phi:.6} m (planner.start_penetration allows {} m)",
+                    model.geometries[p.a].name,
+                    model.geometries[p.b].name,
+                    num(penetration)
                 ),
             ));
         }

@@ -116,14 +116,57 @@ impl<'m> Admissible<'m> {
         max_attempts: usize,
         contact_distance: Option<f64>,
     ) -> Option<Vec<f64>> {
+        self.sample_with(x, rng, max_attempts, contact_distance, false)
+    }
+
+    /// [`Self::sample`], optionally with repair (`SamplerSettings::repair`): after a draw whose
+    /// deepest pair penetrates, only the robot coordinates that move that pair are drawn again
+    /// (every coordinate again every 64 attempts, and after a draw that is admissible but not in
+    /// contact).
+    pub fn sample_with<R: Rng>(
+        &mut self,
+        x: &[f64],
+        rng: &mut R,
+        max_attempts: usize,
+        contact_distance: Option<f64>,
+        repair: bool,
+    ) -> Option<Vec<f64>> {
         let mut q = vec![0.0; self.bounds.len()];
-        for _ in 0..max_attempts {
-            for (qi, b) in q.iter_mut().zip(&self.bounds) {
-                *qi = rng.random_range(b[0]..=b[1]);
+        let mut redraw: Option<Vec<usize>> = None;
+        let nvo = self.model.n_v_obj;
+        for attempt in 0..max_attempts {
+            match redraw.take() {
+                Some(ks) if attempt % 64 != 0 => {
+                    for k in ks {
+                        let b = self.bounds[k];
+                        q[k] = rng.random_range(b[0]..=b[1]);
+                    }
+                }
+                _ => {
+                    for (qi, b) in q.iter_mut().zip(&self.bounds) {
+                        *qi = rng.random_range(b[0]..=b[1]);
+                    }
+                }
             }
-            let phi = self.min_phi(x, &q);
-            if phi >= self.margin && contact_distance.is_none_or(|d| phi <= d) {
-                return Some(q);
+            match self.deepest_pair(x, &q) {
+                Some((pair, phi)) if phi < self.margin => {
+                    if repair {
+                        let ks: Vec<usize> = self
+                            .model
+                            .pair_columns(pair)
+                            .iter()
+                            .filter(|&&c| c >= nvo)
+                            .map(|&c| c - nvo)
+                            .collect();
+                        redraw = (!ks.is_empty()).then_some(ks);
+                    }
+                }
+                deepest => {
+                    let phi = deepest.map_or(f64::INFINITY, |d| d.1);
+                    if contact_distance.is_none_or(|d| phi <= d) {
+                        return Some(q);
+                    }
+                }
             }
         }
         None

@@ -191,7 +191,7 @@ fn descend<E: GradientEstimator>(
 ) -> Option<SampleTrace> {
     let s = p.settings;
     let mut rng = sample_rng(seed, k);
-    let initial = adm.sample(p.x, &mut rng, s.max_attempts, s.initial_contact_distance)?;
+    let initial = adm.sample_with(p.x, &mut rng, s.max_attempts, s.initial_contact_distance, s.repair)?;
     let n = s.iterations;
     let mut q = initial.clone();
     let mut e = Estimate::default();

@@ -1,7 +1,7 @@
 //! Settings of the goal-conditioned contact sampler (the task file's `[sampler]` section).
 
 use crate::model::named_enum;
-use crate::model::{FieldError, check_bounds, check_nonnegative, check_positive};
+use crate::model::{FieldError, check_bounds, check_positive};
 use serde::{Deserialize, Serialize};
 
 named_enum! {
@@ -108,7 +108,9 @@ pub struct SamplerSettings {
     pub kappa_final: f64,
     /// Final factor on `sigma_q` and `sigma_u` of the geometric schedule (randomized), > 0.
     pub sigma_final_scale: f64,
-    /// Admissible configurations keep every signed distance at least this (m), >= 0.
+    /// Admissible configurations keep every signed distance at least this (m), >= -0.01: a
+    /// positive margin keeps a gap, a negative one admits penetration up to its size (a grasp
+    /// that already overlaps by a fraction of a millimetre, as the Allegro task's start).
     pub margin: f64,
     /// Workspace of the robot coordinates, `[lower, upper]` each (m or rad), intersected with the
     /// joint limits; omitted: the joint limits.
@@ -128,6 +130,12 @@ pub struct SamplerSettings {
     pub contact_distance: f64,
     /// Rejection-sampling attempts per requested sample before giving up, >= 1.
     pub max_attempts: usize,
+    /// Rejection with repair: after a penetrating draw, redraw only the robot coordinates that
+    /// move the deepest penetrating pair (a full redraw every 64 attempts), instead of every
+    /// coordinate. For many-jointed robots around an object (a hand holding a ball), where a
+    /// uniform draw of every joint almost never misses the object; the samples are then no longer
+    /// uniform over the admissible set. Default off.
+    pub repair: bool,
     /// Halvings of a descent step that would leave the admissible set before the sample stays
     /// where it is, >= 0.
     pub max_backtracks: usize,
@@ -162,6 +170,7 @@ impl Default for SamplerSettings {
             initial_contact_distance: None,
             contact_distance: 0.01,
             max_attempts: 10000,
+            repair: false,
             max_backtracks: 4,
         }
     }
@@ -241,7 +250,13 @@ impl SamplerSettings {
         check_positive("sampler.adam_epsilon", self.adam_epsilon)?;
         check_positive("sampler.kappa_final", self.kappa_final)?;
         check_positive("sampler.sigma_final_scale", self.sigma_final_scale)?;
-        check_nonnegative("sampler.margin", self.margin)?;
+        if !(self.margin.is_finite() && self.margin >= -0.01) {
+            return Err(FieldError::new(
+                "sampler.margin",
+                self.margin,
+                "must be finite and >= -0.01 (m; a negative margin admits penetration up to its size)",
+            ));
+        }
         check_positive("sampler.contact_distance", self.contact_distance)?;
         for (f, b) in [("adam_beta1", self.adam_beta1), ("adam_beta2", self.adam_beta2)] {
             if !(b.is_finite() && (0.0..1.0).contains(&b)) {
