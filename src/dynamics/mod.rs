@@ -5,6 +5,7 @@
 mod batch;
 mod constraints;
 mod dense_qp;
+mod dense_socp;
 mod exact_clarabel;
 pub mod friction;
 mod gradient_a;

@@ -2,6 +2,7 @@
 
 use super::constraints::Constraints;
 use super::dense_qp::{self, QpWorkspace};
+use super::dense_socp::{self, SocpWorkspace};
 use super::exact_clarabel;
 use super::friction::Cone;
 use super::gradient_a::{self, DualWorkspace, Solved};
@@ -163,6 +164,7 @@ pub struct Simulator<'m> {
     bar: BarrierData,
     newton: NewtonWorkspace,
     qp: QpWorkspace,
+    socp: SocpWorkspace,
     tau: Vec<f64>,
     lambda: Vec<f64>,
     s: Vec<f64>,
@@ -184,6 +186,7 @@ impl<'m> Simulator<'m> {
             bar: BarrierData::default(),
             newton: NewtonWorkspace::default(),
             qp: QpWorkspace::default(),
+            socp: SocpWorkspace::default(),
             tau: Vec::new(),
             lambda: Vec::new(),
             s: Vec::new(),
@@ -325,6 +328,28 @@ impl<'m> Simulator<'m> {
             if o.status.is_ok() {
                 self.lambda.clear();
                 self.lambda.extend_from_slice(&self.qp.lambda);
+                return (o.status, o.iterations);
+            }
+        } else if let Cone::Lorentz { dim } = self.bar.cone
+            && s.exact_solver == ExactSolver::Dense
+            && dim <= dense_socp::MAX_DIM
+        {
+            let o = dense_socp::solve(
+                &self.cost,
+                &self.tau,
+                &self.bar.g,
+                &self.bar.pattern,
+                &self.bar.c,
+                dim,
+                s.exact_tol,
+                s.exact_max_iterations,
+                &mut self.socp,
+            );
+            if o.status.is_ok() {
+                self.qp.v.clear();
+                self.qp.v.extend_from_slice(&self.socp.v);
+                self.lambda.clear();
+                self.lambda.extend_from_slice(&self.socp.z);
                 return (o.status, o.iterations);
             }
         }
