@@ -69,7 +69,13 @@ impl Best {
     }
 
     /// Puts the kept iterate back and returns its outcome; `otherwise` when none was kept.
-    fn restore(&self, v: &mut Vec<f64>, s: &mut Vec<f64>, z: &mut Vec<f64>, otherwise: SocpOutcome) -> SocpOutcome {
+    fn restore(
+        &self,
+        v: &mut Vec<f64>,
+        s: &mut Vec<f64>,
+        z: &mut Vec<f64>,
+        otherwise: SocpOutcome,
+    ) -> SocpOutcome {
         match self.status {
             Some(status) => {
                 for (d, x) in [(v, &self.v), (s, &self.s), (z, &self.z)] {
@@ -180,7 +186,10 @@ fn block_max_step(x: &[f64], d: &[f64]) -> f64 {
 }
 
 fn max_step(x: &[f64], d: &[f64], dim: usize) -> f64 {
-    x.chunks_exact(dim).zip(d.chunks_exact(dim)).map(|(x, d)| block_max_step(x, d)).fold(f64::INFINITY, f64::min)
+    x.chunks_exact(dim)
+        .zip(d.chunks_exact(dim))
+        .map(|(x, d)| block_max_step(x, d))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// CVXOPT's shift into the cone: if some block is not strictly inside, add `(1 + a) e` to every
@@ -360,6 +369,8 @@ pub fn solve(
         ws.rp.extend((0..m).map(|r| dot(g.row(r), &ws.v) + c[r] - ws.s[r]));
         let gap = dot(&ws.s, &ws.z);
         let mu = gap / n_cones as f64;
+        // Residuals relative to the sizes of their terms (as Clarabel's criteria).
+        let scale_d = scale_d.max(1.0 + inf_norm(&ws.sc.tn));
         let (res_d, res_p) = (inf_norm(&ws.rd) / scale_d, inf_norm(&ws.rp) / scale_p);
         let finite = mu.is_finite() && res_d.is_finite() && res_p.is_finite();
         if !finite {
@@ -369,9 +380,6 @@ pub fn solve(
             return SocpOutcome { status: diverged(g, pattern, c, dim, ws), iterations: it };
         }
         let gap_rel = gap / (scale_p * scale_d);
-        if std::env::var("SOCP_DEBUG").is_ok() {
-            eprintln!("it {it} res_d {res_d:.2e} res_p {res_p:.2e} gap_rel {gap_rel:.2e}");
-        }
         // Converged: the residuals at `tol` and the gap 100 times below (v converges more slowly
         // than the gap on nearly degenerate contacts). Iterates with the gap only at `tol`
         // (Clarabel's criterion) or at the reduced tolerance are kept, to return when the
@@ -401,8 +409,14 @@ pub fn solve(
         // Scaling and the reduced matrix K = Q + (W^-1 G)'(W^-1 G).
         for k in 0..n_cones {
             let b = k * dim..(k + 1) * dim;
-            if nt_scaling(&ws.s[b.clone()], &ws.z[b.clone()], &mut ws.sc.w[k], &mut ws.sc.winv[k], &mut ws.lambda[b])
-                .is_none()
+            if nt_scaling(
+                &ws.s[b.clone()],
+                &ws.z[b.clone()],
+                &mut ws.sc.w[k],
+                &mut ws.sc.winv[k],
+                &mut ws.lambda[b],
+            )
+            .is_none()
             {
                 return ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, stalled);
             }
@@ -444,10 +458,8 @@ pub fn solve(
             }
         }
         direction(cost, g, pattern, dim, ws);
-        let mut alpha = (0.99 * max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim))).min(1.0);
-        if std::env::var("SOCP_DEBUG").is_ok() {
-            eprintln!("   alpha_aff {alpha_aff:.3e} sigma {sigma:.2e} alpha {alpha:.3e}");
-        }
+        let mut alpha =
+            (0.99 * max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim))).min(1.0);
         // Rounding can leave a full step a hair outside a cone whose slack goes to zero (a
         // sticking contact: s at the apex); shorten the step then.
         let mut inside = false;
@@ -801,44 +813,6 @@ mod tests {
         assert!(constrained > 400, "most random problems have active cones ({constrained})");
         // The rest stop at the reduced tolerance (and still pass the checks).
         assert!(solved > 490, "{solved} of 500 solved to the full tolerance");
-    }
-
-    #[test]
-    fn stats() {
-        let mut ws = SocpWorkspace::default();
-        let mut worst = (0.0, 0);
-        let mut hist = std::collections::BTreeMap::new();
-        let mut its = 0;
-        for seed in 0..2000u64 {
-            let p = random_problem(seed);
-            let o = dense(&p, &mut ws);
-            its += o.iterations;
-            *hist.entry(format!("{:?}", o.status)).or_insert(0) += 1;
-            if let Some((rv, true)) = clarabel(&p) {
-                let vn = inf_norm(&rv).max(1.0);
-                let dv = ws.v.iter().zip(&rv).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / vn;
-                if dv > 1e-7 { eprintln!("seed {seed} dv {dv:.2e} {:?}", o.status); }
-                if dv > worst.0 { worst = (dv, seed); }
-            } else { eprintln!("seed {seed}: clarabel fails"); }
-        }
-        eprintln!("{hist:?} worst {worst:?} mean its {}", its as f64 / 2000.0);
-    }
-
-    #[test]
-    fn debug_one() {
-        let mut ws = SocpWorkspace::default();
-        let seed: u64 = std::env::var("SEED").map(|s| s.parse().unwrap()).unwrap_or(0);
-        let p = random_problem(seed);
-        let o = dense(&p, &mut ws);
-        eprintln!("{o:?}");
-        let r = exact_clarabel::solve(&p.cost, &p.tau, &p.g, &p.c, Cone::Lorentz { dim: p.dim }, 1e-12, 100);
-        eprintln!("clarabel {:?} {}", r.status, r.iterations);
-        for (name, v, z) in [("dense", &ws.v, &ws.z), ("clarabel", &r.v, &r.z)] {
-            let s = slack(&p, v);
-            let viol = s.chunks_exact(p.dim).map(|b| tail_norm(b) - b[0]).fold(f64::NEG_INFINITY, f64::max);
-            eprintln!("{name}: f {:.15e} viol {viol:.2e} s'z {:.2e}", objective(&p, v), dot(&s, z));
-            for (sb, zb) in s.chunks_exact(p.dim).zip(z.chunks_exact(p.dim)) { eprintln!("   s {sb:?} z {zb:?}"); }
-        }
     }
 
     #[test]

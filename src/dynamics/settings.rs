@@ -17,9 +17,9 @@ pub enum FrictionCone {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ExactSolver {
-    /// The dense primal-dual interior-point method for these small QPs (unconstrained minimizer
-    /// tried first), falling back to Clarabel if it does not converge. Pyramid only; cones always
-    /// use Clarabel.
+    /// The dense primal-dual interior-point methods for these small problems (unconstrained
+    /// minimizer tried first): the QP for the pyramid, the SOCP for the icecream cone; falling
+    /// back to Clarabel if they do not converge.
     Dense,
     /// Clarabel on every step.
     Clarabel,
