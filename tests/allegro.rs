@@ -185,4 +185,3 @@ fn the_hand_turns_the_ball_by_pi_and_the_path_replays_through_the_exact_step() {
         sim.step(&t.query.start, &t.query.start[7..], &StepRequest::smoothed(100.0, Gradients::B)).unwrap();
     assert_eq!(out.b.as_ref().unwrap().rows, 23);
 }
-

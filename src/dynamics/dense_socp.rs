@@ -306,7 +306,7 @@ pub fn solve(
 ) -> SocpOutcome {
     let n = cost.n_v;
     let m = g.rows;
-    if dim == 0 || dim > MAX_DIM || m % dim != 0 {
+    if dim == 0 || dim > MAX_DIM || !m.is_multiple_of(dim) {
         return SocpOutcome { status: StepStatus::NumericalError, iterations: 0 };
     }
     let n_cones = m / dim;
@@ -464,7 +464,7 @@ pub fn solve(
         // sticking contact: s at the apex); shorten the step then.
         let mut inside = false;
         for _ in 0..20 {
-            if !(alpha > 1e-12) {
+            if alpha.is_nan() || alpha <= 1e-12 {
                 break;
             }
             ws.sc.t.clear();

@@ -16,7 +16,7 @@ fn dynamics(c: &mut Criterion) {
     ];
     for task in &tasks {
         let name = task.model.name.as_str();
-        let states = representative_states(&task);
+        let states = representative_states(task);
         let kappa = task.dynamics.kappa;
         let clarabel = DynamicsSettings { exact_solver: ExactSolver::Clarabel, ..task.dynamics.clone() };
         let ops = [
