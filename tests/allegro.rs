@@ -101,7 +101,9 @@ fn a_goal_as_roll_pitch_yaw_equals_the_same_goal_as_a_quaternion() {
     let mut b: Vec<&str> = common.to_vec();
     b.extend(["--goal-rpy", &rpy]);
     let (va, vb) = (cli(&a), cli(&b));
-    assert_eq!(va["samples"], vb["samples"]);
+    assert_eq!(va["samples"], 4);
+    assert_eq!(va["best"].as_array().unwrap().len(), 2, "{va}");
+    assert_eq!(va["best"], vb["best"]);
     // Not both.
     let mut c: Vec<&str> = common.to_vec();
     c.extend(["--goal", &quat, "--goal-rpy", &rpy]);
@@ -184,4 +186,30 @@ fn the_hand_turns_the_ball_by_pi_and_the_path_replays_through_the_exact_step() {
     let out =
         sim.step(&t.query.start, &t.query.start[7..], &StepRequest::smoothed(100.0, Gradients::B)).unwrap();
     assert_eq!(out.b.as_ref().unwrap().rows, 23);
+}
+
+#[test]
+fn a_landscape_over_two_finger_joints_has_values_and_masks_the_penetrating_cells() {
+    use contactplan::landscape::{LandscapeMethod, LandscapeSpec, compute};
+    let t = task();
+    let m = &t.model;
+    let names = m.coordinate_names();
+    let axis = |n: &str| names[7..].iter().position(|x| x == n).unwrap();
+    let limits = m.robot_limits();
+    let (a, b) = (axis("joint_1"), axis("joint_13"));
+    let spec = LandscapeSpec {
+        axes: [a, b],
+        ranges: [limits[a], limits[b]],
+        resolution: 8,
+        base: t.query.start[7..].to_vec(),
+        method: LandscapeMethod::Analytic { kappa: 100.0 },
+        seed: 0,
+        margin: t.sampler.margin,
+    };
+    let goal = t.goal_cost(&t.query.goal);
+    let l = compute(m, &t.dynamics, &t.query.start[..7], &goal, &spec, None).unwrap();
+    assert_eq!(l.values.len(), 64);
+    assert!(l.penetrating > 0 && l.penetrating < 64, "{} penetrating", l.penetrating);
+    assert!(l.values.iter().filter(|v| v.is_finite()).count() + l.penetrating + l.failed == 64);
+    assert!(l.values.iter().filter(|v| v.is_finite()).all(|v| *v > 0.0));
 }

@@ -5,9 +5,8 @@
 
 mod common;
 
-use common::min_phi;
+use common::{finite_differences, min_phi, rel_err};
 use contactplan::dynamics::{Gradients, Simulator, StepRequest};
-use contactplan::math::DenseMat;
 use contactplan::model::Shape;
 use contactplan::task::Task;
 use proptest::prelude::*;
@@ -17,37 +16,6 @@ fn task(cone: &str) -> Task {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pairs_3d.toml")).unwrap();
     let text = text.replace("friction_cone = \"icecream\"", &format!("friction_cone = \"{cone}\"\nn_d = 4"));
     Task::parse(&text, "pairs_3d").unwrap()
-}
-
-fn finite_differences(sim: &mut Simulator<'_>, q: &[f64], u: &[f64], kappa: f64) -> (DenseMat, DenseMat) {
-    let m = sim.model();
-    let req = StepRequest::smoothed(kappa, Gradients::None);
-    let eps = 1e-6;
-    let mut a = DenseMat::zeros(m.n_q, m.n_q);
-    let mut b = DenseMat::zeros(m.n_q, m.n_a);
-    for k in 0..m.n_q + m.n_a {
-        let (mut qp, mut qm, mut up, mut um) = (q.to_vec(), q.to_vec(), u.to_vec(), u.to_vec());
-        if k < m.n_q {
-            qp[k] += eps;
-            qm[k] -= eps;
-        } else {
-            up[k - m.n_q] += eps;
-            um[k - m.n_q] -= eps;
-        }
-        let fp = sim.step(&qp, &up, &req).unwrap();
-        let fm = sim.step(&qm, &um, &req).unwrap();
-        assert!(fp.status().is_ok() && fm.status().is_ok());
-        for r in 0..m.n_q {
-            let d = (fp.q_next[r] - fm.q_next[r]) / (2.0 * eps);
-            if k < m.n_q { *a.at_mut(r, k) = d } else { *b.at_mut(r, k - m.n_q) = d }
-        }
-    }
-    (a, b)
-}
-
-fn rel_err(x: &DenseMat, y: &DenseMat) -> f64 {
-    let scale = y.data.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-3);
-    x.data.iter().zip(&y.data).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale
 }
 
 fn check(task: &Task, q: &[f64], u: &[f64], kappa: f64) -> Result<(), TestCaseError> {

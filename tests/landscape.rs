@@ -10,6 +10,7 @@ use contactplan::task::Task;
 
 fn land(t: &Task, goal: [f64; 3], method: LandscapeMethod, n: usize) -> Landscape {
     let spec = LandscapeSpec {
+        margin: 0.0,
         axes: [0, 1],
         ranges: [[-2.0, 2.0], [-2.0, 2.0]],
         resolution: n,
@@ -143,6 +144,7 @@ fn randomized_landscape_is_the_same_whatever_the_thread_count() {
 
 fn spec(ranges: [[f64; 2]; 2], base: Vec<f64>, n: usize) -> LandscapeSpec {
     LandscapeSpec {
+        margin: 0.0,
         axes: [0, 1],
         ranges,
         resolution: n,

@@ -27,7 +27,8 @@ pub struct LandscapeArgs {
     /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     goal: Option<String>,
-    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z.
+    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z
+    /// [default: --goal]
     #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
     goal_rpy: Option<String>,
     /// Cost of each cell: `analytic` (the goal cost after one smoothed step with the command u = q,
@@ -190,7 +191,15 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
             }
         }
     };
-    let spec = LandscapeSpec { axes, ranges, resolution: a.resolution, base, method, seed: a.seed };
+    let spec = LandscapeSpec {
+        axes,
+        ranges,
+        resolution: a.resolution,
+        base,
+        method,
+        seed: a.seed,
+        margin: task.sampler.margin,
+    };
     spec.validate(m).map_err(|e| match e {
         LandscapeError::FixedOutsideLimits { coordinate, value, limits } => {
             let from = if a.fixed.is_some() { "--fixed" } else { "the task's start" };

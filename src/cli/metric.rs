@@ -24,7 +24,8 @@ pub struct MetricArgs {
     /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
     #[arg(long, allow_hyphen_values = true)]
     goal: Option<String>,
-    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z.
+    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z
+    /// [default: --goal]
     #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
     goal_rpy: Option<String>,
     /// JSON file of configurations: the output of `contactplan sample --json`, an array of

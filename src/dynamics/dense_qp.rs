@@ -38,12 +38,14 @@ pub struct QpOutcome {
     pub iterations: usize,
 }
 
-fn set(v: &mut Vec<f64>, n: usize, x: f64) {
+/// Clears `v` and fills it with `n` copies of `x`.
+pub(super) fn set(v: &mut Vec<f64>, n: usize, x: f64) {
     v.clear();
     v.resize(n, x);
 }
 
-fn inf_norm(v: &[f64]) -> f64 {
+/// The largest absolute entry.
+pub(super) fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| f64::max(m, x.abs()))
 }
 

@@ -17,6 +17,7 @@
 //! `NumericalError`) and the caller falls back to Clarabel for the verdict. Checked against
 //! Clarabel in the tests.
 
+use super::dense_qp::{inf_norm, set};
 use super::problem::{CostMatrix, RowPattern, tr_mul_sparse};
 use super::status::StepStatus;
 use crate::math::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
@@ -130,15 +131,6 @@ pub struct SocpOutcome {
     pub status: StepStatus,
     /// Interior-point iterations (0 when the unconstrained minimizer is feasible).
     pub iterations: usize,
-}
-
-fn set(v: &mut Vec<f64>, n: usize, x: f64) {
-    v.clear();
-    v.resize(n, x);
-}
-
-fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m, x| f64::max(m, x.abs()))
 }
 
 /// `|x_1..|` of a cone block.

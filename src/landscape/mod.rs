@@ -64,6 +64,10 @@ pub struct LandscapeSpec {
     pub method: LandscapeMethod,
     /// Seed of the randomized commands (one stream per cell).
     pub seed: u64,
+    /// Cells whose deepest pair is below this signed distance (m) are masked as penetrating:
+    /// 0 masks any penetration; the sampler's (possibly negative) margin admits what the
+    /// sampler admits.
+    pub margin: f64,
 }
 
 /// Bad input to [`compute`].
@@ -232,7 +236,7 @@ pub fn compute(
             || {
                 (
                     Simulator::new(model, dynamics.clone()),
-                    Admissible::new(model, bounds.clone(), 0.0),
+                    Admissible::new(model, bounds.clone(), spec.margin),
                     StepOutput::default(),
                 )
             },
@@ -245,7 +249,7 @@ pub fn compute(
                         if outside(0, xs[ix]) || outside(1, ys[iy]) {
                             return (f64::NAN, CellState::OutsideLimits);
                         }
-                        if adm.min_phi(x, &qa) < 0.0 {
+                        if adm.min_phi(x, &qa) < spec.margin {
                             return (f64::NAN, CellState::Penetrating);
                         }
                         match cell(sim, out, x, &qa, goal, spec, iy * n + ix) {

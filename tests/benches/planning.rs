@@ -62,6 +62,7 @@ fn landscapes(c: &mut Criterion) {
     ];
     for (name, method) in methods {
         let spec = LandscapeSpec {
+            margin: 0.0,
             axes: [0, 1],
             ranges: [[-2.0, 2.0], [-2.0, 2.0]],
             resolution: 100,

@@ -1,7 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use contactplan::dynamics::{Constraints, FrictionCone};
+use contactplan::dynamics::{Constraints, FrictionCone, Gradients, Simulator, StepRequest};
+use contactplan::math::DenseMat;
 use contactplan::model::Model;
 use contactplan::task::Task;
 
@@ -52,3 +53,36 @@ start = [0.0, 0.0, 0.0, 0.0]
 goal = [0.0, 0.0, 0.0]
 object_bounds = [[-1.0, 1.0], [-1.0, 1.0], [-3.2, 3.2]]
 "#;
+
+/// Central differences of q_next with respect to q (columns 0..n_q) and u.
+pub fn finite_differences(sim: &mut Simulator<'_>, q: &[f64], u: &[f64], kappa: f64) -> (DenseMat, DenseMat) {
+    let m = sim.model();
+    let req = StepRequest::smoothed(kappa, Gradients::None);
+    let eps = 1e-6;
+    let mut a = DenseMat::zeros(m.n_q, m.n_q);
+    let mut b = DenseMat::zeros(m.n_q, m.n_a);
+    for k in 0..m.n_q + m.n_a {
+        let (mut qp, mut qm, mut up, mut um) = (q.to_vec(), q.to_vec(), u.to_vec(), u.to_vec());
+        if k < m.n_q {
+            qp[k] += eps;
+            qm[k] -= eps;
+        } else {
+            up[k - m.n_q] += eps;
+            um[k - m.n_q] -= eps;
+        }
+        let fp = sim.step(&qp, &up, &req).unwrap();
+        let fm = sim.step(&qm, &um, &req).unwrap();
+        assert!(fp.status().is_ok() && fm.status().is_ok());
+        for r in 0..m.n_q {
+            let d = (fp.q_next[r] - fm.q_next[r]) / (2.0 * eps);
+            if k < m.n_q { *a.at_mut(r, k) = d } else { *b.at_mut(r, k - m.n_q) = d }
+        }
+    }
+    (a, b)
+}
+
+/// Largest entry difference relative to the largest entry of `y` (at least 1e-3).
+pub fn rel_err(x: &DenseMat, y: &DenseMat) -> f64 {
+    let scale = y.data.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-3);
+    x.data.iter().zip(&y.data).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale
+}
