@@ -3,10 +3,12 @@
 //! (within the joint limits, penetrating by at most 1 mm), and a plan that reaches yaw pi and
 //! replays bit-exactly through the exact step.
 
+mod common;
+
 use assert_cmd::Command;
 use contactplan::dynamics::{Gradients, Simulator, StepRequest};
 use contactplan::math::quat_angle;
-use contactplan::planner::{Edge, PlanProblem, PlanStatus, plan};
+use contactplan::planner::{PlanProblem, PlanStatus, plan};
 use contactplan::sampler::{self, SamplerProblem};
 use contactplan::task::Task;
 use serde_json::Value;
@@ -163,26 +165,10 @@ fn the_hand_turns_the_ball_by_pi_and_the_path_replays_through_the_exact_step() {
     let end = &r.nodes[r.best].q;
     let angle = quat_angle(&end[..4].try_into().unwrap(), &[0.0, 0.0, 0.0, 1.0]);
     assert!(angle <= 0.1, "rotation error {angle}");
-    let mut sim = Simulator::new(m, t.dynamics.clone());
-    let mut regrasps = 0;
-    for w in r.path.windows(2) {
-        let (a, b) = (&r.nodes[w[0]], &r.nodes[w[1]]);
-        match &b.edge {
-            Edge::Command(u) => {
-                let out = sim.step(&a.q, u, &StepRequest::exact()).unwrap();
-                assert_eq!(out.q_next, b.q, "bit-exact replay");
-            }
-            Edge::Regrasp => {
-                regrasps += 1;
-                assert_eq!(a.q[..7], b.q[..7]);
-            }
-            Edge::Root => panic!("root inside the path"),
-        }
-        let travel: f64 = (4..7).map(|i| (b.q[i] - t.query.start[i]).powi(2)).sum::<f64>().sqrt();
-        assert!(travel <= 0.05);
-    }
+    let regrasps = common::replay_path(&t, &r, t.planner.max_object_travel.unwrap());
     assert!(regrasps >= 1, "turning by pi needs regrasps");
-    // The linearization of the start: B in q coordinates against the tangent B.
+    // The linearization of the start: B in q coordinates (23 rows).
+    let mut sim = Simulator::new(m, t.dynamics.clone());
     let out =
         sim.step(&t.query.start, &t.query.start[7..], &StepRequest::smoothed(100.0, Gradients::B)).unwrap();
     assert_eq!(out.b.as_ref().unwrap().rows, 23);

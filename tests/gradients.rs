@@ -3,22 +3,9 @@
 
 mod common;
 
-use common::{finite_differences, hand, min_phi, pushing, rel_err};
-use contactplan::dynamics::{Gradients, Simulator, StepRequest};
+use common::{check_gradients, hand, min_phi, pushing};
 use contactplan::task::Task;
 use proptest::prelude::*;
-
-fn check(task: &Task, q: &[f64], u: &[f64], kappa: f64) -> Result<(), TestCaseError> {
-    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
-    let out = sim.step(q, u, &StepRequest::smoothed(kappa, Gradients::AB)).unwrap();
-    prop_assert!(out.status().is_ok());
-    let (a_fd, b_fd) = finite_differences(&mut sim, q, u, kappa);
-    let ea = rel_err(out.a.as_ref().unwrap(), &a_fd);
-    let eb = rel_err(out.b.as_ref().unwrap(), &b_fd);
-    prop_assert!(ea < 1e-6, "A relative error {ea:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
-    prop_assert!(eb < 1e-6, "B relative error {eb:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
-    Ok(())
-}
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
@@ -33,7 +20,7 @@ proptest! {
         let q = vec![bx, by, th, bx + dist * ang.cos(), by + dist * ang.sin()];
         prop_assume!(min_phi(&task.model, &q) > 0.01);
         let u = vec![q[3] + du[0], q[4] + du[1]];
-        check(&task, &q, &u, 10f64.powf(log_kappa))?;
+        check_gradients(&task, &q, &u, 10f64.powf(log_kappa), 1e-6)?;
     }
 
     #[test]
@@ -46,7 +33,7 @@ proptest! {
         let q = vec![by, bz, th, l1, l2, r1, r2];
         prop_assume!(min_phi(&task.model, &q) > 0.01);
         let u = vec![l1 + du[0], l2 + du[1], r1 + du[2], r2 + du[3]];
-        check(&task, &q, &u, 10f64.powf(log_kappa))?;
+        check_gradients(&task, &q, &u, 10f64.powf(log_kappa), 1e-6)?;
     }
 }
 
@@ -60,6 +47,6 @@ fn icecream_gradients_match_finite_differences() {
         (vec![0.0, 0.0, 0.2, -0.62, 0.1], vec![-0.4, 0.2]),
         (vec![0.1, -0.2, -0.4, 0.3, 0.5], vec![0.25, 0.2]),
     ] {
-        check(&task, &q, &u, 100.0).unwrap();
+        check_gradients(&task, &q, &u, 100.0, 1e-6).unwrap();
     }
 }

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{finite_differences, min_phi, rel_err};
+use common::{check_gradients, min_phi};
 use contactplan::dynamics::{Gradients, Simulator, StepRequest};
 use contactplan::model::Shape;
 use contactplan::task::Task;
@@ -16,18 +16,6 @@ fn task(cone: &str) -> Task {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pairs_3d.toml")).unwrap();
     let text = text.replace("friction_cone = \"icecream\"", &format!("friction_cone = \"{cone}\"\nn_d = 4"));
     Task::parse(&text, "pairs_3d").unwrap()
-}
-
-fn check(task: &Task, q: &[f64], u: &[f64], kappa: f64) -> Result<(), TestCaseError> {
-    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
-    let out = sim.step(q, u, &StepRequest::smoothed(kappa, Gradients::AB)).unwrap();
-    prop_assert!(out.status().is_ok());
-    let (a_fd, b_fd) = finite_differences(&mut sim, q, u, kappa);
-    let ea = rel_err(out.a.as_ref().unwrap(), &a_fd);
-    let eb = rel_err(out.b.as_ref().unwrap(), &b_fd);
-    prop_assert!(ea < 1e-5, "A relative error {ea:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
-    prop_assert!(eb < 1e-5, "B relative error {eb:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
-    Ok(())
 }
 
 fn state(quat: [f64; 4], p: [f64; 3], f: [f64; 4]) -> Vec<f64> {
@@ -79,7 +67,7 @@ proptest! {
         let q = state(quat, [p.0, p.1, p.2], [f.0, f.1, f.2, f.3]);
         prop_assume!(min_phi(&t.model, &q) > 0.01);
         let u: Vec<f64> = q[7..].iter().zip(du).map(|(a, b)| a + b).collect();
-        check(&t, &q, &u, 10f64.powf(log_kappa))?;
+        check_gradients(&t, &q, &u, 10f64.powf(log_kappa), 1e-5)?;
     }
 }
 

@@ -3,7 +3,9 @@
 //! goal cost, the sampler and the planner, exact nearest-node search in 3D, and a 3D planning
 //! smoke test whose path replays through the exact step.
 
-use contactplan::dynamics::{Simulator, StepRequest};
+mod common;
+
+use contactplan::dynamics::Simulator;
 use contactplan::goal::GoalCost;
 use contactplan::math::{DenseMat, quat_angle, quat_exp, quat_from_rpy, quat_mul};
 use contactplan::model::{ObjectBlock, ObjectLayout};
@@ -307,27 +309,12 @@ fn a_3d_plan_rolls_the_ball_to_its_goal_and_replays_through_the_exact_step() {
     // Reached means both the position and the orientation are near the goal.
     assert!(quat_angle(&end[..4].try_into().unwrap(), &t.query.goal[..4].try_into().unwrap()) < 0.2);
     assert!(end[4..7].iter().zip(&t.query.goal[4..]).all(|(a, b)| (a - b).abs() < 0.02), "{end:?}");
-    let mut sim = Simulator::new(&t.model, t.dynamics.clone());
-    assert_eq!(r.nodes[r.path[0]].q, t.query.start);
-    let mut regrasps = 0;
-    for w in r.path.windows(2) {
-        let (a, b) = (&r.nodes[w[0]], &r.nodes[w[1]]);
-        assert_eq!(b.parent, Some(w[0]));
-        match &b.edge {
-            Edge::Command(u) => {
-                let out = sim.step(&a.q, u, &StepRequest::exact()).unwrap();
-                assert_eq!(out.q_next, b.q, "the stored state is the exact step's result");
-            }
-            Edge::Regrasp => {
-                regrasps += 1;
-                assert_eq!(a.q[..7], b.q[..7], "a regrasp keeps the object pose");
-                assert!(check_start(&t.model, &t.query.object_bounds, &b.q, 0.0, "q").is_ok());
-            }
-            Edge::Root => panic!("only the first node is the root"),
+    let regrasps = common::replay_path(&t, &r, t.planner.max_object_travel.unwrap());
+    for &k in &r.path[1..] {
+        let b = &r.nodes[k];
+        if b.edge == Edge::Regrasp {
+            assert!(check_start(&t.model, &t.query.object_bounds, &b.q, 0.0, "q").is_ok());
         }
-        // Every state keeps the ball within max_object_travel of its start.
-        let travel: f64 = (4..7).map(|i| (b.q[i] - t.query.start[i]).powi(2)).sum::<f64>().sqrt();
-        assert!(travel <= t.planner.max_object_travel.unwrap());
         assert!(b.b_tan.rows == 6 && b.b_tan.cols == 3);
     }
     assert!(regrasps >= 1, "the finger starts on the -x side of a diagonal push");

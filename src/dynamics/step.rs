@@ -169,6 +169,10 @@ pub struct Simulator<'m> {
     lambda: Vec<f64>,
     s: Vec<f64>,
     col: Vec<f64>,
+    /// The object mass matrix at the step's `q` and its frames (models whose mass matrix
+    /// turns with the object only).
+    mass: Vec<f64>,
+    mass_frames: crate::model::Frames<f64>,
     /// Phase-1 rows of the pyramids inscribed in the cones.
     p1_g: DenseMat,
     p1_c: Vec<f64>,
@@ -195,6 +199,8 @@ impl<'m> Simulator<'m> {
             lambda: Vec::new(),
             s: Vec::new(),
             col: Vec::new(),
+            mass: Vec::new(),
+            mass_frames: Default::default(),
             p1_g: DenseMat::zeros(0, 0),
             p1_c: Vec::new(),
             p1_pattern: Default::default(),
@@ -253,11 +259,8 @@ impl<'m> Simulator<'m> {
             ));
         }
         if self.model.mass_varies() {
-            let mut frames = crate::model::Frames::default();
-            self.model.object_mass_matrix_at(q, &mut frames, &mut self.col);
-            let m_u = std::mem::take(&mut self.col);
-            self.cost.set_mass(self.model, &m_u, self.settings.h);
-            self.col = m_u;
+            self.model.object_mass_matrix_at(q, &mut self.mass_frames, &mut self.mass);
+            self.cost.set_mass(self.model, &self.mass, self.settings.h);
         }
         let s = &self.settings;
         fill_tau(self.model, s.h, q, u, &mut self.tau);

@@ -4,7 +4,9 @@
 use contactplan::dynamics::{Constraints, FrictionCone, Gradients, Simulator, StepRequest};
 use contactplan::math::DenseMat;
 use contactplan::model::Model;
+use contactplan::planner::{Edge, PlanResult};
 use contactplan::task::Task;
+use proptest::prelude::{TestCaseError, prop_assert};
 
 /// The built-in reference tasks.
 pub fn pushing() -> Task {
@@ -85,4 +87,46 @@ pub fn finite_differences(sim: &mut Simulator<'_>, q: &[f64], u: &[f64], kappa: 
 pub fn rel_err(x: &DenseMat, y: &DenseMat) -> f64 {
     let scale = y.data.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-3);
     x.data.iter().zip(&y.data).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale
+}
+
+/// A and B of the smoothed step at `(q, u)` against central differences, each within `tol`
+/// relative to its largest entry.
+pub fn check_gradients(task: &Task, q: &[f64], u: &[f64], kappa: f64, tol: f64) -> Result<(), TestCaseError> {
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    let out = sim.step(q, u, &StepRequest::smoothed(kappa, Gradients::AB)).unwrap();
+    prop_assert!(out.status().is_ok());
+    let (a_fd, b_fd) = finite_differences(&mut sim, q, u, kappa);
+    let ea = rel_err(out.a.as_ref().unwrap(), &a_fd);
+    let eb = rel_err(out.b.as_ref().unwrap(), &b_fd);
+    prop_assert!(ea < tol, "A relative error {ea:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
+    prop_assert!(eb < tol, "B relative error {eb:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
+    Ok(())
+}
+
+/// Replays a plan's path: every command edge through the exact step, bit for bit; every regrasp
+/// keeps the object pose; every state's first free body (position coordinates 4..7) stays within
+/// `max_travel` of the start. Returns the number of regrasps.
+pub fn replay_path(task: &Task, r: &PlanResult, max_travel: f64) -> usize {
+    let no = task.model.n_u_obj;
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    assert_eq!(r.nodes[r.path[0]].q, task.query.start);
+    let mut regrasps = 0;
+    for w in r.path.windows(2) {
+        let (a, b) = (&r.nodes[w[0]], &r.nodes[w[1]]);
+        assert_eq!(b.parent, Some(w[0]));
+        match &b.edge {
+            Edge::Command(u) => {
+                let out = sim.step(&a.q, u, &StepRequest::exact()).unwrap();
+                assert_eq!(out.q_next, b.q, "the stored state is the exact step's result");
+            }
+            Edge::Regrasp => {
+                regrasps += 1;
+                assert_eq!(a.q[..no], b.q[..no], "a regrasp keeps the object pose");
+            }
+            Edge::Root => panic!("only the first node is the root"),
+        }
+        let travel: f64 = (4..7).map(|i| (b.q[i] - task.query.start[i]).powi(2)).sum::<f64>().sqrt();
+        assert!(travel <= max_travel, "the object travelled {travel} m");
+    }
+    regrasps
 }
