@@ -7,7 +7,7 @@
 use super::friction::Friction;
 use super::settings::FrictionCone;
 use crate::geometry::signed_distance;
-use crate::math::{Real, V3};
+use crate::math::{Pose, Real, V3};
 use crate::model::{Frames, Model};
 
 /// One active contact.
@@ -43,6 +43,8 @@ pub struct Constraints<T> {
     /// Offsets `c` (`phi / h` on the rows, or `[phi / (mu h), 0, ...]` per cone).
     pub offsets: Vec<T>,
     frames: Frames<T>,
+    /// World pose of every geometry (computed once per build, shared by its pairs).
+    poses: Vec<Pose<T>>,
     cols: Vec<V3<T>>,
 }
 
@@ -72,11 +74,12 @@ impl<T: Real> Constraints<T> {
         self.cols.clear();
         self.cols.resize(n_v, V3::zero());
         let fallback = model.plane.axes().map(|(a, _)| a).unwrap_or([0.0, 0.0, 1.0]);
+        self.poses.clear();
+        self.poses.extend((0..model.geometries.len()).map(|g| model.geometry_pose(&self.frames, g)));
         for (ip, pair) in model.pairs.iter().enumerate() {
             let (ga, gb) = (&model.geometries[pair.a], &model.geometries[pair.b]);
-            let pa = model.geometry_pose(&self.frames, pair.a);
-            let pb = model.geometry_pose(&self.frames, pair.b);
-            let sd = signed_distance(&ga.shape, &pa, &gb.shape, &pb, fallback);
+            let sd =
+                signed_distance(&ga.shape, &self.poses[pair.a], &gb.shape, &self.poses[pair.b], fallback);
             if !sd.phi.re().is_finite() || sd.phi.re() > model.max_distance {
                 continue;
             }

@@ -61,6 +61,24 @@ pub fn solve(
     max_iter: usize,
     ws: &mut QpWorkspace,
 ) -> QpOutcome {
+    solve_until(cost, tau, g, pattern, c, tol, max_iter, ws, |_| false)
+}
+
+/// [`solve`], stopped early (status `Solved`, `ws.v` the iterate) as soon as an interior-point
+/// iterate `v` satisfies `good(v)`: phase 1 of the smoothed step needs a strictly feasible
+/// point, not the optimum.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_until<F: FnMut(&[f64]) -> bool>(
+    cost: &CostMatrix,
+    tau: &[f64],
+    g: &DenseMat,
+    pattern: &RowPattern,
+    c: &[f64],
+    tol: f64,
+    max_iter: usize,
+    ws: &mut QpWorkspace,
+    mut good: F,
+) -> QpOutcome {
     let n = cost.n_v;
     let m = g.rows;
     // Unconstrained minimizer.
@@ -142,6 +160,9 @@ pub fn solve(
             ws.z[r] = f64::max(ws.z[r] + alpha * ws.dz[r], 1e-300);
             ws.lambda[r] = f64::max(ws.lambda[r] + alpha * ws.dl[r], 1e-300);
         }
+        if good(&ws.v) {
+            return QpOutcome { status: StepStatus::Solved, iterations: it };
+        }
     }
     QpOutcome { status: StepStatus::IterationLimit, iterations: max_iter }
 }
@@ -181,4 +202,42 @@ fn max_step(x: &[f64], dx: &[f64]) -> f64 {
         }
     }
     a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `min 1/2 |v|^2 - tau'v` with `tau = (-1, 0.5)` (unconstrained minimizer infeasible) subject
+    /// to `v0 >= 1` and `v0 + v1 >= 0.5`.
+    fn problem() -> (CostMatrix, Vec<f64>, DenseMat, RowPattern, Vec<f64>) {
+        let q = vec![1.0, 0.0, 0.0, 1.0];
+        let cost = CostMatrix { n_v: 2, q: q.clone(), q_chol: q };
+        let mut g = DenseMat::zeros(2, 2);
+        *g.at_mut(0, 0) = 1.0;
+        *g.at_mut(1, 0) = 1.0;
+        *g.at_mut(1, 1) = 1.0;
+        let mut pattern = RowPattern::default();
+        let cols = [0usize, 1];
+        pattern.rebuild(std::iter::repeat_n(&cols[..], 2), 1);
+        (cost, vec![-1.0, 0.5], g, pattern, vec![-1.0, -0.5])
+    }
+
+    #[test]
+    fn solves_to_the_kkt_point_and_stops_early_on_request() {
+        let (cost, tau, g, pattern, c) = problem();
+        let mut ws = QpWorkspace::default();
+        let full = solve(&cost, &tau, &g, &pattern, &c, 1e-12, 100, &mut ws);
+        assert!(full.status.is_ok() && full.iterations > 2, "{full:?}");
+        // Optimum: v0 = 1 (active), v1 = 0.5 (free), multiplier of row 0 = v0 - tau0 = 2.
+        assert!((ws.v[0] - 1.0).abs() < 1e-9 && (ws.v[1] - 0.5).abs() < 1e-9, "{:?}", ws.v);
+        assert!((ws.lambda[0] - 2.0).abs() < 1e-8 && ws.lambda[1].abs() < 1e-8, "{:?}", ws.lambda);
+        // As phase 1 uses it: the rows pushed in by 0.1, stopped as soon as the iterate is
+        // inside the unshifted rows by 0.01.
+        let shifted: Vec<f64> = c.iter().map(|c| c - 0.1).collect();
+        let interior = |v: &[f64]| v[0] >= 1.01 && v[0] + v[1] >= 0.51;
+        let early = solve_until(&cost, &tau, &g, &pattern, &shifted, 1e-12, 100, &mut ws, |v| interior(v));
+        assert!(early.status.is_ok() && early.iterations < full.iterations, "{early:?} vs {full:?}");
+        assert!(interior(&ws.v), "{:?}", ws.v);
+    }
 }

@@ -430,42 +430,44 @@ impl<'m> Simulator<'m> {
                     c[k * rpc + r] -= margin * friction.phi_weight(contact.mu, r);
                 }
             }
-            let dense = if pyramid {
-                let per = self.p1_c.len() / self.cons.contacts.len().max(1);
-                let mut cp = self.p1_c.clone();
-                for (k, contact) in self.cons.contacts.iter().enumerate() {
-                    for r in 0..per {
-                        cp[k * per + r] -= margin * friction.phi_weight(contact.mu, 0);
-                    }
-                }
-                let o = dense_qp::solve(
-                    &self.cost,
-                    &self.tau,
-                    &self.p1_g,
-                    &self.p1_pattern,
-                    &cp,
-                    s.exact_tol.max(1e-8),
-                    s.exact_max_iterations,
-                    &mut self.qp,
-                );
-                // Any strictly feasible point will do: a loose tolerance, and the last iterate
-                // even when the solve stopped short.
-                o.status.is_ok()
-                    || o.status == StepStatus::NumericalError
-                    || o.status == StepStatus::IterationLimit
+            // Stop as soon as the iterate is strictly inside by half the margin (on the unshifted
+            // rows: the inscribed pyramid's for the cone); the optimum of the shifted problem is
+            // not needed, and Newton converges from any interior point.
+            let (g, pattern, c0) = if pyramid {
+                (&self.p1_g, &self.p1_pattern, &self.p1_c)
             } else {
-                let o = dense_qp::solve(
-                    &self.cost,
-                    &self.tau,
-                    &self.bar.g,
-                    &self.bar.pattern,
-                    &c,
-                    s.exact_tol,
-                    s.exact_max_iterations,
-                    &mut self.qp,
-                );
-                o.status.is_ok()
+                (&self.bar.g, &self.bar.pattern, &self.bar.c)
             };
+            let per = if pyramid { self.p1_c.len() / self.cons.contacts.len().max(1) } else { rpc };
+            let row_margin: Vec<f64> = (0..g.rows)
+                .map(|r| {
+                    let contact = &self.cons.contacts[r / per];
+                    let w = if pyramid {
+                        friction.phi_weight(contact.mu, 0)
+                    } else {
+                        friction.phi_weight(contact.mu, r % per)
+                    };
+                    margin * w
+                })
+                .collect();
+            let shifted: Vec<f64> = c0.iter().zip(&row_margin).map(|(c, m)| c - m).collect();
+            let interior = |v: &[f64]| (0..g.rows).all(|r| dot(g.row(r), v) + c0[r] >= 0.1 * row_margin[r]);
+            let o = dense_qp::solve_until(
+                &self.cost,
+                &self.tau,
+                g,
+                pattern,
+                &shifted,
+                s.exact_tol.max(1e-8),
+                s.exact_max_iterations,
+                &mut self.qp,
+                interior,
+            );
+            // Any strictly feasible point will do: the last iterate even when the solve stopped
+            // short.
+            let dense = o.status.is_ok()
+                || o.status == StepStatus::NumericalError
+                || o.status == StepStatus::IterationLimit;
             let finite = self.qp.v.len() == self.model.n_v && self.qp.v.iter().all(|x| x.is_finite());
             if dense && finite && smoothed::strictly_feasible(&self.bar, &self.qp.v, &mut self.newton.s) {
                 self.newton.v.clone_from(&self.qp.v);

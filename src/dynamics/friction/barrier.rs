@@ -191,7 +191,9 @@ fn add_nonnegative(g: &DenseMat, pattern: &RowPattern, s: &[f64], grad: &mut [f6
 }
 
 /// The Lorentz barrier's derivatives, block by block (rows of one block share the contact's
-/// columns).
+/// columns). A block's Hessian in `s`, `-2 D / g + 4 (D w)(D w)' / g^2`, is a diagonal plus one
+/// rank-one term, so `C' H C` takes `dim + 1` products per entry of the block's columns (gathered
+/// once into local rows) instead of `dim^2`.
 fn add_lorentz(
     dim: usize,
     g: &DenseMat,
@@ -201,38 +203,66 @@ fn add_lorentz(
     h: &mut [f64],
     w: &mut Vec<f64>,
 ) {
+    const WIDE: usize = 64;
     let n = g.cols;
     Cone::Lorentz { dim }.barrier_gradient(s, w);
-    for (r, &wr) in w.iter().enumerate() {
-        let row = g.row(r);
-        for &i in pattern.row(r) {
-            grad[i] += wr * row[i];
-        }
-    }
+    let mut vals = [[0.0f64; WIDE]; MAX_CONE_DIM];
+    let mut u = [0.0f64; WIDE];
     for (k, blk) in s.chunks_exact(dim).enumerate() {
         let (gk, dw) = lorentz_block(blk);
         let idx = pattern.row(k * dim);
+        let p = idx.len();
+        // Diagonal coefficients and the rank-one factor `a = 2 D w / g`.
+        let mut diag = [0.0f64; MAX_CONE_DIM];
+        let mut a = [0.0f64; MAX_CONE_DIM];
         for i in 0..dim {
-            for j in 0..dim {
-                let diag = match (i == j, i == 0) {
-                    (false, _) => 0.0,
-                    (true, true) => -2.0 / gk,
-                    (true, false) => 2.0 / gk,
-                };
-                let hw = diag + 4.0 * dw[i] * dw[j] / (gk * gk);
-                if hw == 0.0 {
-                    continue;
+            diag[i] = if i == 0 { -2.0 / gk } else { 2.0 / gk };
+            a[i] = 2.0 * dw[i] / gk;
+        }
+        if p > WIDE {
+            // Very wide blocks (more than 64 coordinates): entry by entry from the rows.
+            for i in 0..dim {
+                let ri = g.row(k * dim + i);
+                for &c in idx {
+                    grad[c] += w[k * dim + i] * ri[c];
                 }
-                let (ri, rj) = (g.row(k * dim + i), g.row(k * dim + j));
-                for (p, &a) in idx.iter().enumerate() {
-                    let x = hw * ri[a];
-                    if x != 0.0 {
-                        let ha = &mut h[a * n..a * n + n];
-                        for &b in &idx[..=p] {
-                            ha[b] += x * rj[b];
+                for j in 0..dim {
+                    let hw = if i == j { diag[i] } else { 0.0 } + a[i] * a[j];
+                    let rj = g.row(k * dim + j);
+                    for (q, &c) in idx.iter().enumerate() {
+                        let x = hw * ri[c];
+                        for &b in &idx[..=q] {
+                            h[c * n + b] += x * rj[b];
                         }
                     }
                 }
+            }
+            continue;
+        }
+        u[..p].iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..dim {
+            let ri = g.row(k * dim + i);
+            let wi = w[k * dim + i];
+            for (q, &c) in idx.iter().enumerate() {
+                let x = ri[c];
+                vals[i][q] = x;
+                u[q] += a[i] * x;
+                grad[c] += wi * x;
+            }
+        }
+        for q in 0..p {
+            let hrow = &mut h[idx[q] * n..idx[q] * n + n];
+            let uq = u[q];
+            let mut dq = [0.0f64; MAX_CONE_DIM];
+            for i in 0..dim {
+                dq[i] = diag[i] * vals[i][q];
+            }
+            for (b, &c) in idx[..=q].iter().enumerate() {
+                let mut x = uq * u[b];
+                for i in 0..dim {
+                    x += dq[i] * vals[i][b];
+                }
+                hrow[c] += x;
             }
         }
     }
@@ -248,16 +278,16 @@ mod tests {
         cone.barrier_value(s).expect("inside the cone")
     }
 
-    /// Rows `G` (`m x 3`, dense pattern) and arguments `s = G v + c` strictly inside.
-    fn data(m: usize, block: usize) -> (DenseMat, RowPattern, Vec<f64>) {
-        let mut g = DenseMat::zeros(m, 3);
+    /// Rows `G` (`m x n`, dense pattern) and arguments `s = G v + c` strictly inside.
+    fn data(m: usize, n: usize, block: usize) -> (DenseMat, RowPattern, Vec<f64>) {
+        let mut g = DenseMat::zeros(m, n);
         for r in 0..m {
-            for c in 0..3 {
-                *g.at_mut(r, c) = ((r * 3 + c) as f64 * 0.7).sin();
+            for c in 0..n {
+                *g.at_mut(r, c) = ((r * 3 + c) as f64 * 0.7).sin() * 3.0 / (n as f64).sqrt();
             }
         }
         let mut pattern = RowPattern::default();
-        let cols = [0usize, 1, 2];
+        let cols: Vec<usize> = (0..n).collect();
         pattern.rebuild(std::iter::repeat_n(&cols[..], m), 1);
         let c = (0..m)
             .map(|r| if r % block == 0 { 2.0 + 0.1 * r as f64 } else { 0.3 * (r % block) as f64 - 0.4 })
@@ -271,46 +301,55 @@ mod tests {
 
     #[test]
     fn gradient_and_hessian_match_finite_differences() {
-        for cone in [Cone::Nonnegative, Cone::Lorentz { dim: 2 }, Cone::Lorentz { dim: 3 }] {
+        // n = 70 takes the wide-row paths (more than 64 coordinates per row).
+        for (cone, n) in [
+            (Cone::Nonnegative, 3),
+            (Cone::Lorentz { dim: 2 }, 3),
+            (Cone::Lorentz { dim: 3 }, 3),
+            (Cone::Nonnegative, 70),
+            (Cone::Lorentz { dim: 3 }, 70),
+        ] {
             let m = 6;
-            let (g, pattern, c) = data(m, cone.block());
-            let v = [0.1, -0.2, 0.05];
+            let (g, pattern, c) = data(m, n, cone.block());
+            let v: Vec<f64> = (0..n).map(|i| 0.1 * ((i as f64) * 1.3).sin() / (n as f64).sqrt()).collect();
             let f = |v: &[f64]| value(cone, &args(&g, &c, v));
-            let (mut grad, mut h, mut w) = (vec![0.0; 3], vec![0.0; 9], Vec::new());
-            cone.add_barrier_derivatives(&g, &pattern, &args(&g, &c, &v), &mut grad, &mut h, &mut w);
+            let derivatives = |v: &[f64]| {
+                let (mut gr, mut hh) = (vec![0.0; n], vec![0.0; n * n]);
+                cone.add_barrier_derivatives(
+                    &g,
+                    &pattern,
+                    &args(&g, &c, v),
+                    &mut gr,
+                    &mut hh,
+                    &mut Vec::new(),
+                );
+                (gr, hh)
+            };
+            let (grad, h) = derivatives(&v);
             let e = 1e-5;
-            for i in 0..3 {
-                let mut vp = v;
-                let mut vm = v;
-                vp[i] += e;
-                vm[i] -= e;
-                let fd = (f(&vp) - f(&vm)) / (2.0 * e);
+            let shifted = |i: usize, d: f64| {
+                let mut w = v.clone();
+                w[i] += d;
+                w
+            };
+            for i in 0..n {
+                let fd = (f(&shifted(i, e)) - f(&shifted(i, -e))) / (2.0 * e);
                 assert!(
                     (grad[i] - fd).abs() < 1e-7 * (1.0 + fd.abs()),
-                    "{cone:?} grad {i}: {} vs {fd}",
+                    "{cone:?} n {n} grad {i}: {} vs {fd}",
                     grad[i]
                 );
-                for j in 0..=i {
-                    // d/dv_j of the analytic gradient, by differences of the gradient.
-                    let grad_at = |v: &[f64]| {
-                        let (mut gr, mut hh) = (vec![0.0; 3], vec![0.0; 9]);
-                        cone.add_barrier_derivatives(
-                            &g,
-                            &pattern,
-                            &args(&g, &c, v),
-                            &mut gr,
-                            &mut hh,
-                            &mut Vec::new(),
-                        );
-                        gr
-                    };
-                    let mut vp = v;
-                    let mut vm = v;
-                    vp[j] += e;
-                    vm[j] -= e;
-                    let fd = (grad_at(&vp)[i] - grad_at(&vm)[i]) / (2.0 * e);
-                    let an = h[i * 3 + j];
-                    assert!((an - fd).abs() < 1e-6 * (1.0 + fd.abs()), "{cone:?} H {i}{j}: {an} vs {fd}");
+            }
+            for j in 0..n {
+                // d/dv_j of the analytic gradient, by differences of the gradient.
+                let (gp, gm) = (derivatives(&shifted(j, e)).0, derivatives(&shifted(j, -e)).0);
+                for i in j..n {
+                    let fd = (gp[i] - gm[i]) / (2.0 * e);
+                    let an = h[i * n + j];
+                    assert!(
+                        (an - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "{cone:?} n {n} H {i}{j}: {an} vs {fd}"
+                    );
                 }
             }
             // The upper triangle is left alone.
