@@ -177,6 +177,41 @@ pub struct Simulator<'m> {
     p1_g: DenseMat,
     p1_c: Vec<f64>,
     p1_pattern: super::problem::RowPattern,
+    /// The phase-1 rows of the contacts in the current round.
+    p1_sub: SubRows,
+}
+
+/// Constraint-generation rounds of phase 1 before it takes every contact at once.
+const PHASE1_ROUNDS: usize = 3;
+
+/// Rows of a subset of the contacts (phase 1).
+#[derive(Clone, Debug, Default)]
+struct SubRows {
+    g: DenseMat,
+    c: Vec<f64>,
+    pattern: super::problem::RowPattern,
+}
+
+/// The rows (`per` per contact) and offsets of the contacts marked `active` into `out`, with the
+/// pattern from each contact's columns.
+fn gather_rows<'a>(
+    g: &DenseMat,
+    c: &[f64],
+    per: usize,
+    active: &[bool],
+    cols: impl Iterator<Item = &'a [usize]>,
+    out: &mut SubRows,
+) {
+    out.g.reset(0, g.cols);
+    out.c.clear();
+    for (k, _) in active.iter().enumerate().filter(|(_, a)| **a) {
+        for r in k * per..(k + 1) * per {
+            out.g.data.extend_from_slice(g.row(r));
+            out.g.rows += 1;
+            out.c.push(c[r]);
+        }
+    }
+    out.pattern.rebuild(cols.zip(active).filter(|(_, a)| **a).map(|(c, _)| c), per);
 }
 
 impl<'m> Simulator<'m> {
@@ -204,6 +239,7 @@ impl<'m> Simulator<'m> {
             p1_g: DenseMat::zeros(0, 0),
             p1_c: Vec::new(),
             p1_pattern: Default::default(),
+            p1_sub: SubRows::default(),
         }
     }
 
@@ -411,6 +447,12 @@ impl<'m> Simulator<'m> {
 
     /// Finds a strictly feasible start: the exact problem with every next signed distance pushed
     /// in by the phase-1 margin (tried at 1x, 1e-2x, 1e-4x the margin).
+    ///
+    /// Two economies, since any point strictly inside will do: the interior-point solve stops at
+    /// its first iterate inside every row by a tenth of the margin, and it starts on the
+    /// contacts that are not inside by the margin at `v = 0` (usually a few penetrating ones),
+    /// adding the contacts its solution leaves outside (at most [`PHASE1_ROUNDS`] rounds; then
+    /// all contacts at once).
     fn phase1(&mut self) -> bool {
         let friction = self.cons.friction;
         let rpc = friction.rows_per_contact();
@@ -421,59 +463,92 @@ impl<'m> Simulator<'m> {
         if pyramid {
             self.inscribed_pyramid();
         }
+        let n_contacts = self.cons.contacts.len();
         let s = &self.settings;
         for shrink in [1.0, 1e-2, 1e-4] {
             let margin = s.phase1_margin * shrink / s.h;
-            let mut c = self.bar.c.clone();
-            for (k, contact) in self.cons.contacts.iter().enumerate() {
-                for r in 0..rpc {
-                    c[k * rpc + r] -= margin * friction.phi_weight(contact.mu, r);
-                }
-            }
-            // Stop as soon as the iterate is strictly inside by half the margin (on the unshifted
-            // rows: the inscribed pyramid's for the cone); the optimum of the shifted problem is
-            // not needed, and Newton converges from any interior point.
-            let (g, pattern, c0) = if pyramid {
+            // The rows (the inscribed pyramid's for the cone) and the margin of each.
+            let (g, _, c0) = if pyramid {
                 (&self.p1_g, &self.p1_pattern, &self.p1_c)
             } else {
                 (&self.bar.g, &self.bar.pattern, &self.bar.c)
             };
-            let per = if pyramid { self.p1_c.len() / self.cons.contacts.len().max(1) } else { rpc };
+            let per = if n_contacts == 0 { 1 } else { g.rows / n_contacts };
             let row_margin: Vec<f64> = (0..g.rows)
                 .map(|r| {
-                    let contact = &self.cons.contacts[r / per];
-                    let w = if pyramid {
-                        friction.phi_weight(contact.mu, 0)
-                    } else {
-                        friction.phi_weight(contact.mu, r % per)
-                    };
-                    margin * w
+                    let mu = self.cons.contacts[r / per].mu;
+                    margin * friction.phi_weight(mu, if pyramid { 0 } else { r % per })
                 })
                 .collect();
             let shifted: Vec<f64> = c0.iter().zip(&row_margin).map(|(c, m)| c - m).collect();
-            let interior = |v: &[f64]| (0..g.rows).all(|r| dot(g.row(r), v) + c0[r] >= 0.1 * row_margin[r]);
-            let o = dense_qp::solve_until(
-                &self.cost,
-                &self.tau,
-                g,
-                pattern,
-                &shifted,
-                s.exact_tol.max(1e-8),
-                s.exact_max_iterations,
-                &mut self.qp,
-                interior,
-            );
-            // Any strictly feasible point will do: the last iterate even when the solve stopped
-            // short.
-            let dense = o.status.is_ok()
-                || o.status == StepStatus::NumericalError
-                || o.status == StepStatus::IterationLimit;
-            let finite = self.qp.v.len() == self.model.n_v && self.qp.v.iter().all(|x| x.is_finite());
-            if dense && finite && smoothed::strictly_feasible(&self.bar, &self.qp.v, &mut self.newton.s) {
+            let outside = |v: &[f64], k: usize, frac: f64| {
+                (k * per..(k + 1) * per).any(|r| dot(g.row(r), v) + c0[r] < frac * row_margin[r])
+            };
+            let interior = |v: &[f64]| (0..n_contacts).all(|k| !outside(v, k, 0.1));
+            // Start with the contacts outside at `v = 0` or at the unconstrained minimizer
+            // `Q^-1 tau` (where the interior-point solve starts).
+            let zero = vec![0.0; self.model.n_v];
+            let mut free = self.tau.clone();
+            cholesky_solve_in_place(&self.cost.q_chol, self.model.n_v, &mut free);
+            let mut active: Vec<bool> =
+                (0..n_contacts).map(|k| outside(&zero, k, 1.0) || outside(&free, k, 1.0)).collect();
+            let mut found = false;
+            for round in 0..=PHASE1_ROUNDS {
+                if round == PHASE1_ROUNDS {
+                    active.iter_mut().for_each(|a| *a = true);
+                }
+                let model = self.model;
+                let cols = self.cons.contacts.iter().map(|c| model.pair_columns(c.pair));
+                gather_rows(g, &shifted, per, &active, cols, &mut self.p1_sub);
+                let sub = &self.p1_sub;
+                let o = dense_qp::solve_until(
+                    &self.cost,
+                    &self.tau,
+                    &sub.g,
+                    &sub.pattern,
+                    &sub.c,
+                    s.exact_tol.max(1e-8),
+                    s.exact_max_iterations,
+                    &mut self.qp,
+                    interior,
+                );
+                // Any strictly feasible point will do: the last iterate even when the solve
+                // stopped short.
+                let usable = o.status.is_ok()
+                    || o.status == StepStatus::NumericalError
+                    || o.status == StepStatus::IterationLimit;
+                if !usable || !self.qp.v.iter().all(|x| x.is_finite()) {
+                    break;
+                }
+                if interior(&self.qp.v) {
+                    found = true;
+                    break;
+                }
+                let mut added = false;
+                for (k, a) in active.iter_mut().enumerate() {
+                    if !*a && outside(&self.qp.v, k, 1.0) {
+                        *a = true;
+                        added = true;
+                    }
+                }
+                if !added && active.iter().all(|a| *a) {
+                    break;
+                }
+            }
+            if found
+                && self.qp.v.len() == self.model.n_v
+                && smoothed::strictly_feasible(&self.bar, &self.qp.v, &mut self.newton.s)
+            {
                 self.newton.v.clone_from(&self.qp.v);
                 return true;
             }
             if pyramid {
+                let mut c = self.bar.c.clone();
+                for (k, contact) in self.cons.contacts.iter().enumerate() {
+                    for r in 0..rpc {
+                        c[k * rpc + r] -= margin * friction.phi_weight(contact.mu, r);
+                    }
+                }
                 let o = exact_clarabel::solve(
                     &self.cost,
                     &self.tau,
