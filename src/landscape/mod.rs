@@ -202,6 +202,46 @@ impl Landscape {
     }
 }
 
+/// Min-max rescaling of costs to [0, 1] (report roadmap item 3: landscapes whose differences
+/// other than scale show up): `(v - lo) / (hi - lo)` over the finite values, `lo` and `hi` their
+/// smallest and largest. Non-finite entries (masked or failed cells) stay NaN. The order of the
+/// finite values is kept (ties stay ties); the smallest maps to 0 and the largest to 1. A
+/// constant set (`hi == lo`) maps to all zeros, never NaN.
+pub fn normalize(values: &[f64]) -> Vec<f64> {
+    let finite = values.iter().copied().filter(|v| v.is_finite());
+    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+    let span = hi - lo;
+    values
+        .iter()
+        .map(|&v| {
+            if !v.is_finite() {
+                f64::NAN
+            } else if span > 0.0 && span.is_finite() {
+                ((v - lo) / span).clamp(0.0, 1.0)
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+impl Landscape {
+    /// This landscape with its costs rescaled to [0, 1] by [`normalize`] (cells and counts
+    /// unchanged).
+    pub fn normalized(&self) -> Landscape {
+        Landscape { values: normalize(&self.values), ..self.clone() }
+    }
+
+    /// Whether every finite cost is the same (a normalized constant landscape is all zeros).
+    pub fn is_constant(&self) -> bool {
+        let mut finite = self.values.iter().filter(|v| v.is_finite());
+        match finite.next() {
+            Some(first) => finite.all(|v| v == first),
+            None => true,
+        }
+    }
+}
+
 /// Computes a landscape with the object at `x`, in parallel over rows of cells. `progress` is
 /// called once per finished row. Cells outside the joint limits are masked without evaluation,
 /// then penetrating ones; the request is checked first ([`LandscapeSpec::validate`], and `x`

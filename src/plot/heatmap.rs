@@ -380,6 +380,12 @@ pub fn heatmap_row_layout(maps: &[Heatmap], size: (u32, u32)) -> Result<Vec<Pane
     Ok(draw_row(Path::new(MEMORY), maps, size)?.1)
 }
 
+/// Renders a row of heat maps (as [`render_heatmap_row`]) into memory: `3 * width * height`
+/// bytes, RGB, row by row from the top-left pixel. Errors name `<in-memory buffer>`.
+pub fn render_heatmap_row_to_buffer(maps: &[Heatmap], size: (u32, u32)) -> Result<Vec<u8>, PlotError> {
+    Ok(draw_row(Path::new(MEMORY), maps, size)?.0)
+}
+
 /// Renders a heat map into memory instead of a file: the returned buffer holds `3 * width *
 /// height` bytes, RGB, row by row from the top-left pixel. Errors name `<in-memory buffer>`.
 pub fn render_heatmap_to_buffer(map: &Heatmap, size: (u32, u32)) -> Result<Vec<u8>, PlotError> {

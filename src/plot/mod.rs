@@ -7,6 +7,7 @@
 //! written in one go; the `*_to_buffer` variants return the RGB pixels instead.
 
 mod axes;
+mod figure_grid;
 mod font;
 mod heatmap;
 mod output;
@@ -19,8 +20,9 @@ mod types;
 
 pub use heatmap::{
     Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, heatmap_row_layout, render_heatmap, render_heatmap_row,
-    render_heatmap_to_buffer,
+    render_heatmap_row_to_buffer, render_heatmap_to_buffer,
 };
+pub use figure_grid::{FIGURE_CAPTION_HEIGHT, render_captioned_heatmap_row, render_sampler_figure_stack};
 pub use sampler_figure::{
     SamplerFigure, render_sampler_figure, render_sampler_figure_to_buffer, sampler_figure_layout,
 };
