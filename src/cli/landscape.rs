@@ -9,7 +9,9 @@ use anyhow::{Context, Result, anyhow};
 use contactplan::landscape::{
     CellAggregation, CellState, Landscape, LandscapeError, LandscapeMethod, LandscapeSpec, compute,
 };
+use contactplan::model::Model;
 use contactplan::plot::{Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, Outline, render_heatmap};
+use contactplan::task::Task;
 use contactplan::sampler::Method;
 use serde_json::{Value, json};
 use std::io::Write;
@@ -71,6 +73,10 @@ pub struct LandscapeArgs {
     /// widened to show the object and goal outlines whole].
     #[arg(long, allow_hyphen_values = true)]
     range_y: Option<String>,
+    /// Rescale the costs to [0, 1] (min-max over the cells with a value; report roadmap item 3),
+    /// in the picture, the CSV and the JSON; a constant landscape becomes all zeros.
+    #[arg(long)]
+    normalize: bool,
     /// Seed of the randomized commands.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -153,15 +159,11 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     // Axes in metres when both are translations along the plane axes (the pusher): then the
     // object outline and the goal pose are drawn in the same coordinates, and the default ranges
     // (the sampler workspace) widen to show both outlines whole.
-    let outlines = if plane_translation_axes(m, axes) {
-        object_and_goal_outlines(m, &x, &goal_pose, &base)
-    } else {
-        Vec::new()
-    };
-    let ws = task.sampler.bounds(m, &x);
+    let outlines = outlines_for(m, axes, &x, &goal_pose, &base);
+    let ws = default_ranges(&task, &x, axes, &outlines);
     let ranges = [
-        range("--range-x", a.range_x.as_deref(), covering(ws[axes[0]], &outlines, 0))?,
-        range("--range-y", a.range_y.as_deref(), covering(ws[axes[1]], &outlines, 1))?,
+        range("--range-x", a.range_x.as_deref(), ws[0])?,
+        range("--range-y", a.range_y.as_deref(), ws[1])?,
     ];
     if a.resolution < 2 || a.resolution > 2000 {
         return Err(anyhow!("--resolution = {}: must be in [2, 2000]", a.resolution));
@@ -222,7 +224,13 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
         let limits = m.robot_limits();
         return Err(no_value_error(&land, (xn, yn), ranges, [limits[axes[0]], limits[axes[1]]], &x));
     }
-    let unit = |k: usize| robot_unit(m, axes[k]);
+    let raw_range = finite_range(&land.values);
+    // The lowest cell and its cost before any rescaling.
+    let minimum = land.minimum();
+    let land = if a.normalize { land.normalized() } else { land };
+    if a.normalize && land.is_constant() {
+        super::common::hint("--normalize: every cell has the same cost; the rescaled landscape is all zeros");
+    }
     let fixed: Vec<String> = (0..m.n_a)
         .filter(|k| !axes.contains(k))
         .map(|k| format!("{} = {}", robot_names[k], num(spec.base[k])))
@@ -231,36 +239,10 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     if !fixed.is_empty() {
         title.push_str(&format!("\nfixed {}", fixed.join(", ")));
     }
-    let cell_mask: Vec<Option<usize>> = land
-        .cells
-        .iter()
-        .map(|c| match c {
-            CellState::Penetrating => Some(0),
-            CellState::OutsideLimits => Some(1),
-            CellState::Failed => Some(2),
-            CellState::Value => None,
-        })
-        .collect();
-    let map = Heatmap {
-        title: title.clone(),
-        x_label: format!("{xn} ({})", unit(0)),
-        y_label: format!("{yn} ({})", unit(1)),
-        // The heat map takes the range of the cell centres.
-        x_range: [land.xs[0], land.xs[a.resolution - 1]],
-        y_range: [land.ys[0], land.ys[a.resolution - 1]],
-        nx: a.resolution,
-        ny: a.resolution,
-        values: land.values.clone(),
-        mask: cell_mask,
-        mask_classes: vec![
-            MaskClass { label: "penetrating".into(), color: MASK_GREY },
-            MaskClass { label: "outside joint limits".into(), color: MASK_DARK_GREY },
-            MaskClass { label: "dynamics failed".into(), color: FAILED_PINK },
-        ],
-        colorbar_label: "cost (x_g - x')' W (x_g - x')".into(),
-        outlines,
-        markers: Vec::new(),
-    };
+    if a.normalize {
+        title.push_str("\nnormalized: (cost - min) / (max - min) over the cells with a value");
+    }
+    let map = heatmap(m, &land, axes, title.clone(), outlines, a.normalize);
     render_heatmap(&a.out, &map, (900, 800)).map_err(|e| anyhow!("{e}"))?;
     if let Some(p) = &a.csv {
         let f = std::fs::File::create(p)
@@ -281,9 +263,7 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
         }
         w.flush().with_context(|| format!("--csv {}: cannot write the file", p.display()))?;
     }
-    let finite: Vec<f64> = land.values.iter().copied().filter(|v| v.is_finite()).collect();
-    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
-    let minimum = land.minimum();
+    let (lo, hi) = finite_range(&land.values);
     if a.json {
         let rows: Vec<Vec<Value>> = (0..a.resolution)
             .map(|iy| {
@@ -303,6 +283,7 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
             "x": x, "goal": goal_pose, "fixed": spec.base, "title": title,
             "masked": land.masked, "penetrating": land.penetrating, "outside_limits": land.outside_limits,
             "failed": land.failed, "min": lo, "max": hi,
+            "normalized": a.normalize, "cost_range": [raw_range.0, raw_range.1],
             "min_at": minimum.map(|(at, _)| at),
             "time_s": land.time_s, "png": a.out.display().to_string(),
             "csv": a.csv.as_ref().map(|p| p.display().to_string()),
@@ -310,10 +291,11 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     } else {
         let n = a.resolution;
         println!(
-            "{n}x{n} landscape over ({xn}, {yn}) in {} s: cost from {} to {}",
+            "{n}x{n} landscape over ({xn}, {yn}) in {} s: cost from {} to {}{}",
             num(land.time_s),
-            num(lo),
-            num(hi)
+            num(raw_range.0),
+            num(raw_range.1),
+            if a.normalize { " (drawn and written rescaled to [0, 1])" } else { "" }
         );
         if let Some(([mx, my], v)) = minimum {
             println!("minimum {} at {xn} = {}, {yn} = {}", num(v), num(mx), num(my));
@@ -328,6 +310,76 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     }
     // `wrote PATH` is said once for every checked output (cli::output::report_written).
     Ok(())
+}
+
+/// Smallest and largest finite value (`(inf, -inf)` without any).
+fn finite_range(values: &[f64]) -> (f64, f64) {
+    let finite = values.iter().copied().filter(|v| v.is_finite());
+    finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)))
+}
+
+/// The outlines of the object at `x` and at `goal` when the axes are the plane translations
+/// of the robot (the pusher; drawn in the same coordinates), none otherwise.
+pub(super) fn outlines_for(m: &Model, axes: [usize; 2], x: &[f64], goal: &[f64], base: &[f64]) -> Vec<Outline> {
+    if plane_translation_axes(m, axes) { object_and_goal_outlines(m, x, goal, base) } else { Vec::new() }
+}
+
+/// The default ranges of the two axes: the task's sampler workspace around `x`, widened to
+/// show the `outlines` whole.
+pub(super) fn default_ranges(task: &Task, x: &[f64], axes: [usize; 2], outlines: &[Outline]) -> [[f64; 2]; 2] {
+    let ws = task.sampler.bounds(&task.model, x);
+    [covering(ws[axes[0]], outlines, 0), covering(ws[axes[1]], outlines, 1)]
+}
+
+/// The heat map of a computed landscape over the robot coordinates `axes`: cells with their
+/// mask classes (penetrating, outside the joint limits, failed), axis labels with units, the
+/// outlines; the colour bar says whether the costs are rescaled (`normalized`).
+pub(super) fn heatmap(
+    m: &Model,
+    land: &Landscape,
+    axes: [usize; 2],
+    title: String,
+    outlines: Vec<Outline>,
+    normalized: bool,
+) -> Heatmap {
+    let names = m.coordinate_names();
+    let robot_names = &names[m.n_u_obj..];
+    let unit = |k: usize| robot_unit(m, axes[k]);
+    let mask: Vec<Option<usize>> = land
+        .cells
+        .iter()
+        .map(|c| match c {
+            CellState::Penetrating => Some(0),
+            CellState::OutsideLimits => Some(1),
+            CellState::Failed => Some(2),
+            CellState::Value => None,
+        })
+        .collect();
+    let (nx, ny) = (land.xs.len(), land.ys.len());
+    Heatmap {
+        title,
+        x_label: format!("{} ({})", robot_names[axes[0]], unit(0)),
+        y_label: format!("{} ({})", robot_names[axes[1]], unit(1)),
+        // The heat map takes the range of the cell centres.
+        x_range: [land.xs[0], land.xs[nx - 1]],
+        y_range: [land.ys[0], land.ys[ny - 1]],
+        nx,
+        ny,
+        values: land.values.clone(),
+        mask,
+        mask_classes: vec![
+            MaskClass { label: "penetrating".into(), color: MASK_GREY },
+            MaskClass { label: "outside joint limits".into(), color: MASK_DARK_GREY },
+            MaskClass { label: "dynamics failed".into(), color: FAILED_PINK },
+        ],
+        colorbar_label: if normalized {
+            "cost rescaled to [0, 1]".into()
+        } else {
+            "cost (x_g - x')' W (x_g - x')".into()
+        },
+        outlines,
+        markers: Vec::new(),
+    }
 }
 
 /// `range` widened to hold coordinate `k` of every outline vertex, with 5 % of the outlines'
@@ -356,7 +408,7 @@ fn cell_name(c: CellState) -> &'static str {
 }
 
 /// The method and its parameters, for the title.
-fn method_title(method: &LandscapeMethod) -> String {
+pub(super) fn method_title(method: &LandscapeMethod) -> String {
     match *method {
         LandscapeMethod::Analytic { kappa } => format!("analytic, κ = {}", num(kappa)),
         LandscapeMethod::Randomized { sigma_u, samples, increments, aggregation } => {

@@ -2,6 +2,7 @@
 
 mod bench;
 mod common;
+mod figures;
 mod inspect;
 mod landscape;
 mod metric;
@@ -59,6 +60,8 @@ enum Command {
     Metric(metric::MetricArgs),
     /// A cost landscape over two robot coordinates, as a PNG heat map (and CSV/JSON numbers).
     Landscape(landscape::LandscapeArgs),
+    /// The report's Figs. 1-16 on planar pushing, one PNG per figure (default: logs/figures/).
+    Figures(figures::FiguresArgs),
     /// One quasi-dynamic step (exact or smoothed), optionally with the gradients A and B.
     Step(step::StepArgs),
     /// Measures the step operations on this machine (single-threaded).
@@ -93,6 +96,7 @@ pub fn run() -> i32 {
         Command::Sample(a) => sample::run(a),
         Command::Metric(a) => metric::run(a),
         Command::Landscape(a) => landscape::run(a),
+        Command::Figures(a) => figures::run(a),
         Command::Step(a) => step::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Inspect(a) => inspect::run(a),

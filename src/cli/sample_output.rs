@@ -29,8 +29,8 @@ pub fn plot(
     render_sampler_figure(path, &fig, (1500, 560)).map_err(|e| anyhow!("{e}"))
 }
 
-/// The figure [`plot`] draws.
-fn figure(
+/// The figure [`plot`] draws (also a row of `contactplan figures`).
+pub(super) fn figure(
     task: &Task,
     x: &[f64],
     goal: &[f64],

@@ -11,6 +11,14 @@
 use crate::landscape::{CellAggregation, LandscapeMethod};
 use crate::sampler::{Method, Optimizer, SamplerSettings, Schedule};
 
+/// Size of one landscape panel (pixels): a landscape figure of `n` panels is `n * 600` wide and
+/// `plot::FIGURE_CAPTION_HEIGHT + 560` high.
+pub const LANDSCAPE_PANEL: (u32, u32) = (600, 560);
+
+/// Size of one descent row (pixels): a descent figure of `n` panels is 1500 wide and
+/// `plot::FIGURE_CAPTION_HEIGHT + n * 520` high.
+pub const DESCENT_ROW: (u32, u32) = (1500, 520);
+
 /// What a figure draws.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FigureKind {
