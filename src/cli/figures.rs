@@ -62,6 +62,10 @@ pub struct FiguresArgs {
     /// Initial samples per descent, >= 1 [default: 50 (full), 8 (small)].
     #[arg(long)]
     samples: Option<usize>,
+    /// Rescale every landscape panel's costs to [0, 1] (min-max over its cells with a value, as
+    /// `landscape --normalize`), so that differences other than scale show up.
+    #[arg(long)]
+    normalize: bool,
     /// Seed of every random draw (the same seed gives the same PNGs).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -161,7 +165,7 @@ pub fn run(a: FiguresArgs) -> Result<()> {
     let results = with_threads(a.threads, || -> Result<Vec<Value>> {
         figs.iter()
             .zip(&paths)
-            .map(|(f, path)| draw_figure(&task, f, path, &scale, a.seed, &|| pb.inc(1)))
+            .map(|(f, path)| draw_figure(&task, f, path, &scale, a.seed, a.normalize, &|| pb.inc(1)))
             .collect()
     })??;
     pb.finish_and_clear();
@@ -177,6 +181,7 @@ pub fn run(a: FiguresArgs) -> Result<()> {
             "pairs": scale.pairs,
             "iteration_divisor": scale.iteration_divisor,
             "seed": a.seed,
+            "normalize": a.normalize,
             "out": a.out.display().to_string(),
         }));
     } else {
@@ -214,14 +219,17 @@ fn draw_figure(
     path: &Path,
     scale: &Scale,
     seed: u64,
+    normalize: bool,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Value> {
     let t0 = Instant::now();
-    let caption = format!("{}{}", f.caption, scale_note(scale));
+    let rescaled =
+        if normalize && f.kind == FigureKind::Landscape { " (costs rescaled to [0, 1])" } else { "" };
+    let caption = format!("{}{rescaled}{}", f.caption, scale_note(scale));
     let failed = |e: String| anyhow!("{}: {e}", f.name);
     let (size, panels) = match f.kind {
         FigureKind::Landscape => {
-            let (maps, records) = landscapes(task, f, scale, seed, tick).map_err(failed)?;
+            let (maps, records) = landscapes(task, f, scale, seed, normalize, tick).map_err(failed)?;
             let size = render_captioned_heatmap_row(path, &caption, &maps, LANDSCAPE_PANEL)
                 .map_err(|e| failed(e.to_string()))?;
             (size, records)
@@ -253,6 +261,7 @@ fn landscapes(
     f: &FigureSpec,
     scale: &Scale,
     seed: u64,
+    normalize: bool,
     tick: &(dyn Fn() + Sync),
 ) -> Result<(Vec<contactplan::plot::Heatmap>, Vec<Value>), String> {
     let m = &task.model;
@@ -293,7 +302,8 @@ fn landscapes(
         }));
         let title = format!("{label}\n{}", method_title(&method));
         let outlines = outlines_for(m, axes, &x, goal, &base);
-        maps.push(heatmap(m, &land, axes, title, outlines, false));
+        let land = if normalize { land.normalized() } else { land };
+        maps.push(heatmap(m, &land, axes, title, outlines, normalize));
     }
     Ok((maps, records))
 }
@@ -342,7 +352,8 @@ fn descents(
             run.samples.iter().filter(|s| s.in_contact).count(),
             run.samples.len()
         );
-        let finals: Vec<f64> = run.samples.iter().map(|s| s.signed_distance).filter(|v| v.is_finite()).collect();
+        let finals: Vec<f64> =
+            run.samples.iter().map(|s| s.signed_distance).filter(|v| v.is_finite()).collect();
         let median_distance = median(finals);
         records.push(json!({
             "label": label, "goal": goal, "method": settings.method.as_str(),

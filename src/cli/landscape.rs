@@ -11,8 +11,8 @@ use contactplan::landscape::{
 };
 use contactplan::model::Model;
 use contactplan::plot::{Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, Outline, render_heatmap};
-use contactplan::task::Task;
 use contactplan::sampler::Method;
+use contactplan::task::Task;
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -161,10 +161,8 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     // (the sampler workspace) widen to show both outlines whole.
     let outlines = outlines_for(m, axes, &x, &goal_pose, &base);
     let ws = default_ranges(&task, &x, axes, &outlines);
-    let ranges = [
-        range("--range-x", a.range_x.as_deref(), ws[0])?,
-        range("--range-y", a.range_y.as_deref(), ws[1])?,
-    ];
+    let ranges =
+        [range("--range-x", a.range_x.as_deref(), ws[0])?, range("--range-y", a.range_y.as_deref(), ws[1])?];
     if a.resolution < 2 || a.resolution > 2000 {
         return Err(anyhow!("--resolution = {}: must be in [2, 2000]", a.resolution));
     }
@@ -320,13 +318,24 @@ fn finite_range(values: &[f64]) -> (f64, f64) {
 
 /// The outlines of the object at `x` and at `goal` when the axes are the plane translations
 /// of the robot (the pusher; drawn in the same coordinates), none otherwise.
-pub(super) fn outlines_for(m: &Model, axes: [usize; 2], x: &[f64], goal: &[f64], base: &[f64]) -> Vec<Outline> {
+pub(super) fn outlines_for(
+    m: &Model,
+    axes: [usize; 2],
+    x: &[f64],
+    goal: &[f64],
+    base: &[f64],
+) -> Vec<Outline> {
     if plane_translation_axes(m, axes) { object_and_goal_outlines(m, x, goal, base) } else { Vec::new() }
 }
 
 /// The default ranges of the two axes: the task's sampler workspace around `x`, widened to
 /// show the `outlines` whole.
-pub(super) fn default_ranges(task: &Task, x: &[f64], axes: [usize; 2], outlines: &[Outline]) -> [[f64; 2]; 2] {
+pub(super) fn default_ranges(
+    task: &Task,
+    x: &[f64],
+    axes: [usize; 2],
+    outlines: &[Outline],
+) -> [[f64; 2]; 2] {
     let ws = task.sampler.bounds(&task.model, x);
     [covering(ws[axes[0]], outlines, 0), covering(ws[axes[1]], outlines, 1)]
 }

@@ -242,8 +242,18 @@ pub fn figures() -> Vec<FigureSpec> {
             Landscape,
             [TURN, FAR, NEAR].iter().map(|&g| panel(goal_text(g), g, randomized(0.1, 1, mean))).collect(),
         ),
-        fig(2, "action standard deviation σ_u, randomized smoothing, x_g = [0.3, 0, 0]", Landscape, sigma_u_row(NEAR)),
-        fig(3, "action standard deviation σ_u, randomized smoothing, x_g = [2, 0, 0]", Landscape, sigma_u_row(FAR)),
+        fig(
+            2,
+            "action standard deviation σ_u, randomized smoothing, x_g = [0.3, 0, 0]",
+            Landscape,
+            sigma_u_row(NEAR),
+        ),
+        fig(
+            3,
+            "action standard deviation σ_u, randomized smoothing, x_g = [2, 0, 0]",
+            Landscape,
+            sigma_u_row(FAR),
+        ),
         fig(
             4,
             "aggregation of the rolled-out costs, randomized smoothing, x_g = [2, 0, 0], σ_u = 0.1",
@@ -257,7 +267,10 @@ pub fn figures() -> Vec<FigureSpec> {
             5,
             "incremental rollout steps, randomized smoothing, x_g = [2, 0, 0], σ_u = 0.5",
             Landscape,
-            [1, 10].iter().map(|&n| panel(format!("steps = {n}, σ_u = 0.5"), FAR, randomized(0.5, n, mean))).collect(),
+            [1, 10]
+                .iter()
+                .map(|&n| panel(format!("steps = {n}, σ_u = 0.5"), FAR, randomized(0.5, n, mean)))
+                .collect(),
         ),
         fig(
             6,
@@ -288,7 +301,12 @@ pub fn figures() -> Vec<FigureSpec> {
         ),
         fig(10, "log barrier weight κ, analytic smoothing, x_g = [0.3, 0, 0]", Landscape, kappa_row(NEAR)),
         fig(11, "log barrier weight κ, analytic smoothing, x_g = [2, 0, 0]", Landscape, kappa_row(FAR)),
-        fig(12, "log barrier weight κ, analytic smoothing, x_g = [-1.5, -1.5, 1]", Landscape, kappa_row(TURN)),
+        fig(
+            12,
+            "log barrier weight κ, analytic smoothing, x_g = [-1.5, -1.5, 1]",
+            Landscape,
+            kappa_row(TURN),
+        ),
         fig(
             13,
             "first-order descent, x_g = [2, 0, 0], κ = 100, h = 0.01",
@@ -297,7 +315,12 @@ pub fn figures() -> Vec<FigureSpec> {
         ),
         fig(14, "log barrier weight κ, first-order descent, x_g = [0.3, 0, 0]", Descent, kappa_descent(NEAR)),
         fig(15, "log barrier weight κ, first-order descent, x_g = [2, 0, 0]", Descent, kappa_descent(FAR)),
-        fig(16, "log barrier weight κ, first-order descent, x_g = [-1.5, -1.5, 1]", Descent, kappa_descent(TURN)),
+        fig(
+            16,
+            "log barrier weight κ, first-order descent, x_g = [-1.5, -1.5, 1]",
+            Descent,
+            kappa_descent(TURN),
+        ),
     ]
 }
 

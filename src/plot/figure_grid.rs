@@ -78,7 +78,10 @@ pub fn render_sampler_figure_stack(
     row: (u32, u32),
 ) -> Result<(u32, u32), PlotError> {
     if figs.is_empty() {
-        return Err(PlotError::InvalidFigure { path: path.to_path_buf(), reason: "no figure to draw".into() });
+        return Err(PlotError::InvalidFigure {
+            path: path.to_path_buf(),
+            reason: "no figure to draw".into(),
+        });
     }
     let parts = figs
         .iter()
