@@ -10,7 +10,7 @@ use contactplan::figures::{
 };
 use contactplan::landscape::{LandscapeSpec, compute};
 use contactplan::plot::{Outline, render_captioned_heatmap_row, render_sampler_figure_stack};
-use contactplan::sampler::{self, SamplerProblem};
+use contactplan::sampler::{self, Admissible, SamplerProblem};
 use contactplan::task::Task;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -352,6 +352,23 @@ fn descents(
             run.samples.iter().filter(|s| s.in_contact).count(),
             run.samples.len()
         );
+        // How the samples moved relative to the object: towards it (their smallest signed
+        // distance fell by more than 1 cm), away from it (rose by more than 1 cm), or not at
+        // all (travelled less than 1 cm).
+        let mut adm = Admissible::new(m, settings.bounds(m, &x), 0.0);
+        let (mut still, mut towards, mut away) = (0usize, 0usize, 0usize);
+        for s in &run.samples {
+            let travel: f64 =
+                s.trajectory.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
+            let change = s.signed_distance - adm.min_phi(&x, &s.initial);
+            if travel < 0.01 {
+                still += 1;
+            } else if change < -0.01 {
+                towards += 1;
+            } else if change > 0.01 {
+                away += 1;
+            }
+        }
         let finals: Vec<f64> =
             run.samples.iter().map(|s| s.signed_distance).filter(|v| v.is_finite()).collect();
         let median_distance = median(finals);
@@ -359,6 +376,7 @@ fn descents(
             "label": label, "goal": goal, "method": settings.method.as_str(),
             "samples": run.samples.len(), "iterations": settings.iterations,
             "in_contact": run.samples.iter().filter(|s| s.in_contact).count(),
+            "moved_towards_object": towards, "moved_away_from_object": away, "did_not_move": still,
             "median_final_distance": finite_or_null(median_distance),
             "mean_initial_cost": finite_or_null(mean(run.samples.iter().map(|s| s.initial_cost))),
             "mean_final_cost": finite_or_null(mean(run.samples.iter().map(|s| s.cost))),
