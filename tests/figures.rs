@@ -197,3 +197,32 @@ fn landscape_normalize_writes_costs_in_zero_to_one() {
     assert_eq!(png_size(&png), (900, 800));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bad_flag_values_are_bad_input_before_the_default_folder_is_created() {
+    let dir = fresh_dir("flags");
+    for (flag, value) in [
+        ("--resolution", "-1"),
+        ("--resolution", "5000"),
+        ("--samples", "0"),
+        ("--seed", "-1"),
+        ("--threads", "0"),
+        ("--scale", "huge"),
+        ("--only", "-1"),
+    ] {
+        let out = bin().current_dir(&dir).args(["figures", flag, value]).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag) || err.contains(value), "{flag} {value}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no logs/figures created on bad input");
+    let help = bin().args(["figures", "--help"]).output().unwrap();
+    let page = String::from_utf8_lossy(&help.stdout);
+    for flag in
+        ["--out", "--only", "--scale", "--resolution", "--samples", "--seed", "--threads", "--normalize"]
+    {
+        assert!(page.contains(flag), "{flag} missing from --help");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
