@@ -31,8 +31,12 @@ fn png_size(path: &Path) -> (u32, u32) {
 }
 
 fn run_small(dir: &Path, only: &str, seed: &str) -> Value {
+    run_small_on(dir, only, seed, "2")
+}
+
+fn run_small_on(dir: &Path, only: &str, seed: &str, threads: &str) -> Value {
     let out = bin()
-        .args(["figures", "--only", only, "--scale", "small", "--seed", seed, "--threads", "2", "--json"])
+        .args(["figures", "--only", only, "--scale", "small", "--seed", seed, "--threads", threads, "--json"])
         .arg("--out")
         .arg(dir)
         .output()
@@ -79,13 +83,13 @@ fn one_landscape_and_one_descent_figure_are_written_with_their_names_and_sizes()
 }
 
 #[test]
-fn the_same_seed_gives_the_same_pngs_and_another_seed_other_ones() {
+fn the_same_seed_gives_the_same_pngs_whatever_the_threads_and_another_seed_other_ones() {
     let (a, b, c) = (fresh_dir("seed-a"), fresh_dir("seed-b"), fresh_dir("seed-c"));
     run_small(&a, "fig06", "7");
-    run_small(&b, "fig06", "7");
+    run_small_on(&b, "fig06", "7", "1");
     run_small(&c, "fig06", "8");
     let read = |d: &Path| std::fs::read(d.join("fig06.png")).unwrap();
-    assert_eq!(read(&a), read(&b), "same seed, same picture");
+    assert_eq!(read(&a), read(&b), "same seed, same picture, on 2 threads or 1");
     assert_ne!(read(&a), read(&c), "another seed draws other initial samples");
     for d in [a, b, c] {
         let _ = std::fs::remove_dir_all(&d);
