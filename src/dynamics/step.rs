@@ -473,7 +473,7 @@ impl<'m> Simulator<'m> {
             } else {
                 (&self.bar.g, &self.bar.pattern, &self.bar.c)
             };
-            let per = if n_contacts == 0 { 1 } else { g.rows / n_contacts };
+            let per = g.rows.checked_div(n_contacts).unwrap_or(1);
             let row_margin: Vec<f64> = (0..g.rows)
                 .map(|r| {
                     let mu = self.cons.contacts[r / per].mu;
