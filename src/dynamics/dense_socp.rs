@@ -424,7 +424,7 @@ pub fn solve(
             ws.rhs.s[r] = -ws.rp[r];
             ws.rhs.z[r] = -ws.lambda[r];
         }
-        direction(cost, g, pattern, dim, ws);
+        direction(cost, g, pattern, dim, ws, false);
         let alpha_aff = max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim)).min(1.0);
         let mut gap_aff = 0.0;
         for r in 0..m {
@@ -449,7 +449,7 @@ pub fn solve(
                 *x -= l;
             }
         }
-        direction(cost, g, pattern, dim, ws);
+        direction(cost, g, pattern, dim, ws, true);
         let mut alpha =
             (0.99 * max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim))).min(1.0);
         // Rounding can leave a full step a hair outside a cone whose slack goes to zero (a
@@ -502,8 +502,21 @@ fn diverged(g: &DenseMat, pattern: &RowPattern, c: &[f64], dim: usize, ws: &mut 
 /// The Newton direction `ws.dir` for the right-hand side `ws.rhs`, with one step of iterative
 /// refinement on the unreduced system (the reduced matrix is ill-conditioned near the solution;
 /// CVXOPT refines once for second-order cones too).
-fn direction(cost: &CostMatrix, g: &DenseMat, pattern: &RowPattern, dim: usize, ws: &mut SocpWorkspace) {
+///
+/// The predictor (`refine = false`) is not refined: it only sets the centering and the
+/// second-order term of the corrector.
+fn direction(
+    cost: &CostMatrix,
+    g: &DenseMat,
+    pattern: &RowPattern,
+    dim: usize,
+    ws: &mut SocpWorkspace,
+    refine: bool,
+) {
     ws.sc.solve(g, pattern, dim, &ws.rhs, &mut ws.dir);
+    if !refine {
+        return;
+    }
     ws.sc.residual(cost, g, pattern, dim, &ws.rhs, &ws.dir, &mut ws.err);
     ws.sc.solve(g, pattern, dim, &ws.err, &mut ws.corr);
     for (d, e) in [(&mut ws.dir.v, &ws.corr.v), (&mut ws.dir.z, &ws.corr.z), (&mut ws.dir.s, &ws.corr.s)] {
