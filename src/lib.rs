@@ -16,6 +16,7 @@
 
 pub mod bench;
 pub mod dynamics;
+pub mod experiment;
 pub mod geometry;
 pub mod goal;
 pub mod landscape;

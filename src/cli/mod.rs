@@ -2,6 +2,7 @@
 
 mod bench;
 mod common;
+mod experiment;
 mod inspect;
 mod landscape;
 mod metric;
@@ -63,6 +64,9 @@ enum Command {
     Step(step::StepArgs),
     /// Measures the step operations on this machine (single-threaded).
     Bench(bench::BenchArgs),
+    /// Runs an experiment spec (tasks x variants x seeds), resumable and shardable, into tables
+    /// and plots.
+    Experiment(experiment::ExperimentArgs),
     /// Checks an MCAP log: channels, counts, time range, and that Foxglove can read every message.
     Inspect(inspect::InspectArgs),
 }
@@ -96,6 +100,7 @@ pub fn run() -> i32 {
         Command::Step(a) => step::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::Experiment(a) => experiment::run(a),
     };
     output::report_written(started);
     match result {

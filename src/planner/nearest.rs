@@ -190,7 +190,7 @@ impl NearestIndex {
     /// brute-force answer over them).
     pub fn nearest_where(&self, x: &[f64], keep: impl Fn(usize) -> bool) -> Option<(usize, f64)> {
         let n = self.items.len();
-        if n <= 64 || self.dim > 7 {
+        if n <= 64 || self.dim > 7 || self.classes.iter().any(|c| !c.lambda.is_finite()) {
             return self.nearest_brute_force_where(x, keep);
         }
         let mut best: Option<(usize, f64)> = None;

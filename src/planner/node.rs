@@ -47,6 +47,21 @@ impl Reachability {
         Reachability { c_u: c_u.to_vec(), sigma_inv, lambda_max }
     }
 
+    /// The weighted object-pose distance `e' W e` from `q_u` (`e = x (-) q_u`, `W =
+    /// diag(weights)`, one weight >= 0 per object tangent coordinate) in the same form: the
+    /// nearest-node distance of [`crate::planner::NearestMetric::Euclidean`]. `lambda_max` is
+    /// `1 / min(weights)` (infinite when a weight is 0: the index then scans every node).
+    pub fn weighted(q_u: &[f64], weights: &[f64]) -> Reachability {
+        let n = weights.len();
+        let mut sigma_inv = vec![0.0; n * n];
+        for i in 0..n {
+            sigma_inv[i * n + i] = weights[i];
+        }
+        let w_min = weights.iter().copied().fold(f64::INFINITY, f64::min);
+        let lambda_max = if w_min > 0.0 { 1.0 / w_min } else { f64::INFINITY };
+        Reachability { c_u: q_u.to_vec(), sigma_inv, lambda_max }
+    }
+
     /// The metric distance of the object pose `x` (`q` coordinates) from this node; `layout`
     /// is the object layout the node was made for.
     #[inline]

@@ -6,7 +6,7 @@ use super::failure::{PlanFailure, PlanFailures};
 use super::nearest::NearestIndex;
 use super::node::{Edge, Node, Reachability};
 use super::regrasp::Regrasper;
-use super::settings::{PlannerSettings, RegraspMode, RolloutMode};
+use super::settings::{NearestMetric, PlannerSettings, RegraspMode, RolloutMode};
 use super::start::check_start;
 use super::status::PlanStatus;
 use crate::dynamics::{DynamicsSettings, Mode, Simulator, StepOutput, StepRequest};
@@ -124,7 +124,15 @@ impl<'a> Planner<'a> {
             return None;
         }
         let reach = Reachability::new(&lin.c[..m.n_u_obj], &lin.b_tan, self.p.settings.eps);
-        self.index.push(reach.clone());
+        // The nearest-node index holds the reachability ellipsoid, or for the Euclidean
+        // ablation the weighted distance from the node's object pose; the node keeps its
+        // reachability metric either way (the packing ratio measures with it).
+        match self.p.settings.metric {
+            NearestMetric::Reachability => self.index.push(reach.clone()),
+            NearestMetric::Euclidean => {
+                self.index.push(Reachability::weighted(&q[..m.n_u_obj], &self.p.goal.weights))
+            }
+        }
         self.nodes.push(Node { q, parent, edge, c: lin.c, b: lin.b, b_tan: lin.b_tan, reach, iteration });
         Some(self.nodes.len() - 1)
     }

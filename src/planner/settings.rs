@@ -27,6 +27,19 @@ named_enum! {
     }
 }
 
+named_enum! {
+    /// The distance under which the planner picks the node to extend (Pang et al.'s "global
+    /// metric" ablation).
+    pub enum NearestMetric ("planner nearest metric") {
+        /// The reachability metric `(x - c_u)' Sigma_u^-1 (x - c_u)` of each node (DESIGN.md
+        /// section 3).
+        Reachability = "reachability",
+        /// The weighted object-pose distance `e' W e` from each node's object pose (`e = x (-)
+        /// q_u`, `W = diag(query.goal_weights)`): the configuration-space baseline.
+        Euclidean = "euclidean",
+    }
+}
+
 /// `[planner]`: the RRT's parameters (DESIGN.md section 3).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -49,6 +62,9 @@ pub struct PlannerSettings {
     pub regrasp: RegraspMode,
     /// Dynamics of the extend rollout: `exact` or `smoothed`.
     pub rollout: RolloutMode,
+    /// Nearest-node distance: `reachability` (default) or `euclidean` (the weighted object-pose
+    /// distance, Pang et al.'s global-metric ablation).
+    pub metric: NearestMetric,
     /// Samples of the goal-conditioned regrasp sampler, >= 1.
     pub regrasp_samples: usize,
     /// Descent iterations of the goal-conditioned regrasp sampler, >= 0.
@@ -97,6 +113,7 @@ impl Default for PlannerSettings {
             time_limit: None,
             regrasp: RegraspMode::Goal,
             rollout: RolloutMode::Exact,
+            metric: NearestMetric::Reachability,
             regrasp_samples: 4,
             regrasp_iterations: 15,
             contact_distance: 0.02,
