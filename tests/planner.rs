@@ -6,11 +6,12 @@ use common::{hand, pushing};
 use contactplan::dynamics::{Simulator, StepRequest};
 use contactplan::math::DenseMat;
 use contactplan::planner::{
-    Edge, NearestIndex, PlanProblem, PlanResult, PlanStatus, PlannerSettings, Reachability, RegraspMode,
-    check_start, plan,
+    Edge, NearestIndex, NearestMetric, PACKING_RADIUS, PACKING_SAMPLES, PlanProblem, PlanResult, PlanStatus,
+    PlannerSettings, Reachability, RegraspMode, check_start, packing_ratio, plan,
 };
 use contactplan::task::Task;
 use proptest::prelude::*;
+use rand::SeedableRng;
 use std::sync::atomic::AtomicBool;
 
 fn run(
@@ -218,4 +219,54 @@ fn plan_validates_its_problem_and_check_start_names_what_is_wrong() {
     assert!(e.field == "start[1]" && e.reason.contains("box_y") && e.reason.contains("object bounds"), "{e}");
     let e = check_start(&t.model, b, &[0.0, 0.0, 0.0, -0.7], 0.0, "start").unwrap_err();
     assert!(e.reason.contains("expected 5 values"), "{e}");
+}
+
+#[test]
+fn the_euclidean_nearest_metric_plans_and_grows_a_different_tree() {
+    // Pang et al.'s "global metric" ablation: the nearest node by the weighted object-pose
+    // distance instead of the reachability metric.
+    let t = pushing();
+    let goal = [0.0, -1.0, 0.0];
+    let reach = run(&t, &t.planner, &goal, 2, None);
+    let s = PlannerSettings { metric: NearestMetric::Euclidean, ..t.planner.clone() };
+    let euclid = run(&t, &s, &goal, 2, None);
+    assert!(matches!(euclid.status, PlanStatus::Reached | PlanStatus::NodeLimit), "{:?}", euclid.status);
+    assert!(euclid.nodes.len() > 1);
+    let qs = |r: &PlanResult| r.nodes.iter().map(|n| n.q.clone()).collect::<Vec<_>>();
+    assert_ne!(qs(&reach), qs(&euclid), "the metric must change which nodes are extended");
+    // Deterministic too.
+    assert_eq!(qs(&euclid), qs(&run(&t, &s, &goal, 2, None)));
+    // The default is the reachability metric: setting it explicitly changes nothing.
+    let explicit = PlannerSettings { metric: NearestMetric::Reachability, ..t.planner.clone() };
+    assert_eq!(qs(&reach), qs(&run(&t, &explicit, &goal, 2, None)));
+}
+
+#[test]
+fn the_packing_ratio_counts_samples_near_nodes_under_the_reachability_metric() {
+    let t = pushing();
+    let r = run(&t, &t.planner, &[0.0, -1.0, 0.0], 1, None);
+    let layout = t.model.object_layout();
+    let b = &t.query.object_bounds;
+    let ratio = |nodes: &[contactplan::planner::Node], radius: f64| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        packing_ratio(nodes, &layout, b, PACKING_SAMPLES, radius, &mut rng)
+    };
+    let p = ratio(&r.nodes, PACKING_RADIUS);
+    assert!((0.0..=1.0).contains(&p));
+    // Recomputed by hand with the same draws.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut covered = 0;
+    for _ in 0..PACKING_SAMPLES {
+        use rand::RngExt;
+        let x: Vec<f64> = b.iter().map(|c| rng.random_range(c[0]..=c[1])).collect();
+        if r.nodes.iter().any(|n| n.reach.distance(&layout, &x) <= PACKING_RADIUS) {
+            covered += 1;
+        }
+    }
+    assert_eq!(p, covered as f64 / PACKING_SAMPLES as f64);
+    // Monotone in the radius and in the tree: an infinite radius covers everything, the root
+    // alone covers no more than the whole tree.
+    assert_eq!(ratio(&r.nodes, f64::INFINITY), 1.0);
+    assert!(ratio(&r.nodes[..1], PACKING_RADIUS) <= p);
+    assert!(ratio(&[], PACKING_RADIUS).is_nan());
 }

@@ -28,6 +28,9 @@ pub struct ExperimentArgs {
     /// every results*.jsonl in it (no spec needed, nothing is run).
     #[arg(long, conflicts_with_all = ["spec", "out", "shard", "threads"])]
     pub summarize: Option<PathBuf>,
+    /// Only check the spec and list what would run (runs of the shard, already recorded, pending).
+    #[arg(long)]
+    pub dry_run: bool,
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -94,6 +97,32 @@ pub fn run(a: ExperimentArgs) -> Result<()> {
         }
         None => spec.default_out(),
     };
+    if a.dry_run {
+        let done = experiment::results::read_dir(&out).unwrap_or_default();
+        let pending = experiment::pending(&spec, shard, &done);
+        let total = experiment::enumerate(&spec).into_iter().filter(|k| shard.contains(k)).count();
+        println!(
+            "experiment {} ({}): {} tasks x {} variants x {} seeds; shard {}/{}: {} runs, {} recorded in {}, {} pending",
+            spec.name,
+            spec.kind.as_str(),
+            spec.tasks.len(),
+            spec.variants.len(),
+            spec.seeds.len(),
+            shard.k,
+            shard.n,
+            total,
+            total - pending.len(),
+            out.display(),
+            pending.len()
+        );
+        for k in pending.iter().take(20) {
+            println!("  {}", k.id);
+        }
+        if pending.len() > 20 {
+            println!("  ... and {} more", pending.len() - 20);
+        }
+        return Ok(());
+    }
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let total = experiment::enumerate(&spec).into_iter().filter(|k| shard.contains(k)).count();
     let interrupt = Interrupt::install();

@@ -86,6 +86,22 @@ pub fn run_experiment(spec: &Spec, o: &Options<'_>) -> Result<Report, String> {
             spec.name
         ));
     }
+    // A recorded run with the same id but other settings (the spec was edited) would be
+    // skipped silently and mixed into the summary: refuse.
+    for k in enumerate(spec) {
+        if let Some(r) = done.rows.iter().find(|r| r.id == k.id) {
+            let now = spec.overrides_text(k.task, k.variant);
+            if r.settings != now {
+                return Err(format!(
+                    "--out {}: run {} is recorded with the overrides {:?}, the spec now gives {:?}; use another folder for the edited spec",
+                    o.out.display(),
+                    k.id,
+                    r.settings,
+                    now
+                ));
+            }
+        }
+    }
     let shard_runs = enumerate(spec).into_iter().filter(|k| o.shard.contains(k)).count();
     let todo = pending(spec, o.shard, &done);
     let skipped = shard_runs - todo.len();

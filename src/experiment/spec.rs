@@ -16,11 +16,13 @@
 //! [[variants]]
 //! name = "goal"
 //! planner.regrasp = "goal"
+//! per_task.pushing = { "planner.max_nodes" = 500 }   # optional: this variant on one task
 //! ```
 //!
 //! An override key is a dotted path into the task file (`planner.regrasp`, `sampler.kappa`,
 //! `query.goal`, `dynamics.h`); its value replaces the task file's. Overrides apply in the order
-//! task file < the spec's `set` < the task entry's < the variant's, to the TOML of the task
+//! task file < the spec's `set` < the task entry's < the variant's < the variant's `per_task`
+//! entry for the task, to the TOML of the task
 //! before it is parsed, so the task's own validation checks every overridden value.
 
 use crate::task::Task;
@@ -79,6 +81,9 @@ pub struct VariantEntry {
     pub name: String,
     /// The variant's overrides.
     pub overrides: Vec<Override>,
+    /// Further overrides of this variant on one task (by task label), applied last: budgets
+    /// that differ per task and variant (equal-time comparisons).
+    pub per_task: BTreeMap<String, Vec<Override>>,
 }
 
 /// A loaded, validated experiment spec: every task x variant combination already parsed.
@@ -332,8 +337,27 @@ impl Spec {
             if variants.iter().any(|v: &VariantEntry| v.name == name) {
                 return Err(err(format!("{what}.name = \"{name}\": two variants have this name")));
             }
-            let overrides = entry_overrides(&file, &what, t, &["name", "description"])?;
-            variants.push(VariantEntry { name, overrides });
+            let overrides = entry_overrides(&file, &what, t, &["name", "description", "per_task"])?;
+            let mut per_task = BTreeMap::new();
+            if let Some(v) = t.get("per_task") {
+                let pt = v.as_table().ok_or_else(|| {
+                    err(format!(
+                        "{what}.per_task = {v}: expected a table <task label> = {{ \"key\" = value, ... }}"
+                    ))
+                })?;
+                for (label, o) in pt {
+                    let o = o.as_table().ok_or_else(|| {
+                        err(format!("{what}.per_task.{label} = {o}: expected a table of overrides"))
+                    })?;
+                    let mut list = Vec::new();
+                    for (key, value) in o {
+                        check_key(&file, &format!("{what}.per_task.{label}"), key)?;
+                        list.push(Override { key: key.clone(), value: value.clone() });
+                    }
+                    per_task.insert(label.clone(), list);
+                }
+            }
+            variants.push(VariantEntry { name, overrides, per_task });
         }
         // Every combination, parsed now: a bad override is an error before any run.
         let mut cells = Vec::new();
@@ -342,14 +366,24 @@ impl Spec {
             let (text, origin) = task_source(&file, &base, &what, &t.task)?;
             let value: toml::Table = toml::from_str(&text)
                 .map_err(|e| err(format!("{what}.task = \"{}\": {}", t.task, e.to_string().trim_end())))?;
+            if t.label.is_empty() {
+                t.label = value
+                    .get("task")
+                    .and_then(|x| x.get("name"))
+                    .and_then(|x| x.as_str())
+                    .unwrap_or(&t.task)
+                    .to_string();
+            }
             let mut row = Vec::new();
             for v in &variants {
                 let mut table = value.clone();
+                let extra = v.per_task.get(&t.label).map_or(&[][..], |x| &x[..]);
                 for (o, source) in t
                     .overrides
                     .iter()
                     .map(|o| (o, what.clone()))
                     .chain(v.overrides.iter().map(|o| (o, format!("variants `{}`", v.name))))
+                    .chain(extra.iter().map(|o| (o, format!("variants `{}` per_task.{}", v.name, t.label))))
                 {
                     apply_override(&mut table, &o.key, &o.value)
                         .map_err(|m| err(format!("{source}: \"{}\" = {}: {m}", o.key, o.value)))?;
@@ -361,6 +395,7 @@ impl Spec {
                         .overrides
                         .iter()
                         .chain(&v.overrides)
+                        .chain(extra)
                         .map(|o| format!("\"{}\" = {}", o.key, o.value))
                         .collect();
                     err(format!(
@@ -373,13 +408,20 @@ impl Spec {
                 })?;
                 row.push(task);
             }
-            if t.label.is_empty() {
-                t.label = row[0].model.name.clone();
-            }
             if t.label.contains('/') {
                 return Err(err(format!("{what}.name = \"{}\": must not contain '/'", t.label)));
             }
             cells.push(row);
+        }
+        for v in &variants {
+            if let Some(l) = v.per_task.keys().find(|l| !tasks.iter().any(|t| &t.label == *l)) {
+                let labels: Vec<&str> = tasks.iter().map(|t| t.label.as_str()).collect();
+                return Err(err(format!(
+                    "variants `{}`: per_task.{l}: no task has this label (tasks: {})",
+                    v.name,
+                    labels.join(", ")
+                )));
+            }
         }
         for (i, t) in tasks.iter().enumerate() {
             if tasks[..i].iter().any(|u| u.label == t.label) {
@@ -400,10 +442,13 @@ impl Spec {
     /// The overrides in effect for task `t` with variant `v`, as `key = value` texts (for the
     /// results: what each variant means).
     pub fn overrides_text(&self, t: usize, v: usize) -> BTreeMap<String, String> {
+        let variant = &self.variants[v];
+        let extra = variant.per_task.get(&self.tasks[t].label).map_or(&[][..], |x| &x[..]);
         self.tasks[t]
             .overrides
             .iter()
-            .chain(&self.variants[v].overrides)
+            .chain(&variant.overrides)
+            .chain(extra)
             .map(|o| (o.key.clone(), o.value.to_string()))
             .collect()
     }
