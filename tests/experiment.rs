@@ -180,7 +180,7 @@ fn an_interrupted_experiment_resumes_without_redoing_finished_runs() {
     std::fs::write(part.join("results.jsonl"), format!("{}\n{}\n{cut}", all[0], all[1])).unwrap();
     let report = run(&spec, &part, Shard::ALL, 2);
     assert_eq!(report.skipped, 2);
-    let done: BTreeSet<String> = ids(&lines(&full.join("results.jsonl"))[..2].to_vec());
+    let done: BTreeSet<String> = ids(&lines(&full.join("results.jsonl"))[..2]);
     let rerun: BTreeSet<String> = report.executed.iter().cloned().collect();
     assert_eq!(rerun.len(), 2);
     assert!(rerun.is_disjoint(&done), "finished runs were redone: {rerun:?}");
@@ -278,6 +278,8 @@ fn bad_specs_name_the_file_the_key_and_the_value() {
     assert!(e.contains("bad.toml") && e.contains("max_nodes") && e.contains("<section>.<field>"), "{e}");
     let e = err(&format!("{base}[[variants]]\nname = \"v\"\nplanner.tolerance = -1.0\n"));
     assert!(e.contains("planner.tolerance") && e.contains("-1"), "{e}");
+    let e = err(&format!("{base}[[variants]]\nname = \"v\"\nper_task.pushing = {{ \"sampler.samples\" = 3 }}\n"));
+    assert!(e.contains("per_task.pushing") && e.contains("planar_pushing"), "{e}");
     let e = err("name = \"b\"\nkind = \"planer\"\nseeds = 1\n");
     assert!(e.contains("kind") && e.contains("planer"), "{e}");
     let e = err("kind = \"planner\"\nseeds = 1\n[[tasks]]\ntask = \"pushing\"\n[[variants]]\nname = \"v\"\n");
@@ -317,12 +319,19 @@ sampler.optimizer = "gd"
 [[variants]]
 name = "adam"
 sampler.optimizer = "adam"
+per_task.planar_pushing = { "sampler.iterations" = 3 }
 "#,
     );
     let out = dir.join("out");
     run(&spec, &out, Shard::ALL, 2);
     let rows = lines(&out.join("results.jsonl"));
     assert_eq!(rows.len(), 4);
+    // The per-task override of one variant reaches its runs only.
+    for r in &rows {
+        let it = r["settings"].get("sampler.iterations").and_then(|v| v.as_str());
+        assert_eq!(it, Some(if r["variant"] == "adam" { "3" } else { "5" }), "{r}");
+        assert!(r["samples"].as_u64().unwrap() >= 1 && r["metric_exact"].as_f64().is_some());
+    }
     let s = summary_json(&out);
     for g in s["groups"].as_array().unwrap() {
         let mine: Vec<f64> = rows
