@@ -278,7 +278,8 @@ fn bad_specs_name_the_file_the_key_and_the_value() {
     assert!(e.contains("bad.toml") && e.contains("max_nodes") && e.contains("<section>.<field>"), "{e}");
     let e = err(&format!("{base}[[variants]]\nname = \"v\"\nplanner.tolerance = -1.0\n"));
     assert!(e.contains("planner.tolerance") && e.contains("-1"), "{e}");
-    let e = err(&format!("{base}[[variants]]\nname = \"v\"\nper_task.pushing = {{ \"sampler.samples\" = 3 }}\n"));
+    let e =
+        err(&format!("{base}[[variants]]\nname = \"v\"\nper_task.pushing = {{ \"sampler.samples\" = 3 }}\n"));
     assert!(e.contains("per_task.pushing") && e.contains("planar_pushing"), "{e}");
     let e = err("name = \"b\"\nkind = \"planer\"\nseeds = 1\n");
     assert!(e.contains("kind") && e.contains("planer"), "{e}");

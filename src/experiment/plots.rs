@@ -97,6 +97,7 @@ fn curve_plot(path: &Path, task: &str, gs: &[&Group]) -> Result<bool, String> {
     chart
         .configure_mesh()
         .x_desc("iteration")
+        .x_label_formatter(&|x| format!("{}", x.round() as i64))
         .y_desc("closest distance to the goal")
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
