@@ -199,6 +199,15 @@ fn an_interrupted_experiment_resumes_without_redoing_finished_runs() {
     let again = run(&spec, &part, Shard::ALL, 2);
     assert!(again.executed.is_empty());
     assert_eq!(lines(&part.join("results.jsonl")).len(), 4);
+    // An edited spec does not silently reuse runs recorded with other settings.
+    let edited = spec_in(&dir, &TINY.replace("planner.max_nodes = 200", "planner.max_nodes = 150"));
+    let e = experiment::run_experiment(
+        &edited,
+        &Options { out: part.clone(), shard: Shard::ALL, threads: 1, interrupt: None, progress: None },
+    )
+    .unwrap_err();
+    assert!(e.contains("planner.max_nodes = 200") && e.contains("planner.max_nodes = 150"), "{e}");
+    assert_eq!(lines(&part.join("results.jsonl")).len(), 4);
 }
 
 #[test]

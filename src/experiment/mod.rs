@@ -92,12 +92,16 @@ pub fn run_experiment(spec: &Spec, o: &Options<'_>) -> Result<Report, String> {
         if let Some(r) = done.rows.iter().find(|r| r.id == k.id) {
             let now = spec.overrides_text(k.task, k.variant);
             if r.settings != now {
+                let text = |m: &std::collections::BTreeMap<String, String>| {
+                    let v: Vec<String> = m.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                    if v.is_empty() { "none".to_string() } else { v.join(", ") }
+                };
                 return Err(format!(
-                    "--out {}: run {} is recorded with the overrides {:?}, the spec now gives {:?}; use another folder for the edited spec",
+                    "--out {}: run {} is recorded with the overrides ({}), the spec now gives ({}); use another folder for the edited spec",
                     o.out.display(),
                     k.id,
-                    r.settings,
-                    now
+                    text(&r.settings),
+                    text(&now)
                 ));
             }
         }
