@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 use std::time::Instant;
 
-const SUBCOMMANDS: [&str; 7] = ["plan", "sample", "metric", "landscape", "step", "bench", "inspect"];
+const SUBCOMMANDS: [&str; 8] =
+    ["plan", "sample", "metric", "landscape", "step", "bench", "inspect", "experiment"];
 
 /// A fresh, empty scratch folder.
 fn scratch(name: &str) -> PathBuf {
@@ -83,9 +84,10 @@ fn stopper(sub: &str, flag: &str) -> Vec<&'static str> {
     let mut v: Vec<&str> = match sub {
         "plan" => vec!["/nonexistent/task.toml"],
         "inspect" => vec!["/nonexistent/log.mcap"],
+        "experiment" if flag != "summarize" => vec!["/nonexistent/spec.toml"],
         _ => vec![],
     };
-    if sub != "plan" && sub != "inspect" && flag != "task" {
+    if !["plan", "inspect", "experiment"].contains(&sub) && flag != "task" {
         v.extend(["--task", "/nonexistent/task.toml"]);
     }
     match sub {

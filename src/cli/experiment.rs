@@ -19,13 +19,13 @@ pub struct ExperimentArgs {
     /// Run shard K of N (0 <= K < N): the runs whose grid index is K modulo N, results in
     /// results-<K>of<N>.jsonl [default: from SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN and
     /// SLURM_ARRAY_TASK_COUNT when set, else the whole grid].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub shard: Option<String>,
     /// Runs in parallel (each run single-threaded), >= 1 [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
     /// Only rebuild summary.md, summary.json, results.csv and the plots of this folder from
-    /// every results*.jsonl in it (no spec needed, nothing is run).
+    /// every results*.jsonl in it (no spec needed, nothing is run) [default: run the spec].
     #[arg(long, conflicts_with_all = ["spec", "out", "shard", "threads"])]
     pub summarize: Option<PathBuf>,
     /// Only check the spec and list what would run (runs of the shard, already recorded, pending).
