@@ -199,3 +199,49 @@ fn a_landscape_over_two_finger_joints_has_values_and_masks_the_penetrating_cells
     assert!(l.values.iter().filter(|v| v.is_finite()).count() + l.penetrating + l.failed == 64);
     assert!(l.values.iter().filter(|v| v.is_finite()).all(|v| *v > 0.0));
 }
+
+/// The dense exact cone step (constraint generation over the contacts, then the whole problem)
+/// against Clarabel on the whole problem, over random grasps and commands: the same next
+/// configuration, and no impulse on a contact that the dense step left out.
+#[test]
+fn dense_exact_cone_step_agrees_with_clarabel_on_random_grasps() {
+    use contactplan::dynamics::{DynamicsSettings, ExactSolver};
+    use rand::{RngExt, SeedableRng};
+    let t = task();
+    let m = &t.model;
+    let clarabel = DynamicsSettings { exact_solver: ExactSolver::Clarabel, ..t.dynamics.clone() };
+    let mut dense = Simulator::new(m, t.dynamics.clone());
+    let mut reference = Simulator::new(m, clarabel);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut compared = 0;
+    for _ in 0..60 {
+        let mut q = t.query.start.clone();
+        let yaw: f64 = rng.random_range(-3.0..3.0);
+        q[..4].copy_from_slice(&[(0.5 * yaw).cos(), 0.0, 0.0, (0.5 * yaw).sin()]);
+        for x in &mut q[m.n_u_obj..] {
+            *x += rng.random_range(-0.05..0.05);
+        }
+        let u: Vec<f64> = q[m.n_u_obj..].iter().map(|x| x + rng.random_range(-0.2..0.2)).collect();
+        let req = StepRequest { contacts: true, ..StepRequest::exact() };
+        let a = dense.step(&q, &u, &req).unwrap();
+        let b = reference.step(&q, &u, &req).unwrap();
+        if !b.status().is_ok() {
+            continue;
+        }
+        assert!(a.status().is_ok(), "{:?} vs {:?}", a.status, b.status);
+        let diff = a.q_next.iter().zip(&b.q_next).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        // Sticking contacts make the step nearly degenerate, where v converges more slowly than
+        // the residuals: the whole dense problem and Clarabel differ by up to 4e-7 here, the
+        // subset solve and the whole dense problem by up to 7e-7 (seed 11).
+        assert!(diff < 5e-6, "q = {q:?} u = {u:?}: {diff}");
+        assert_eq!(a.contacts.len(), b.contacts.len());
+        // Forces (N) per contact, zero ones included.
+        for (ca, cb) in a.contacts.iter().zip(&b.contacts) {
+            assert_eq!(ca.pair, cb.pair);
+            let df = (0..3).map(|i| (ca.force[i] - cb.force[i]).abs()).fold(0.0, f64::max);
+            assert!(df < 1e-4 * (1.0 + cb.force.iter().map(|x| x.abs()).sum::<f64>()), "{ca:?} vs {cb:?}");
+        }
+        compared += 1;
+    }
+    assert!(compared >= 50, "{compared} of 60 compared");
+}

@@ -301,3 +301,41 @@ fn rollout_with_increments_reaches_the_command() {
     .unwrap();
     assert!(r.q[0] > 0.3, "{:?}", r.q);
 }
+
+/// A ball on a floor (no gravity), pushed by a finger towards a wall 1 mm away: at the
+/// unconstrained minimizer the ball stays, so the wall is not among the first contacts of the
+/// dense cone step; its solution pushes the ball into the wall, which a second round adds. The result
+/// must equal Clarabel's on the whole problem, with the wall pushing back.
+#[test]
+fn the_exact_cone_step_adds_the_contacts_its_first_solution_violates() {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ball_push_3d.toml"),
+    )
+    .unwrap();
+    // The wall: a box whose -x face is 1 mm to the right of the ball (x = 0.101); and a far
+    // wall 0.3 m to its side, which no round needs.
+    let text = text.replace(
+        "shapes = [{ name = \"floor\"",
+        "shapes = [{ name = \"wall\", type = \"box\", size = [0.2, 1.0, 1.0], position = [0.201, 0.0, 0.5] },\n  \
+         { name = \"far\", type = \"box\", size = [1.0, 0.2, 1.0], position = [0.0, 0.5, 0.5] },\n  { name = \"floor\"",
+    );
+    let text = text.replace("gravity = [0.0, 0.0, -10.0]", "gravity = [0.0, 0.0, 0.0]");
+    let t = Task::parse(&text, "ball_push_wall").unwrap();
+    let clarabel = DynamicsSettings { exact_solver: ExactSolver::Clarabel, ..t.dynamics.clone() };
+    let q = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, -0.16, 0.0, 0.1];
+    let u = [0.1, 0.0, 0.1];
+    let req = StepRequest { contacts: true, ..StepRequest::exact() };
+    let a = Simulator::new(&t.model, t.dynamics.clone()).step(&q, &u, &req).unwrap();
+    let b = Simulator::new(&t.model, clarabel).step(&q, &u, &req).unwrap();
+    assert!(a.status().is_ok() && b.status().is_ok(), "{:?} {:?}", a.status, b.status);
+    assert!(max_diff(&a.q_next, &b.q_next) < 1e-6, "{:?} vs {:?}", a.q_next, b.q_next);
+    // The ball stops at the wall instead of going through it.
+    assert!(a.q_next[4] < 0.1015, "ball x {}", a.q_next[4]);
+    let wall = t.model.geometries.iter().position(|g| g.name.ends_with("wall")).unwrap();
+    let pushed = a.contacts.iter().find(|c| {
+        let p = &t.model.pairs[c.pair];
+        p.a == wall || p.b == wall
+    });
+    let f = pushed.expect("a wall contact").force;
+    assert!(f.iter().map(|x| x * x).sum::<f64>().sqrt() > 0.1, "the wall pushes back: {f:?}");
+}

@@ -177,14 +177,17 @@ pub struct Simulator<'m> {
     p1_g: DenseMat,
     p1_c: Vec<f64>,
     p1_pattern: super::problem::RowPattern,
-    /// The phase-1 rows of the contacts in the current round.
-    p1_sub: SubRows,
+    /// The rows of the contacts in the current constraint-generation round.
+    sub: SubRows,
 }
 
 /// Constraint-generation rounds of phase 1 before it takes every contact at once.
 const PHASE1_ROUNDS: usize = 3;
 
-/// Rows of a subset of the contacts (phase 1).
+/// Constraint-generation rounds of the exact cone step before it solves the whole problem.
+const SUBSET_ROUNDS: usize = 4;
+
+/// Rows of a subset of the contacts (phase 1, the exact cone step).
 #[derive(Clone, Debug, Default)]
 struct SubRows {
     g: DenseMat,
@@ -239,7 +242,7 @@ impl<'m> Simulator<'m> {
             p1_g: DenseMat::zeros(0, 0),
             p1_c: Vec::new(),
             p1_pattern: Default::default(),
-            p1_sub: SubRows::default(),
+            sub: SubRows::default(),
         }
     }
 
@@ -358,8 +361,16 @@ impl<'m> Simulator<'m> {
     }
 
     fn exact(&mut self) -> (StepStatus, usize) {
+        let dense = self.settings.exact_solver == ExactSolver::Dense;
+        if let Cone::Lorentz { dim } = self.bar.cone
+            && dense
+            && dim <= dense_socp::MAX_DIM
+            && let Some(done) = self.exact_cone_subset(dim)
+        {
+            return done;
+        }
         let s = &self.settings;
-        let use_dense = s.exact_solver == ExactSolver::Dense && self.bar.cone == Cone::Nonnegative;
+        let use_dense = dense && self.bar.cone == Cone::Nonnegative;
         if use_dense || self.bar.g.rows == 0 {
             let o = dense_qp::solve(
                 &self.cost,
@@ -411,6 +422,74 @@ impl<'m> Simulator<'m> {
         self.qp.v = o.v;
         self.lambda = o.z;
         (o.status, o.iterations)
+    }
+
+    /// The exact cone step by constraint generation: the dense SOCP on the contacts outside
+    /// their cones at the unconstrained minimizer `Q^-1 tau`, adding the contacts its solution
+    /// leaves outside (beyond the tolerance), at most [`SUBSET_ROUNDS`] rounds. A solution of a
+    /// subset that every other contact admits is the solution of the whole problem (the
+    /// objective is strictly convex); the other contacts' impulses are zero. `None`: the
+    /// subsets did not settle (or a solve failed), solve the whole problem.
+    fn exact_cone_subset(&mut self, dim: usize) -> Option<(StepStatus, usize)> {
+        let n_contacts = self.cons.contacts.len();
+        let n = self.model.n_v;
+        let (g, c) = (&self.bar.g, &self.bar.c);
+        let slack = |v: &[f64], k: usize| {
+            let w0 = dot(g.row(k * dim), v) + c[k * dim];
+            let t2: f64 = (1..dim).map(|i| (dot(g.row(k * dim + i), v) + c[k * dim + i]).powi(2)).sum();
+            w0 - t2.sqrt()
+        };
+        let tol_abs = self.settings.exact_tol * (1.0 + dense_qp::inf_norm(c));
+        let mut free = self.tau.clone();
+        cholesky_solve_in_place(&self.cost.q_chol, n, &mut free);
+        let mut active: Vec<bool> = (0..n_contacts).map(|k| slack(&free, k) <= 0.0).collect();
+        let mut iterations = 0;
+        for _ in 0..SUBSET_ROUNDS {
+            let count = active.iter().filter(|a| **a).count();
+            if count == n_contacts {
+                return None;
+            }
+            let model = self.model;
+            let cols = self.cons.contacts.iter().map(|ct| model.pair_columns(ct.pair));
+            gather_rows(g, c, dim, &active, cols, &mut self.sub);
+            let s = &self.settings;
+            let sub = &self.sub;
+            let o = dense_socp::solve(
+                &self.cost,
+                &self.tau,
+                &sub.g,
+                &sub.pattern,
+                &sub.c,
+                dim,
+                s.exact_tol,
+                s.exact_max_iterations,
+                &mut self.socp,
+            );
+            iterations += o.iterations;
+            if !o.status.is_ok() {
+                return None;
+            }
+            let v = &self.socp.v;
+            let mut added = false;
+            for (k, a) in active.iter_mut().enumerate() {
+                if !*a && slack(v, k) < -tol_abs {
+                    *a = true;
+                    added = true;
+                }
+            }
+            if !added {
+                self.qp.v.clone_from(&self.socp.v);
+                self.lambda.clear();
+                self.lambda.resize(g.rows, 0.0);
+                let mut z = self.socp.z.chunks_exact(dim);
+                for (k, _) in active.iter().enumerate().filter(|(_, a)| **a) {
+                    let zk = z.next().expect("one block per active contact");
+                    self.lambda[k * dim..(k + 1) * dim].copy_from_slice(zk);
+                }
+                return Some((o.status, iterations));
+            }
+        }
+        None
     }
 
     fn smoothed(&mut self, kappa: f64, warm: Option<&[f64]>) -> (StepStatus, usize) {
@@ -499,8 +578,8 @@ impl<'m> Simulator<'m> {
                 }
                 let model = self.model;
                 let cols = self.cons.contacts.iter().map(|c| model.pair_columns(c.pair));
-                gather_rows(g, &shifted, per, &active, cols, &mut self.p1_sub);
-                let sub = &self.p1_sub;
+                gather_rows(g, &shifted, per, &active, cols, &mut self.sub);
+                let sub = &self.sub;
                 let o = dense_qp::solve_until(
                     &self.cost,
                     &self.tau,
