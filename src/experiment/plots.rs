@@ -3,6 +3,8 @@
 //! Fig. 11), or the n-best metric of each sampler variant (median with the interquartile range).
 
 use super::summary::{Group, Summary};
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -128,15 +130,7 @@ fn curve_plot(path: &Path, task: &str, gs: &[&Group]) -> Result<bool, String> {
             .label(name.to_string())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(err(path))?;
-    root.present().map_err(err(path))?;
-    Ok(true)
+    legend_and_present(&mut chart, &root, path)
 }
 
 fn metric_plot(path: &Path, task: &str, gs: &[&Group]) -> Result<bool, String> {
@@ -200,6 +194,15 @@ fn metric_plot(path: &Path, task: &str, gs: &[&Group]) -> Result<bool, String> {
             .label(what)
             .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
     }
+    legend_and_present(&mut chart, &root, path)
+}
+
+/// Draws the series legend of `chart` and writes `root` to `path`.
+fn legend_and_present<'a, 'b: 'a>(
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    root: &DrawingArea<BitMapBackend<'b>, Shift>,
+    path: &Path,
+) -> Result<bool, String> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))

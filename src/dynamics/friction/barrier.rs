@@ -146,7 +146,10 @@ impl Cone {
     ) {
         match *self {
             Cone::Nonnegative => add_nonnegative(g, pattern, s, grad, h),
-            Cone::Lorentz { dim } => add_lorentz(dim, g, pattern, s, grad, h, w),
+            // The block size as a constant for the common sizes (unrolled inner loops).
+            Cone::Lorentz { dim: 3 } => add_lorentz::<3>(g, pattern, s, grad, h, w),
+            Cone::Lorentz { dim: 2 } => add_lorentz::<2>(g, pattern, s, grad, h, w),
+            Cone::Lorentz { dim } => add_lorentz_dyn(dim, g, pattern, s, grad, h, w),
         }
     }
 }
@@ -194,7 +197,20 @@ fn add_nonnegative(g: &DenseMat, pattern: &RowPattern, s: &[f64], grad: &mut [f6
 /// columns). A block's Hessian in `s`, `-2 D / g + 4 (D w)(D w)' / g^2`, is a diagonal plus one
 /// rank-one term, so `C' H C` takes `dim + 1` products per entry of the block's columns (gathered
 /// once into local rows) instead of `dim^2`.
-fn add_lorentz(
+fn add_lorentz<const D: usize>(
+    g: &DenseMat,
+    pattern: &RowPattern,
+    s: &[f64],
+    grad: &mut [f64],
+    h: &mut [f64],
+    w: &mut Vec<f64>,
+) {
+    add_lorentz_dyn(D, g, pattern, s, grad, h, w)
+}
+
+/// [`add_lorentz`] with the block size `dim` as a value (inlined into each constant size).
+#[inline(always)]
+fn add_lorentz_dyn(
     dim: usize,
     g: &DenseMat,
     pattern: &RowPattern,
