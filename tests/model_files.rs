@@ -706,6 +706,15 @@ fn bad_urdf_files_are_errors() {
         e
     };
     let robot = "weld = {}\nkp = 2.0";
+    // A negative mass, even on a robot link whose mass the quasi-static model does not use.
+    let e = err(
+        "u_mass",
+        &urdf(
+            "<link name=\"base\"/>\n<link name=\"l1\"><inertial><mass value=\"-1\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>\n<joint name=\"j\" type=\"fixed\"><parent link=\"base\"/><child link=\"l1\"/></joint>",
+        ),
+        robot,
+    );
+    has(&e, &["link \"l1\" inertial mass = -1", "must be finite and >= 0"]);
     let e = err(
         "u_continuous",
         &two(r#"<joint name="j" type="continuous"><parent link="base"/><child link="l1"/></joint>"#),
@@ -790,4 +799,58 @@ fn task_text_resolves_model_paths_against_its_origin() {
             "cannot read",
         ],
     );
+}
+
+/// The Allegro task with its hand file cut short at many places, and with numbers replaced by
+/// NaN, infinity, huge, negative or empty values: every load returns (an error naming the hand
+/// file, or a model when the cut leaves a complete file), never a panic.
+#[test]
+fn truncated_and_corrupted_model_files_are_errors_not_panics() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("planners");
+    let task = std::fs::read_to_string(root.join("allegro_hand_ball.toml")).unwrap();
+    let hand_name = "allegro_hand_description_right_spheres.sdf";
+    let hand = std::fs::read_to_string(root.join("models").join(hand_name)).unwrap();
+    let ball = std::fs::read_to_string(root.join("models/sphere_r0.06m.sdf")).unwrap();
+    let dir = scratch("corrupted");
+    std::fs::write(dir.join("models/sphere_r0.06m.sdf"), &ball).unwrap();
+    std::fs::write(dir.join("task.toml"), &task).unwrap();
+    let hand_path = dir.join("models").join(hand_name);
+    let mut variants: Vec<(String, String)> = Vec::new();
+    for k in 1..60 {
+        let cut = hand.len() * k / 60;
+        let cut = (0..=cut).rev().find(|&i| hand.is_char_boundary(i)).unwrap();
+        variants.push((format!("cut at byte {cut}"), hand[..cut].to_string()));
+    }
+    for bad in ["nan", "inf", "-1e308", "1e400", "", "-0.5", "x"] {
+        for element in ["<radius>", "<lower>", "<upper>", "<pose>", "<xyz>", "<mass>"] {
+            if let Some(i) = hand.find(element) {
+                let start = i + element.len();
+                let end = start + hand[start..].find('<').unwrap();
+                let text = format!("{}{bad}{}", &hand[..start], &hand[end..]);
+                variants.push((format!("{element} = {bad:?}"), text));
+            }
+        }
+    }
+    let mut errors = 0;
+    for (what, text) in &variants {
+        std::fs::write(&hand_path, text).unwrap();
+        let path = dir.join("task.toml");
+        let result = std::panic::catch_unwind(|| Task::load(&path));
+        match result {
+            Err(_) => panic!("{what}: the loader panicked"),
+            Ok(Err(e)) => {
+                let e = e.to_string();
+                assert!(e.contains(hand_name), "{what}: the error does not name the file: {e}");
+                errors += 1;
+            }
+            // An empty pose is the identity, and a lower limit of -0.5 rad is valid.
+            Ok(Ok(_)) => assert!(
+                what.starts_with("cut") || what == "<pose> = \"\"" || what == "<lower> = \"-0.5\"",
+                "{what}: loaded"
+            ),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    // Every cut but the last few (inside the closing tags) breaks the XML.
+    assert!(errors >= 55, "{errors} of {} variants were errors", variants.len());
 }
