@@ -190,7 +190,7 @@ fn inertial(r: &Reader, n: Node, what: &str, link: &str) -> Result<RawInertial, 
     let pose = r.pose(n, &what, &[link])?;
     let at = format!("line {}: {what}", r.line(n));
     let mass = r.child_number(n, "mass", &what)?.ok_or_else(|| format!("{at}: missing <mass>"))?;
-    if !(mass >= 0.0) {
+    if mass.is_nan() || mass < 0.0 {
         return Err(format!("{at} mass = {mass}: must be >= 0 (kg)"));
     }
     let i = r.child(n, "inertia").ok_or_else(|| format!("{at}: missing <inertia>"))?;

@@ -64,7 +64,7 @@ pub(super) fn parse(text: &str) -> Result<RawModel, String> {
         let i = &l.inertial;
         let inertia =
             [i.inertia.ixx, i.inertia.ixy, i.inertia.ixz, i.inertia.iyy, i.inertia.iyz, i.inertia.izz];
-        if !(i.mass.value >= 0.0 && i.mass.value.is_finite()) {
+        if !i.mass.value.is_finite() || i.mass.value < 0.0 {
             return Err(format!("{link_at} inertial mass = {}: must be finite and >= 0 (kg)", i.mass.value));
         }
         let given = i.mass.value != 0.0 || inertia.iter().any(|x| *x != 0.0);
