@@ -339,3 +339,78 @@ fn the_exact_cone_step_adds_the_contacts_its_first_solution_violates() {
     let f = pushed.expect("a wall contact").force;
     assert!(f.iter().map(|x| x * x).sum::<f64>().sqrt() > 0.1, "the wall pushes back: {f:?}");
 }
+
+/// Hostile states on every reference task (the Allegro hand included): deep penetrations,
+/// coincident centres, near-touching geometry and huge commands. Every step, exact and smoothed
+/// with gradients, returns a status (an `Ok` from `step`) and, when solved, finite numbers.
+#[test]
+fn hostile_states_return_a_status_and_finite_numbers() {
+    let allegro =
+        Task::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("planners/allegro_hand_ball.toml"))
+            .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let mut counts = std::collections::BTreeMap::new();
+    for t in [pushing(), hand(), allegro] {
+        let m = &t.model;
+        let mut sim = Simulator::new(m, t.dynamics.clone());
+        let start = t.query.start.clone();
+        for case in 0..40 {
+            let mut q = start.clone();
+            match case % 4 {
+                // The robot moved onto the object (deep penetration, centres close).
+                0 => {
+                    for (k, x) in q[m.n_u_obj..].iter_mut().enumerate() {
+                        *x = if m.name == "planar_pushing" {
+                            start[k % 2]
+                        } else {
+                            *x + rng.random_range(-0.6..0.6)
+                        };
+                    }
+                }
+                // Near-touching: the start moved by a micrometre.
+                1 => {
+                    for x in &mut q[m.n_u_obj..] {
+                        *x += rng.random_range(-1e-6..1e-6);
+                    }
+                }
+                // A random configuration within the joint limits.
+                2 => {
+                    for (x, lim) in q[m.n_u_obj..].iter_mut().zip(&m.robot_limits()) {
+                        if lim[0].is_finite() && lim[1].is_finite() {
+                            *x = rng.random_range(lim[0]..=lim[1]);
+                        }
+                    }
+                }
+                _ => {}
+            }
+            // Commands far beyond the workspace every other case.
+            let scale = if case % 2 == 0 { 1e3 } else { 1.0 };
+            let u: Vec<f64> =
+                q[m.n_u_obj..].iter().map(|x| x + scale * rng.random_range(-1.0..1.0)).collect();
+            for req in [StepRequest::exact(), StepRequest::smoothed(t.dynamics.kappa, Gradients::AB)] {
+                let out = sim.step(&q, &u, &req).unwrap();
+                let status = out.status();
+                *counts.entry(format!("{} {:?}", m.name, status)).or_insert(0) += 1;
+                if status.is_ok() {
+                    assert!(
+                        out.q_next.iter().all(|x| x.is_finite()),
+                        "{} case {case}: q+ {:?}",
+                        m.name,
+                        out.q_next
+                    );
+                    for g in [&out.a, &out.b].into_iter().flatten() {
+                        assert!(
+                            g.data.iter().all(|x| x.is_finite()),
+                            "{} case {case}: a gradient is not finite",
+                            m.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // Not vacuous: every task solves some of them.
+    for name in ["planar_pushing", "planar_hand", "allegro_hand_ball"] {
+        assert!(counts.get(&format!("{name} Solved")).is_some_and(|n| *n > 0), "{counts:?}");
+    }
+}
