@@ -293,6 +293,21 @@ impl Task {
         crate::goal::GoalCost::new(self.model.object_layout(), goal.to_vec(), self.query.goal_weights.clone())
     }
 
+    /// The planning problem of the task's query (its start, object bounds and settings) towards
+    /// `goal`; override fields with struct update syntax (`PlanProblem { settings: &s, ..p }`).
+    pub fn plan_problem<'a>(&'a self, goal: &'a crate::goal::GoalCost) -> crate::planner::PlanProblem<'a> {
+        crate::planner::PlanProblem {
+            model: &self.model,
+            dynamics: &self.dynamics,
+            trajopt: &self.trajopt,
+            sampler: &self.sampler,
+            settings: &self.planner,
+            start: &self.query.start,
+            goal,
+            object_bounds: &self.query.object_bounds,
+        }
+    }
+
     /// Checks an object pose (`n_u_obj` values in `q` coordinates) against the object bounds
     /// (scalar coordinates only) and its quaternions for unit norm; `what` names it in the
     /// error.

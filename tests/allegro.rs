@@ -8,7 +8,7 @@ mod common;
 use assert_cmd::Command;
 use contactplan::dynamics::{Gradients, Simulator, StepRequest};
 use contactplan::math::quat_angle;
-use contactplan::planner::{PlanProblem, PlanStatus, plan};
+use contactplan::planner::{PlanStatus, plan};
 use contactplan::sampler::{self, SamplerProblem};
 use contactplan::task::Task;
 use serde_json::Value;
@@ -150,16 +150,7 @@ fn the_hand_turns_the_ball_by_pi_and_the_path_replays_through_the_exact_step() {
     let t = task();
     let m = &t.model;
     let goal = t.goal_cost(&t.query.goal);
-    let p = PlanProblem {
-        model: m,
-        dynamics: &t.dynamics,
-        trajopt: &t.trajopt,
-        sampler: &t.sampler,
-        settings: &t.planner,
-        start: &t.query.start,
-        goal: &goal,
-        object_bounds: &t.query.object_bounds,
-    };
+    let p = t.plan_problem(&goal);
     let r = plan(&p, 1, None, &mut ()).unwrap();
     assert_eq!(r.status, PlanStatus::Reached, "final distance {}", r.final_distance);
     let end = &r.nodes[r.best].q;

@@ -32,16 +32,7 @@ fn plan_into(path: &Path, goal: [f64; 3], seed: u64, max_nodes: usize, tolerance
     let settings =
         PlannerSettings { max_nodes, max_iterations: 100 * max_nodes, tolerance, ..t.planner.clone() };
     let goal_cost = t.goal_cost(&goal);
-    let p = PlanProblem {
-        model: &t.model,
-        dynamics: &t.dynamics,
-        trajopt: &t.trajopt,
-        sampler: &t.sampler,
-        settings: &settings,
-        start: &t.query.start,
-        goal: &goal_cost,
-        object_bounds: &t.query.object_bounds,
-    };
+    let p = PlanProblem { settings: &settings, ..t.plan_problem(&goal_cost) };
     let mut rec = Recorder::new().write_to(path).unwrap();
     let info = RunInfo {
         origin: t.origin.clone(),

@@ -9,9 +9,7 @@ use contactplan::dynamics::Simulator;
 use contactplan::goal::GoalCost;
 use contactplan::math::{DenseMat, quat_angle, quat_exp, quat_from_rpy, quat_mul};
 use contactplan::model::{ObjectBlock, ObjectLayout};
-use contactplan::planner::{
-    Edge, NearestIndex, PlanProblem, PlanResult, PlanStatus, Reachability, check_start, plan,
-};
+use contactplan::planner::{Edge, NearestIndex, PlanResult, PlanStatus, Reachability, check_start, plan};
 use contactplan::sampler::{self, SamplerProblem};
 use contactplan::task::Task;
 use proptest::prelude::*;
@@ -284,16 +282,7 @@ fn the_task_normalizes_quaternions_and_checks_the_tangent_lengths() {
 
 fn run_plan(t: &Task, goal: &[f64], seed: u64) -> PlanResult {
     let g = t.goal_cost(goal);
-    let p = PlanProblem {
-        model: &t.model,
-        dynamics: &t.dynamics,
-        trajopt: &t.trajopt,
-        sampler: &t.sampler,
-        settings: &t.planner,
-        start: &t.query.start,
-        goal: &g,
-        object_bounds: &t.query.object_bounds,
-    };
+    let p = t.plan_problem(&g);
     plan(&p, seed, None, &mut ()).unwrap()
 }
 

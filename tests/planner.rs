@@ -22,16 +22,7 @@ fn run(
     interrupt: Option<&AtomicBool>,
 ) -> PlanResult {
     let g = task.goal_cost(goal);
-    let p = PlanProblem {
-        model: &task.model,
-        dynamics: &task.dynamics,
-        trajopt: &task.trajopt,
-        sampler: &task.sampler,
-        settings,
-        start: &task.query.start,
-        goal: &g,
-        object_bounds: &task.query.object_bounds,
-    };
+    let p = PlanProblem { settings, ..task.plan_problem(&g) };
     plan(&p, seed, interrupt, &mut ()).unwrap()
 }
 
@@ -190,16 +181,7 @@ fn plan_validates_its_problem_and_check_start_names_what_is_wrong() {
     let t = pushing();
     let g = t.goal_cost(&[0.0, -1.0, 0.0]);
     let bad = PlannerSettings { p_goal: 2.0, ..t.planner.clone() };
-    let p = PlanProblem {
-        model: &t.model,
-        dynamics: &t.dynamics,
-        trajopt: &t.trajopt,
-        sampler: &t.sampler,
-        settings: &bad,
-        start: &t.query.start,
-        goal: &g,
-        object_bounds: &t.query.object_bounds,
-    };
+    let p = PlanProblem { settings: &bad, ..t.plan_problem(&g) };
     let e = plan(&p, 0, None, &mut ()).unwrap_err();
     assert_eq!((e.field.as_str(), e.value.as_str()), ("planner.p_goal", "2.0"), "{e}");
     let short = contactplan::goal::GoalCost::scalar(vec![0.0, -1.0], vec![1.0; 2]);

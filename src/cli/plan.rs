@@ -159,16 +159,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
     let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     let settings = settings_from(&task, &a)?;
     let goal_cost = task.goal_cost(&goal);
-    let problem = PlanProblem {
-        model: m,
-        dynamics: &task.dynamics,
-        trajopt: &task.trajopt,
-        sampler: &task.sampler,
-        settings: &settings,
-        start: &start,
-        goal: &goal_cost,
-        object_bounds: &task.query.object_bounds,
-    };
+    let problem = PlanProblem { settings: &settings, start: &start, ..task.plan_problem(&goal_cost) };
     // Ctrl-C (or SIGTERM) stops the planner after the current iteration; the log is then
     // finished normally.
     let interrupt = Interrupt::install();

@@ -5,8 +5,7 @@ use super::grid::RunKey;
 use super::results::{Machine, Row};
 use super::spec::{Kind, Spec};
 use crate::planner::{
-    Iteration, Node, PACKING_RADIUS, PACKING_SAMPLES, PlanObserver, PlanProblem, PlanStatus, packing_ratio,
-    plan,
+    Iteration, Node, PACKING_RADIUS, PACKING_SAMPLES, PlanObserver, PlanStatus, packing_ratio, plan,
 };
 use crate::sampler::{self, SamplerProblem};
 use crate::task::Task;
@@ -117,16 +116,7 @@ fn planner_run(
     row: &mut Row,
 ) -> Result<bool, String> {
     let goal = task.goal_cost(&task.query.goal);
-    let problem = PlanProblem {
-        model: &task.model,
-        dynamics: &task.dynamics,
-        trajopt: &task.trajopt,
-        sampler: &task.sampler,
-        settings: &task.planner,
-        start: &task.query.start,
-        goal: &goal,
-        object_bounds: &task.query.object_bounds,
-    };
+    let problem = task.plan_problem(&goal);
     let mut curve = Curve { points: vec![(0, goal.distance(&task.query.start))] };
     let r = plan(&problem, seed, interrupt, &mut curve).map_err(|e| e.to_string())?;
     if r.status == PlanStatus::Interrupted {

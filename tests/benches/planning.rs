@@ -90,16 +90,7 @@ fn planner(c: &mut Criterion) {
     let s =
         PlannerSettings { tolerance: 1e-9, max_iterations: 1000, max_nodes: 1_000_000, ..t.planner.clone() };
     let goal = t.goal_cost(&[-1.5, -1.5, 1.0]);
-    let p = PlanProblem {
-        model: &t.model,
-        dynamics: &t.dynamics,
-        trajopt: &t.trajopt,
-        sampler: &t.sampler,
-        settings: &s,
-        start: &t.query.start,
-        goal: &goal,
-        object_bounds: &t.query.object_bounds,
-    };
+    let p = PlanProblem { settings: &s, ..t.plan_problem(&goal) };
     // As the CLI runs it: on a worker of a rayon pool (the regrasp sampler's pool), so that the
     // planner's serial work does not compete with idle workers for the cores.
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
