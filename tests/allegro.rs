@@ -156,7 +156,8 @@ fn the_hand_turns_the_ball_by_pi_and_the_path_replays_through_the_exact_step() {
     let end = &r.nodes[r.best].q;
     let angle = quat_angle(&end[..4].try_into().unwrap(), &[0.0, 0.0, 0.0, 1.0]);
     assert!(angle <= 0.1, "rotation error {angle}");
-    let regrasps = common::replay_path(&t, &r, t.planner.max_object_travel.unwrap());
+    let regrasps =
+        common::replay_path(&t, &r, Some(t.planner.max_object_travel.expect("the task bounds the travel")));
     assert!(regrasps >= 1, "turning by pi needs regrasps");
     // The linearization of the start: B in q coordinates (23 rows).
     let mut sim = Simulator::new(m, t.dynamics.clone());

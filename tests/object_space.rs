@@ -298,7 +298,8 @@ fn a_3d_plan_rolls_the_ball_to_its_goal_and_replays_through_the_exact_step() {
     // Reached means both the position and the orientation are near the goal.
     assert!(quat_angle(&end[..4].try_into().unwrap(), &t.query.goal[..4].try_into().unwrap()) < 0.2);
     assert!(end[4..7].iter().zip(&t.query.goal[4..]).all(|(a, b)| (a - b).abs() < 0.02), "{end:?}");
-    let regrasps = common::replay_path(&t, &r, t.planner.max_object_travel.unwrap());
+    let regrasps =
+        common::replay_path(&t, &r, Some(t.planner.max_object_travel.expect("the task bounds the travel")));
     for &k in &r.path[1..] {
         let b = &r.nodes[k];
         if b.edge == Edge::Regrasp {

@@ -84,28 +84,13 @@ fn every_path_step_replays_through_the_dynamics() {
     for (t, goal) in [(pushing(), vec![-1.5, -1.5, 1.0]), (pushing(), vec![0.0, -1.0, 0.0])] {
         let r = run(&t, &t.planner, &goal, 1, None);
         assert_eq!(r.status, PlanStatus::Reached);
-        let mut sim = Simulator::new(&t.model, t.dynamics.clone());
-        let no = t.model.n_u_obj;
-        assert!(matches!(r.nodes[r.path[0]].edge, Edge::Root));
-        assert_eq!(r.nodes[r.path[0]].q, t.query.start);
-        let mut regrasps = 0;
-        for w in r.path.windows(2) {
-            let (a, b) = (&r.nodes[w[0]], &r.nodes[w[1]]);
-            assert_eq!(b.parent, Some(w[0]));
-            match &b.edge {
-                Edge::Command(u) => {
-                    let out = sim.step(&a.q, u, &StepRequest::exact()).unwrap();
-                    assert_eq!(out.q_next, b.q, "the logged state is the exact step's result");
-                }
-                Edge::Regrasp => {
-                    regrasps += 1;
-                    assert_eq!(a.q[..no], b.q[..no], "a regrasp keeps the object pose");
-                    assert!(
-                        check_start(&t.model, &t.query.object_bounds, &b.q, 0.0, "q").is_ok(),
-                        "regrasp configurations are admissible"
-                    );
-                }
-                Edge::Root => panic!("only the first node is the root"),
+        let regrasps = common::replay_path(&t, &r, None);
+        for &i in &r.path {
+            if matches!(r.nodes[i].edge, Edge::Regrasp) {
+                assert!(
+                    check_start(&t.model, &t.query.object_bounds, &r.nodes[i].q, 0.0, "q").is_ok(),
+                    "regrasp configurations are admissible"
+                );
             }
         }
         assert!(regrasps >= 1, "the pusher starts on the wrong side: the path regrasps");

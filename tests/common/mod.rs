@@ -103,12 +103,14 @@ pub fn check_gradients(task: &Task, q: &[f64], u: &[f64], kappa: f64, tol: f64) 
     Ok(())
 }
 
-/// Replays a plan's path: every command edge through the exact step, bit for bit; every regrasp
-/// keeps the object pose; every state's first free body (position coordinates 4..7) stays within
-/// `max_travel` of the start. Returns the number of regrasps.
-pub fn replay_path(task: &Task, r: &PlanResult, max_travel: f64) -> usize {
+/// Replays a plan's path: it starts at the root on the query's start, every command edge goes
+/// through the exact step, bit for bit, and every regrasp keeps the object pose; with
+/// `max_travel`, every state's first free body (position coordinates 4..7) stays within it of the
+/// start. Returns the number of regrasps.
+pub fn replay_path(task: &Task, r: &PlanResult, max_travel: Option<f64>) -> usize {
     let no = task.model.n_u_obj;
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    assert!(matches!(r.nodes[r.path[0]].edge, Edge::Root));
     assert_eq!(r.nodes[r.path[0]].q, task.query.start);
     let mut regrasps = 0;
     for w in r.path.windows(2) {
@@ -125,8 +127,10 @@ pub fn replay_path(task: &Task, r: &PlanResult, max_travel: f64) -> usize {
             }
             Edge::Root => panic!("only the first node is the root"),
         }
-        let travel: f64 = (4..7).map(|i| (b.q[i] - task.query.start[i]).powi(2)).sum::<f64>().sqrt();
-        assert!(travel <= max_travel, "the object travelled {travel} m");
+        if let Some(max_travel) = max_travel {
+            let travel: f64 = (4..7).map(|i| (b.q[i] - task.query.start[i]).powi(2)).sum::<f64>().sqrt();
+            assert!(travel <= max_travel, "the object travelled {travel} m");
+        }
     }
     regrasps
 }
