@@ -208,7 +208,10 @@ fn add_lorentz<const D: usize>(
     add_lorentz_dyn(D, g, pattern, s, grad, h, w)
 }
 
-/// [`add_lorentz`] with the block size `dim` as a value (inlined into each constant size).
+/// [`add_lorentz`] with the block size `dim` as a value, inlined into each constant size. (The
+/// const parameter is what makes the compiler keep one unrolled copy per size: three calls of
+/// this function with literal sizes in the `match` get folded into one: the Allegro
+/// `smoothed_step_b` then took at least 307-328 us against 196-216 us, minima over 101 rounds.)
 #[inline(always)]
 fn add_lorentz_dyn(
     dim: usize,
