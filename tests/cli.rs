@@ -85,3 +85,40 @@ fn bench_prints_every_operation_for_both_tasks() {
         }
     }
 }
+
+#[test]
+fn every_shipped_task_file_loads_and_every_experiment_spec_checks() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let toml_files = |dir: &str| -> Vec<std::path::PathBuf> {
+        let mut v: Vec<_> = std::fs::read_dir(root.join(dir))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        v.sort();
+        v
+    };
+    let tasks = toml_files("planners");
+    assert!(tasks.len() >= 4, "{tasks:?}");
+    for t in &tasks {
+        if let Err(e) = contactplan::task::Task::load(t) {
+            panic!("{}: {e}", t.display());
+        }
+    }
+    let specs = toml_files("planners/experiments");
+    assert!(!specs.is_empty());
+    let out = std::env::temp_dir().join(format!("contactplan-spec-check-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    for s in &specs {
+        let o = Command::cargo_bin("contactplan")
+            .unwrap()
+            .arg("experiment")
+            .arg(s)
+            .arg("--dry-run")
+            .arg("--out")
+            .arg(out.join(s.file_stem().unwrap()))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}: {}", s.display(), String::from_utf8_lossy(&o.stderr));
+    }
+}

@@ -670,13 +670,14 @@ fn entry_fields_are_checked() {
     );
     let (e, _) = task_error("object_inertial", "o.sdf", &lone, "");
     has(&e, &["link \"lone\"", "needs an <inertial>"]);
-    // Model files are 3D; built-in tasks take none.
+    // A planar task takes a model file only when it moves in the task plane (this joint turns
+    // about y; tests/planar_models.rs has the rest).
     let dir = scratch("planar");
     std::fs::write(dir.join("r.sdf"), &robot).unwrap();
     let task = "[task]\nname = \"t\"\nplane = \"xy\"\n[[models]]\nfile = \"r.sdf\"\nweld = {}\nkp = 1.0\n[query]\nstart = []\ngoal = []\nobject_bounds = []\n";
     std::fs::write(dir.join("task.toml"), task).unwrap();
     let e = Task::load(&dir.join("task.toml")).unwrap_err().to_string();
-    has(&e, &["models", "3D task"]);
+    has(&e, &["models[0].file", "joint \"j1\"", "plane normal", "task.plane = \"xy\""]);
     let e = Task::parse(&task.replace("\"xy\"", "\"3d\""), "built-in:x").unwrap_err().to_string();
     has(&e, &["built-in tasks cannot take model files"]);
 }

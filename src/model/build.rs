@@ -194,7 +194,20 @@ pub(super) fn build(spec: &ModelSpec) -> Result<Model, FieldError> {
         let f = format!("bodies[{i}]");
         check_nonnegative(&format!("{f}.friction"), b.friction)?;
         let origin = ctx.point(&format!("{f}.origin"), &b.origin)?;
-        let origin_rot = ctx.rpy(&format!("{f}.rpy"), &b.rpy)?;
+        let origin_rot = match (b.angle, &b.rpy) {
+            (Some(_), Some(rpy)) => {
+                return Err(FieldError::new(
+                    format!("{f}.rpy"),
+                    rpy,
+                    "give either `rpy` or `angle`, not both",
+                ));
+            }
+            (Some(_), None) => {
+                let r = ctx.rotation(&format!("{f}.angle"), b.angle)?.rot.r;
+                [r[0].re(), r[1].re(), r[2].re()]
+            }
+            (None, _) => ctx.rpy(&format!("{f}.rpy"), &b.rpy)?,
+        };
         // Joints, in coordinate order; `kinematic` lists them in the order they act (a free
         // joint's quaternion comes first in `q` but acts after the translation).
         let mut specs: Vec<ElementarySpec> = Vec::new();

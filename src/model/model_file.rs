@@ -26,6 +26,12 @@
 //! - Friction: the file's `<surface><friction><ode><mu>` when given (SDF; all collisions of one
 //!   link must then agree), else the entry's `friction`, else 1.0 (Drake's default).
 //!
+//! - `prefix` is put before every link, joint and geometry name, so one file can serve several
+//!   times (two identical arms); `kp` is one stiffness or a table by the file's joint names.
+//! - In a planar task the model must already move in the task plane: see `planar_projection`
+//!   (link frames rotate only about the plane normal, revolute axes along it, capsules in the
+//!   plane; an object gets the `planar` joint).
+//!
 //! Errors name the entry (`models[i].file`), the file as resolved, the element (with its line in
 //! the file where known), the value and the reason.
 
@@ -47,10 +53,17 @@ pub struct ModelFileSpec {
     /// pose. Omitted: the model is an object, a free body (it must then have exactly one link).
     #[serde(default)]
     pub weld: Option<WeldSpec>,
-    /// Stiffness of every robot joint (N m/rad for revolute, N/m for prismatic joints), finite
-    /// and > 0; required for a robot with joints, not allowed for objects.
+    /// Stiffness of the robot joints (N m/rad for revolute, N/m for prismatic joints), finite
+    /// and > 0: one number for every joint, or a table from the file's joint names to numbers
+    /// naming every movable joint (`kp = { j1 = 400.0, j2 = 300.0 }`); required for a robot
+    /// with joints, not allowed for objects.
     #[serde(default)]
-    pub kp: Option<f64>,
+    pub kp: Option<KpSpec>,
+    /// Prefix for every link, joint and geometry name of the file (ASCII letters, digits, `_`,
+    /// `-`), so that one file can be used several times in a task (`prefix = "left_"`); default
+    /// none.
+    #[serde(default)]
+    pub prefix: Option<String>,
     /// Coulomb friction coefficient (>= 0) of links for which the file gives none; default 1.0
     /// (Drake's default).
     #[serde(default)]
@@ -64,6 +77,16 @@ pub struct ModelFileSpec {
     /// limits).
     #[serde(default)]
     pub continuous_limits: Option<[f64; 2]>,
+}
+
+/// Joint stiffness of a robot model: one value or one per joint.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum KpSpec {
+    /// The same stiffness for every joint.
+    Uniform(f64),
+    /// Stiffness by the file's joint name (every movable joint, no others).
+    PerJoint(std::collections::BTreeMap<String, f64>),
 }
 
 /// Pose of a robot's root link in the world.
@@ -283,7 +306,21 @@ impl ModelFileSpec {
                 Fail::File(reason) => fail(reason),
                 Fail::Field(e) => e,
             })
-            .map(|(bodies, skipped)| LoadedModel { path, bodies, skipped })
+            .and_then(|(bodies, skipped)| match &self.prefix {
+                None => Ok(LoadedModel { path, bodies, skipped }),
+                Some(prefix) => {
+                    let ok = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+                    if prefix.is_empty() || !prefix.chars().all(ok) {
+                        return Err(FieldError::new(
+                            format!("models[{index}].prefix"),
+                            prefix,
+                            "must be non-empty ASCII letters, digits, `_` or `-`",
+                        ));
+                    }
+                    let skipped = skipped.iter().map(|n| format!("{prefix}{n}")).collect();
+                    Ok(LoadedModel { path, bodies: with_prefix(prefix, bodies), skipped })
+                }
+            })
     }
 
     /// The bodies of entry `index` (see [`ModelFileSpec::load`]).
@@ -294,20 +331,14 @@ impl ModelFileSpec {
 
 /// Loads every `[[models]]` entry (paths relative to `base_dir`) and appends its bodies to
 /// `bodies`, checking that body and joint names do not clash with those already there or of
-/// other entries. `plane` must be [`Plane::Space`]: model files are 3D.
+/// other entries. In a planar task the bodies are expressed in its plane (see
+/// `planar_projection`: the model must already move in that plane).
 pub fn append_model_bodies(
     models: &[ModelFileSpec],
     base_dir: &Path,
     plane: Plane,
     bodies: &mut Vec<BodySpec>,
 ) -> Result<Vec<LoadedModel>, FieldError> {
-    if !models.is_empty() && plane.normal().is_some() {
-        return Err(FieldError::new(
-            "models",
-            &models[0].file,
-            "model files need a 3D task (task.plane = \"3d\")",
-        ));
-    }
     let mut names: HashMap<String, String> = HashMap::new();
     let mut joints: HashMap<String, String> = HashMap::new();
     for (i, b) in bodies.iter().enumerate() {
@@ -318,7 +349,15 @@ pub fn append_model_bodies(
     }
     let mut out = Vec::new();
     for (m, spec) in models.iter().enumerate() {
-        let loaded = spec.load(m, base_dir)?;
+        let mut loaded = spec.load(m, base_dir)?;
+        if plane.normal().is_some() {
+            loaded.bodies = super::planar_projection::to_plane(plane, &loaded.bodies).map_err(|reason| {
+                FieldError::new(format!("models[{m}].file"), &spec.file, {
+                    let a = plane.axis_names();
+                    format!("{}: {reason} (task.plane = \"{}{}\")", loaded.path.display(), a[0], a[1])
+                })
+            })?;
+        }
         let clash = |what: &str, name: &str, other: &str| {
             FieldError::new(
                 format!("models[{m}].file"),
@@ -343,6 +382,28 @@ pub fn append_model_bodies(
         out.push(loaded);
     }
     Ok(out)
+}
+
+/// The bodies with `prefix` before every link, joint and geometry name.
+fn with_prefix(prefix: &str, bodies: Vec<BodySpec>) -> Vec<BodySpec> {
+    let p = |n: &str| format!("{prefix}{n}");
+    bodies
+        .into_iter()
+        .map(|mut b| {
+            b.name = p(&b.name);
+            b.parent = b.parent.as_deref().map(p);
+            for j in &mut b.joints {
+                j.name = p(&j.name);
+            }
+            for s in &mut b.shapes {
+                let (ShapeSpec::Sphere { name, .. }
+                | ShapeSpec::Box { name, .. }
+                | ShapeSpec::Capsule { name, .. }) = s;
+                *name = name.as_deref().map(p);
+            }
+            b
+        })
+        .collect()
 }
 
 enum Fail {
@@ -484,8 +545,34 @@ fn convert(spec: &ModelFileSpec, index: usize, raw: &RawModel) -> Result<(Vec<Bo
     let (root, parent_joint) = tree(raw)?;
     let welded = spec.weld.is_some();
     let movable = raw.joints.iter().any(|j| j.kind != RawJointKind::Fixed);
-    match (welded, spec.kp) {
-        (true, Some(kp)) => super::check_positive(&field("kp"), kp).map_err(Fail::Field)?,
+    match (welded, &spec.kp) {
+        (true, Some(KpSpec::Uniform(kp))) => super::check_positive(&field("kp"), *kp).map_err(Fail::Field)?,
+        (true, Some(KpSpec::PerJoint(map))) => {
+            for (name, kp) in map {
+                super::check_positive(&field(&format!("kp.{name}")), *kp).map_err(Fail::Field)?;
+                if !raw.joints.iter().any(|j| j.name == *name && j.kind != RawJointKind::Fixed) {
+                    let known: Vec<&str> = raw
+                        .joints
+                        .iter()
+                        .filter(|j| j.kind != RawJointKind::Fixed)
+                        .map(|j| j.name.as_str())
+                        .collect();
+                    return Err(Fail::Field(FieldError::new(
+                        field(&format!("kp.{name}")),
+                        kp,
+                        format!("the file has no movable joint \"{name}\" (its movable joints: {known:?})"),
+                    )));
+                }
+            }
+            if let Some(j) =
+                raw.joints.iter().find(|j| j.kind != RawJointKind::Fixed && !map.contains_key(&j.name))
+            {
+                return Err(Fail::Field(FieldError::missing(
+                    field(&format!("kp.{}", j.name)),
+                    "a per-joint kp table must give every movable joint's stiffness",
+                )));
+            }
+        }
         (true, None) if movable => {
             return Err(Fail::Field(FieldError::missing(
                 field("kp"),
@@ -650,6 +737,7 @@ fn convert(spec: &ModelFileSpec, index: usize, raw: &RawModel) -> Result<(Vec<Bo
                     parent: None,
                     origin: Some(xyz),
                     rpy,
+                    angle: None,
                     joint: None,
                     joints: Vec::new(),
                     mass: None,
@@ -664,6 +752,7 @@ fn convert(spec: &ModelFileSpec, index: usize, raw: &RawModel) -> Result<(Vec<Bo
                 parent: None,
                 origin: None,
                 rpy: None,
+                angle: None,
                 joint: Some("free".into()),
                 joints: Vec::new(),
                 mass,
@@ -731,7 +820,11 @@ fn convert(spec: &ModelFileSpec, index: usize, raw: &RawModel) -> Result<(Vec<Bo
                         kind,
                         axis: Some(joint.axis.iter().map(|x| x / n).collect()),
                         limits: Some(limits),
-                        kp: spec.kp,
+                        kp: match &spec.kp {
+                            Some(KpSpec::Uniform(kp)) => Some(*kp),
+                            Some(KpSpec::PerJoint(map)) => map.get(&joint.name).copied(),
+                            None => None,
+                        },
                     });
                 }
                 BodySpec {
@@ -740,6 +833,7 @@ fn convert(spec: &ModelFileSpec, index: usize, raw: &RawModel) -> Result<(Vec<Bo
                     parent: Some(joint.parent.clone()),
                     origin: Some(joint.parent_to_child.pos.re().to_vec()),
                     rpy: Some(rpy_from_rot(&joint.parent_to_child.rot).to_vec()),
+                    angle: None,
                     joint: None,
                     joints,
                     mass: None,

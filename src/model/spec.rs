@@ -46,6 +46,11 @@ pub struct BodySpec {
     /// `R = Rz(yaw) Ry(pitch) Rx(roll)`); 3D tasks only; default none.
     #[serde(default)]
     pub rpy: Option<Vec<f64>>,
+    /// Orientation of the joint frame in the parent frame: a rotation about the plane normal
+    /// (rad, positive from the plane's first axis towards its second); planar tasks only;
+    /// default none.
+    #[serde(default)]
+    pub angle: Option<f64>,
     /// Joint shorthand: `planar` (x, y, theta in the task plane; coordinates `<name>_x`,
     /// `<name>_y`, `<name>_theta` with the plane's axis names), or `free` in 3D (a unit
     /// quaternion and a position in the world frame: coordinates `<name>_qw`, `<name>_qx`,
