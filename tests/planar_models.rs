@@ -309,3 +309,27 @@ fn min_phi(m: &Model, q: &[f64], object_only: bool) -> f64 {
         })
         .fold(f64::INFINITY, f64::min)
 }
+
+#[test]
+fn a_body_angle_is_for_planar_tasks_and_excludes_rpy() {
+    let body = |extra: &str| -> BodySpec {
+        toml::from_str(&format!(
+            "name = \"arm\"\nrole = \"robot\"\nfriction = 1.0\n{extra}\njoints = [{{ name = \"j\", type = \"revolute\", limits = [-1.0, 1.0], kp = 1.0 }}]\nshapes = [{{ type = \"sphere\", radius = 0.1, position = [0.5, 0.0] }}]"
+        ))
+        .unwrap()
+    };
+    let disk: BodySpec = toml::from_str(
+        "name = \"disk\"\nrole = \"object\"\njoint = \"planar\"\nmass = 1.0\ninertia = 0.1\nfriction = 1.0\nshapes = [{ type = \"sphere\", radius = 0.1, position = [3.0, 0.0] }]",
+    )
+    .unwrap();
+    let with_disk = |b: BodySpec| vec![disk.clone(), b];
+    // A quarter turn of the joint frame: the sphere at x = 0.5 in the link is at y = 0.5.
+    let m = build(Plane::Xy, &data(), &[], with_disk(body("angle = 1.5707963267948966"))).unwrap();
+    let g = m.geometries.iter().position(|g| g.name == "arm").unwrap();
+    let p = m.geometry_pose(&frames(&m, &[0.0, 0.0, 0.0, 0.0]), g).pos.re();
+    assert!(p[0].abs() < 1e-15 && (p[1] - 0.5).abs() < 1e-15, "{p:?}");
+    let e = build(Plane::Xy, &data(), &[], with_disk(body("angle = 0.1\nrpy = [0.0, 0.0, 0.1]"))).unwrap_err();
+    assert!(e.contains("bodies[1].rpy") && e.contains("not both"), "{e}");
+    let e = build(Plane::Xy, &data(), &[], with_disk(body("angle = nan"))).unwrap_err();
+    assert!(e.contains("bodies[1].angle") && e.contains("NaN"), "{e}");
+}
