@@ -7,7 +7,7 @@
 //! Layers, each importing only those below it: [`math`] -> [`model`] (bodies, joints, shapes) ->
 //! [`geometry`] (signed distances) -> [`dynamics`] (steps, gradients) -> [`sampler`] (contact
 //! sampling) and [`trajopt`] (the one-step capped command, the n-best metric) -> [`planner`]
-//! (the RRT) -> [`task`] (task files) -> CLI. [`log`] (MCAP for Foxglove) and [`plot`] (PNG pictures) are sinks the upper
+//! (the RRT) -> [`trajectory`] (robot-ready export of paths) -> [`task`] (task files) -> CLI. [`log`] (MCAP for Foxglove) and [`plot`] (PNG pictures) are sinks the upper
 //! layers feed; the math never depends on them.
 
 #![warn(missing_docs)]
@@ -29,5 +29,6 @@ pub mod plot;
 pub mod sampler;
 pub mod task;
 pub mod text;
+pub mod trajectory;
 pub mod trajopt;
 pub mod viz;

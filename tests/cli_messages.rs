@@ -226,7 +226,14 @@ fn every_output_flag_into_a_missing_folder_fails_at_once_and_creates_nothing() {
             checked.push(format!("{sub} {flag}"));
         }
     }
-    for want in ["plan --log", "sample --log", "sample --plot", "landscape --out", "landscape --csv"] {
+    for want in [
+        "plan --log",
+        "plan --trajectory",
+        "sample --log",
+        "sample --plot",
+        "landscape --out",
+        "landscape --csv",
+    ] {
         assert!(checked.contains(&want.to_string()), "{want} not checked: {checked:?}");
     }
 }

@@ -328,7 +328,8 @@ fn a_body_angle_is_for_planar_tasks_and_excludes_rpy() {
     let g = m.geometries.iter().position(|g| g.name == "arm").unwrap();
     let p = m.geometry_pose(&frames(&m, &[0.0, 0.0, 0.0, 0.0]), g).pos.re();
     assert!(p[0].abs() < 1e-15 && (p[1] - 0.5).abs() < 1e-15, "{p:?}");
-    let e = build(Plane::Xy, &data(), &[], with_disk(body("angle = 0.1\nrpy = [0.0, 0.0, 0.1]"))).unwrap_err();
+    let e =
+        build(Plane::Xy, &data(), &[], with_disk(body("angle = 0.1\nrpy = [0.0, 0.0, 0.1]"))).unwrap_err();
     assert!(e.contains("bodies[1].rpy") && e.contains("not both"), "{e}");
     let e = build(Plane::Xy, &data(), &[], with_disk(body("angle = nan"))).unwrap_err();
     assert!(e.contains("bodies[1].angle") && e.contains("NaN"), "{e}");

@@ -10,6 +10,7 @@ use contactplan::planner::{
     Edge, Iteration, Node, PlanObserver, PlanProblem, PlanResult, PlannerSettings, RegraspMode, RolloutMode,
     check_start, collapse_regrasps, plan,
 };
+use contactplan::trajectory::Trajectory;
 use contactplan::viz::RunInfo;
 use contactplan::viz::plan_log::PlanLog;
 use serde_json::{Value, json};
@@ -56,6 +57,12 @@ pub struct PlanArgs {
     /// Write no log.
     #[arg(long, conflicts_with = "log")]
     no_log: bool,
+    /// Write the path as a robot-ready trajectory: JSON (`.json`) or CSV (other extensions):
+    /// time-stamped q, the command u that takes the previous q to this one in one exact step,
+    /// segment index, regrasp and transition flags (README, "Exporting a trajectory"); its
+    /// folder must exist [default: none].
+    #[arg(long, conflicts_with = "seeds")]
+    trajectory: Option<PathBuf>,
     #[command(flatten)]
     live: LiveArgs,
     /// Worker threads of the regrasp sampler, >= 1 [default: all cores].
@@ -138,6 +145,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
     // Outputs and live flags first: a bad path fails before any work.
     super::common::set_quiet(a.quiet);
     super::output::check_optional("--log", a.log.as_deref())?;
+    super::output::check_optional("--trajectory", a.trajectory.as_deref())?;
     a.live.check()?;
     super::common::check_threads(a.threads)?;
     let task = load_task(a.task.as_deref())?;
@@ -219,6 +227,16 @@ pub fn run(a: PlanArgs) -> Result<()> {
     }
     let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };
     let (result, written) = run_one(a.seed, log_path)?;
+    let trajectory = match &a.trajectory {
+        Some(file) => {
+            let mut sim = contactplan::dynamics::Simulator::new(m, task.dynamics.clone());
+            let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
+                .map_err(|e| anyhow!("--trajectory {}: {e}", file.display()))?;
+            t.write(file).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", file.display()))?;
+            Some((file.display().to_string(), t.steps.len()))
+        }
+        None => None,
+    };
     // The reported path: consecutive regrasps at one object pose collapsed into the last (the
     // tree and the log keep them all).
     let reported = collapse_regrasps(&result.nodes, &result.path, m.n_u_obj);
@@ -245,6 +263,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "path": path,
             "collapsed_regrasps": collapsed,
             "log": written.as_ref().map(|p| p.display().to_string()),
+            "trajectory": trajectory.as_ref().map(|(p, _)| p),
             "task": m.name,
             "seed": a.seed,
             "goal": goal,
@@ -282,6 +301,9 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "failures: {} commands, {} rollouts, {} linearizations, {} regrasps, {} without progress, {} out of bounds",
             f.command, f.rollout, f.linearization, f.regrasp, f.no_progress, f.out_of_bounds
         );
+        if let Some((p, n)) = &trajectory {
+            println!("trajectory: {p} ({n} steps of {} s)", num(task.dynamics.h));
+        }
         if let Some(p) = &written {
             println!("log: {}", p.display());
             super::common::hint(&format!(

@@ -1,0 +1,182 @@
+//! Robot-ready trajectories from planned paths: every command replays bit for bit under the
+//! exact step, segments split at regrasps, and the JSON and CSV files read back to the same bits.
+
+mod common;
+
+use contactplan::dynamics::Simulator;
+use contactplan::planner::{Edge, PlanProblem, PlanStatus, RolloutMode, collapse_regrasps, plan};
+use contactplan::task::Task;
+use contactplan::trajectory::Trajectory;
+use std::path::PathBuf;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("contactplan-trajectory-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn planned(task: &Task, seed: u64, rollout: RolloutMode) -> (contactplan::planner::PlanResult, Trajectory) {
+    let g = task.goal_cost(&task.query.goal);
+    let settings = contactplan::planner::PlannerSettings { rollout, ..task.planner.clone() };
+    let r = plan(&PlanProblem { settings: &settings, ..task.plan_problem(&g) }, seed, None, &mut ()).unwrap();
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    let t = Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap();
+    (r, t)
+}
+
+#[test]
+fn exported_paths_replay_bit_for_bit_and_round_trip_through_json_and_csv() {
+    let bimanual =
+        Task::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("planners/planar_bimanual.toml")).unwrap();
+    for (task, seed) in [(common::pushing(), 0), (common::hand(), 2), (bimanual, 1)] {
+        let (r, t) = planned(&task, seed, RolloutMode::Exact);
+        assert_eq!(r.status, PlanStatus::Reached, "{}", task.model.name);
+        t.validate(&task.model).unwrap();
+        let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+        assert_eq!(t.replay_error(&mut sim), 0.0, "{}: bit for bit", task.model.name);
+        // The states are the tree's (exact rollouts), regrasps collapsed as `plan` reports them.
+        let reported = collapse_regrasps(&r.nodes, &r.path, task.model.n_u_obj);
+        assert_eq!(t.steps.len(), reported.len());
+        let mut regrasps = 0;
+        for (k, (s, &i)) in t.steps.iter().zip(&reported).enumerate() {
+            assert_eq!(s.q, r.nodes[i].q, "{} step {k}", task.model.name);
+            assert_eq!(s.t, k as f64 * task.dynamics.h);
+            match &r.nodes[i].edge {
+                Edge::Command(u) => assert_eq!(s.u.as_ref(), Some(u)),
+                Edge::Regrasp => {
+                    regrasps += 1;
+                    assert!(s.regrasp && s.u.is_none());
+                }
+                Edge::Root => assert_eq!(k, 0),
+            }
+            assert_eq!(s.segment, regrasps);
+            assert!(!s.transition);
+        }
+        assert!(regrasps >= 1, "{}: the test wants a path with a regrasp", task.model.name);
+        for ext in ["json", "csv"] {
+            let file = scratch(&format!("{}.{ext}", task.model.name));
+            t.write(&file).unwrap();
+            let back = Trajectory::read(&file).unwrap();
+            assert_eq!(back, t, "{} {ext}", task.model.name);
+        }
+        // The JSON has the documented shape: u absent on the first and the regrasp steps.
+        let v: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(scratch(&format!("{}.json", task.model.name))).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(v["task"], task.model.name.as_str());
+        assert_eq!(v["h"], task.dynamics.h);
+        let steps = v["steps"].as_array().unwrap();
+        assert!(steps[0].get("u").is_none());
+        for s in steps {
+            assert_eq!(s.get("u").is_none(), s["regrasp"].as_bool().unwrap() || s == &steps[0]);
+            for key in ["t", "q", "segment", "regrasp", "transition"] {
+                assert!(s.get(key).is_some(), "{key}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_path_of_smoothed_rollouts_is_exported_with_exact_steps() {
+    let task = common::pushing();
+    let (r, t) = planned(&task, 0, RolloutMode::Smoothed);
+    assert!(r.path.len() > 2);
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    assert_eq!(t.replay_error(&mut sim), 0.0);
+    t.validate(&task.model).unwrap();
+    // The tree's states are smoothed-step results: the exported ones differ from them.
+    let reported = collapse_regrasps(&r.nodes, &r.path, task.model.n_u_obj);
+    let differs = t.steps.iter().zip(&reported).any(|(s, &i)| s.q != r.nodes[i].q);
+    assert!(differs, "smoothed and exact steps agree to the bit: the test proves nothing");
+}
+
+#[test]
+fn replay_error_and_validate_catch_edited_trajectories() {
+    let task = common::pushing();
+    let (_, t) = planned(&task, 0, RolloutMode::Exact);
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    let k = t.steps.iter().position(|s| s.u.is_some()).unwrap();
+    let mut moved = t.clone();
+    moved.steps[k].q[0] += 1e-9;
+    assert!(moved.replay_error(&mut sim) >= 1e-9 * 0.99);
+    let mut teleport = t.clone();
+    let g = teleport.steps.iter().position(|s| s.regrasp).unwrap();
+    teleport.steps[g].q[0] += 0.1;
+    assert_eq!(teleport.replay_error(&mut sim), f64::INFINITY, "a regrasp that moves the object");
+    type Edit = Box<dyn Fn(&mut Trajectory)>;
+    let cases: Vec<(Edit, &str)> = vec![
+        (Box::new(|t| t.steps[1].t = 0.5), "steps[1].t"),
+        (Box::new(|t| t.steps[1].segment = 7), "steps[1].segment"),
+        (Box::new(|t| t.steps[0].u = Some(vec![0.0, 0.0])), "steps[0].u"),
+        (Box::new(|t| t.steps[2].q.pop().map(|_| ()).unwrap_or(())), "steps[2].q"),
+        (Box::new(|t| t.steps[2].q[1] = f64::NAN), "steps[2].q"),
+        (Box::new(|t| t.coordinates[0] = "x".into()), "coordinates"),
+        (Box::new(|t| t.h = 0.0), "h = 0"),
+    ];
+    for (edit, expect) in cases {
+        let mut bad = t.clone();
+        edit(&mut bad);
+        let e = bad.validate(&task.model).unwrap_err();
+        assert!(e.contains(expect), "`{expect}` missing from: {e}");
+    }
+}
+
+#[test]
+fn malformed_csv_is_an_error_naming_the_line_and_column() {
+    let task = common::pushing();
+    let (_, t) = planned(&task, 0, RolloutMode::Exact);
+    let good = t.to_csv();
+    let lines: Vec<&str> = good.lines().collect();
+    let with_line = |k: usize, line: &str| {
+        let mut l = lines.clone();
+        l[k] = line;
+        l.join("\n")
+    };
+    let third: Vec<&str> = lines[2].split(',').collect();
+    let cell = |c: usize, v: &str| {
+        let mut row = third.clone();
+        row[c] = v;
+        with_line(2, &row.join(","))
+    };
+    for (text, expect) in [
+        (String::new(), "empty"),
+        (with_line(0, "t,segment"), "line 1"),
+        (with_line(1, "t,segment,regrasp"), "line 2"),
+        (with_line(1, &lines[1].replace("q_box_x", "box_x")), "q_<name> or u_<name>"),
+        (cell(4, "abc"), "line 3, column q_box_x"),
+        (cell(2, "yes"), "line 3, column regrasp"),
+        (cell(1, "-1"), "column segment"),
+        (with_line(2, "0,0"), "line 3: 2 cells"),
+    ] {
+        let e = Trajectory::from_csv(&text).unwrap_err();
+        assert!(e.contains(expect), "`{expect}` missing from: {e}");
+    }
+}
+
+#[test]
+fn plan_writes_the_trajectory_it_reports() {
+    let file = scratch("cli.json");
+    let out = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .args(["plan", "--no-log", "--json", "--trajectory"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["trajectory"], file.display().to_string());
+    let t = Trajectory::read(&file).unwrap();
+    let task = common::pushing();
+    t.validate(&task.model).unwrap();
+    let q: Vec<Vec<f64>> = v["path"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+        .collect();
+    let ours: Vec<Vec<f64>> = t.steps.iter().map(|s| s.q.clone()).collect();
+    assert_eq!(ours, q, "the trajectory is the reported path");
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    assert_eq!(t.replay_error(&mut sim), 0.0);
+}
