@@ -10,6 +10,7 @@ use crate::model::{
 };
 use crate::planner::PlannerSettings;
 use crate::sampler::SamplerSettings;
+use crate::trajectory::refine::RefineSettings;
 use crate::trajopt::TrajoptSettings;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -77,6 +78,9 @@ pub struct TaskFile {
     /// `[planner]`.
     #[serde(default)]
     pub planner: PlannerSettings,
+    /// `[refine]`: trajectory refinement (`contactplan refine`, `plan --refine`).
+    #[serde(default)]
+    pub refine: RefineSettings,
 }
 
 /// A validated default query.
@@ -111,6 +115,8 @@ pub struct Task {
     pub trajopt: TrajoptSettings,
     /// Planner settings.
     pub planner: PlannerSettings,
+    /// Trajectory refinement settings.
+    pub refine: RefineSettings,
 }
 
 /// A task file that cannot be used.
@@ -218,6 +224,7 @@ impl Task {
         file.sampler.validate_for(&model).map_err(field)?;
         file.trajopt.validate().map_err(field)?;
         file.planner.validate_for(model.n_v_obj).map_err(field)?;
+        file.refine.validate().map_err(field)?;
         Ok(Task {
             origin: origin.into(),
             source: text.into(),
@@ -227,6 +234,7 @@ impl Task {
             sampler: file.sampler,
             trajopt: file.trajopt,
             planner: file.planner,
+            refine: file.refine,
         })
     }
 
@@ -291,6 +299,22 @@ impl Task {
     /// The goal cost for an object goal pose (`n_u_obj` values; the task's weights).
     pub fn goal_cost(&self, goal: &[f64]) -> crate::goal::GoalCost {
         crate::goal::GoalCost::new(self.model.object_layout(), goal.to_vec(), self.query.goal_weights.clone())
+    }
+
+    /// The refinement problem towards `goal` (the task's limits, command cap, kappa, tolerance).
+    pub fn refine_problem<'a>(
+        &'a self,
+        goal: &'a crate::goal::GoalCost,
+        limits: &'a [[f64; 2]],
+    ) -> crate::trajectory::refine::RefineProblem<'a> {
+        crate::trajectory::refine::RefineProblem {
+            goal,
+            limits,
+            u_max: self.trajopt.u_max,
+            kappa: self.trajopt.kappa,
+            tolerance: self.planner.tolerance,
+            penetration: self.planner.start_penetration,
+        }
     }
 
     /// The planning problem of the task's query (its start, object bounds and settings) towards

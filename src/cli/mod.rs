@@ -9,6 +9,7 @@ mod landscape;
 mod metric;
 mod output;
 mod plan;
+mod refine;
 mod sample;
 mod sample_output;
 mod step;
@@ -55,6 +56,9 @@ enum Command {
     /// Plans from a start to a goal pose with the RRT (default: built-in planar pushing) and logs
     /// the run to MCAP for Foxglove.
     Plan(plan::PlanArgs),
+    /// Refines a planned trajectory (`plan --trajectory`) by trajectory optimization on the
+    /// smoothed dynamics, segment by segment, and reports steps, distances and smoothness.
+    Refine(refine::RefineArgs),
     /// The goal-conditioned contact sampler: where to touch the object to move it to the goal.
     Sample(sample::SampleArgs),
     /// The n-best metric of a set of configurations (after the capped one-step command).
@@ -97,6 +101,7 @@ pub fn run() -> i32 {
     let started = std::time::SystemTime::now();
     let result = match cli.command {
         Command::Plan(a) => plan::run(a),
+        Command::Refine(a) => refine::run(a),
         Command::Sample(a) => sample::run(a),
         Command::Metric(a) => metric::run(a),
         Command::Landscape(a) => landscape::run(a),

@@ -17,6 +17,8 @@
 //! command. Numbers are written in Rust's shortest round-trip form, so both files read back to the
 //! same bits.
 
+pub mod refine;
+
 use crate::dynamics::{Simulator, StepRequest};
 use crate::model::Model;
 use crate::planner::{Edge, Node, collapse_regrasps};

@@ -1,0 +1,120 @@
+//! `contactplan refine`: trajectory optimization of a planned trajectory (`plan --trajectory`),
+//! segment by segment, and its report; `plan --refine` runs the same after planning.
+
+use super::common::{goal_pose, load_task, print_json};
+use super::format::num;
+use anyhow::{Result, anyhow};
+use contactplan::dynamics::Simulator;
+use contactplan::task::Task;
+use contactplan::trajectory::Trajectory;
+use contactplan::trajectory::refine::{RefineReport, RefineStatus, refine};
+use std::path::PathBuf;
+
+/// Arguments of `contactplan refine`.
+#[derive(clap::Args, Debug)]
+pub struct RefineArgs {
+    /// The trajectory to refine: a file written by `plan --trajectory` (JSON or CSV).
+    trajectory: PathBuf,
+    /// Task file, or `planar_pushing` / `planar_hand` [default: the built-in task the trajectory names].
+    #[arg(long)]
+    task: Option<PathBuf>,
+    /// Goal object pose, comma-separated object coordinates [default: the task file's [query] goal].
+    #[arg(long, allow_hyphen_values = true)]
+    goal: Option<String>,
+    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad) [default: --goal].
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
+    goal_rpy: Option<String>,
+    /// Write the refined trajectory, JSON (`.json`) or CSV (other extensions); its folder must exist [default: none].
+    #[arg(long = "out")]
+    out: Option<PathBuf>,
+    /// Print one JSON object (the report).
+    #[arg(long)]
+    json: bool,
+    /// No hints: only results and errors.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Refines `traj` on `task` towards `goal`; the refined (or original) trajectory and the report.
+pub fn refine_trajectory(task: &Task, traj: &Trajectory, goal: &[f64]) -> (Trajectory, RefineReport) {
+    let goal_cost = task.goal_cost(goal);
+    let limits = task.model.robot_limits();
+    let problem = task.refine_problem(&goal_cost, &limits);
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    refine(&mut sim, traj, &problem, &task.refine)
+}
+
+/// Prints the report as text.
+pub fn print_report(r: &RefineReport) {
+    println!(
+        "segment  steps before -> after  distance before -> after  smoothness before -> after  refined  time (s)"
+    );
+    for s in &r.segments {
+        println!(
+            "{:>7}  {:>5} -> {:<5}  {:>12} -> {:<12}  {:>12} -> {:<12}  {:<7}  {}",
+            s.segment,
+            s.steps_before,
+            s.steps_after,
+            num(s.distance_before),
+            num(s.distance_after),
+            num(s.smoothness_before),
+            num(s.smoothness_after),
+            if s.refined { "yes" } else { "no" },
+            num(s.time_s)
+        );
+    }
+    let verdict = match r.status {
+        RefineStatus::Refined => "refined",
+        RefineStatus::WorseFinalDistance => "kept the original (the refined final distance was worse)",
+        RefineStatus::RegraspPenetrates => "kept the original (a regrasp state penetrated after refinement)",
+        RefineStatus::Unchanged => "kept the original (no segment improved)",
+    };
+    println!(
+        "{verdict}: {} -> {} command steps, final distance {} -> {}, smoothness {} -> {}, in {} s",
+        r.steps_before,
+        r.steps_after,
+        num(r.final_distance_before),
+        num(r.final_distance_after),
+        num(r.smoothness_before),
+        num(r.smoothness_after),
+        num(r.time_s)
+    );
+}
+
+/// Runs `contactplan refine`.
+pub fn run(a: RefineArgs) -> Result<()> {
+    super::common::set_quiet(a.quiet);
+    super::output::check_optional("--out", a.out.as_deref())?;
+    let traj = Trajectory::read(&a.trajectory).map_err(|e| anyhow!("{e}"))?;
+    let task = match &a.task {
+        Some(t) => load_task(Some(t))?,
+        None => Task::builtin(&traj.task).ok_or_else(|| {
+            anyhow!(
+                "{}: task \"{}\" is not a built-in task; give its task file with --task",
+                a.trajectory.display(),
+                traj.task
+            )
+        })?,
+    };
+    traj.validate(&task.model)
+        .map_err(|e| anyhow!("{}: {e} (task {})", a.trajectory.display(), task.origin))?;
+    if traj.h != task.dynamics.h {
+        return Err(anyhow!(
+            "{}: h = {}: the task's time step is {}",
+            a.trajectory.display(),
+            traj.h,
+            task.dynamics.h
+        ));
+    }
+    let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
+    let (refined, report) = refine_trajectory(&task, &traj, &goal);
+    if let Some(out) = &a.out {
+        refined.write(out).map_err(|e| anyhow!("--out {}: cannot write: {e}", out.display()))?;
+    }
+    if a.json {
+        print_json(&serde_json::to_value(&report)?);
+    } else {
+        print_report(&report);
+    }
+    Ok(())
+}
