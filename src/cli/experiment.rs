@@ -134,11 +134,21 @@ pub fn run(a: ExperimentArgs) -> Result<()> {
     let progress = |row: &experiment::Row| {
         bar.inc(1);
         progress_message(&bar, "runs", &format!("last {} ({})", row.id, row.status));
+        if bar.is_hidden() {
+            // Without a terminal (a batch job's log, a test): one line per recorded run.
+            super::common::hint(&format!("run {}: {} ({} of {total})", row.id, row.status, bar.position()));
+        }
         if row.status == "error" {
             bar.suspend(|| eprintln!("run {} failed: {}", row.id, row.error.as_deref().unwrap_or("")));
         }
     };
     start_work();
+    // The readiness signal the interruption tests wait for: the handler is installed.
+    bar.suspend(|| {
+        super::common::hint(
+            "experiment: started (Ctrl-C stops the runs in progress, unrecorded; run the same command again to continue)",
+        )
+    });
     let report = experiment::run_experiment(
         &spec,
         &Options {

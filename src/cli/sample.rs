@@ -188,6 +188,13 @@ pub fn run(a: SampleArgs) -> Result<()> {
     };
     let record = rec.is_some() || a.plot.is_some();
     let pb = progress_bar(settings.samples as u64, "sampling");
+    // The readiness signal the interruption tests wait for: the handler is installed, so Ctrl-C
+    // and SIGTERM no longer kill the process before its log is finished.
+    pb.suspend(|| {
+        super::common::hint(
+            "sampling: started (Ctrl-C waits for the samples, then writes the results and the log)",
+        )
+    });
     let t0 = Instant::now();
     let result = with_threads(a.threads, || sampler::run(&problem, a.seed, record, Some(&|| pb.inc(1))))?;
     pb.finish_and_clear();
