@@ -663,6 +663,7 @@ fn log_3d_tree(t: &Task, states: &[Vec<f64>], path: &Path) -> Vec<Node> {
             final_distance: 0.5,
             path: (0..tree.len()).collect(),
             failures: PlanFailures::default(),
+            nearest: Default::default(),
         });
     }
     rec.finish_file().unwrap();

@@ -249,6 +249,10 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "seed": a.seed,
             "goal": goal,
             "failures": result.failures,
+            "nearest_time_s": result.nearest.total_s,
+            "nearest_seconds_cumulative": result.nearest.cumulative_s,
+            "nearest_seconds_per_1000_nodes": result.nearest.per_block_s(),
+            "peak_rss_bytes": peak_rss_bytes(),
         }));
     } else {
         println!("task {} ({}), seed {}", m.name, task.origin, a.seed);
@@ -291,6 +295,15 @@ pub fn run(a: PlanArgs) -> Result<()> {
         }
     }
     not_reached(&[result.status])
+}
+
+/// The peak resident set size of this process so far (bytes): `VmHWM` of `/proc/self/status` on
+/// Linux, `None` elsewhere or when it cannot be read.
+fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.trim_start_matches("VmHWM:").trim().strip_suffix("kB")?.trim().parse().ok()?;
+    Some(kib * 1024)
 }
 
 /// The default log path of a run: `logs/<task>-<seed>.mcap`.

@@ -20,7 +20,7 @@ pub use node::{Edge, Node, Reachability};
 pub use packing::{PACKING_RADIUS, PACKING_SAMPLES, packing_ratio};
 pub use path::collapse_regrasps;
 pub use regrasp::Regrasper;
-pub use rrt::{Iteration, PlanObserver, PlanProblem, PlanResult, plan};
+pub use rrt::{Iteration, NEAREST_TIMING_NODES, NearestTiming, PlanObserver, PlanProblem, PlanResult, plan};
 pub use settings::{NearestMetric, PlannerSettings, RegraspMode, RolloutMode};
 pub use start::check_start;
 pub use status::PlanStatus;

@@ -96,6 +96,38 @@ pub struct PlanResult {
     pub path: Vec<usize>,
     /// Failure counts.
     pub failures: PlanFailures,
+    /// Wall time spent in nearest-node queries (measured only: it never changes the plan).
+    pub nearest: NearestTiming,
+}
+
+/// Nodes between two entries of [`NearestTiming::cumulative_s`].
+pub const NEAREST_TIMING_NODES: usize = 1000;
+
+/// Wall time spent in the nearest-node queries of a run (the soak test's sub-linear growth
+/// check). Reading the clock is the only thing it adds: the tree is the same with or without it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NearestTiming {
+    /// Total wall time of every nearest-node query of the run (s, >= 0).
+    pub total_s: f64,
+    /// Entry `k`: the wall time of the queries (s, cumulative, non-decreasing) made before the
+    /// tree first held `(k + 1) * NEAREST_TIMING_NODES` nodes; one entry per multiple reached.
+    pub cumulative_s: Vec<f64>,
+}
+
+impl NearestTiming {
+    /// Per block of [`NEAREST_TIMING_NODES`] nodes: the query time (s) spent while the tree
+    /// grew by that block (the differences of [`NearestTiming::cumulative_s`]).
+    pub fn per_block_s(&self) -> Vec<f64> {
+        let mut prev = 0.0;
+        self.cumulative_s
+            .iter()
+            .map(|&c| {
+                let d = c - prev;
+                prev = c;
+                d
+            })
+            .collect()
+    }
 }
 
 struct Planner<'a> {
@@ -112,9 +144,28 @@ struct Planner<'a> {
     /// Start positions of the object origins (coordinate index, value), per body, for
     /// `max_object_travel`.
     origins: Vec<Vec<(usize, f64)>>,
+    /// Time spent in nearest-node queries.
+    nearest: NearestTiming,
 }
 
 impl<'a> Planner<'a> {
+    /// Runs the nearest-node query `f` on the index, adding its wall time to `self.nearest`.
+    fn timed_nearest<T>(&mut self, f: impl FnOnce(&NearestIndex) -> T) -> T {
+        let t = Instant::now();
+        let r = f(&self.index);
+        self.nearest.total_s += t.elapsed().as_secs_f64();
+        r
+    }
+
+    /// Records the cumulative query time at every multiple of [`NEAREST_TIMING_NODES`] nodes
+    /// the tree has reached.
+    fn mark_nearest_time(&mut self) {
+        let n = &mut self.nearest;
+        while self.nodes.len() >= (n.cumulative_s.len() + 1) * NEAREST_TIMING_NODES {
+            n.cumulative_s.push(n.total_s);
+        }
+    }
+
     /// Linearizes `q` and appends it; `None` if the linearization failed.
     fn add(&mut self, q: Vec<f64>, parent: Option<usize>, edge: Edge, iteration: usize) -> Option<usize> {
         let m = self.p.model;
@@ -293,6 +344,7 @@ pub fn plan(
             .into_iter()
             .map(|o| o.into_iter().map(|i| (i, p.start[i])).collect())
             .collect(),
+        nearest: NearestTiming::default(),
     };
     let finish = |planner: Planner<'_>,
                   status: PlanStatus,
@@ -326,6 +378,7 @@ pub fn plan(
             final_distance,
             path,
             failures: planner.failures,
+            nearest: planner.nearest,
         };
         observer.finished(&result);
         result
@@ -373,7 +426,8 @@ pub fn plan(
         let mut failure = None;
         let nearest;
         if towards_goal {
-            let (overall, _) = planner.index.nearest(&subgoal).expect("the tree has its root");
+            let (overall, _) =
+                planner.timed_nearest(|index| index.nearest(&subgoal)).expect("the tree has its root");
             tried.resize(planner.nodes.len(), false);
             goal_regrasps.resize(planner.nodes.len(), 0);
             if !tried[overall] {
@@ -391,7 +445,7 @@ pub fn plan(
                     Err(e) => failure = Some(e),
                 }
             } else {
-                match planner.index.nearest_where(&subgoal, |i| !tried[i]) {
+                match planner.timed_nearest(|index| index.nearest_where(&subgoal, |i| !tried[i])) {
                     Some((i, _)) => {
                         nearest = i;
                         failure = planner.connect(i, it + 1, &mut tried, &mut added);
@@ -403,7 +457,8 @@ pub fn plan(
                 }
             }
         } else {
-            let (i, _) = planner.index.nearest(&subgoal).expect("the tree has its root");
+            let (i, _) =
+                planner.timed_nearest(|index| index.nearest(&subgoal)).expect("the tree has its root");
             nearest = i;
             let regrasp = s.regrasp != RegraspMode::None && rng.random::<f64>() < s.p_regrasp;
             let r = if regrasp {
@@ -422,6 +477,7 @@ pub fn plan(
             best_distance = best_distance.min(d);
             reached |= d <= s.tolerance;
         }
+        planner.mark_nearest_time();
         let info = Iteration {
             iteration: it,
             subgoal,
