@@ -184,6 +184,10 @@ impl Task {
             message: e.to_string().trim_end().to_string(),
         })?;
         let field = |error: FieldError| TaskError::Field { origin: origin.into(), error };
+        // The typed parse succeeded, so the text is valid TOML.
+        if let Ok(value) = toml::from_str::<toml::Value>(text) {
+            check_magnitudes("", &value).map_err(field)?;
+        }
         match base {
             Some(base) => {
                 append_model_bodies(&file.models, base, file.task.plane, &mut file.bodies).map_err(field)?;
@@ -202,6 +206,15 @@ impl Task {
         let model = Model::from_spec(&spec).map_err(field)?;
         let planar = model.plane.normal().is_some();
         file.dynamics.validate(planar).map_err(field)?;
+        if crate::dynamics::CostMatrix::try_new(&model, file.dynamics.h).is_none() {
+            return Err(field(FieldError::new(
+                "dynamics.h",
+                file.dynamics.h,
+                "the step's cost matrix Q = blkdiag(eps M_u, h^2 K_a) is not positive definite in floating \
+                 point at this time step (h^2 kp or the scaled object mass underflows to zero or overflows); \
+                 use a time step nearer 0.1 s or joint stiffnesses and masses nearer 1",
+            )));
+        }
         if file.dynamics.friction_cone == crate::dynamics::FrictionCone::Icecream
             && let Some(p) = model.pairs.iter().find(|p| p.mu <= 0.0)
         {
@@ -233,6 +246,30 @@ impl Task {
     /// The path of the task file, when it came from one.
     pub fn path(&self) -> Option<PathBuf> {
         if self.origin.starts_with("built-in:") { None } else { Some(PathBuf::from(&self.origin)) }
+    }
+}
+
+/// The largest magnitude a number in a task file may have. Units are SI (m, rad, kg, s, N/m);
+/// no physical value or setting comes near, and beyond it the products the step forms (`kp h^2`,
+/// squared forces and distances) overflow or lose all precision.
+pub const MAX_MAGNITUDE: f64 = 1e12;
+
+/// Checks every floating-point number of a task file's TOML against [`MAX_MAGNITUDE`]; `path`
+/// is the dotted path of `v` (`bodies[0].mass`). Integers (counts, seeds) are not checked.
+fn check_magnitudes(path: &str, v: &toml::Value) -> Result<(), FieldError> {
+    match v {
+        toml::Value::Float(x) if x.is_finite() && x.abs() > MAX_MAGNITUDE => Err(FieldError::new(
+            path,
+            *x,
+            format!("|value| > {MAX_MAGNITUDE:e}: beyond the range of the solvers (SI units)"),
+        )),
+        toml::Value::Array(a) => {
+            a.iter().enumerate().try_for_each(|(i, x)| check_magnitudes(&format!("{path}[{i}]"), x))
+        }
+        toml::Value::Table(t) => t.iter().try_for_each(|(k, x)| {
+            check_magnitudes(&if path.is_empty() { k.clone() } else { format!("{path}.{k}") }, x)
+        }),
+        _ => Ok(()),
     }
 }
 

@@ -17,7 +17,17 @@ pub struct CostMatrix {
 impl CostMatrix {
     /// Builds `Q` for a model and time step, with the object mass matrix at the neutral
     /// configuration (scaled by [`crate::model::Model::mass_scale`]).
+    ///
+    /// Panics when `Q` is not positive definite in floating point (see [`CostMatrix::try_new`];
+    /// a validated task never is: [`crate::task::Task`] checks it on load).
     pub fn new(model: &crate::model::Model, h: f64) -> CostMatrix {
+        CostMatrix::try_new(model, h).expect("Q is positive definite (checked when the task was loaded)")
+    }
+
+    /// [`CostMatrix::new`], or `None` when `Q` is not positive definite in floating point: a
+    /// time step `h` (s, > 0) so small or so large that `h^2 K_a` or the scaled object mass
+    /// underflows to zero or overflows.
+    pub fn try_new(model: &crate::model::Model, h: f64) -> Option<CostMatrix> {
         let n = model.n_v;
         let mut q = vec![0.0; n * n];
         for (k, kp) in model.kp.iter().enumerate() {
@@ -25,13 +35,19 @@ impl CostMatrix {
             q[i * n + i] = h * h * kp;
         }
         let mut c = CostMatrix { n_v: n, q, q_chol: Vec::new() };
-        c.set_mass(model, model.mass_matrix(), h);
-        c
+        c.try_set_mass(model, model.mass_matrix(), h).then_some(c)
     }
 
     /// Sets the object block to `eps M_u` for the true mass matrix `m_u` (`n_v_obj` square) and
     /// refactors.
     pub fn set_mass(&mut self, model: &crate::model::Model, m_u: &[f64], h: f64) {
+        let ok = self.try_set_mass(model, m_u, h);
+        assert!(ok, "Q is positive definite by construction (masses, inertias, kp > 0)");
+    }
+
+    /// [`CostMatrix::set_mass`]; false (and `Q` left unfactored) when `Q` is not positive
+    /// definite in floating point (non-finite or underflowed entries).
+    pub fn try_set_mass(&mut self, model: &crate::model::Model, m_u: &[f64], h: f64) -> bool {
         let (n, nu) = (self.n_v, model.n_v_obj);
         let eps = model.mass_scale(h);
         for r in 0..nu {
@@ -41,8 +57,9 @@ impl CostMatrix {
         }
         self.q_chol.clear();
         self.q_chol.extend_from_slice(&self.q);
-        let ok = cholesky_in_place(&mut self.q_chol, n);
-        assert!(ok, "Q is positive definite by construction (masses, inertias, kp > 0)");
+        self.q.iter().all(|x| x.is_finite())
+            && cholesky_in_place(&mut self.q_chol, n)
+            && self.q_chol.iter().all(|x| x.is_finite())
     }
 }
 
