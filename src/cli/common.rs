@@ -129,7 +129,8 @@ pub fn layout_path(file: &str) -> std::path::PathBuf {
 }
 
 /// Parses a comma-separated vector flag such as `--q 0,0,0,-0.65,0`, checking its length (if
-/// given) and that every value is finite.
+/// given) and that every value is finite and at most [`contactplan::task::MAX_MAGNITUDE`] in
+/// magnitude (the bound of task files).
 pub fn parse_vec(flag: &str, text: &str, len: Option<(usize, &str)>) -> Result<Vec<f64>> {
     let mut v = Vec::new();
     for part in text.split(',') {
@@ -137,6 +138,10 @@ pub fn parse_vec(flag: &str, text: &str, len: Option<(usize, &str)>) -> Result<V
         let x: f64 = p.parse().map_err(|_| anyhow!("{flag} = {text:?}: `{p}` is not a number"))?;
         if !x.is_finite() {
             return Err(anyhow!("{flag} = {text:?}: every value must be finite (got `{p}`)"));
+        }
+        let max = contactplan::task::MAX_MAGNITUDE;
+        if x.abs() > max {
+            return Err(anyhow!("{flag} = {text:?}: `{p}` is beyond +-{max:e} (SI units)"));
         }
         v.push(x);
     }
