@@ -115,7 +115,9 @@ struct Case {
 
 /// Byte ranges of the values to damage, outside comments: numbers after `key = `, arrays after
 /// `key = ` (to the matching bracket), and the string values of `keys`.
-fn value_spans(text: &str) -> (Vec<(usize, usize, String)>, Vec<(usize, usize, String)>, Vec<(usize, usize, String)>) {
+fn value_spans(
+    text: &str,
+) -> (Vec<(usize, usize, String)>, Vec<(usize, usize, String)>, Vec<(usize, usize, String)>) {
     let (mut nums, mut arrays, mut strs) = (Vec::new(), Vec::new(), Vec::new());
     let keys = ["type", "joint", "role", "plane", "friction_cone", "method", "regrasp", "rollout", "command"];
     let mut line_start = 0;
@@ -136,7 +138,9 @@ fn value_spans(text: &str) -> (Vec<(usize, usize, String)>, Vec<(usize, usize, S
             }
             let c = b[v];
             if c == b'-' || c.is_ascii_digit() {
-                let end = v + text[v..].find(|ch: char| !(ch.is_ascii_alphanumeric() || "+-._".contains(ch))).unwrap();
+                let end = v + text[v..]
+                    .find(|ch: char| !(ch.is_ascii_alphanumeric() || "+-._".contains(ch)))
+                    .unwrap();
                 nums.push((v, end, key));
             } else if c == b'[' {
                 let mut depth = 0;
@@ -184,7 +188,8 @@ fn cases(base: &str) -> Vec<Case> {
     assert!(nums.len() >= 15 && arrays.len() >= 4, "{base}: {} numbers, {} arrays", nums.len(), arrays.len());
     for (k, (s, e, key)) in nums.iter().enumerate() {
         // Each number gets a few of the damages (rotating), so that every kind hits every file.
-        const NUMBER_DAMAGE: [&str; 10] = ["\"x\"", "{}", "1e308", "1e400", "-1e308", "nan", "inf", "-inf", "-1.0", "[]"];
+        const NUMBER_DAMAGE: [&str; 10] =
+            ["\"x\"", "{}", "1e308", "1e400", "-1e308", "nan", "inf", "-inf", "-1.0", "[]"];
         for d in 0..3 {
             let v = NUMBER_DAMAGE[(3 * k + d) % NUMBER_DAMAGE.len()];
             add(format!("number{k}-{key}={v}"), replaced(&t, (*s, *e), v));
@@ -237,7 +242,10 @@ fn cases(base: &str) -> Vec<Case> {
             ("weld-nan", t.replace("rpy_deg = [0.0, -90.0, 0.0]", "rpy_deg = [0.0, nan, 0.0]")),
             ("kp-negative", t.replace("kp = 100.0 ", "kp = -100.0 ")),
             ("two-weld-forms", t.replace("weld = { rpy_deg", "weld = { rpy = [0.0, 0.0, 0.0], rpy_deg")),
-            ("same-model-twice", t.replace("models/sphere_r0.06m.sdf", "models/allegro_hand_description_right_spheres.sdf")),
+            (
+                "same-model-twice",
+                t.replace("models/sphere_r0.06m.sdf", "models/allegro_hand_description_right_spheres.sdf"),
+            ),
             ("quaternion-zero", t.replace("start = [1.0, 0.0, 0.0, 0.0,", "start = [0.0, 0.0, 0.0, 0.0,")),
         ],
     };
@@ -273,9 +281,18 @@ fn task_command(command: &str, task: &Path, dir: &Path, start: &[f64], n_obj: us
     let d = |f: &str| dir.join(f).to_str().unwrap().to_string();
     match command {
         "plan" => strings(&["plan", &t, "--no-log", "--max-nodes", "5", "--quiet"]),
-        "sample" => {
-            strings(&["sample", "--task", &t, "--samples", "2", "--iterations", "2", "--threads", "1", "--quiet"])
-        }
+        "sample" => strings(&[
+            "sample",
+            "--task",
+            &t,
+            "--samples",
+            "2",
+            "--iterations",
+            "2",
+            "--threads",
+            "1",
+            "--quiet",
+        ]),
         "metric" => {
             std::fs::write(dir.join("configs.json"), format!("[[{}]]", csv(start))).unwrap();
             strings(&["metric", "--task", &t, "--configs", &d("configs.json"), "--threads", "1", "--quiet"])
@@ -303,7 +320,8 @@ fn task_command(command: &str, task: &Path, dir: &Path, start: &[f64], n_obj: us
                 "kind = \"planner\"\nseeds = 1\n[[tasks]]\ntask = {t:?}\n{budget}[[variants]]\nname = \"a\"\n"
             );
             std::fs::write(dir.join("spec.toml"), spec).unwrap();
-            let mut a = strings(&["experiment", &d("spec.toml"), "--out", &d("exp"), "--threads", "1", "--quiet"]);
+            let mut a =
+                strings(&["experiment", &d("spec.toml"), "--out", &d("exp"), "--threads", "1", "--quiet"]);
             if dry {
                 a.push("--dry-run".into());
             }
@@ -323,7 +341,8 @@ fn malformed_task_files_get_a_clear_error_from_every_command() {
         let dir = scratch(base);
         let mut dealt = 0usize;
         for case in cases(base) {
-            let file = format!("{}.toml", case.name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_"));
+            let file =
+                format!("{}.toml", case.name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_"));
             let path = dir.join(&file);
             std::fs::write(&path, &case.text).unwrap();
             match load_in_process(&path) {
@@ -344,7 +363,11 @@ fn malformed_task_files_get_a_clear_error_from_every_command() {
                 }
                 Ok(task) => {
                     // Still a valid task: every command runs it to a documented end.
-                    let start = if task.query.start.len() == start.len() { task.query.start.clone() } else { start.clone() };
+                    let start = if task.query.start.len() == start.len() {
+                        task.query.start.clone()
+                    } else {
+                        start.clone()
+                    };
                     for command in TASK_COMMANDS {
                         let r = run(&dir, &task_command(command, &path, &dir, &start, n_obj));
                         assert_sane(&r);
@@ -357,7 +380,9 @@ fn malformed_task_files_get_a_clear_error_from_every_command() {
             }
         }
     }
-    eprintln!("malformed task files: {rejected_total} rejected; per command (rejected, loaded-and-run): {per_command:?}");
+    eprintln!(
+        "malformed task files: {rejected_total} rejected; per command (rejected, loaded-and-run): {per_command:?}"
+    );
     for c in TASK_COMMANDS {
         assert!(per_command.get(c).is_some_and(|n| n.0 >= 20), "{c}: {per_command:?}");
     }
@@ -375,7 +400,11 @@ fn huge_and_tiny_numbers_in_a_task_are_rejected_by_name() {
         ("huge_h", pushing.replace("h = 0.1 ", "h = 1e13 "), "dynamics.h"),
         ("huge_mass", pushing.replace("mass = 5.0", "mass = 1e308"), "bodies[0].mass"),
         ("huge_kp", pushing.replace("kp = 100.0 }", "kp = 1e300 }"), "bodies[1].joints[0].kp"),
-        ("huge_bound", pushing.replace("[-2.0, 2.0], [-2.0, 2.0], [-3.1", "[-2e13, 2.0], [-2.0, 2.0], [-3.1"), "query.object_bounds[0][0]"),
+        (
+            "huge_bound",
+            pushing.replace("[-2.0, 2.0], [-2.0, 2.0], [-3.1", "[-2e13, 2.0], [-2.0, 2.0], [-3.1"),
+            "query.object_bounds[0][0]",
+        ),
         ("allegro_huge_h", allegro.replace("h = 0.1", "h = 1e308"), "dynamics.h"),
         ("allegro_tiny_h", allegro.replace("h = 0.1", "h = 1e-170"), "dynamics.h"),
         ("allegro_huge_kp", allegro.replace("kp = 100.0 ", "kp = 1e13 "), "models[0].kp"),
@@ -419,13 +448,41 @@ fn malformed_sdf_files_through_the_cli_name_the_file_and_element() {
     let mut hand_case = |n: &str, t: String, want: &[&str]| {
         cases.push((n.to_string(), t, ball.clone(), want.iter().map(|s| s.to_string()).collect()));
     };
-    hand_case("joint-missing-parent", hand.replacen("<parent>link_0</parent>", "<parent>no_such_link</parent>", 1), &["no_such_link", "no link with this name"]);
-    hand_case("joint-missing-child", hand.replacen("<child>link_1</child>", "<child>no_such_link</child>", 1), &["no_such_link"]);
+    hand_case(
+        "joint-missing-parent",
+        hand.replacen("<parent>link_0</parent>", "<parent>no_such_link</parent>", 1),
+        &["no_such_link", "no link with this name"],
+    );
+    hand_case(
+        "joint-missing-child",
+        hand.replacen("<child>link_1</child>", "<child>no_such_link</child>", 1),
+        &["no_such_link"],
+    );
     hand_case("duplicate-link", hand.replacen("</model>", "<link name=\"link_0\"/></model>", 1), &["link_0"]);
-    hand_case("duplicate-joint", hand.replacen("<joint name=\"joint_1\"", "<joint name=\"joint_0\"", 1), &["joint_0", "duplicate"]);
-    hand_case("joint-cycle", hand.replacen("<parent>link_0</parent>", "<parent>link_3</parent>", 1), &["cycle"]);
-    hand_case("unknown-geometry", hand.replacen("<sphere>", "<hexagon>", 1).replacen("</sphere>", "</hexagon>", 1), &["hexagon", "not supported"]);
-    hand_case("cylinder", hand.replacen("<sphere>", "<cylinder><length>0.1</length>", 1).replacen("</sphere>", "</cylinder>", 1), &["cylinder", "not supported"]);
+    hand_case(
+        "duplicate-joint",
+        hand.replacen("<joint name=\"joint_1\"", "<joint name=\"joint_0\"", 1),
+        &["joint_0", "duplicate"],
+    );
+    hand_case(
+        "joint-cycle",
+        hand.replacen("<parent>link_0</parent>", "<parent>link_3</parent>", 1),
+        &["cycle"],
+    );
+    hand_case(
+        "unknown-geometry",
+        hand.replacen("<sphere>", "<hexagon>", 1).replacen("</sphere>", "</hexagon>", 1),
+        &["hexagon", "not supported"],
+    );
+    hand_case(
+        "cylinder",
+        hand.replacen("<sphere>", "<cylinder><length>0.1</length>", 1).replacen(
+            "</sphere>",
+            "</cylinder>",
+            1,
+        ),
+        &["cylinder", "not supported"],
+    );
     hand_case("joint-type", hand.replacen("type=\"revolute\"", "type=\"screw\"", 1), &["screw"]);
     for v in ["nan", "-0.01", "0", "abc", "", "1e400", "0.1 0.2"] {
         hand_case(&format!("radius-{v}"), sphere_radius(&hand, v), &["radius"]);
@@ -446,12 +503,22 @@ fn malformed_sdf_files_through_the_cli_name_the_file_and_element() {
         let t = element(&ball, "mu", v);
         cases.push((format!("ball-mu-{v}"), hand.clone(), t, vec![]));
     }
-    cases.push(("ball-two-links".into(), hand.clone(), ball.replacen("</model>", "<link name=\"extra\"/></model>", 1), vec!["extra".into()]));
-    cases.push(("ball-no-inertial".into(), hand.clone(), {
-        let s = ball.find("<inertial>").unwrap();
-        let e = ball.find("</inertial>").unwrap() + "</inertial>".len();
-        format!("{}{}", &ball[..s], &ball[e..])
-    }, vec!["inertial".into()]));
+    cases.push((
+        "ball-two-links".into(),
+        hand.clone(),
+        ball.replacen("</model>", "<link name=\"extra\"/></model>", 1),
+        vec!["extra".into()],
+    ));
+    cases.push((
+        "ball-no-inertial".into(),
+        hand.clone(),
+        {
+            let s = ball.find("<inertial>").unwrap();
+            let e = ball.find("</inertial>").unwrap() + "</inertial>".len();
+            format!("{}{}", &ball[..s], &ball[e..])
+        },
+        vec!["inertial".into()],
+    ));
     let n = cases.len();
     for (k, (name, h, b, want)) in cases.into_iter().enumerate() {
         let dir = scratch(&format!("sdf-{k}"));
@@ -487,10 +554,33 @@ fn malformed_vector_flags_name_the_flag_for_every_command() {
     let land = dir.join("land.png").to_str().unwrap().to_string();
     let commands: Vec<(Vec<&str>, Vec<&str>)> = vec![
         (vec!["plan", "--no-log", "--max-nodes", "3", "--quiet"], vec!["--start", "--goal", "--goal-rpy"]),
-        (vec!["plan", &allegro, "--no-log", "--max-nodes", "3", "--quiet"], vec!["--start", "--goal", "--goal-rpy"]),
-        (vec!["sample", "--samples", "2", "--iterations", "2", "--threads", "1", "--quiet"], vec!["--x", "--goal", "--goal-rpy"]),
-        (vec!["sample", "--task", &allegro, "--samples", "2", "--iterations", "2", "--threads", "1", "--quiet"], vec!["--x", "--goal-rpy"]),
-        (vec!["metric", "--configs", "configs.json", "--threads", "1", "--quiet"], vec!["--x", "--goal", "--goal-rpy"]),
+        (
+            vec!["plan", &allegro, "--no-log", "--max-nodes", "3", "--quiet"],
+            vec!["--start", "--goal", "--goal-rpy"],
+        ),
+        (
+            vec!["sample", "--samples", "2", "--iterations", "2", "--threads", "1", "--quiet"],
+            vec!["--x", "--goal", "--goal-rpy"],
+        ),
+        (
+            vec![
+                "sample",
+                "--task",
+                &allegro,
+                "--samples",
+                "2",
+                "--iterations",
+                "2",
+                "--threads",
+                "1",
+                "--quiet",
+            ],
+            vec!["--x", "--goal-rpy"],
+        ),
+        (
+            vec!["metric", "--configs", "configs.json", "--threads", "1", "--quiet"],
+            vec!["--x", "--goal", "--goal-rpy"],
+        ),
         (
             vec!["landscape", "--out", &land, "--resolution", "3", "--threads", "1", "--quiet"],
             vec!["--x", "--goal", "--goal-rpy", "--fixed", "--range-x", "--range-y"],
@@ -516,7 +606,13 @@ fn malformed_vector_flags_name_the_flag_for_every_command() {
         }
     }
     // Reversed and huge ranges, a bad axis name.
-    for (flag, v) in [("--range-x", "1,0"), ("--range-y", "0,1e13"), ("--range-x", "nan,1"), ("--axes", "pusher_x,pusher_x"), ("--axes", "7,0")] {
+    for (flag, v) in [
+        ("--range-x", "1,0"),
+        ("--range-y", "0,1e13"),
+        ("--range-x", "nan,1"),
+        ("--axes", "pusher_x,pusher_x"),
+        ("--axes", "7,0"),
+    ] {
         let mut args = strings(&commands[5].0);
         args.extend(strings(&[flag, v]));
         assert_rejected(&run(&dir, &args), &[flag]);
@@ -550,7 +646,8 @@ fn malformed_vector_flags_name_the_flag_for_every_command() {
 fn malformed_configuration_files_name_the_file() {
     let dir = scratch("configs");
     let good = "[[0, 0, 0, -0.7, 0]]";
-    let mut cases: Vec<(&str, String)> = (0..good.len()).map(|k| ("truncated", good[..k].to_string())).collect();
+    let mut cases: Vec<(&str, String)> =
+        (0..good.len()).map(|k| ("truncated", good[..k].to_string())).collect();
     cases.extend([
         ("empty array", "[]".to_string()),
         ("empty config", "[[]]".into()),
@@ -606,16 +703,36 @@ fn malformed_experiment_specs_name_the_spec_and_the_field() {
         ("kind-unknown", sub("kind = \"planner\"", "kind = \"optimizer\""), vec!["kind"]),
         ("tasks-empty", sub("[[tasks]]\ntask = \"planar_pushing\"\n", "tasks = []\n"), vec!["tasks"]),
         ("tasks-number", sub("[[tasks]]\ntask = \"planar_pushing\"\n", "tasks = 5\n"), vec!["tasks"]),
-        ("task-missing-file", sub("task = \"planar_pushing\"", "task = \"no/such/task.toml\""), vec!["tasks[0].task", "no/such/task.toml"]),
+        (
+            "task-missing-file",
+            sub("task = \"planar_pushing\"", "task = \"no/such/task.toml\""),
+            vec!["tasks[0].task", "no/such/task.toml"],
+        ),
         ("task-number", sub("task = \"planar_pushing\"", "task = 3"), vec!["tasks[0].task"]),
-        ("variants-missing", sub("[[variants]]\nname = \"a\"\nplanner.regrasp = \"none\"\n", ""), vec!["variants"]),
+        (
+            "variants-missing",
+            sub("[[variants]]\nname = \"a\"\nplanner.regrasp = \"none\"\n", ""),
+            vec!["variants"],
+        ),
         ("variant-duplicate", format!("{good}\n[[variants]]\nname = \"a\"\n"), vec!["variants[1].name", "a"]),
         ("variant-unknown-key", sub("name = \"a\"", "name = \"a\"\ncolour = 1"), vec!["colour"]),
-        ("override-nan", sub("planner.regrasp = \"none\"", "planner.tolerance = nan"), vec!["planner.tolerance"]),
+        (
+            "override-nan",
+            sub("planner.regrasp = \"none\"", "planner.tolerance = nan"),
+            vec!["planner.tolerance"],
+        ),
         ("override-huge", sub("planner.regrasp = \"none\"", "dynamics.h = 1e308"), vec!["dynamics.h"]),
         ("override-tiny-h", sub("planner.regrasp = \"none\"", "dynamics.h = 1e-200"), vec!["dynamics.h"]),
-        ("override-wrong-type", sub("planner.regrasp = \"none\"", "planner.max_nodes = \"many\""), vec!["max_nodes"]),
-        ("override-unknown-field", sub("planner.regrasp = \"none\"", "planner.frobnicate = 1"), vec!["frobnicate"]),
+        (
+            "override-wrong-type",
+            sub("planner.regrasp = \"none\"", "planner.max_nodes = \"many\""),
+            vec!["max_nodes"],
+        ),
+        (
+            "override-unknown-field",
+            sub("planner.regrasp = \"none\"", "planner.frobnicate = 1"),
+            vec!["frobnicate"],
+        ),
         ("override-empty-array", sub("planner.regrasp = \"none\"", "query.goal = []"), vec!["query.goal"]),
         ("override-shape", sub("planner.regrasp = \"none\"", "bodies = [{ name = \"x\" }]"), vec!["bodies"]),
         ("set-bad-key", sub("\"planner.max_nodes\" = 5", "\"max_nodes\" = 5"), vec!["max_nodes"]),
@@ -631,7 +748,8 @@ fn malformed_experiment_specs_name_the_spec_and_the_field() {
         std::fs::write(dir.join(&spec), text).unwrap();
         let out = dir.join(format!("out-{k}"));
         for dry in [true, false] {
-            let mut args = strings(&["experiment", &spec, "--out", out.to_str().unwrap(), "--threads", "1", "--quiet"]);
+            let mut args =
+                strings(&["experiment", &spec, "--out", out.to_str().unwrap(), "--threads", "1", "--quiet"]);
             if dry {
                 args.push("--dry-run".into());
             }

@@ -27,12 +27,17 @@ pub fn sphere_box<T: Real>(
             outside = true;
         }
     }
-    let (phi_core, n_local, witness_local) = if outside {
-        let d = l - closest;
-        let dist = d.norm();
+    let d = l - closest;
+    let dist2 = d.norm2();
+    // Outside by more than 1e-12 m: the closest feature's normal. Closer (or inside), the nearest
+    // face's: d / |d| would divide by a distance of the order of the rounding error, and its
+    // derivative lose every digit (the same threshold as sphere-sphere's coincident centres).
+    let (phi_core, n_local, witness_local) = if outside && dist2.re() > 1e-24 {
+        let dist = dist2.sqrt();
         (dist, d.scale(T::one() / dist), closest)
     } else {
-        // Nearest face among the finite axes.
+        // Nearest face among the finite axes (on the surface: the face the centre is outside of,
+        // its depth negative).
         let mut best = usize::MAX;
         let mut best_depth = f64::INFINITY;
         for k in 0..3 {

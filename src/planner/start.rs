@@ -7,11 +7,16 @@ use crate::model::{FieldError, Model, ObjectBlock, check_bounds, check_vec};
 use crate::sampler::{Admissible, Inadmissible};
 use crate::text::num;
 
+/// How far below zero (m) a signed distance may be and still count as touching in
+/// [`check_start`]: the rounding error of geometry placed exactly in contact (a sphere on a box
+/// corner comes out about 1e-17 m inside).
+pub const TOUCHING_TOLERANCE: f64 = 1e-12;
+
 /// Checks the start configuration `start` (the full `q`), named `what` in the error: `n_q`
 /// finite values, unit quaternions, the object's scalar coordinates within `object_bounds` (one
 /// per object tangent coordinate; a quaternion's roll-pitch-yaw bounds are a subgoal box and not
 /// checked), the robot within its joint limits, and no pair penetrating by more than
-/// `penetration` (m, the planner's `start_penetration`; the error names the deepest pair and its
+/// `penetration` (m, the planner's `start_penetration`, plus [`TOUCHING_TOLERANCE`]; the error names the deepest pair and its
 /// signed distance).
 pub fn check_start(
     model: &Model,
@@ -44,7 +49,8 @@ pub fn check_start(
         }
     }
     // The robot part: the sampler's admissibility check (joint limits, then the deepest pair).
-    let mut adm = Admissible::new(model, model.robot_limits(), -penetration);
+    // Exactly touching geometry may come out a rounding error below zero.
+    let mut adm = Admissible::new(model, model.robot_limits(), -(penetration + TOUCHING_TOLERANCE));
     match adm.check(&start[..no], &start[no..]) {
         Ok(()) => {}
         Err(Inadmissible::OutOfBounds { coordinate: k, value, bounds: l }) => {
@@ -65,9 +71,10 @@ pub fn check_start(
                 what,
                 start,
                 format!(
-                    "the start penetrates: {} - {} at signed distance {phi:.6} m (planner.start_penetration allows {} m)",
+                    "the start penetrates: {} - {} at signed distance {} m (planner.start_penetration allows {} m)",
                     model.geometries[p.a].name,
                     model.geometries[p.b].name,
+                    num(phi),
                     num(penetration)
                 ),
             ));
