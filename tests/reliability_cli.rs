@@ -88,7 +88,7 @@ fn strings(v: &[&str]) -> Vec<String> {
 fn assert_sane(r: &Run) {
     let all = format!("{}{}", r.stdout, r.stderr);
     assert_ne!(r.code, 101, "{:?} panicked:\n{}", r.args, r.stderr);
-    for bad in ["panicked", "RUST_BACKTRACE", "Some(", "Os {"] {
+    for bad in ["panicked", "RUST_BACKTRACE", "Some(", "Os {", "XmlEvent", "OwnedName", "{ .. }"] {
         assert!(!all.contains(bad), "`{bad}` in the output of {:?}:\n{all}", r.args);
     }
     assert!([0, 1, 2, 3].contains(&r.code), "{:?}: exit code {}:\n{}", r.args, r.code, r.stderr);
@@ -766,4 +766,145 @@ fn malformed_experiment_specs_name_the_spec_and_the_field() {
         }
     }
     assert!(rejected >= 2 * 30, "{rejected} rejected runs");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Malformed URDF files through the command line.
+
+const URDF_TASK: &str = r#"
+[task]
+name = "urdf_arm_ball"
+plane = "3d"
+gravity = [0.0, 0.0, 0.0]
+
+[dynamics]
+friction_cone = "icecream"
+
+[[bodies]]
+name = "ball"
+role = "object"
+joint = "free"
+mass = 1.0
+inertia = [0.001, 0.001, 0.001]
+friction = 0.8
+shapes = [{ type = "sphere", radius = 0.06 }]
+
+[[models]]
+file = "models/two_link.urdf"
+weld = { xyz = [0.3, 0.0, 0.0] }
+kp = 10.0
+
+[query]
+start = [1.0, 0.0, 0.0, 0.0, -0.3, 0.0, 0.1, 0.0, 0.5]
+goal = [1.0, 0.0, 0.0, 0.0, -0.25, 0.0, 0.1]
+object_bounds = [[-1.0, 1.0], [-1.0, 1.0], [-1.0, 1.0], [-0.5, 0.5], [-0.5, 0.5], [0.0, 0.5]]
+"#;
+
+#[test]
+fn malformed_urdf_files_through_the_cli_name_the_file_and_element() {
+    let urdf = std::fs::read_to_string(manifest().join("tests/data/models/two_link.urdf")).unwrap();
+    {
+        // The undamaged task loads (so that every error below comes from the damage).
+        let dir = scratch("urdf-good");
+        std::fs::write(dir.join("models/two_link.urdf"), &urdf).unwrap();
+        std::fs::write(dir.join("task.toml"), URDF_TASK).unwrap();
+        Task::load(&dir.join("task.toml")).unwrap();
+    }
+    let sub = |a: &str, b: &str| {
+        assert!(urdf.contains(a), "{a}");
+        urdf.replacen(a, b, 1)
+    };
+    let mut cases: Vec<(String, String, Vec<&str>)> = vec![
+        (
+            "missing-parent".into(),
+            sub("<parent link=\"upper\"/>", "<parent link=\"no_such_link\"/>"),
+            vec!["no_such_link"],
+        ),
+        (
+            "missing-child".into(),
+            sub("<child link=\"lower\"/>", "<child link=\"no_such_link\"/>"),
+            vec!["no_such_link"],
+        ),
+        ("duplicate-link".into(), sub("</robot>", "<link name=\"upper\"/>\n</robot>"), vec!["upper"]),
+        (
+            "duplicate-joint".into(),
+            sub("<joint name=\"elbow\"", "<joint name=\"shoulder\""),
+            vec!["shoulder"],
+        ),
+        ("cycle".into(), sub("<parent link=\"base\"/>", "<parent link=\"lower\"/>"), vec![]),
+        (
+            "unknown-geometry".into(),
+            sub("<sphere radius=\"0.025\"/>", "<torus radius=\"0.025\"/>"),
+            vec!["line 25", "<torus>"],
+        ),
+        ("mesh".into(), sub("<sphere radius=\"0.025\"/>", "<mesh filename=\"tip.obj\"/>"), vec!["mesh"]),
+        ("empty-geometry".into(), sub("<sphere radius=\"0.025\"/>", ""), vec!["tip"]),
+        ("joint-type".into(), sub("type=\"revolute\"", "type=\"planar\""), vec!["planar"]),
+        (
+            "limits-reversed".into(),
+            sub("lower=\"-1.5\" upper=\"1.5\"", "lower=\"1.5\" upper=\"-1.5\""),
+            vec!["shoulder"],
+        ),
+        (
+            "no-limit".into(),
+            sub("<limit lower=\"-1.5\" upper=\"1.5\" effort=\"1\" velocity=\"1\"/>", ""),
+            vec!["shoulder"],
+        ),
+        ("zero-axis".into(), sub("<axis xyz=\"0 1 0\"/>", "<axis xyz=\"0 0 0\"/>"), vec!["axis"]),
+        ("not-xml".into(), "robot".into(), vec!["malformed XML"]),
+        ("no-robot".into(), "<?xml version=\"1.0\"?>\n<sdf/>\n".into(), vec![]),
+    ];
+    for v in ["nan", "-0.1", "0", "abc", "", "1e400", "0.1 0.2"] {
+        cases.push((
+            format!("radius-{v}"),
+            sub("<sphere radius=\"0.025\"/>", &format!("<sphere radius=\"{v}\"/>")),
+            vec!["line", "radius"],
+        ));
+        cases.push((
+            format!("box-{v}"),
+            sub("<box size=\"0.2 0.15 0.1\"/>", &format!("<box size=\"{v} 0.15 0.1\"/>")),
+            vec!["line", "size"],
+        ));
+        cases.push((
+            format!("capsule-length-{v}"),
+            sub("length=\"0.3\"", &format!("length=\"{v}\"")),
+            vec!["line", "length"],
+        ));
+        if !["-0.1", "0"].contains(&v) {
+            // A non-finite origin is reported as the joint's pose (position and rotation).
+            let field = if ["nan", "1e400"].contains(&v) { "pose" } else { "xyz" };
+            cases.push((
+                format!("origin-{v}"),
+                sub("<origin xyz=\"0 0 0.1\"", &format!("<origin xyz=\"{v} 0 0.1\"")),
+                vec!["line", field],
+            ));
+            let field = if ["nan", "1e400"].contains(&v) { "shoulder\" limit" } else { "lower" };
+            cases.push((
+                format!("lower-{v}"),
+                sub("lower=\"-1.5\"", &format!("lower=\"{v}\"")),
+                vec!["line", field],
+            ));
+        }
+    }
+    for k in 0..8 {
+        let cut = urdf.len() * k / 8;
+        cases.push((format!("truncated-{cut}"), urdf[..cut].to_string(), vec![]));
+    }
+    let n = cases.len();
+    for (k, (name, text, want)) in cases.into_iter().enumerate() {
+        let dir = scratch(&format!("urdf-{k}"));
+        std::fs::write(dir.join("models/two_link.urdf"), &text).unwrap();
+        let path = dir.join("task.toml");
+        std::fs::write(&path, URDF_TASK).unwrap();
+        let command = ["plan", "step", "sample", "landscape", "metric", "experiment-dry-run"][k % 6];
+        let r = run(&dir, &task_command(command, &path, &dir, &[0.0; 9], 7));
+        let mut needles: Vec<&str> = vec!["task.toml", "two_link.urdf", "models[0].file"];
+        needles.extend(want.iter().copied());
+        eprintln!("case {name} ({command}): {}", r.stderr.trim());
+        if std::env::var("RELIABILITY_SHOW").is_ok() {
+            continue;
+        }
+        assert_rejected(&r, &needles);
+    }
+    assert!(n >= 40, "{n} URDF cases");
 }

@@ -19,6 +19,55 @@ fn pose(p: &urdf_rs::Pose) -> Pose<f64> {
     pose_from_xyz_rpy(p.xyz.0, p.rpy.0)
 }
 
+/// The numeric attributes of the URDF elements the loader reads: (element, attribute, count).
+const NUMERIC_ATTRIBUTES: [(&str, &str, usize); 17] = [
+    ("sphere", "radius", 1),
+    ("cylinder", "radius", 1),
+    ("cylinder", "length", 1),
+    ("capsule", "radius", 1),
+    ("capsule", "length", 1),
+    ("box", "size", 3),
+    ("origin", "xyz", 3),
+    ("origin", "rpy", 3),
+    ("axis", "xyz", 3),
+    ("limit", "lower", 1),
+    ("limit", "upper", 1),
+    ("mass", "value", 1),
+    ("inertia", "ixx", 1),
+    ("inertia", "iyy", 1),
+    ("inertia", "izz", 1),
+    ("inertia", "ixy", 1),
+    ("inertia", "ixz", 1),
+];
+
+/// Checks what the URDF reader would reject with a message naming neither element nor line:
+/// numeric attributes that are not `count` numbers, and geometry that is no URDF shape.
+fn check_elements(doc: &roxmltree::Document) -> Result<(), String> {
+    for n in doc.root_element().descendants().filter(|n| n.is_element()) {
+        let tag = n.tag_name().name();
+        let line = doc.text_pos_at(n.range().start).row;
+        for (_, attr, count) in NUMERIC_ATTRIBUTES.iter().filter(|(t, _, _)| *t == tag) {
+            if let Some(v) = n.attribute(*attr) {
+                let parsed: Result<Vec<f64>, _> = v.split_whitespace().map(str::parse::<f64>).collect();
+                if !parsed.is_ok_and(|p| p.len() == *count) {
+                    return Err(format!("line {line}: <{tag}> {attr} = \"{v}\": expected {count} number(s)"));
+                }
+            }
+        }
+        if tag == "geometry"
+            && let Some(shape) = n.children().find(|c| c.is_element())
+            && !["sphere", "box", "cylinder", "capsule", "mesh"].contains(&shape.tag_name().name())
+        {
+            return Err(format!(
+                "line {}: <geometry> <{}>: not a URDF geometry (sphere, box, cylinder, capsule, mesh)",
+                doc.text_pos_at(shape.range().start).row,
+                shape.tag_name().name()
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Parses URDF text into the loader's intermediate model; the error names the element (with
 /// its line where known) and the reason.
 pub(super) fn parse(text: &str) -> Result<RawModel, String> {
@@ -45,7 +94,22 @@ pub(super) fn parse(text: &str) -> Result<RawModel, String> {
                 for (k, col) in
                     c.children().filter(|e| e.is_element() && e.tag_name().name() == "collision").enumerate()
                 {
-                    collision_lines.insert((name.to_string(), k), doc.text_pos_at(col.range().start).row);
+                    let row = doc.text_pos_at(col.range().start).row;
+                    collision_lines.insert((name.to_string(), k), row);
+                    // The URDF reader's own message for this is its parser's debug output.
+                    if let Some(g) =
+                        col.children().find(|e| e.is_element() && e.tag_name().name() == "geometry")
+                        && !g.children().any(|e| e.is_element())
+                    {
+                        let collision = match col.attribute("name") {
+                            Some(c) => format!("\"{c}\""),
+                            None => format!("{k}"),
+                        };
+                        return Err(format!(
+                            "line {}: link \"{name}\" collision {collision} geometry: empty (expected one shape element: sphere, box, capsule, cylinder or mesh)",
+                            doc.text_pos_at(g.range().start).row
+                        ));
+                    }
                 }
             }
             if tag == "joint" && c.children().any(|e| e.is_element() && e.tag_name().name() == "mimic") {
@@ -53,6 +117,7 @@ pub(super) fn parse(text: &str) -> Result<RawModel, String> {
             }
         }
     }
+    check_elements(&doc)?;
     let robot = urdf_rs::read_from_string(text).map_err(|e| format!("not a valid URDF robot: {e}"))?;
     let at = |tag: &'static str, name: &str| match lines.get(&(tag, name.to_string())) {
         Some(l) => format!("line {l}: {tag} \"{name}\""),
