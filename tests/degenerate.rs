@@ -453,7 +453,7 @@ fn geometry(m: &Model, name: &str) -> usize {
 }
 
 /// Steps exact and smoothed (with A and B), from `q` with commands `u`: each returns a status,
-/// and finite numbers when solved. Returns the statuses.
+/// and finite numbers when solved; the statuses are counted in `counts`.
 fn step_all(task: &Task, what: &str, q: &[f64], u: &[f64], counts: &mut BTreeMap<String, usize>) {
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     for (mode, req) in [
@@ -530,7 +530,7 @@ fn steps_from_degenerate_contacts_return_a_status_and_finite_numbers() {
             &t,
             &format!("hand, {} at the ball centre", m.geometries[g].name),
             &q,
-            &q[m.n_u_obj..].to_vec(),
+            &q[m.n_u_obj..],
             &mut counts,
         );
     }
@@ -553,7 +553,7 @@ fn steps_from_degenerate_contacts_return_a_status_and_finite_numbers() {
             &t,
             &format!("allegro, {} at the ball centre", m.geometries[g].name),
             &q,
-            &q[m.n_u_obj..].to_vec(),
+            &q[m.n_u_obj..],
             &mut counts,
         );
     }
@@ -571,7 +571,7 @@ fn steps_from_degenerate_contacts_return_a_status_and_finite_numbers() {
         }
         let got = pair_phi(m, &q, ball, palm);
         assert!((got + 0.06).abs() < 1e-9, "ball centre on the palm corner: phi {got}");
-        step_all(&t, "allegro, ball centre on the palm corner", &q, &q[m.n_u_obj..].to_vec(), &mut counts);
+        step_all(&t, "allegro, ball centre on the palm corner", &q, &q[m.n_u_obj..], &mut counts);
     }
     eprintln!("statuses: {counts:?}");
     for name in ["planar_pushing", "planar_hand", "allegro_hand_ball"] {

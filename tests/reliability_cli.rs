@@ -113,11 +113,12 @@ struct Case {
     text: String,
 }
 
+/// A value in a task text: its byte range and its key.
+type Span = (usize, usize, String);
+
 /// Byte ranges of the values to damage, outside comments: numbers after `key = `, arrays after
 /// `key = ` (to the matching bracket), and the string values of `keys`.
-fn value_spans(
-    text: &str,
-) -> (Vec<(usize, usize, String)>, Vec<(usize, usize, String)>, Vec<(usize, usize, String)>) {
+fn value_spans(text: &str) -> (Vec<Span>, Vec<Span>, Vec<Span>) {
     let (mut nums, mut arrays, mut strs) = (Vec::new(), Vec::new(), Vec::new());
     let keys = ["type", "joint", "role", "plane", "friction_cone", "method", "regrasp", "rollout", "command"];
     let mut line_start = 0;
