@@ -636,30 +636,43 @@ fn the_planner_starts_from_near_degenerate_contact() {
 #[test]
 fn the_planner_counts_failing_steps_and_continues() {
     let mut seen = Vec::new();
-    for task in [Task::builtin("planar_pushing").unwrap(), Task::builtin("planar_hand").unwrap()] {
+    for task in [Task::builtin("planar_pushing").unwrap(), Task::builtin("planar_hand").unwrap(), allegro()] {
         let goal = task.goal_cost(&task.query.goal);
-        // (what, dynamics, trajopt u_max): exact solves that stop after one iteration (rollouts
-        // fail), huge command caps, a tiny time step.
+        let is_allegro = task.model.name == "allegro_hand_ball";
+        // The Allegro start overlaps by 0.2 mm: its first step's phase 1 needs 3 exact
+        // iterations (with fewer, the root fails: below).
+        let few = if is_allegro { 3 } else { 1 };
+        let (max_nodes, max_iterations) = if is_allegro { (12, 100) } else { (60, 300) };
+        // A tiny time step, with exact solves stopped after `few` iterations on the planar tasks
+        // (on the Allegro hand, such steps cannot resolve the start overlap: the root fails).
+        let (tiny_h, tiny_what, tiny_iterations) = if is_allegro {
+            (0.02, "tiny h", task.dynamics.exact_max_iterations)
+        } else {
+            (1e-4, "tiny h, few exact iterations", few)
+        };
+        // (what, dynamics, trajopt u_max): exact solves stopped after `few` iterations (rollouts
+        // fail), huge command caps, a tiny time step with stopped exact solves.
         let cases: [(&str, DynamicsSettings, f64); 3] = [
             (
-                "one exact iteration",
-                DynamicsSettings { exact_max_iterations: 1, ..task.dynamics.clone() },
+                "few exact iterations",
+                DynamicsSettings { exact_max_iterations: few, ..task.dynamics.clone() },
                 task.trajopt.u_max,
             ),
             ("huge command caps", task.dynamics.clone(), 1e3),
             (
-                "tiny h, one exact iteration",
-                DynamicsSettings { h: 1e-4, exact_max_iterations: 1, ..task.dynamics.clone() },
+                tiny_what,
+                DynamicsSettings {
+                    h: tiny_h,
+                    exact_max_iterations: tiny_iterations,
+                    ..task.dynamics.clone()
+                },
                 task.trajopt.u_max,
             ),
         ];
         for (what, dynamics, u_max) in cases {
             let trajopt = contactplan::trajopt::TrajoptSettings { u_max, ..task.trajopt.clone() };
-            let settings = contactplan::planner::PlannerSettings {
-                max_nodes: 60,
-                max_iterations: 300,
-                ..task.planner.clone()
-            };
+            let settings =
+                contactplan::planner::PlannerSettings { max_nodes, max_iterations, ..task.planner.clone() };
             let p = contactplan::planner::PlanProblem {
                 dynamics: &dynamics,
                 trajopt: &trajopt,
@@ -677,19 +690,75 @@ fn the_planner_counts_failing_steps_and_continues() {
                 res.iterations,
                 res.nodes.len()
             ));
-            assert_ne!(res.status, PlanStatus::InvalidStart, "{}", seen.last().unwrap());
-            assert!(res.nodes.iter().all(|n| n.q.iter().all(|x| x.is_finite())));
-            assert!(res.final_distance.is_finite());
-            if what.contains("one exact iteration") {
-                // Forced failures: counted, and the planner went on after them.
-                assert!(f.rollout >= 2, "{}", seen.last().unwrap());
-                assert!(
-                    res.iterations > f.rollout || res.status == PlanStatus::Reached || total > f.rollout,
-                    "{}",
-                    seen.last().unwrap()
-                );
+            let said = seen.last().unwrap();
+            assert_ne!(res.status, PlanStatus::InvalidStart, "{said}");
+            assert!(res.nodes.iter().all(|n| n.q.iter().all(|x| x.is_finite())), "{said}");
+            assert!(res.final_distance.is_finite(), "{said}");
+            if what.contains("few exact iterations") {
+                // Forced failures: counted, and the planner went on after them (more iterations
+                // than failed rollouts, or other outcomes after them).
+                assert!(f.rollout >= 2, "{said}");
+                assert!(res.iterations > f.rollout || total > f.rollout, "{said}");
             }
-            assert!(res.iterations >= 2 || res.status == PlanStatus::Reached, "{}", seen.last().unwrap());
+            assert!(res.iterations >= 2 || res.status == PlanStatus::Reached, "{said}");
+        }
+        if is_allegro {
+            // One exact iteration cannot resolve the start overlap: the root's linearization
+            // fails, which is counted and ends the plan with a status (not an error or a panic).
+            let dynamics = DynamicsSettings { exact_max_iterations: 1, ..task.dynamics.clone() };
+            let p = contactplan::planner::PlanProblem { dynamics: &dynamics, ..task.plan_problem(&goal) };
+            let res = plan(&p, 5, None, &mut ()).unwrap();
+            assert_eq!(
+                (res.status, res.failures.linearization, res.nodes.len()),
+                (PlanStatus::InvalidStart, 1, 0)
+            );
+        }
+    }
+    eprintln!("{}", seen.join("\n"));
+}
+
+#[test]
+fn the_sampler_counts_failing_steps_and_continues() {
+    use contactplan::sampler::{self, Method, SamplerProblem, SamplerSettings};
+    let mut seen = Vec::new();
+    for task in [Task::builtin("planar_pushing").unwrap(), Task::builtin("planar_hand").unwrap(), allegro()] {
+        let goal = task.goal_cost(&task.query.goal);
+        let x = task.query.start[..task.model.n_u_obj].to_vec();
+        // Smoothed steps stop after one Newton iteration, exact ones after one iteration.
+        let dynamics =
+            DynamicsSettings { newton_max_iterations: 1, exact_max_iterations: 1, ..task.dynamics.clone() };
+        for method in [Method::Analytic, Method::Randomized] {
+            let settings =
+                SamplerSettings { method, samples: 6, iterations: 5, pairs: 4, ..task.sampler.clone() };
+            let p = SamplerProblem {
+                model: &task.model,
+                dynamics: &dynamics,
+                x: &x,
+                goal: &goal,
+                settings: &settings,
+                trajopt: &task.trajopt,
+            };
+            let run = sampler::run(&p, 2, false, None)
+                .unwrap_or_else(|e| panic!("{} {method:?}: {e}", task.model.name));
+            seen.push(format!(
+                "{} {method:?}: {} samples, {} without a start, {} failed evaluations",
+                task.model.name,
+                run.samples.len(),
+                run.no_admissible_start,
+                run.failures()
+            ));
+            // Smoothed steps (the analytic gradient) fail; exact rollouts fail where they meet
+            // contacts (all counted; some tasks' rollouts from the start meet none).
+            if method == Method::Analytic {
+                assert!(run.failures() > 0, "{}", seen.last().unwrap());
+            }
+            // Every sample that found a start still descended and was ranked.
+            assert_eq!(run.samples.len() + run.no_admissible_start, 6, "{}", seen.last().unwrap());
+            assert_eq!(run.ranking.len(), run.samples.len());
+            for s in &run.samples {
+                assert!(s.final_q.iter().all(|v| v.is_finite()), "{}", seen.last().unwrap());
+                assert!(!s.cost.is_nan(), "{}: a NaN cost", seen.last().unwrap());
+            }
         }
     }
     eprintln!("{}", seen.join("\n"));
