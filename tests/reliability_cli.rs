@@ -626,15 +626,16 @@ fn malformed_vector_flags_name_the_flag_for_every_command() {
         &["sample", "--samples", "2", "--iterations", "2", "--kappa", "nan"],
         &["sample", "--samples", "2", "--iterations", "2", "--sigma-u", "-1"],
         &["metric", "--configs", "configs.json", "--u-max", "nan"],
-        &["metric", "--configs", "configs.json", "--kappa=-inf", "--best", "1"],
+        &["metric", "--configs", "configs.json", "--kappa", "-inf"],
+        &["landscape", "--out", &land, "--kappa", "-NaN"],
+        &["step", "--q", "0,0,0,-0.65,0", "--u", "-0.45,0", "--kappa", "-infinity"],
         &["landscape", "--out", &land, "--kappa", "nan"],
         &["bench", "--rounds", "3", "--kappa", "nan"],
         &["bench", "--rounds", "3", "--kappa", "inf"],
         &["plan", "--no-log", "--time-limit", "nan"],
     ] {
         let r = run(&dir, &strings(args));
-        let flag = args.iter().rev().find(|a| a.starts_with("--") && !a.starts_with("--best")).unwrap();
-        assert_rejected(&r, &[flag.split('=').next().unwrap()]);
+        assert_rejected(&r, &[args[args.len() - 2]]);
         count += 1;
     }
     assert!(count >= 150, "{count} runs");

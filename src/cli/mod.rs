@@ -84,9 +84,33 @@ fn command() -> clap::Command {
     negative_numbers(Cli::command())
 }
 
+/// `--flag -inf` (or `-nan`, `-infinity`, any case) as `--flag=-inf`: the parser takes these for
+/// short flags (only numerals count as negative numbers), so that the flag's own check would never
+/// see them and the error would name `-i` instead of the flag.
+fn joined_non_finite(args: impl Iterator<Item = std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let mut out: Vec<std::ffi::OsString> = Vec::new();
+    for a in args {
+        let non_finite = a
+            .to_str()
+            .is_some_and(|t| ["-inf", "-infinity", "-nan"].contains(&t.to_ascii_lowercase().as_str()));
+        if non_finite
+            && let Some(prev) = out.last_mut()
+            && let Some(flag) =
+                prev.to_str().filter(|p| p.starts_with("--") && p.len() > 2 && !p.contains('='))
+        {
+            *prev = format!("{flag}={}", a.to_string_lossy()).into();
+            continue;
+        }
+        out.push(a);
+    }
+    out
+}
+
 /// Runs the CLI; returns the process exit code (see [`exit`]).
 pub fn run() -> i32 {
-    let parsed = command().try_get_matches().and_then(|m| Cli::from_arg_matches(&m));
+    let parsed = command()
+        .try_get_matches_from(joined_non_finite(std::env::args_os()))
+        .and_then(|m| Cli::from_arg_matches(&m));
     let cli = match parsed {
         Ok(c) => c,
         Err(e) => {
