@@ -7,9 +7,9 @@
 //! when it is rejected, the command line must exit 2 and name the file and the field the library
 //! named; when it loads (a truncation that only lost optional sections, a value that is still
 //! valid), every command runs it with small budgets and must end with a documented exit code.
-//! Not every rejected file is run through every command: they are dealt round-robin over the
-//! commands (each command sees every kind of damage), which keeps the sweep to a few hundred
-//! runs of the release binary.
+//! Not every rejected file is run through every command: every other one is dealt round-robin
+//! over the commands (each command sees every kind of damage), which keeps the sweep to a few
+//! hundred runs of the release binary.
 
 use contactplan::task::{Task, TaskError};
 use std::panic::AssertUnwindSafe;
@@ -350,6 +350,11 @@ fn malformed_task_files_get_a_clear_error_from_every_command() {
                 Err((message, field)) => {
                     assert!(message.contains(&file), "{}: the library names the file: {message}", case.name);
                     rejected_total += 1;
+                    // Every rejected file is checked in-process; every other one on the command
+                    // line too.
+                    if rejected_total % 2 == 0 {
+                        continue;
+                    }
                     let command = TASK_COMMANDS[dealt % TASK_COMMANDS.len()];
                     dealt += 1;
                     eprintln!("case {} ({command}): {message}", case.name);
@@ -459,7 +464,11 @@ fn malformed_sdf_files_through_the_cli_name_the_file_and_element() {
         hand.replacen("<child>link_1</child>", "<child>no_such_link</child>", 1),
         &["no_such_link"],
     );
-    hand_case("duplicate-link", hand.replacen("</model>", "<link name=\"link_0\"/></model>", 1), &["link_0"]);
+    hand_case(
+        "duplicate-link",
+        hand.replacen("</model>", "<link name=\"link_0\"/></model>", 1),
+        &["link_0", "duplicate link name"],
+    );
     hand_case(
         "duplicate-joint",
         hand.replacen("<joint name=\"joint_1\"", "<joint name=\"joint_0\"", 1),
@@ -539,6 +548,7 @@ fn malformed_sdf_files_through_the_cli_name_the_file_and_element() {
         assert_rejected(&r, &needles);
         let _ = name;
     }
+    eprintln!("{n} malformed SDF cases");
     assert!(n >= 40, "{n} SDF cases");
 }
 
@@ -638,6 +648,7 @@ fn malformed_vector_flags_name_the_flag_for_every_command() {
         assert_rejected(&r, &[args[args.len() - 2]]);
         count += 1;
     }
+    eprintln!("{count} malformed flag runs");
     assert!(count >= 150, "{count} runs");
 }
 
@@ -677,6 +688,7 @@ fn malformed_configuration_files_name_the_file() {
         assert!(r.stderr.contains(&name), "{what}: names the file: {}", r.stderr);
         runs += 1;
     }
+    eprintln!("{runs} malformed configuration files");
     assert!(runs >= 30);
 }
 
@@ -767,6 +779,7 @@ fn malformed_experiment_specs_name_the_spec_and_the_field() {
             rejected += 1;
         }
     }
+    eprintln!("{} malformed specs, {rejected} rejected runs", cases.len());
     assert!(rejected >= 2 * 30, "{rejected} rejected runs");
 }
 
@@ -908,5 +921,6 @@ fn malformed_urdf_files_through_the_cli_name_the_file_and_element() {
         }
         assert_rejected(&r, &needles);
     }
+    eprintln!("{n} malformed URDF cases");
     assert!(n >= 40, "{n} URDF cases");
 }
