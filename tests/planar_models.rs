@@ -279,13 +279,13 @@ fn the_planar_bimanual_task_is_planned_unchanged_and_its_path_replays_exactly() 
     let r = plan(&task.plan_problem(&g), 1, None, &mut ()).unwrap();
     assert_eq!(r.status, PlanStatus::Reached, "seed 1 reaches the quarter turn (README, plan --seed 1)");
     let regrasps = common::replay_path(&task, &r, None);
-    assert!(regrasps >= 1, "the arms start clear of the box: every contact comes from a regrasp");
+    assert!(regrasps >= 1, "the path regrasps (seed 1 does: 42 in the tree)");
     let end = &r.nodes[*r.path.last().unwrap()].q;
     assert!((end[2] - std::f64::consts::FRAC_PI_2).abs() < 0.05, "turned a quarter: {end:?}");
     // Every state on the path is free of deep penetration (the exact step keeps it apart).
     for &i in &r.path {
         let phi = min_phi(&task.model, &r.nodes[i].q, false);
-        assert!(phi > -0.01, "node {i}: {phi}");
+        assert!(phi > -0.01, "node {i} ({:?}): {phi}", r.nodes[i].edge);
     }
 }
 
@@ -334,3 +334,4 @@ fn a_body_angle_is_for_planar_tasks_and_excludes_rpy() {
     let e = build(Plane::Xy, &data(), &[], with_disk(body("angle = nan"))).unwrap_err();
     assert!(e.contains("bodies[1].angle") && e.contains("NaN"), "{e}");
 }
+

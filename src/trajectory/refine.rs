@@ -229,8 +229,10 @@ fn rollout(
     Some((states, applied))
 }
 
-fn cost(target: &GoalCost, w: f64, lambda: f64, end: &[f64], commands: &[Vec<f64>]) -> f64 {
-    w * target.cost(end) + lambda * smoothness(commands)
+/// `w max(0, d - radius)^2 + lambda smoothness`, `d` the weighted distance of `end` to the
+/// target: inside the radius only the command changes count.
+fn cost(target: &GoalCost, radius: f64, w: f64, lambda: f64, end: &[f64], commands: &[Vec<f64>]) -> f64 {
+    w * (target.distance(end) - radius).max(0.0).powi(2) + lambda * smoothness(commands)
 }
 
 /// `d e / d x_obj` (`n_v x n_u`) of the object error at `x`, by central differences with the
@@ -267,6 +269,7 @@ fn optimize(
     s: &RefineSettings,
     kappa: f64,
     target: &GoalCost,
+    radius: f64,
     start: &[f64],
     u0: &[Vec<f64>],
 ) -> Option<(Vec<Vec<f64>>, Vec<Vec<f64>>, f64, usize)> {
@@ -279,7 +282,7 @@ fn optimize(
         return None;
     }
     let n = t * na;
-    let mut c = cost(target, w, lambda, &states[t], &u);
+    let mut c = cost(target, radius, w, lambda, &states[t], &u);
     let mut mu = 1e-3;
     let mut iterations = 0;
     let nv = target.weights.len();
@@ -306,20 +309,39 @@ fn optimize(
             }
             sens = next;
         }
-        // Goal residual r = sqrt(w W) e, its Jacobian J = sqrt(w W) E S_obj.
+        // Goal residual r_i = sqrt(w W_i) (1 - radius / d) e_i (so |r|^2 = w (d - radius)^2)
+        // when d > radius, else 0; its Jacobian through G = E S_obj (the error's), with the
+        // derivative of the scale: d(1 - radius/d) = radius / d^3 sum_j W_j e_j G_j.
         target.error(&states[t], &mut e);
-        let ej = error_jacobian(sim, target, &states[t]);
+        let d = target.distance(&states[t]);
         let mut jac = vec![0.0; nv * n];
         let mut r = vec![0.0; nv];
-        for i in 0..nv {
-            let sw = (w * target.weights[i]).sqrt();
-            r[i] = sw * e[i];
-            for j in 0..nu {
-                let x = sw * ej[i][j];
-                if x != 0.0 {
-                    for (o, v) in jac[i * n..(i + 1) * n].iter_mut().zip(&sens[j * n..(j + 1) * n]) {
-                        *o += x * v;
+        if d > radius {
+            let ej = error_jacobian(sim, target, &states[t]);
+            let mut ge = vec![0.0; nv * n];
+            for i in 0..nv {
+                for j in 0..nu {
+                    let x = ej[i][j];
+                    if x != 0.0 {
+                        for (o, v) in ge[i * n..(i + 1) * n].iter_mut().zip(&sens[j * n..(j + 1) * n]) {
+                            *o += x * v;
+                        }
                     }
+                }
+            }
+            let scale = 1.0 - radius / d;
+            let mut dd = vec![0.0; n];
+            for j in 0..nv {
+                let c = target.weights[j] * e[j] * radius / (d * d * d);
+                for (o, g) in dd.iter_mut().zip(&ge[j * n..(j + 1) * n]) {
+                    *o += c * g;
+                }
+            }
+            for i in 0..nv {
+                let sw = (w * target.weights[i]).sqrt();
+                r[i] = sw * scale * e[i];
+                for (k, o) in jac[i * n..(i + 1) * n].iter_mut().enumerate() {
+                    *o = sw * (scale * ge[i * n + k] + e[i] * dd[k]);
                 }
             }
         }
@@ -365,7 +387,7 @@ fn optimize(
             let trial: Vec<Vec<f64>> =
                 (0..t).map(|k| (0..na).map(|d| u[k][d] + step[k * na + d]).collect()).collect();
             if let Some((ts, tu)) = rollout(sim, p, start, &trial) {
-                let tc = cost(target, w, lambda, &ts[t], &tu);
+                let tc = cost(target, radius, w, lambda, &ts[t], &tu);
                 if tc < c {
                     let rel = (c - tc) / c.max(1e-300);
                     (states, u, c) = (ts, tu, tc);
@@ -442,7 +464,9 @@ pub fn refine(
             original.as_ref().map_or(seg.start.clone(), |(x, _)| x.last().cloned().unwrap_or_default());
         let target = if last { p.goal.clone() } else { p.goal.towards(&original_end[..no]) };
         let before = target.distance(&original_end);
+        // Kept when within `accept` of the target; optimized towards `radius` inside it.
         let accept = if last { before.max(0.0) } else { seg_tol };
+        let radius = 0.5 * accept;
         let mut best: Option<(Vec<Vec<f64>>, Vec<Vec<f64>>)> = None;
         let mut iterations = 0;
         if !seg.commands.is_empty() {
@@ -453,7 +477,7 @@ pub fn refine(
             horizons.dedup();
             for h in horizons {
                 let u0 = resample(&seg.commands, h);
-                if let Some((xs, us, _, it)) = optimize(sim, p, s, kappa, &target, &start, &u0) {
+                if let Some((xs, us, _, it)) = optimize(sim, p, s, kappa, &target, radius, &start, &u0) {
                     iterations += it;
                     let d = target.distance(xs.last().unwrap_or(&start));
                     let smoother = smoothness(&us) <= smoothness(&seg.commands);
@@ -473,7 +497,7 @@ pub fn refine(
         let moved = start != seg.start;
         if best.is_none() && moved && !seg.commands.is_empty() {
             let tracking = RefineSettings { smoothness_weight: 0.0, ..s.clone() };
-            if let Some((xs, us, _, it)) = optimize(sim, p, &tracking, kappa, &target, &start, &seg.commands)
+            if let Some((xs, us, _, it)) = optimize(sim, p, &tracking, kappa, &target, radius, &start, &seg.commands)
             {
                 iterations += it;
                 let end = xs.last().unwrap_or(&start);
