@@ -334,4 +334,3 @@ fn a_body_angle_is_for_planar_tasks_and_excludes_rpy() {
     let e = build(Plane::Xy, &data(), &[], with_disk(body("angle = nan"))).unwrap_err();
     assert!(e.contains("bodies[1].angle") && e.contains("NaN"), "{e}");
 }
-

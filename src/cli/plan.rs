@@ -63,6 +63,11 @@ pub struct PlanArgs {
     /// folder must exist [default: none].
     #[arg(long, conflicts_with = "seeds")]
     trajectory: Option<PathBuf>,
+    /// Refine the path by trajectory optimization on the smoothed dynamics (as `contactplan
+    /// refine`, settings in the task's [refine]) and report it; `--trajectory` then writes the
+    /// refined trajectory.
+    #[arg(long, conflicts_with = "seeds")]
+    refine: bool,
     #[command(flatten)]
     live: LiveArgs,
     /// Worker threads of the regrasp sampler, >= 1 [default: all cores].
@@ -227,16 +232,27 @@ pub fn run(a: PlanArgs) -> Result<()> {
     }
     let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };
     let (result, written) = run_one(a.seed, log_path)?;
-    let trajectory = match &a.trajectory {
-        Some(file) => {
-            let mut sim = contactplan::dynamics::Simulator::new(m, task.dynamics.clone());
-            let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
-                .map_err(|e| anyhow!("--trajectory {}: {e}", file.display()))?;
+    let exported = if a.trajectory.is_some() || a.refine {
+        let mut sim = contactplan::dynamics::Simulator::new(m, task.dynamics.clone());
+        let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
+            .map_err(|e| anyhow!("the path's trajectory: {e}"))?;
+        Some(if a.refine {
+            let (t, report) = super::refine::refine_trajectory(&task, &t, &goal);
+            (t, Some(report))
+        } else {
+            (t, None)
+        })
+    } else {
+        None
+    };
+    let trajectory = match (&a.trajectory, &exported) {
+        (Some(file), Some((t, _))) => {
             t.write(file).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", file.display()))?;
             Some((file.display().to_string(), t.steps.len()))
         }
-        None => None,
+        _ => None,
     };
+    let refine_report = exported.and_then(|(_, r)| r);
     // The reported path: consecutive regrasps at one object pose collapsed into the last (the
     // tree and the log keep them all).
     let reported = collapse_regrasps(&result.nodes, &result.path, m.n_u_obj);
@@ -264,6 +280,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "collapsed_regrasps": collapsed,
             "log": written.as_ref().map(|p| p.display().to_string()),
             "trajectory": trajectory.as_ref().map(|(p, _)| p),
+            "refine": refine_report,
             "task": m.name,
             "seed": a.seed,
             "goal": goal,
@@ -305,6 +322,9 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "failures: {} commands, {} rollouts, {} linearizations, {} regrasps, {} without progress, {} out of bounds",
             f.command, f.rollout, f.linearization, f.regrasp, f.no_progress, f.out_of_bounds
         );
+        if let Some(r) = &refine_report {
+            super::refine::print_report(r);
+        }
         if let Some((p, n)) = &trajectory {
             println!("trajectory: {p} ({n} steps of {} s)", num(task.dynamics.h));
         }

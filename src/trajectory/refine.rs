@@ -173,6 +173,9 @@ pub struct RefineReport {
     pub time_s: f64,
 }
 
+/// A rolled-out command sequence: the states (the start first) and the commands applied.
+type Rollout = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
 /// A contact segment: the state it starts from and its commands.
 struct Segment {
     start: Vec<f64>,
@@ -207,7 +210,7 @@ fn rollout(
     p: &RefineProblem<'_>,
     start: &[f64],
     commands: &[Vec<f64>],
-) -> Option<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+) -> Option<Rollout> {
     let no = sim.model().n_u_obj;
     let mut states = vec![start.to_vec()];
     let mut applied = Vec::with_capacity(commands.len());
@@ -272,7 +275,7 @@ fn optimize(
     radius: f64,
     start: &[f64],
     u0: &[Vec<f64>],
-) -> Option<(Vec<Vec<f64>>, Vec<Vec<f64>>, f64, usize)> {
+) -> Option<(Rollout, f64, usize)> {
     let model = sim.model();
     let (nq, na, nu) = (model.n_q, model.n_a, model.n_u_obj);
     let (w, lambda) = (s.goal_weight, s.smoothness_weight);
@@ -402,7 +405,7 @@ fn optimize(
             break;
         }
     }
-    Some((states, u, c, iterations))
+    Some(((states, u), c, iterations))
 }
 
 /// Commands resampled to `steps` steps (nearest in normalized time).
@@ -467,7 +470,7 @@ pub fn refine(
         // Kept when within `accept` of the target; optimized towards `radius` inside it.
         let accept = if last { before.max(0.0) } else { seg_tol };
         let radius = 0.5 * accept;
-        let mut best: Option<(Vec<Vec<f64>>, Vec<Vec<f64>>)> = None;
+        let mut best: Option<Rollout> = None;
         let mut iterations = 0;
         if !seg.commands.is_empty() {
             let t = seg.commands.len();
@@ -477,7 +480,7 @@ pub fn refine(
             horizons.dedup();
             for h in horizons {
                 let u0 = resample(&seg.commands, h);
-                if let Some((xs, us, _, it)) = optimize(sim, p, s, kappa, &target, radius, &start, &u0) {
+                if let Some(((xs, us), _, it)) = optimize(sim, p, s, kappa, &target, radius, &start, &u0) {
                     iterations += it;
                     let d = target.distance(xs.last().unwrap_or(&start));
                     let smoother = smoothness(&us) <= smoothness(&seg.commands);
@@ -497,7 +500,8 @@ pub fn refine(
         let moved = start != seg.start;
         if best.is_none() && moved && !seg.commands.is_empty() {
             let tracking = RefineSettings { smoothness_weight: 0.0, ..s.clone() };
-            if let Some((xs, us, _, it)) = optimize(sim, p, &tracking, kappa, &target, radius, &start, &seg.commands)
+            if let Some(((xs, us), _, it)) =
+                optimize(sim, p, &tracking, kappa, &target, radius, &start, &seg.commands)
             {
                 iterations += it;
                 let end = xs.last().unwrap_or(&start);

@@ -1,0 +1,165 @@
+//! Trajectory refinement: the refined trajectory replays bit for bit under the exact step, ends
+//! no farther from the goal than the planned path, keeps regrasps admissible, reports what it
+//! did consistently, and shortens planar-hand paths.
+
+mod common;
+
+use contactplan::dynamics::Simulator;
+use contactplan::planner::{PlanStatus, plan};
+use contactplan::task::Task;
+use contactplan::trajectory::Trajectory;
+use contactplan::trajectory::refine::{RefineSettings, RefineStatus, refine, smoothness};
+
+fn planned(task: &Task, seed: u64) -> Trajectory {
+    let g = task.goal_cost(&task.query.goal);
+    let r = plan(&task.plan_problem(&g), seed, None, &mut ()).unwrap();
+    assert_eq!(r.status, PlanStatus::Reached);
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap()
+}
+
+fn refined(task: &Task, t: &Trajectory) -> (Trajectory, contactplan::trajectory::refine::RefineReport) {
+    let g = task.goal_cost(&task.query.goal);
+    let limits = task.model.robot_limits();
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    refine(&mut sim, t, &task.refine_problem(&g, &limits), &task.refine)
+}
+
+/// Command sequences of each segment.
+fn segment_commands(t: &Trajectory) -> Vec<Vec<Vec<f64>>> {
+    let mut out: Vec<Vec<Vec<f64>>> = Vec::new();
+    for s in &t.steps {
+        if out.len() <= s.segment {
+            out.resize(s.segment + 1, Vec::new());
+        }
+        if let Some(u) = &s.u {
+            out[s.segment].push(u.clone());
+        }
+    }
+    out
+}
+
+#[test]
+fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did() {
+    let mut shorter = 0;
+    for (task, seeds) in [(common::pushing(), 0..3), (common::hand(), 0..3)] {
+        for seed in seeds {
+            let t = planned(&task, seed);
+            let (r, report) = refined(&task, &t);
+            let name = format!("{} seed {seed}", task.model.name);
+            r.validate(&task.model).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+            assert_eq!(r.replay_error(&mut sim), 0.0, "{name}: bit for bit");
+            let g = task.goal_cost(&task.query.goal);
+            let last = |t: &Trajectory| g.distance(&t.steps.last().unwrap().q);
+            assert!(last(&r) <= last(&t), "{name}: {} > {}", last(&r), last(&t));
+            assert!(last(&r) <= task.planner.tolerance, "{name}: still reaches the goal");
+            // The report is the trajectories' own numbers.
+            let count = |t: &Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
+            assert_eq!((report.steps_before, report.steps_after), (count(&t), count(&r)), "{name}");
+            assert_eq!(report.final_distance_before, last(&t));
+            assert_eq!(report.final_distance_after, last(&r));
+            let total = |t: &Trajectory| segment_commands(t).iter().map(|c| smoothness(c)).sum::<f64>();
+            assert!((report.smoothness_before - total(&t)).abs() < 1e-12, "{name}");
+            assert!((report.smoothness_after - total(&r)).abs() < 1e-12, "{name}");
+            assert_eq!(report.segments.len(), segment_commands(&t).len());
+            // Same segments and regrasp configurations (the object where the refined motion
+            // left it); every regrasp state admissible.
+            let regrasps = |t: &Trajectory| {
+                t.steps
+                    .iter()
+                    .filter(|s| s.regrasp)
+                    .map(|s| s.q[task.model.n_u_obj..].to_vec())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(regrasps(&r), regrasps(&t), "{name}");
+            for s in r.steps.iter().filter(|s| s.regrasp) {
+                assert!(
+                    common::min_phi(&task.model, &s.q) >= -task.planner.start_penetration - 1e-12,
+                    "{name}"
+                );
+            }
+            if report.status == RefineStatus::Refined && report.steps_after < report.steps_before {
+                shorter += 1;
+            }
+        }
+    }
+    assert!(
+        shorter >= 3,
+        "the hand's paths get shorter (measured: 52 -> 42, 68 -> 42, 69 -> 58); {shorter} of 6 did"
+    );
+}
+
+#[test]
+fn refinement_settings_are_validated_by_name() {
+    for (s, field) in [
+        (RefineSettings { iterations: 0, ..Default::default() }, "refine.iterations"),
+        (RefineSettings { goal_weight: 0.0, ..Default::default() }, "refine.goal_weight"),
+        (RefineSettings { smoothness_weight: f64::NAN, ..Default::default() }, "refine.smoothness_weight"),
+        (RefineSettings { kappa: Some(-1.0), ..Default::default() }, "refine.kappa"),
+        (RefineSettings { shorten: vec![0.5, 1.0], ..Default::default() }, "refine.shorten"),
+        (RefineSettings { segment_tolerance: Some(0.0), ..Default::default() }, "refine.segment_tolerance"),
+    ] {
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains(field), "{field}: {e}");
+    }
+    RefineSettings::default().validate().unwrap();
+    // In a task file, unknown keys and bad values name the section.
+    let text = common::pushing().source.clone() + "\n[refine]\niterations = 0\n";
+    let e = Task::parse(&text, "t.toml").unwrap_err().to_string();
+    assert!(e.contains("refine.iterations"), "{e}");
+    let text = common::pushing().source.clone() + "\n[refine]\nsteps = 3\n";
+    let e = Task::parse(&text, "t.toml").unwrap_err().to_string();
+    assert!(e.contains("steps"), "{e}");
+}
+
+#[test]
+fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
+    let dir = std::env::temp_dir().join(format!("contactplan-refine-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (planned_file, out) = (dir.join("planned.csv"), dir.join("refined.json"));
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .args(["plan", "planar_hand", "--no-log", "-q", "--trajectory"])
+        .arg(&planned_file)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The built-in task comes from the trajectory's task name.
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .arg("refine")
+        .arg(&planned_file)
+        .args(["--json", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = Trajectory::read(&out).unwrap();
+    let task = common::hand();
+    assert_eq!(v["steps_after"].as_u64().unwrap() as usize, r.steps.iter().filter(|s| s.u.is_some()).count());
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    assert_eq!(r.replay_error(&mut sim), 0.0);
+    // plan --refine gives the same refinement of the same path.
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .args(["plan", "planar_hand", "--no-log", "--refine", "--json"])
+        .output()
+        .unwrap();
+    let p: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["steps_before", "steps_after", "final_distance_after", "smoothness_after"] {
+        assert_eq!(p["refine"][key], v[key], "{key}");
+    }
+    // A trajectory of another task is refused by name.
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .arg("refine")
+        .arg(&planned_file)
+        .args(["--task", "planar_pushing"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("planned.csv") && err.contains("coordinates"), "{err}");
+}
