@@ -16,30 +16,19 @@
 //!   linearizations fail, the planner counts the failures and keeps going to a status.
 
 use contactplan::dynamics::{Constraints, DynamicsSettings, FrictionCone, Gradients, Simulator, StepRequest};
-use contactplan::geometry::{SignedDistance, pair_supported, signed_distance};
-use contactplan::math::{Dual, M3, Pose, Real, V3};
+mod common;
+
+use contactplan::geometry::pair_supported;
+use contactplan::math::{Dual, V3};
 use contactplan::model::{Frames, Model, Shape};
 use contactplan::planner::{PlanStatus, plan};
 use contactplan::task::Task;
 use std::collections::BTreeMap;
 
-const N: usize = 12;
+const N: usize = common::PAIR_PARAMS;
 type D = Dual<N>;
 
-/// A pose from `[rx, ry, rz, x, y, z]`: rotation `Rz(rz) Ry(ry) Rx(rx)`, then the position.
-fn pose<T: Real>(p: &[T]) -> Pose<T> {
-    let rx = M3::rotation([1.0, 0.0, 0.0], p[0]);
-    let ry = M3::rotation([0.0, 1.0, 0.0], p[1]);
-    let rz = M3::rotation([0.0, 0.0, 1.0], p[2]);
-    Pose { rot: rz.mul_m(&ry).mul_m(&rx), pos: V3::new(p[3], p[4], p[5]) }
-}
-
-/// `phi`, normal, `p_a`, `p_b` of `a` at parameters `p[..6]` and `b` at `p[6..]`.
-fn outputs<T: Real>(a: &Shape, b: &Shape, p: &[T; N]) -> [T; 10] {
-    let sd: SignedDistance<T> = signed_distance(a, &pose(&p[..6]), b, &pose(&p[6..]), [0.0, 0.0, 1.0]);
-    let (n, pa, pb) = (sd.normal, sd.p_a, sd.p_b);
-    [sd.phi, n.x, n.y, n.z, pa.x, pa.y, pa.z, pb.x, pb.y, pb.z]
-}
+use common::{pair_outputs as outputs, pose};
 
 /// The 12 parameters with shape A's centre at `local` in B's frame and A's orientation `rel`
 /// (angles as in [`pose`]) relative to B's.

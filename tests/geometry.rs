@@ -23,28 +23,18 @@
 //!   are not unique), and every clamping decision of the segment-segment closest points (the
 //!   unclamped parameters against 0 and 1) is at least 0.03 from its threshold.
 
-use contactplan::geometry::{SignedDistance, pair_supported, signed_distance};
-use contactplan::math::{Dual, M3, Pose, Real, V3};
+mod common;
+
+use contactplan::geometry::{pair_supported, signed_distance};
+use contactplan::math::{Dual, Pose, V3};
 use contactplan::model::Shape;
 use proptest::prelude::*;
 
-const N: usize = 12;
+const N: usize = common::PAIR_PARAMS;
 type D = Dual<N>;
 const MARGIN: f64 = 0.03;
 
-fn pose<T: Real>(p: &[T]) -> Pose<T> {
-    let rx = M3::rotation([1.0, 0.0, 0.0], p[0]);
-    let ry = M3::rotation([0.0, 1.0, 0.0], p[1]);
-    let rz = M3::rotation([0.0, 0.0, 1.0], p[2]);
-    Pose { rot: rz.mul_m(&ry).mul_m(&rx), pos: V3::new(p[3], p[4], p[5]) }
-}
-
-/// `phi`, the normal, `p_a`, `p_b` of shape `a` at the first 6 parameters and `b` at the last 6.
-fn outputs<T: Real>(a: &Shape, b: &Shape, p: &[T; N]) -> [T; 10] {
-    let sd: SignedDistance<T> = signed_distance(a, &pose(&p[..6]), b, &pose(&p[6..]), [0.0, 0.0, 1.0]);
-    let (n, pa, pb) = (sd.normal, sd.p_a, sd.p_b);
-    [sd.phi, n.x, n.y, n.z, pa.x, pa.y, pa.z, pb.x, pb.y, pb.z]
-}
+use common::{pair_outputs as outputs, pose};
 
 const NAMES: [&str; 10] = ["phi", "n.x", "n.y", "n.z", "p_a.x", "p_a.y", "p_a.z", "p_b.x", "p_b.y", "p_b.z"];
 

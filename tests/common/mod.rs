@@ -134,3 +134,27 @@ pub fn replay_path(task: &Task, r: &PlanResult, max_travel: Option<f64>) -> usiz
     }
     regrasps
 }
+
+/// Parameters of a pair of poses for the geometry tests: `[rx, ry, rz, x, y, z]` of each shape.
+pub const PAIR_PARAMS: usize = 12;
+
+/// A pose from `[rx, ry, rz, x, y, z]`: rotation `Rz(rz) Ry(ry) Rx(rx)`, then the position.
+pub fn pose<T: contactplan::math::Real>(p: &[T]) -> contactplan::math::Pose<T> {
+    use contactplan::math::{M3, V3};
+    let rx = M3::rotation([1.0, 0.0, 0.0], p[0]);
+    let ry = M3::rotation([0.0, 1.0, 0.0], p[1]);
+    let rz = M3::rotation([0.0, 0.0, 1.0], p[2]);
+    contactplan::math::Pose { rot: rz.mul_m(&ry).mul_m(&rx), pos: V3::new(p[3], p[4], p[5]) }
+}
+
+/// `phi`, the normal, `p_a`, `p_b` of shape `a` at the first 6 parameters and `b` at the last 6.
+pub fn pair_outputs<T: contactplan::math::Real>(
+    a: &contactplan::model::Shape,
+    b: &contactplan::model::Shape,
+    p: &[T; PAIR_PARAMS],
+) -> [T; 10] {
+    let sd: contactplan::geometry::SignedDistance<T> =
+        contactplan::geometry::signed_distance(a, &pose(&p[..6]), b, &pose(&p[6..]), [0.0, 0.0, 1.0]);
+    let (n, pa, pb) = (sd.normal, sd.p_a, sd.p_b);
+    [sd.phi, n.x, n.y, n.z, pa.x, pa.y, pa.z, pb.x, pb.y, pb.z]
+}
