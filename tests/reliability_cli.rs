@@ -924,3 +924,24 @@ fn malformed_urdf_files_through_the_cli_name_the_file_and_element() {
     eprintln!("{n} malformed URDF cases");
     assert!(n >= 40, "{n} URDF cases");
 }
+
+#[test]
+fn a_reader_that_closes_stdout_early_ends_the_command_quietly_not_with_a_panic() {
+    // `contactplan ... | head`: the JSON (about 40,000 numbers, more than a pipe holds) meets a
+    // closed pipe.
+    let dir = std::env::temp_dir().join(format!("contactplan-pipe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_contactplan"))
+        .args(["landscape", "--json", "--resolution", "200", "--quiet", "--out"])
+        .arg(dir.join("land.png"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away before the command writes
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
