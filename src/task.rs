@@ -257,10 +257,7 @@ impl Task {
     }
 }
 
-/// The largest magnitude a number in a task file may have. Units are SI (m, rad, kg, s, N/m);
-/// no physical value or setting comes near, and beyond it the products the step forms (`kp h^2`,
-/// squared forces and distances) overflow or lose all precision.
-pub const MAX_MAGNITUDE: f64 = 1e12;
+pub use crate::model::MAX_MAGNITUDE;
 
 /// Checks every floating-point number of a task file's TOML against [`MAX_MAGNITUDE`]; `path`
 /// is the dotted path of `v` (`bodies[0].mass`). Integers (counts, seeds) are not checked.

@@ -855,3 +855,39 @@ fn truncated_and_corrupted_model_files_are_errors_not_panics() {
     // Every cut but the last few (inside the closing tags) breaks the XML.
     assert!(errors >= 55, "{errors} of {} variants were errors", variants.len());
 }
+
+/// Numbers beyond the solvers' range (|x| > 1e12, SI units) in a model file are errors naming the
+/// file and the element, as in task files.
+#[test]
+fn huge_numbers_in_a_model_file_are_errors_naming_the_element() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("planners");
+    let task = std::fs::read_to_string(root.join("allegro_hand_ball.toml")).unwrap();
+    let hand_name = "allegro_hand_description_right_spheres.sdf";
+    let hand = std::fs::read_to_string(root.join("models").join(hand_name)).unwrap();
+    let ball = std::fs::read_to_string(root.join("models/sphere_r0.06m.sdf")).unwrap();
+    let dir = scratch("huge");
+    std::fs::write(dir.join("models").join(hand_name), &hand).unwrap();
+    std::fs::write(dir.join("task.toml"), &task).unwrap();
+    for (element, what) in [("<mass>", "mass"), ("<radius>", "radius"), ("<mu>", "mu")] {
+        // Every occurrence (the visual's radius comes first and is ignored).
+        let mut text = ball.clone();
+        let mut from = 0;
+        while let Some(i) = text[from..].find(element) {
+            let start = from + i + element.len();
+            let end = start + text[start..].find('<').unwrap();
+            text = format!("{}1e300{}", &text[..start], &text[end..]);
+            from = start;
+        }
+        assert_ne!(text, ball, "{element} in the ball file");
+        std::fs::write(dir.join("models/sphere_r0.06m.sdf"), text).unwrap();
+        let e = match Task::load(&dir.join("task.toml")) {
+            Ok(t) => panic!("{element} = 1e300: loaded (mass {})", t.model.bodies[0].mass),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            e.contains("sphere_r0.06m.sdf") && e.contains(what) && e.contains("beyond the range"),
+            "{element}: {e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

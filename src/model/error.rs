@@ -64,3 +64,8 @@ pub fn check_bounds(field: &str, bounds: &[[f64; 2]], len: usize, what: &str) ->
     }
     Ok(())
 }
+
+/// The largest magnitude a number in a task or model file may have. Units are SI (m, rad, kg, s,
+/// N/m); no physical value or setting comes near, and beyond it the products the step forms
+/// (`kp h^2`, squared forces and distances) overflow or lose all precision.
+pub const MAX_MAGNITUDE: f64 = 1e12;

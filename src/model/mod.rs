@@ -23,7 +23,9 @@ mod urdf;
 
 use crate::math::{Real, quat_integrate};
 pub use body::{Body, Role};
-pub use error::{FieldError, check_bounds, check_finite, check_nonnegative, check_positive, check_vec};
+pub use error::{
+    FieldError, MAX_MAGNITUDE, check_bounds, check_finite, check_nonnegative, check_positive, check_vec,
+};
 pub use joint::{Joint, JointKind};
 pub use kinematics::Frames;
 pub use model_file::{KpSpec, LoadedModel, ModelFileSpec, WeldSpec, append_model_bodies};

@@ -413,12 +413,19 @@ enum Fail {
     Field(FieldError),
 }
 
+/// Every value finite and at most [`super::MAX_MAGNITUDE`] in magnitude (joint limits, where
+/// files write 1e16 for "unlimited", are checked for finiteness only, then for that).
 fn finite(at: &str, what: &str, v: &[f64]) -> Result<(), Fail> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(Fail::File(format!("{at} {what} = {v:?}: every value must be finite (no NaN or inf)")))
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err(Fail::File(format!("{at} {what} = {v:?}: every value must be finite (no NaN or inf)")));
     }
+    if v.iter().any(|x| x.abs() > super::MAX_MAGNITUDE) {
+        return Err(Fail::File(format!(
+            "{at} {what} = {v:?}: |value| > {:e}: beyond the range of the solvers (SI units)",
+            super::MAX_MAGNITUDE
+        )));
+    }
+    Ok(())
 }
 
 fn pose_finite(at: &str, what: &str, p: &Pose<f64>) -> Result<(), Fail> {
@@ -800,7 +807,12 @@ fn convert(spec: &ModelFileSpec, index: usize, raw: &RawModel) -> Result<(Vec<Bo
                                 joint.at
                             ))
                         })?;
-                        finite(&joint.at, "limit", &l)?;
+                        if !l.iter().all(|x| x.is_finite()) {
+                            return Err(Fail::File(format!(
+                                "{} limit = {l:?}: every value must be finite (no NaN or inf)",
+                                joint.at
+                            )));
+                        }
                         if l[0] >= l[1] {
                             return Err(Fail::File(format!(
                                 "{} limit = {l:?}: lower limit must be below upper limit",
