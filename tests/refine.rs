@@ -163,3 +163,34 @@ fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("planned.csv") && err.contains("coordinates"), "{err}");
 }
+
+#[test]
+fn plan_refine_replays_the_refined_trajectory_in_the_log_after_the_path() {
+    let dir = std::env::temp_dir().join(format!("contactplan-refine-log-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (log, traj) = (dir.join("plan.mcap"), dir.join("refined.json"));
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .args(["plan", "planar_hand", "--refine", "--json", "--log"])
+        .arg(&log)
+        .arg("--trajectory")
+        .arg(&traj)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let refined = Trajectory::read(&traj).unwrap();
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .arg("inspect")
+        .arg(&log)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let i: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(i["valid"], true, "{i}");
+    let scene = i["channels"].as_array().unwrap().iter().find(|c| c["topic"] == "/scene").unwrap();
+    // The start scene, the path replay (every node of the path), then the refined states.
+    let path_nodes = v["path"].as_array().unwrap().len() + v["collapsed_regrasps"].as_u64().unwrap() as usize;
+    assert_eq!(scene["message_count"].as_u64().unwrap() as usize, 1 + path_nodes + refined.steps.len());
+}

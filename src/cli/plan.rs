@@ -11,6 +11,7 @@ use contactplan::planner::{
     check_start, collapse_regrasps, plan,
 };
 use contactplan::trajectory::Trajectory;
+use contactplan::trajectory::refine::RefineReport;
 use contactplan::viz::RunInfo;
 use contactplan::viz::plan_log::PlanLog;
 use serde_json::{Value, json};
@@ -178,6 +179,18 @@ pub fn run(a: PlanArgs) -> Result<()> {
     let interrupt = Interrupt::install();
     let announce = AtomicBool::new(true);
     let default_log = |seed: u64| default_log_path(&m.name, seed);
+    // The path as a trajectory, refined with --refine (and its report).
+    let refined = |result: &PlanResult| -> Result<(Trajectory, Option<RefineReport>)> {
+        let mut sim = contactplan::dynamics::Simulator::new(m, task.dynamics.clone());
+        let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
+            .map_err(|e| anyhow!("the path's trajectory: {e}"))?;
+        Ok(if a.refine {
+            let (t, report) = super::refine::refine_trajectory(&task, &t, &goal);
+            (t, Some(report))
+        } else {
+            (t, None)
+        })
+    };
     let run_one = |seed: u64, log_path: Option<PathBuf>| -> Result<(PlanResult, Option<PathBuf>)> {
         // The sinks (file and/or live view) and the log drawing into them.
         let mut rec = a.live.recorder(log_path.as_deref())?;
@@ -203,6 +216,13 @@ pub fn run(a: PlanArgs) -> Result<()> {
                 .map_err(|e| anyhow!("{e}"))?
         };
         bar.finish_and_clear();
+        // The refined trajectory, when asked for, is replayed in the same log after the path.
+        if a.refine
+            && let Some(log) = log.as_mut()
+        {
+            let (t, _) = refined(&result)?;
+            log.trajectory_replay("refined", &t.steps.iter().map(|s| s.q.clone()).collect::<Vec<_>>());
+        }
         drop(log);
         let written = match rec.as_mut() {
             Some(r) => {
@@ -232,19 +252,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
     }
     let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };
     let (result, written) = run_one(a.seed, log_path)?;
-    let exported = if a.trajectory.is_some() || a.refine {
-        let mut sim = contactplan::dynamics::Simulator::new(m, task.dynamics.clone());
-        let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
-            .map_err(|e| anyhow!("the path's trajectory: {e}"))?;
-        Some(if a.refine {
-            let (t, report) = super::refine::refine_trajectory(&task, &t, &goal);
-            (t, Some(report))
-        } else {
-            (t, None)
-        })
-    } else {
-        None
-    };
+    let exported = if a.trajectory.is_some() || a.refine { Some(refined(&result)?) } else { None };
     let trajectory = match (&a.trajectory, &exported) {
         (Some(file), Some((t, _))) => {
             t.write(file).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", file.display()))?;

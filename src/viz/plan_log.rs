@@ -17,7 +17,8 @@
 //! - `/rollouts` (`foxglove.SceneUpdate`): the object and the robot at the newest node;
 //! - `/scene` (`foxglove.SceneUpdate`): the start (`object`, `robot`), the goal (`goal`, the
 //!   object as a green ghost) and the world-fixed geometry (`world`, when there is any), then,
-//!   after the tree growth, the final path replayed step by step. Every geometry is drawn at its
+//!   after the tree growth, the final path replayed step by step (and, with `plan --refine`, the
+//!   refined trajectory after it: [`PlanLog::trajectory_replay`]). Every geometry is drawn at its
 //!   3D world pose (spheres, boxes as cubes, capsules as a cylinder and two spheres; a planar
 //!   task's prisms [`super::PRISM_THICKNESS`] thick); an object with a ball joint carries its
 //!   orientation triad (arrows along its x, y, z axes in red, green, blue; [`super::add_triad`]);
@@ -335,5 +336,31 @@ impl PlanObserver for PlanLog<'_> {
             let ents = self.state_entities(&r.nodes[i].q, t);
             self.put(Topic::Scene, t, ents);
         }
+        self.last_time = t;
+    }
+}
+
+impl PlanLog<'_> {
+    /// Replays a trajectory of states (a refined path, say) after everything logged so far: its
+    /// object-space line on `/tree` (entity `<name>_path`, orange), an event on `/log`, then the
+    /// states step by step on `/scene`, as the path replay.
+    pub fn trajectory_replay(&mut self, name: &str, states: &[Vec<f64>]) {
+        let mut t = self.last_time + REPLAY_TICK_NS;
+        let pts: Vec<Point3> =
+            states.iter().map(|q| self.space.point(self.model, &q[..self.model.n_u_obj])).collect();
+        let mut path = entity(&format!("{name}_path"), t);
+        path.lines.push(line(line_primitive::Type::LineStrip, pts, 0.012, REGRASP));
+        self.put(Topic::Tree, t, vec![path]);
+        self.event(
+            t,
+            Level::Info,
+            format!("{name} trajectory: {} states, replayed on /scene from here", states.len()),
+        );
+        for q in states {
+            t += REPLAY_TICK_NS;
+            let ents = self.state_entities(q, t);
+            self.put(Topic::Scene, t, ents);
+        }
+        self.last_time = t;
     }
 }
