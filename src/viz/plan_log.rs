@@ -348,7 +348,7 @@ impl PlanLog<'_> {
         let mut t = self.last_time + REPLAY_TICK_NS;
         let pts: Vec<Point3> =
             states.iter().map(|q| self.space.point(self.model, &q[..self.model.n_u_obj])).collect();
-        let mut path = entity(&format!("{name}_path"), t);
+        let mut path = entity(format!("{name}_path"), t);
         path.lines.push(line(line_primitive::Type::LineStrip, pts, 0.012, REGRASP));
         self.put(Topic::Tree, t, vec![path]);
         self.event(
