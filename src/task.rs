@@ -348,6 +348,9 @@ impl Task {
             kappa: self.trajopt.kappa,
             tolerance: self.planner.tolerance,
             penetration: self.planner.start_penetration,
+            sampler: &self.sampler,
+            trajopt: &self.trajopt,
+            planner: &self.planner,
         }
     }
 

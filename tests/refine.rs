@@ -194,3 +194,51 @@ fn plan_refine_replays_the_refined_trajectory_in_the_log_after_the_path() {
     let path_nodes = v["path"].as_array().unwrap().len() + v["collapsed_regrasps"].as_u64().unwrap() as usize;
     assert_eq!(scene["message_count"].as_u64().unwrap() as usize, 1 + path_nodes + refined.steps.len());
 }
+
+#[test]
+fn a_stalled_segment_gets_a_sampler_regrasp_reached_by_a_collision_free_transition() {
+    // Constructed: the pusher beside the box's left face, one step towards it; the goal is the
+    // box 1 m down (the task's goal). One step from the left cannot move the box down: the
+    // segment's optimization stalls far from the goal.
+    let task = common::pushing();
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    let q0 = vec![0.0, 0.0, 0.0, -0.7, 0.0];
+    let q1 = sim.step(&q0, &[-0.65, 0.0], &contactplan::dynamics::StepRequest::exact()).unwrap().q_next;
+    let step = |t: f64, q: Vec<f64>, u: Option<Vec<f64>>| contactplan::trajectory::TrajectoryStep {
+        t,
+        q,
+        u,
+        segment: 0,
+        regrasp: false,
+        transition: false,
+    };
+    let t = Trajectory {
+        task: task.model.name.clone(),
+        h: task.dynamics.h,
+        coordinates: task.model.coordinate_names(),
+        commands: vec!["pusher_x".into(), "pusher_y".into()],
+        steps: vec![step(0.0, q0, None), step(task.dynamics.h, q1, Some(vec![-0.65, 0.0]))],
+    };
+    t.validate(&task.model).unwrap();
+    let (r, report) = refined(&task, &t);
+    r.validate(&task.model).unwrap();
+    let stalled: Vec<_> = report.segments.iter().filter(|s| s.stall_regrasp).collect();
+    assert!(!stalled.is_empty(), "{report:?}");
+    assert!(stalled[0].transition_steps > 0);
+    assert!(report.final_distance_after < report.final_distance_before, "{report:?}");
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    assert_eq!(r.replay_error(&mut sim), 0.0, "bit for bit, transitions included");
+    // The transition: the object still until the closing step, the pusher clear of the box.
+    let no = task.model.n_u_obj;
+    let moves: Vec<usize> = (0..r.steps.len()).filter(|&k| r.steps[k].transition).collect();
+    assert_eq!(moves.len(), stalled.iter().map(|s| s.transition_steps).sum::<usize>());
+    let mut adm = contactplan::sampler::Admissible::new(&task.model, task.model.robot_limits(), 0.0);
+    for w in moves.windows(2).filter(|w| w[1] == w[0] + 1) {
+        let (a, b) = (&r.steps[w[0]].q, &r.steps[w[1]].q);
+        assert_eq!(a[..no], b[..no], "the object moves during the transition");
+        assert!(adm.object_phi(&a[..no], &a[no..]) >= 0.5 * task.refine.clearance, "step {} touches", w[0]);
+    }
+    // The new segment starts at the transition.
+    let first = moves[0];
+    assert_eq!(r.steps[first].segment, r.steps[first - 1].segment + 1);
+}

@@ -18,6 +18,7 @@
 //! same bits.
 
 pub mod refine;
+pub mod transition;
 
 use crate::dynamics::{Simulator, StepRequest};
 use crate::model::Model;
@@ -37,7 +38,8 @@ pub struct TrajectoryStep {
     /// one in one exact step; `None` on the first step and on regrasp steps.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub u: Option<Vec<f64>>,
-    /// Contact segment index: 0 from the start, + 1 at every regrasp.
+    /// Contact segment index: 0 from the start, + 1 at every regrasp and at the first step of
+    /// every transition motion.
     pub segment: usize,
     /// This step is a regrasp: the robot is placed at a new grasp, the object does not move.
     pub regrasp: bool,
@@ -198,7 +200,9 @@ impl Trajectory {
                     return Err(format!("{}: expected {} finite values, got {u:?}", at("u"), model.n_a));
                 }
             }
-            if s.regrasp {
+            // A new segment starts at a regrasp, or at the first step of a transition motion.
+            let prev_transition = k > 0 && self.steps[k - 1].transition;
+            if s.regrasp || (s.transition && !prev_transition) {
                 segment += 1;
             }
             if s.segment != segment {

@@ -22,11 +22,17 @@
 //! the goal is no worse than the original's and every regrasp state is free of penetration beyond
 //! the planner's start tolerance. Otherwise the original is returned, with the reason.
 
+use super::transition::transition;
 use super::{Trajectory, TrajectoryStep};
 use crate::dynamics::{Gradients, Simulator, StepRequest};
 use crate::goal::GoalCost;
 use crate::math::{cholesky_in_place, cholesky_solve_in_place};
 use crate::model::{FieldError, check_nonnegative, check_positive};
+use crate::planner::{PlannerSettings, RegraspMode, Regrasper};
+use crate::sampler::SamplerSettings;
+use crate::trajopt::TrajoptSettings;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -51,6 +57,17 @@ pub struct RefineSettings {
     /// segment must end of the original segment's end pose, > 0; omitted: a hundredth of the
     /// planner's goal tolerance.
     pub segment_tolerance: Option<f64>,
+    /// Goal-conditioned sampler regrasps tried when the refined trajectory still ends farther
+    /// than the planner's tolerance from the goal (the last segment's optimization stalled),
+    /// each reached by a transition motion and followed by a new optimized segment; >= 0.
+    pub stall_regrasps: usize,
+    /// Command steps of the segment optimized after a stall regrasp, >= 1.
+    pub stall_steps: usize,
+    /// Distance (m) a transition keeps between the robot and the object from lift-off to
+    /// closing, > 0.
+    pub clearance: f64,
+    /// Seed of the sampler's draws at stall regrasps.
+    pub seed: u64,
 }
 
 impl Default for RefineSettings {
@@ -62,6 +79,10 @@ impl Default for RefineSettings {
             kappa: None,
             shorten: vec![0.5, 0.7],
             segment_tolerance: None,
+            stall_regrasps: 2,
+            stall_steps: 10,
+            clearance: 0.005,
+            seed: 0,
         }
     }
 }
@@ -89,6 +110,10 @@ impl RefineSettings {
         if let Some(t) = self.segment_tolerance {
             check_positive("refine.segment_tolerance", t)?;
         }
+        if self.stall_steps == 0 {
+            return Err(FieldError::new("refine.stall_steps", self.stall_steps, "must be >= 1"));
+        }
+        check_positive("refine.clearance", self.clearance)?;
         Ok(())
     }
 }
@@ -108,6 +133,12 @@ pub struct RefineProblem<'a> {
     pub tolerance: f64,
     /// Penetration allowed at a regrasp state (m), the planner's `start_penetration`.
     pub penetration: f64,
+    /// The task's sampler settings (stall regrasps; their budget from `planner`).
+    pub sampler: &'a SamplerSettings,
+    /// The task's one-step optimization settings (stall regrasps score candidates with it).
+    pub trajopt: &'a TrajoptSettings,
+    /// The task's planner settings (regrasp budget and contact distance).
+    pub planner: &'a PlannerSettings,
 }
 
 /// The outcome for one contact segment.
@@ -130,6 +161,11 @@ pub struct SegmentReport {
     pub smoothness_after: f64,
     /// Whether the refined segment was kept (else the original commands, re-simulated).
     pub refined: bool,
+    /// This segment was added after the trajectory stalled: a goal-conditioned sampler regrasp,
+    /// reached by a transition motion (`transition_steps` steps, counted in `steps_after`).
+    pub stall_regrasp: bool,
+    /// Steps of the transition motion into this segment.
+    pub transition_steps: usize,
     /// Levenberg-Marquardt iterations over all horizons tried.
     pub iterations: usize,
     /// Wall time (s).
@@ -146,7 +182,8 @@ pub enum RefineStatus {
     WorseFinalDistance,
     /// A regrasp state penetrated after the segments before it moved: the original is returned.
     RegraspPenetrates,
-    /// No segment improved: the original is returned.
+    /// No segment improved, or the trajectory already has transition motions: the original is
+    /// returned.
     Unchanged,
 }
 
@@ -427,6 +464,35 @@ pub fn refine(
     let kappa = s.kappa.unwrap_or(p.kappa);
     let seg_tol = s.segment_tolerance.unwrap_or(0.01 * p.tolerance);
     let segs = segments(traj);
+    if traj.steps.iter().any(|st| st.transition) {
+        // Already refined (it has transition motions): returned as it is.
+        let d = p.goal.distance(&traj.steps.last().map(|x| x.q.clone()).unwrap_or_default());
+        let count = traj.steps.iter().filter(|st| st.u.is_some()).count();
+        let sm: f64 = {
+            let mut by: Vec<Vec<Vec<f64>>> = Vec::new();
+            for st in &traj.steps {
+                if by.len() <= st.segment {
+                    by.resize(st.segment + 1, Vec::new());
+                }
+                if let Some(u) = &st.u {
+                    by[st.segment].push(u.clone());
+                }
+            }
+            by.iter().map(|c| smoothness(c)).sum()
+        };
+        let report = RefineReport {
+            status: RefineStatus::Unchanged,
+            segments: Vec::new(),
+            steps_before: count,
+            steps_after: count,
+            final_distance_before: d,
+            final_distance_after: d,
+            smoothness_before: sm,
+            smoothness_after: sm,
+            time_s: clock.elapsed().as_secs_f64(),
+        };
+        return (traj.clone(), report);
+    }
     let last_state = |t: &Trajectory| t.steps.last().map(|x| x.q.clone()).unwrap_or_default();
     let final_before = p.goal.distance(&last_state(traj));
     let mut steps: Vec<TrajectoryStep> = Vec::new();
@@ -535,6 +601,74 @@ pub fn refine(
             smoothness_before: smoothness(&seg.commands),
             smoothness_after: smoothness(&us),
             refined,
+            stall_regrasp: false,
+            transition_steps: 0,
+            iterations,
+            time_s: seg_clock.elapsed().as_secs_f64(),
+        });
+    }
+    // Stalled: the trajectory ends outside the goal tolerance. Regrasp with the goal-conditioned
+    // sampler at the end state, move there by a transition, and optimize a new segment.
+    let planner = PlannerSettings { regrasp: RegraspMode::Goal, ..p.planner.clone() };
+    let dynamics = sim.settings().clone();
+    let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
+    for _ in 0..s.stall_regrasps {
+        let before = p.goal.distance(&current);
+        if before <= p.tolerance {
+            break;
+        }
+        let seg_clock = Instant::now();
+        let mut regrasper = Regrasper::new(model, &dynamics, p.trajopt, p.sampler, &planner, p.goal.clone());
+        let Some(qa) = regrasper.regrasp(&current[..no], &p.goal.goal, &mut rng) else { break };
+        let Some(moves) =
+            transition(sim, p.limits, p.u_max, s.clearance, p.penetration, &current, &qa, &mut rng)
+        else {
+            break;
+        };
+        let start = moves.last().map_or_else(|| current.clone(), |(q, _)| q.clone());
+        let hold = vec![start[no..].to_vec(); s.stall_steps];
+        let Some(((xs, us), _, iterations)) =
+            optimize(sim, p, s, kappa, p.goal, 0.5 * p.tolerance, &start, &hold)
+        else {
+            break;
+        };
+        let after = p.goal.distance(xs.last().unwrap_or(&start));
+        if after >= before {
+            break;
+        }
+        let segment = steps.last().map_or(0, |st| st.segment) + 1;
+        for (q, u) in &moves {
+            steps.push(TrajectoryStep {
+                t: 0.0,
+                q: q.clone(),
+                u: Some(u.clone()),
+                segment,
+                regrasp: false,
+                transition: true,
+            });
+        }
+        for (x, u) in xs.iter().skip(1).zip(&us) {
+            steps.push(TrajectoryStep {
+                t: 0.0,
+                q: x.clone(),
+                u: Some(u.clone()),
+                segment,
+                regrasp: false,
+                transition: false,
+            });
+        }
+        current = xs.last().cloned().unwrap_or(start);
+        reports.push(SegmentReport {
+            segment,
+            steps_before: 0,
+            steps_after: moves.len() + us.len(),
+            distance_before: before,
+            distance_after: after,
+            smoothness_before: 0.0,
+            smoothness_after: smoothness(&us),
+            refined: true,
+            stall_regrasp: true,
+            transition_steps: moves.len(),
             iterations,
             time_s: seg_clock.elapsed().as_secs_f64(),
         });

@@ -1,0 +1,137 @@
+//! Regrasp transitions as feasible motions: the robot lifts off the object, moves clear of it to
+//! the new configuration's pre-grasp, and closes, every waypoint checked with the signed
+//! distances and every step an exact step (so the motion replays bit for bit).
+//!
+//! Lift-off and pre-grasp follow the robot-object signed distance uphill (its gradient over the
+//! robot coordinates, by central differences of the model's own signed distances) in steps of at
+//! most `u_max` per coordinate until the robot is `clearance` from the object; the move between
+//! them is a straight line in joint space, in steps of at most `u_max`, or two such lines through
+//! an intermediate configuration drawn within the joint limits when the straight one would touch
+//! the object (each line checked at a quarter of a step). Every waypoint but the
+//! last keeps `clearance` from the object and no pair penetrates by more than the planner's
+//! start tolerance; the object must not move before the closing step.
+
+use crate::dynamics::{Simulator, StepRequest};
+use crate::sampler::Admissible;
+use rand::{Rng, RngExt};
+
+/// Longest lift-off or pre-grasp, in steps.
+const MAX_RETREAT_STEPS: usize = 30;
+/// Intermediate configurations drawn before a transition gives up.
+const MAX_VIA_DRAWS: usize = 200;
+
+/// Waypoints from `qa` (excluded) uphill in the robot-object distance until it is at least
+/// `clearance`; `None` when it does not get there.
+fn retreat(
+    adm: &mut Admissible<'_>,
+    x: &[f64],
+    qa: &[f64],
+    step: f64,
+    clearance: f64,
+) -> Option<Vec<Vec<f64>>> {
+    let limits = adm.bounds.clone();
+    let mut q = qa.to_vec();
+    let mut out = Vec::new();
+    let h = 1e-6;
+    for _ in 0..MAX_RETREAT_STEPS {
+        let phi = adm.object_phi(x, &q);
+        if phi >= clearance {
+            return Some(out);
+        }
+        let mut g = vec![0.0; q.len()];
+        for j in 0..q.len() {
+            let (mut qp, mut qm) = (q.clone(), q.clone());
+            qp[j] += h;
+            qm[j] -= h;
+            let (fp, fm) = (adm.object_phi(x, &qp), adm.object_phi(x, &qm));
+            g[j] = if fp.is_finite() && fm.is_finite() { (fp - fm) / (2.0 * h) } else { 0.0 };
+        }
+        let gmax = g.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if gmax < 1e-12 {
+            return None;
+        }
+        for ((qj, gj), l) in q.iter_mut().zip(&g).zip(&limits) {
+            *qj = (*qj + step * gj / gmax).clamp(l[0], l[1]);
+        }
+        out.push(q.clone());
+    }
+    None
+}
+
+/// Joint-space waypoints from `a` (excluded) to `b` (included), each coordinate changing by at
+/// most `step` per waypoint.
+fn line(a: &[f64], b: &[f64], step: f64) -> Vec<Vec<f64>> {
+    let far = a.iter().zip(b).fold(0.0_f64, |m, (x, y)| m.max((y - x).abs()));
+    let n = (far / step).ceil().max(1.0) as usize;
+    (1..=n).map(|k| a.iter().zip(b).map(|(x, y)| x + (y - x) * k as f64 / n as f64).collect()).collect()
+}
+
+/// The transition from the state `from` to the robot configuration `qa_new` with the object
+/// where it is: the states after each step and the commands (`(q, u)` pairs, the last one at
+/// the new grasp), or `None` when no collision-free motion of this form exists.
+#[allow(clippy::too_many_arguments)]
+pub fn transition(
+    sim: &mut Simulator<'_>,
+    limits: &[[f64; 2]],
+    u_max: f64,
+    clearance: f64,
+    penetration: f64,
+    from: &[f64],
+    qa_new: &[f64],
+    rng: &mut impl Rng,
+) -> Option<Vec<(Vec<f64>, Vec<f64>)>> {
+    let model = sim.model();
+    let no = model.n_u_obj;
+    let x = &from[..no];
+    let mut adm = Admissible::new(model, limits.to_vec(), 0.0);
+    let lift = retreat(&mut adm, x, &from[no..], u_max, clearance)?;
+    let mut pre = retreat(&mut adm, x, qa_new, u_max, clearance)?;
+    let lifted = lift.last().cloned().unwrap_or_else(|| from[no..].to_vec());
+    let pre_grasp = pre.last().cloned().unwrap_or_else(|| qa_new.to_vec());
+    // The move: a straight line in joint space when it stays clear (checked at a quarter of a
+    // step), else through one intermediate configuration drawn within the limits.
+    let clear = |adm: &mut Admissible<'_>, a: &[f64], b: &[f64]| {
+        line(a, b, 0.25 * u_max)
+            .iter()
+            .all(|w| adm.object_phi(x, w) >= clearance && adm.min_phi(x, w) >= -penetration - 1e-12)
+    };
+    let mut waypoints = lift;
+    if clear(&mut adm, &lifted, &pre_grasp) {
+        waypoints.extend(line(&lifted, &pre_grasp, u_max));
+    } else {
+        let via = (0..MAX_VIA_DRAWS).find_map(|_| {
+            let v: Vec<f64> = limits.iter().map(|l| rng.random_range(l[0]..=l[1])).collect();
+            (clear(&mut adm, &lifted, &v) && clear(&mut adm, &v, &pre_grasp)).then_some(v)
+        })?;
+        waypoints.extend(line(&lifted, &via, u_max));
+        waypoints.extend(line(&via, &pre_grasp, u_max));
+    }
+    pre.reverse();
+    let mut approach: Vec<Vec<f64>> = pre.into_iter().skip(1).collect();
+    approach.push(qa_new.to_vec());
+    waypoints.extend(approach);
+    // Collision-free until the closing waypoint.
+    let last = waypoints.len() - 1;
+    for (k, w) in waypoints.iter().enumerate() {
+        if k < last && adm.object_phi(x, w) < 0.5 * clearance {
+            return None;
+        }
+        if adm.min_phi(x, w) < -penetration - 1e-12 {
+            return None;
+        }
+    }
+    let mut q = from.to_vec();
+    let mut out = Vec::with_capacity(waypoints.len());
+    for (k, u) in waypoints.into_iter().enumerate() {
+        let step = sim.step(&q, &u, &StepRequest::exact()).ok()?;
+        if !step.status().is_ok() || step.q_next.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        if k < last && step.q_next[..no].iter().zip(x).any(|(a, b)| (a - b).abs() > 1e-9) {
+            return None;
+        }
+        q = step.q_next;
+        out.push((q.clone(), u));
+    }
+    Some(out)
+}
