@@ -25,20 +25,6 @@ fn refined(task: &Task, t: &Trajectory) -> (Trajectory, contactplan::trajectory:
     refine(&mut sim, t, &task.refine_problem(&g, &limits), &task.refine)
 }
 
-/// Command sequences of each segment.
-fn segment_commands(t: &Trajectory) -> Vec<Vec<Vec<f64>>> {
-    let mut out: Vec<Vec<Vec<f64>>> = Vec::new();
-    for s in &t.steps {
-        if out.len() <= s.segment {
-            out.resize(s.segment + 1, Vec::new());
-        }
-        if let Some(u) = &s.u {
-            out[s.segment].push(u.clone());
-        }
-    }
-    out
-}
-
 #[test]
 fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did() {
     let mut shorter = 0;
@@ -59,10 +45,10 @@ fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did()
             assert_eq!((report.steps_before, report.steps_after), (count(&t), count(&r)), "{name}");
             assert_eq!(report.final_distance_before, last(&t));
             assert_eq!(report.final_distance_after, last(&r));
-            let total = |t: &Trajectory| segment_commands(t).iter().map(|c| smoothness(c)).sum::<f64>();
+            let total = |t: &Trajectory| t.segment_commands().iter().map(|c| smoothness(c)).sum::<f64>();
             assert!((report.smoothness_before - total(&t)).abs() < 1e-12, "{name}");
             assert!((report.smoothness_after - total(&r)).abs() < 1e-12, "{name}");
-            assert_eq!(report.segments.len(), segment_commands(&t).len());
+            assert_eq!(report.segments.len(), t.segment_commands().len());
             // Same segments and regrasp configurations (the object where the refined motion
             // left it); every regrasp state admissible.
             let regrasps = |t: &Trajectory| {

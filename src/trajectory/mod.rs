@@ -138,6 +138,20 @@ impl Trajectory {
         })
     }
 
+    /// The commands of each segment, in order (index = segment).
+    pub fn segment_commands(&self) -> Vec<Vec<Vec<f64>>> {
+        let mut out: Vec<Vec<Vec<f64>>> = Vec::new();
+        for s in &self.steps {
+            if out.len() <= s.segment {
+                out.resize(s.segment + 1, Vec::new());
+            }
+            if let Some(u) = &s.u {
+                out[s.segment].push(u.clone());
+            }
+        }
+        out
+    }
+
     /// The largest absolute difference between a step's `q` and the exact step of its command
     /// from the previous step's `q` (0 when the trajectory replays bit for bit; infinite when a
     /// step fails or a regrasp moves the object).

@@ -468,18 +468,7 @@ pub fn refine(
         // Already refined (it has transition motions): returned as it is.
         let d = p.goal.distance(&traj.steps.last().map(|x| x.q.clone()).unwrap_or_default());
         let count = traj.steps.iter().filter(|st| st.u.is_some()).count();
-        let sm: f64 = {
-            let mut by: Vec<Vec<Vec<f64>>> = Vec::new();
-            for st in &traj.steps {
-                if by.len() <= st.segment {
-                    by.resize(st.segment + 1, Vec::new());
-                }
-                if let Some(u) = &st.u {
-                    by[st.segment].push(u.clone());
-                }
-            }
-            by.iter().map(|c| smoothness(c)).sum()
-        };
+        let sm: f64 = traj.segment_commands().iter().map(|c| smoothness(c)).sum();
         let report = RefineReport {
             status: RefineStatus::Unchanged,
             segments: Vec::new(),
