@@ -127,6 +127,19 @@ fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
     assert_eq!(v["steps_after"].as_u64().unwrap() as usize, r.steps.iter().filter(|s| s.u.is_some()).count());
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     assert_eq!(r.replay_error(&mut sim), 0.0);
+    // --plot draws the before/after figure.
+    let png = dir.join("refine.png");
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .arg("refine")
+        .arg(&planned_file)
+        .arg("--plot")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "{} bytes", bytes.len());
     // plan --refine gives the same refinement of the same path.
     let o = assert_cmd::Command::cargo_bin("contactplan")
         .unwrap()

@@ -27,6 +27,10 @@ pub struct RefineArgs {
     /// Write the refined trajectory, JSON (`.json`) or CSV (other extensions); its folder must exist [default: none].
     #[arg(long = "out")]
     out: Option<PathBuf>,
+    /// Draw the trajectory before (faint) and after (solid) refinement as a PNG: the distance to
+    /// the goal and every command coordinate against time; its folder must exist [default: none].
+    #[arg(long)]
+    plot: Option<PathBuf>,
     /// Print one JSON object (the report).
     #[arg(long)]
     json: bool,
@@ -85,6 +89,7 @@ pub fn print_report(r: &RefineReport) {
 pub fn run(a: RefineArgs) -> Result<()> {
     super::common::set_quiet(a.quiet);
     super::output::check_optional("--out", a.out.as_deref())?;
+    super::output::check_optional("--plot", a.plot.as_deref())?;
     let traj = Trajectory::read(&a.trajectory).map_err(|e| anyhow!("{e}"))?;
     let task = match &a.task {
         Some(t) => load_task(Some(t))?,
@@ -111,10 +116,62 @@ pub fn run(a: RefineArgs) -> Result<()> {
     if let Some(out) = &a.out {
         refined.write(out).map_err(|e| anyhow!("--out {}: cannot write: {e}", out.display()))?;
     }
+    if let Some(plot) = &a.plot {
+        plot_before_after(plot, &task, &goal, &traj, &refined).map_err(|e| anyhow!("--plot {e}"))?;
+    }
     if a.json {
         print_json(&serde_json::to_value(&report)?);
     } else {
         print_report(&report);
     }
     Ok(())
+}
+
+/// The before/after figure: the distance to the goal, then each command coordinate, against time.
+pub fn plot_before_after(
+    path: &std::path::Path,
+    task: &Task,
+    goal: &[f64],
+    before: &Trajectory,
+    after: &Trajectory,
+) -> std::result::Result<(), String> {
+    use contactplan::plot::simple::{Curve, Panel, render_panels};
+    let g = task.goal_cost(goal);
+    let dist = |t: &Trajectory, faint: bool, label: &str| Curve {
+        points: t.steps.iter().map(|s| (s.t, g.distance(&s.q))).collect(),
+        label: label.to_string(),
+        color: 0,
+        faint,
+    };
+    let steps = |t: &Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
+    let mut panels = vec![Panel {
+        title: format!(
+            "{}: distance to the goal ({} -> {} command steps)",
+            task.model.name,
+            steps(before),
+            steps(after)
+        ),
+        x_label: "time (s)".into(),
+        y_label: "distance to the goal".into(),
+        curves: vec![dist(before, true, "planned"), dist(after, false, "refined")],
+    }];
+    let commands = |t: &Trajectory, j: usize, faint: bool, label: String| Curve {
+        points: t.steps.iter().filter_map(|s| s.u.as_ref().map(|u| (s.t, u[j]))).collect(),
+        label,
+        color: j,
+        faint,
+    };
+    let names = &after.commands;
+    let mut curves = Vec::new();
+    for (j, name) in names.iter().enumerate() {
+        curves.push(commands(before, j, true, String::new()));
+        curves.push(commands(after, j, false, name.clone()));
+    }
+    panels.push(Panel {
+        title: "commands: planned (faint) and refined (solid)".into(),
+        x_label: "time (s)".into(),
+        y_label: "command (m or rad)".into(),
+        curves,
+    });
+    render_panels(path, &panels, 900, 380)
 }

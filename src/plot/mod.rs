@@ -13,6 +13,7 @@ mod heatmap;
 mod output;
 mod overlay;
 mod sampler_figure;
+pub mod simple;
 mod text;
 mod theme;
 mod ticks;
