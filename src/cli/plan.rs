@@ -180,7 +180,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
     let announce = AtomicBool::new(true);
     let default_log = |seed: u64| default_log_path(&m.name, seed);
     // The path as a trajectory, refined with --refine (and its report).
-    let refined = |result: &PlanResult| -> Result<(Trajectory, Option<RefineReport>)> {
+    let export = |result: &PlanResult| -> Result<Exported> {
         let mut sim = contactplan::dynamics::Simulator::new(m, task.dynamics.clone());
         let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
             .map_err(|e| anyhow!("the path's trajectory: {e}"))?;
@@ -191,7 +191,11 @@ pub fn run(a: PlanArgs) -> Result<()> {
             (t, None)
         })
     };
-    let run_one = |seed: u64, log_path: Option<PathBuf>| -> Result<(PlanResult, Option<PathBuf>)> {
+    // One run: the result, the log written, and the trajectory when --trajectory or --refine
+    // asks for it (computed once, before the log closes, so that the log can replay it).
+    let run_one = |seed: u64,
+                   log_path: Option<PathBuf>|
+     -> Result<(PlanResult, Option<PathBuf>, Option<Exported>)> {
         // The sinks (file and/or live view) and the log drawing into them.
         let mut rec = a.live.recorder(log_path.as_deref())?;
         let mut log = match rec.as_mut() {
@@ -216,11 +220,11 @@ pub fn run(a: PlanArgs) -> Result<()> {
                 .map_err(|e| anyhow!("{e}"))?
         };
         bar.finish_and_clear();
-        // The refined trajectory, when asked for, is replayed in the same log after the path.
+        let exported = if a.trajectory.is_some() || a.refine { Some(export(&result)?) } else { None };
+        // The refined trajectory is replayed in the same log after the path.
         if a.refine
-            && let Some(log) = log.as_mut()
+            && let (Some(log), Some((t, _))) = (log.as_mut(), &exported)
         {
-            let (t, _) = refined(&result)?;
             log.trajectory_replay("refined", &t.steps.iter().map(|s| s.q.clone()).collect::<Vec<_>>());
         }
         drop(log);
@@ -232,7 +236,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             }
             None => None,
         };
-        Ok((result, written))
+        Ok((result, written, exported))
     };
     if let Some(n) = a.seeds {
         if n == 0 {
@@ -246,13 +250,12 @@ pub fn run(a: PlanArgs) -> Result<()> {
         return seeds_summary(
             &a,
             n,
-            |seed| run_one(seed, (!a.no_log).then(|| default_log(seed))),
+            |seed| run_one(seed, (!a.no_log).then(|| default_log(seed))).map(|(r, log, _)| (r, log)),
             &interrupt.flag,
         );
     }
     let log_path = if a.no_log { None } else { Some(a.log.clone().unwrap_or_else(|| default_log(a.seed))) };
-    let (result, written) = run_one(a.seed, log_path)?;
-    let exported = if a.trajectory.is_some() || a.refine { Some(refined(&result)?) } else { None };
+    let (result, written, exported) = run_one(a.seed, log_path)?;
     let trajectory = match (&a.trajectory, &exported) {
         (Some(file), Some((t, _))) => {
             t.write(file).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", file.display()))?;
@@ -346,6 +349,9 @@ pub fn run(a: PlanArgs) -> Result<()> {
     }
     not_reached(&[result.status])
 }
+
+/// A run's path as a trajectory (refined with `--refine`) and the refinement's report.
+type Exported = (Trajectory, Option<RefineReport>);
 
 /// The peak resident set size of this process so far (bytes): `VmHWM` of `/proc/self/status` on
 /// Linux, `None` elsewhere or when it cannot be read.
