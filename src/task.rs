@@ -335,19 +335,15 @@ impl Task {
         crate::goal::GoalCost::new(self.model.object_layout(), goal.to_vec(), self.query.goal_weights.clone())
     }
 
-    /// The refinement problem towards `goal` (the task's limits, command cap, kappa, tolerance).
+    /// The refinement problem towards `goal` (the task's joint limits, sampler, one-step
+    /// optimization and planner settings).
     pub fn refine_problem<'a>(
         &'a self,
         goal: &'a crate::goal::GoalCost,
-        limits: &'a [[f64; 2]],
     ) -> crate::trajectory::refine::RefineProblem<'a> {
         crate::trajectory::refine::RefineProblem {
             goal,
-            limits,
-            u_max: self.trajopt.u_max,
-            kappa: self.trajopt.kappa,
-            tolerance: self.planner.tolerance,
-            penetration: self.planner.start_penetration,
+            limits: self.model.robot_limits(),
             sampler: &self.sampler,
             trajopt: &self.trajopt,
             planner: &self.planner,

@@ -20,9 +20,8 @@ fn planned(task: &Task, seed: u64) -> Trajectory {
 
 fn refined(task: &Task, t: &Trajectory) -> (Trajectory, contactplan::trajectory::refine::RefineReport) {
     let g = task.goal_cost(&task.query.goal);
-    let limits = task.model.robot_limits();
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
-    refine(&mut sim, t, &task.refine_problem(&g, &limits), &task.refine)
+    refine(&mut sim, t, &task.refine_problem(&g), &task.refine)
 }
 
 #[test]

@@ -42,8 +42,7 @@ pub struct RefineArgs {
 /// Refines `traj` on `task` towards `goal`; the refined (or original) trajectory and the report.
 pub fn refine_trajectory(task: &Task, traj: &Trajectory, goal: &[f64]) -> (Trajectory, RefineReport) {
     let goal_cost = task.goal_cost(goal);
-    let limits = task.model.robot_limits();
-    let problem = task.refine_problem(&goal_cost, &limits);
+    let problem = task.refine_problem(&goal_cost);
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     refine(&mut sim, traj, &problem, &task.refine)
 }

@@ -133,7 +133,7 @@ impl Trajectory {
             task: model.name.clone(),
             h,
             coordinates: model.coordinate_names(),
-            commands: model.robot_joints().iter().map(|j| j.name.clone()).collect(),
+            commands: command_names(model),
             steps,
         })
     }
@@ -186,7 +186,7 @@ impl Trajectory {
         if self.coordinates != names {
             return Err(format!("coordinates = {:?}: the task's are {names:?}", self.coordinates));
         }
-        let commands: Vec<String> = model.robot_joints().iter().map(|j| j.name.clone()).collect();
+        let commands = command_names(model);
         if self.commands != commands {
             return Err(format!("commands = {:?}: the task's are {commands:?}", self.commands));
         }
@@ -330,6 +330,11 @@ impl Trajectory {
         }
         Ok(Trajectory { task: task.to_string(), h, coordinates, commands, steps })
     }
+}
+
+/// The names of the commanded coordinates (the robot joints, in `q_a` order).
+fn command_names(model: &Model) -> Vec<String> {
+    model.robot_joints().iter().map(|j| j.name.clone()).collect()
 }
 
 fn is_json(path: &Path) -> bool {

@@ -124,21 +124,29 @@ pub struct RefineProblem<'a> {
     /// The final goal.
     pub goal: &'a GoalCost,
     /// Robot joint limits (`n_a` pairs).
-    pub limits: &'a [[f64; 2]],
-    /// Command cap per step (m or rad), the planner's `[trajopt] u_max`.
-    pub u_max: f64,
-    /// Barrier weight used when the settings give none.
-    pub kappa: f64,
-    /// The planner's goal tolerance (weighted distance).
-    pub tolerance: f64,
-    /// Penetration allowed at a regrasp state (m), the planner's `start_penetration`.
-    pub penetration: f64,
+    pub limits: Vec<[f64; 2]>,
     /// The task's sampler settings (stall regrasps; their budget from `planner`).
     pub sampler: &'a SamplerSettings,
-    /// The task's one-step optimization settings (stall regrasps score candidates with it).
+    /// The task's one-step optimization settings: the command cap per step `u_max` (m or rad),
+    /// the barrier weight used when the refinement settings give none, and the scoring of stall
+    /// regrasp candidates.
     pub trajopt: &'a TrajoptSettings,
-    /// The task's planner settings (regrasp budget and contact distance).
+    /// The task's planner settings: the goal tolerance (weighted distance), the penetration
+    /// allowed at a regrasp state (`start_penetration`, m), the regrasp budget and contact
+    /// distance.
     pub planner: &'a PlannerSettings,
+}
+
+impl RefineProblem<'_> {
+    fn u_max(&self) -> f64 {
+        self.trajopt.u_max
+    }
+    fn tolerance(&self) -> f64 {
+        self.planner.tolerance
+    }
+    fn penetration(&self) -> f64 {
+        self.planner.start_penetration
+    }
 }
 
 /// The outcome for one contact segment.
@@ -256,8 +264,8 @@ fn rollout(
         let u: Vec<f64> = u
             .iter()
             .zip(&q[no..])
-            .zip(p.limits)
-            .map(|((u, qa), l)| u.clamp(qa - p.u_max, qa + p.u_max).clamp(l[0], l[1]))
+            .zip(&p.limits)
+            .map(|((u, qa), l)| u.clamp(qa - p.u_max(), qa + p.u_max()).clamp(l[0], l[1]))
             .collect();
         let out = sim.step(q, &u, &StepRequest::exact()).ok()?;
         if !out.status().is_ok() || out.q_next.iter().any(|x| !x.is_finite()) {
@@ -445,6 +453,22 @@ fn optimize(
     Some(((states, u), c, iterations))
 }
 
+/// Trajectory steps of `(state, command)` pairs in `segment` (times set at the end).
+fn command_steps<'a>(
+    pairs: impl Iterator<Item = (&'a Vec<f64>, &'a Vec<f64>)>,
+    segment: usize,
+    transition: bool,
+) -> impl Iterator<Item = TrajectoryStep> {
+    pairs.map(move |(q, u)| TrajectoryStep {
+        t: 0.0,
+        q: q.clone(),
+        u: Some(u.clone()),
+        segment,
+        regrasp: false,
+        transition,
+    })
+}
+
 /// Commands resampled to `steps` steps (nearest in normalized time).
 fn resample(commands: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
     let t = commands.len();
@@ -461,13 +485,14 @@ pub fn refine(
     let clock = Instant::now();
     let model = sim.model();
     let no = model.n_u_obj;
-    let kappa = s.kappa.unwrap_or(p.kappa);
-    let seg_tol = s.segment_tolerance.unwrap_or(0.01 * p.tolerance);
-    let segs = segments(traj);
+    let kappa = s.kappa.unwrap_or(p.trajopt.kappa);
+    let seg_tol = s.segment_tolerance.unwrap_or(0.01 * p.tolerance());
+    let last_state = |t: &Trajectory| t.steps.last().map(|x| x.q.clone()).unwrap_or_default();
+    let count = |t: &Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
     if traj.steps.iter().any(|st| st.transition) {
         // Already refined (it has transition motions): returned as it is.
-        let d = p.goal.distance(&traj.steps.last().map(|x| x.q.clone()).unwrap_or_default());
-        let count = traj.steps.iter().filter(|st| st.u.is_some()).count();
+        let d = p.goal.distance(&last_state(traj));
+        let count = count(traj);
         let sm: f64 = traj.segment_commands().iter().map(|c| smoothness(c)).sum();
         let report = RefineReport {
             status: RefineStatus::Unchanged,
@@ -482,14 +507,14 @@ pub fn refine(
         };
         return (traj.clone(), report);
     }
-    let last_state = |t: &Trajectory| t.steps.last().map(|x| x.q.clone()).unwrap_or_default();
+    let segs = segments(traj);
     let final_before = p.goal.distance(&last_state(traj));
     let mut steps: Vec<TrajectoryStep> = Vec::new();
     let mut reports = Vec::new();
     let mut status = RefineStatus::Refined;
     let mut current: Vec<f64> = traj.steps[0].q.clone();
-    let mut adm = crate::sampler::Admissible::new(model, p.limits.to_vec(), 0.0);
-    let mut admissible = |q: &[f64]| adm.min_phi(&q[..no], &q[no..]) >= -p.penetration - 1e-12;
+    let mut adm = crate::sampler::Admissible::new(model, p.limits.clone(), 0.0);
+    let mut admissible = |q: &[f64]| adm.min_phi(&q[..no], &q[no..]) >= -p.penetration() - 1e-12;
     // The next regrasp's state with the object at `end`, when there is a next segment.
     let next_regrasp = |i: usize, end: &[f64]| -> Option<Vec<f64>> {
         segs.get(i + 1).map(|(_, next)| {
@@ -537,9 +562,9 @@ pub fn refine(
                 let u0 = resample(&seg.commands, h);
                 if let Some(((xs, us), _, it)) = optimize(sim, p, s, kappa, &target, radius, &start, &u0) {
                     iterations += it;
-                    let d = target.distance(xs.last().unwrap_or(&start));
-                    let smoother = smoothness(&us) <= smoothness(&seg.commands);
                     let end = xs.last().unwrap_or(&start);
+                    let d = target.distance(end);
+                    let smoother = smoothness(&us) <= smoothness(&seg.commands);
                     let regrasp_ok = next_regrasp(i, end).is_none_or(|q| admissible(&q));
                     if d <= accept + 1e-12 && (h < t || smoother) && regrasp_ok {
                         best = Some((xs, us));
@@ -566,20 +591,12 @@ pub fn refine(
                 }
             }
         }
-        let (xs, us) = match best {
-            Some(b) => b,
-            None => rollout(sim, p, &start, &seg.commands).unwrap_or((vec![start.clone()], Vec::new())),
+        let (xs, us) = match (best, original) {
+            (Some(b), _) => b,
+            (None, Some(o)) if !moved => o,
+            (None, _) => rollout(sim, p, &start, &seg.commands).unwrap_or((vec![start.clone()], Vec::new())),
         };
-        for (x, u) in xs.iter().skip(1).zip(&us) {
-            steps.push(TrajectoryStep {
-                t: 0.0,
-                q: x.clone(),
-                u: Some(u.clone()),
-                segment: i,
-                regrasp: false,
-                transition: false,
-            });
-        }
+        steps.extend(command_steps(xs.iter().skip(1).zip(&us), i, false));
         current = xs.last().cloned().unwrap_or(start);
         reports.push(SegmentReport {
             segment: i,
@@ -603,21 +620,21 @@ pub fn refine(
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     for _ in 0..s.stall_regrasps {
         let before = p.goal.distance(&current);
-        if before <= p.tolerance {
+        if before <= p.tolerance() {
             break;
         }
         let seg_clock = Instant::now();
         let mut regrasper = Regrasper::new(model, &dynamics, p.trajopt, p.sampler, &planner, p.goal.clone());
         let Some(qa) = regrasper.regrasp(&current[..no], &p.goal.goal, &mut rng) else { break };
         let Some(moves) =
-            transition(sim, p.limits, p.u_max, s.clearance, p.penetration, &current, &qa, &mut rng)
+            transition(sim, &p.limits, p.u_max(), s.clearance, p.penetration(), &current, &qa, &mut rng)
         else {
             break;
         };
         let start = moves.last().map_or_else(|| current.clone(), |(q, _)| q.clone());
         let hold = vec![start[no..].to_vec(); s.stall_steps];
         let Some(((xs, us), _, iterations)) =
-            optimize(sim, p, s, kappa, p.goal, 0.5 * p.tolerance, &start, &hold)
+            optimize(sim, p, s, kappa, p.goal, 0.5 * p.tolerance(), &start, &hold)
         else {
             break;
         };
@@ -626,26 +643,8 @@ pub fn refine(
             break;
         }
         let segment = steps.last().map_or(0, |st| st.segment) + 1;
-        for (q, u) in &moves {
-            steps.push(TrajectoryStep {
-                t: 0.0,
-                q: q.clone(),
-                u: Some(u.clone()),
-                segment,
-                regrasp: false,
-                transition: true,
-            });
-        }
-        for (x, u) in xs.iter().skip(1).zip(&us) {
-            steps.push(TrajectoryStep {
-                t: 0.0,
-                q: x.clone(),
-                u: Some(u.clone()),
-                segment,
-                regrasp: false,
-                transition: false,
-            });
-        }
+        steps.extend(command_steps(moves.iter().map(|(q, u)| (q, u)), segment, true));
+        steps.extend(command_steps(xs.iter().skip(1).zip(&us), segment, false));
         current = xs.last().cloned().unwrap_or(start);
         reports.push(SegmentReport {
             segment,
@@ -673,7 +672,6 @@ pub fn refine(
     if status == RefineStatus::Refined && !reports.iter().any(|r| r.refined) {
         status = RefineStatus::Unchanged;
     }
-    let count = |t: &Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
     let smooth_total = |f: &dyn Fn(&SegmentReport) -> f64| reports.iter().map(f).sum::<f64>();
     let out = if status == RefineStatus::Refined { refined } else { traj.clone() };
     let report = RefineReport {
