@@ -5,12 +5,14 @@
 //! Every test waits for the command's readiness line on stderr (the handler is installed before
 //! it is printed), never a fixed time.
 
+mod common;
+
 use contactplan::log::{inspect, read_messages};
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStderr, Command, ExitStatus, Stdio};
+use std::process::{Child, ChildStderr, Command, ExitStatus};
 
 const SIGNALS: [&str; 2] = ["INT", "TERM"];
 
@@ -23,14 +25,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Starts `contactplan ARGS` with stdout and stderr piped.
 fn spawn(args: &[&str], dir: &Path) -> (Child, BufReader<ChildStderr>) {
-    let mut child = Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = common::spawn_contactplan(args, dir);
     let stderr = BufReader::new(child.stderr.take().unwrap());
     (child, stderr)
 }

@@ -11,6 +11,8 @@
 //! over the commands (each command sees every kind of damage), which keeps the sweep to a few
 //! hundred runs of the release binary.
 
+mod common;
+
 use contactplan::task::{Task, TaskError};
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
@@ -53,14 +55,7 @@ struct Run {
 
 /// Runs the binary; a run that does not finish within [`TIMEOUT`] is killed and fails the test.
 fn run(dir: &Path, args: &[String]) -> Run {
-    let child = Command::new(env!("CARGO_BIN_EXE_contactplan"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = common::spawn_contactplan(args, dir);
     let pid = child.id();
     let (tx, rx) = mpsc::channel::<Output>();
     std::thread::spawn(move || {

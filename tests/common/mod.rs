@@ -158,3 +158,19 @@ pub fn pair_outputs<T: contactplan::math::Real>(
     let (n, pa, pb) = (sd.normal, sd.p_a, sd.p_b);
     [sd.phi, n.x, n.y, n.z, pa.x, pa.y, pa.z, pb.x, pb.y, pb.z]
 }
+
+/// Starts the `contactplan` binary with `args` in `dir`, stdin closed, stdout and stderr piped.
+pub fn spawn_contactplan<S: AsRef<std::ffi::OsStr>>(
+    args: &[S],
+    dir: &std::path::Path,
+) -> std::process::Child {
+    use std::process::Stdio;
+    std::process::Command::new(env!("CARGO_BIN_EXE_contactplan"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
