@@ -26,7 +26,7 @@ fn refined(task: &Task, t: &Trajectory) -> (Trajectory, contactplan::trajectory:
 
 #[test]
 fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did() {
-    let mut shorter = 0;
+    let (mut shorter, mut target) = (0, 0);
     for (task, seeds) in [(common::pushing(), 0..3), (common::hand(), 0..3)] {
         for seed in seeds {
             let t = planned(&task, seed);
@@ -44,12 +44,33 @@ fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did()
             assert_eq!((report.steps_before, report.steps_after), (count(&t), count(&r)), "{name}");
             assert_eq!(report.final_distance_before, last(&t));
             assert_eq!(report.final_distance_after, last(&r));
-            let total = |t: &Trajectory| t.segment_commands().iter().map(|c| smoothness(c)).sum::<f64>();
+            // Smoothness counts the commands in contact (transition motions are reported apart).
+            let total = |t: &Trajectory| {
+                let mut per: Vec<Vec<Vec<f64>>> = Vec::new();
+                for s in &t.steps {
+                    per.resize(per.len().max(s.segment + 1), Vec::new());
+                    if let (Some(u), false) = (&s.u, s.transition) {
+                        per[s.segment].push(u.clone());
+                    }
+                }
+                per.iter().map(|c| smoothness(c)).sum::<f64>()
+            };
             assert!((report.smoothness_before - total(&t)).abs() < 1e-12, "{name}");
             assert!((report.smoothness_after - total(&r)).abs() < 1e-12, "{name}");
-            assert_eq!(report.segments.len(), t.segment_commands().len());
-            // Same segments and regrasp configurations (the object where the refined motion
-            // left it); every regrasp state admissible.
+            let segments_after = r.steps.last().unwrap().segment + 1;
+            assert_eq!(report.segments.len(), segments_after, "{name}");
+            let original = t.steps.last().unwrap().segment + 1;
+            // Each refined segment replaces a run of original ones, in order, covering them all.
+            let spans: Vec<[usize; 2]> = report.segments.iter().filter_map(|s| s.original_segments).collect();
+            assert_eq!(spans.first().map(|s| s[0]), Some(0), "{name}");
+            assert_eq!(spans.last().map(|s| s[1]), Some(original - 1), "{name}");
+            for w in spans.windows(2) {
+                assert_eq!(w[1][0], w[0][1] + 1, "{name}: {spans:?}");
+            }
+            let steps_before: usize = report.segments.iter().map(|s| s.steps_before).sum();
+            assert_eq!(steps_before, report.steps_before, "{name}");
+            // The regrasps kept are original regrasp configurations, in order (the object where
+            // the refined motion left it); every regrasp state admissible.
             let regrasps = |t: &Trajectory| {
                 t.steps
                     .iter()
@@ -57,21 +78,44 @@ fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did()
                     .map(|s| s.q[task.model.n_u_obj..].to_vec())
                     .collect::<Vec<_>>()
             };
-            assert_eq!(regrasps(&r), regrasps(&t), "{name}");
+            let (kept, all) = (regrasps(&r), regrasps(&t));
+            let mut it = all.iter();
+            assert!(kept.iter().all(|q| it.any(|o| o == q)), "{name}: regrasps out of order or new");
             for s in r.steps.iter().filter(|s| s.regrasp) {
                 assert!(
                     common::min_phi(&task.model, &s.q) >= -task.planner.start_penetration - 1e-12,
                     "{name}"
                 );
             }
+            // No idle tail: the last command step of every segment but the final one moves
+            // the object (the robot wandering off before the next regrasp is cut).
+            let no = task.model.n_u_obj;
+            for k in 1..r.steps.len() {
+                let (a, b) = (&r.steps[k - 1], &r.steps[k]);
+                if b.regrasp && a.u.is_some() {
+                    let prev = &r.steps[k - 2];
+                    let moved = a.q[..no].iter().zip(&prev.q[..no]).any(|(x, y)| (x - y).abs() > 1e-12);
+                    assert!(moved, "{name}: idle step {} before a regrasp", k - 1);
+                }
+            }
             if report.status == RefineStatus::Refined && report.steps_after < report.steps_before {
                 shorter += 1;
+            }
+            let fewer = report.steps_after as f64 <= 0.7 * report.steps_before as f64;
+            if report.status == RefineStatus::Refined
+                && (fewer || 2.0 * report.smoothness_after <= report.smoothness_before)
+            {
+                target += 1;
             }
         }
     }
     assert!(
         shorter >= 3,
-        "the hand's paths get shorter (measured: 52 -> 42, 68 -> 42, 69 -> 58); {shorter} of 6 did"
+        "the hand's paths get shorter (measured: 52 -> 43, 68 -> 49, 69 -> 47); {shorter} of 6 did"
+    );
+    assert!(
+        target >= 3,
+        "30% fewer steps or 2x smoother (measured: pushing seed 0, hand seeds 1 and 2); {target} of 6"
     );
 }
 
@@ -84,6 +128,9 @@ fn refinement_settings_are_validated_by_name() {
         (RefineSettings { kappa: Some(-1.0), ..Default::default() }, "refine.kappa"),
         (RefineSettings { shorten: vec![0.5, 1.0], ..Default::default() }, "refine.shorten"),
         (RefineSettings { segment_tolerance: Some(0.0), ..Default::default() }, "refine.segment_tolerance"),
+        (RefineSettings { merge: 0, ..Default::default() }, "refine.merge"),
+        (RefineSettings { stall_steps: 0, ..Default::default() }, "refine.stall_steps"),
+        (RefineSettings { clearance: f64::INFINITY, ..Default::default() }, "refine.clearance"),
     ] {
         let e = s.validate().unwrap_err().to_string();
         assert!(e.contains(field), "{field}: {e}");
@@ -115,7 +162,7 @@ fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
         .unwrap()
         .arg("refine")
         .arg(&planned_file)
-        .args(["--json", "--out"])
+        .args(["--json", "--trajectory"])
         .arg(&out)
         .output()
         .unwrap();

@@ -24,8 +24,9 @@ pub struct RefineArgs {
     /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad) [default: --goal].
     #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
     goal_rpy: Option<String>,
-    /// Write the refined trajectory, JSON (`.json`) or CSV (other extensions); its folder must exist [default: none].
-    #[arg(long = "out")]
+    /// Write the refined trajectory, JSON (`.json`) or CSV (other extensions); its folder must
+    /// exist (`--out` is the same flag) [default: none].
+    #[arg(long = "trajectory", visible_alias = "out", value_name = "FILE")]
     out: Option<PathBuf>,
     /// Draw the trajectory before (faint) and after (solid) refinement as a PNG: the distance to
     /// the goal and every command coordinate against time; its folder must exist [default: none].
@@ -50,12 +51,18 @@ pub fn refine_trajectory(task: &Task, traj: &Trajectory, goal: &[f64]) -> (Traje
 /// Prints the report as text.
 pub fn print_report(r: &RefineReport) {
     println!(
-        "segment  steps before -> after  distance before -> after  smoothness before -> after  refined  time (s)"
+        "segment  replaces  steps before -> after  distance before -> after  smoothness before -> after  refined  time (s)"
     );
     for s in &r.segments {
+        let replaces = match s.original_segments {
+            Some([a, b]) if a == b => format!("{a}"),
+            Some([a, b]) => format!("{a}-{b}"),
+            None => format!("stall ({} transition steps)", s.transition_steps),
+        };
         println!(
-            "{:>7}  {:>5} -> {:<5}  {:>12} -> {:<12}  {:>12} -> {:<12}  {:<7}  {}",
+            "{:>7}  {:>8}  {:>5} -> {:<5}  {:>12} -> {:<12}  {:>12} -> {:<12}  {:<7}  {}",
             s.segment,
+            replaces,
             s.steps_before,
             s.steps_after,
             num(s.distance_before),
@@ -87,7 +94,7 @@ pub fn print_report(r: &RefineReport) {
 /// Runs `contactplan refine`.
 pub fn run(a: RefineArgs) -> Result<()> {
     super::common::set_quiet(a.quiet);
-    super::output::check_optional("--out", a.out.as_deref())?;
+    super::output::check_optional("--trajectory", a.out.as_deref())?;
     super::output::check_optional("--plot", a.plot.as_deref())?;
     let traj = Trajectory::read(&a.trajectory).map_err(|e| anyhow!("{e}"))?;
     let task = match &a.task {
@@ -113,7 +120,7 @@ pub fn run(a: RefineArgs) -> Result<()> {
     let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     let (refined, report) = refine_trajectory(&task, &traj, &goal);
     if let Some(out) = &a.out {
-        refined.write(out).map_err(|e| anyhow!("--out {}: cannot write: {e}", out.display()))?;
+        refined.write(out).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", out.display()))?;
     }
     if let Some(plot) = &a.plot {
         plot_before_after(plot, &task, &goal, &traj, &refined).map_err(|e| anyhow!("--plot {e}"))?;

@@ -1,6 +1,7 @@
 //! Scalars (with forward-mode derivatives), small 3D types, and the dense linear algebra used
 //! in the hot loops of the dynamics.
 
+mod banded;
 mod csc;
 mod dense;
 mod dual;
@@ -8,6 +9,7 @@ mod quat;
 mod real;
 mod vec3;
 
+pub use banded::{Band, solve_band_plus_low_rank};
 pub use csc::csc_from_dense;
 pub use dense::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
 pub use dual::{Dual, LANES};

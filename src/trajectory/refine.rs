@@ -1,32 +1,46 @@
 //! Refinement of a planned trajectory by trajectory optimization on the smoothed dynamics
 //! (Pang et al. refine their RRT paths the same way, `refine_rrt_with_traj_opt.py`).
 //!
-//! The path is split at its regrasps into contact segments. Each segment's commands
-//! `U = [u_1 .. u_T]` are optimized by Levenberg-Marquardt (Gauss-Newton with an adaptive
-//! damping, the trust region) on
+//! The path is split at its regrasps into contact segments, and each segment is first cut after
+//! the last step that moves the object (RRT extensions often end with the robot wandering off
+//! before the next regrasp teleports it). Then, from the first segment on, one optimized
+//! segment replaces a run of up to `merge` original segments (the longest run first, the regrasps
+//! inside it dropped): its commands `U = [u_1 .. u_T]` are optimized by Levenberg-Marquardt
+//! (Gauss-Newton with an adaptive damping, the trust region) on
 //!
-//! `C(U) = w d(x_T, target) + lambda sum_k |u_{k+1} - u_k|^2`
+//! `C(U) = w max(0, d(x_T, target) - r)^2 + lambda sum_k |u_{k+1} - u_k|^2`
 //!
-//! where `x_T` is the exact-dynamics rollout of `U` from the segment's start, `target` the
-//! segment's end pose (the final goal for the last segment), `d` the goal-weighted squared
+//! where `x_T` is the exact-dynamics rollout of `U` from the run's first regrasp, `target` the
+//! run's last original end pose (the final goal for the last segment), `d` the goal-weighted
 //! distance and the sum the command changes. The Jacobian of `x_T` comes from the smoothed
 //! dynamics' `A` and `B` along the exact rollout (`dx_T/du_k = A_T .. A_{k+1} B_k`), so the
 //! model is the smoothed one and every accepted step lowers the exact cost. Commands are kept
 //! within the joint limits and within `u_max` of the robot's position at each step (the planner's
-//! cap) while rolling out. Shorter horizons (fractions of the segment's steps, commands resampled
-//! in time) are tried first.
+//! cap) while rolling out, and commands at that cap are held in a step that would push them
+//! further (a projected step). The Gauss-Newton matrix is a band (command changes couple
+//! neighbouring steps) plus a term of the object's rank, solved in time linear in the horizon.
+//! Horizons of `shorten` fractions of the run's steps are tried before its own.
 //!
-//! A refined segment is kept only when its exact end is at least as close to the target as the
-//! original's (intermediate segments: within `segment_tolerance` of the original end pose, which
-//! the original reaches exactly); the refined trajectory as a whole only when its final distance to
-//! the goal is no worse than the original's and every regrasp state is free of penetration beyond
-//! the planner's start tolerance. Otherwise the original is returned, with the reason.
+//! A run is kept when its exact end is within `segment_tolerance` of the original end pose (the
+//! last: no farther from the goal than the original's end) and the next regrasp is free of
+//! penetration beyond the planner's start tolerance. A segment whose start moved (because the
+//! one before it was refined) and that cannot be brought back to its original end undoes the
+//! refinements back to the last segment that started where its original did. The refined
+//! trajectory as a whole is kept only when its final distance to the goal is no worse than the
+//! original's and every regrasp state is admissible; otherwise the refinement is retried with
+//! `merge = 1`, then without shorter horizons, then with only the cuts, and the original is
+//! returned with the reason if none succeeds.
+//!
+//! When the refined trajectory still ends outside the goal tolerance, contact-sampling
+//! trajectory optimization continues from its end: optimized chunks in the current contact while
+//! they make progress, and goal-conditioned sampler regrasps reached by transition motions when
+//! they stall (`sampled_segments`).
 
 use super::transition::transition;
 use super::{Trajectory, TrajectoryStep};
 use crate::dynamics::{Gradients, Simulator, StepRequest};
 use crate::goal::GoalCost;
-use crate::math::{cholesky_in_place, cholesky_solve_in_place};
+use crate::math::{Band, solve_band_plus_low_rank};
 use crate::model::{FieldError, check_nonnegative, check_positive};
 use crate::planner::{PlannerSettings, RegraspMode, Regrasper};
 use crate::sampler::SamplerSettings;
@@ -53,15 +67,19 @@ pub struct RefineSettings {
     /// Horizons tried before the segment's own, as fractions of its steps in (0, 1), shortest
     /// first (the first one kept wins); empty: only the segment's own horizon.
     pub shorten: Vec<f64>,
+    /// Most consecutive original segments one refined segment may replace (optimized from the
+    /// first's regrasp to the last's end, the regrasps between them dropped), >= 1.
+    pub merge: usize,
     /// Weighted distance (same units as the planner's tolerance) within which an intermediate
     /// segment must end of the original segment's end pose, > 0; omitted: a hundredth of the
     /// planner's goal tolerance.
     pub segment_tolerance: Option<f64>,
-    /// Goal-conditioned sampler regrasps tried when the refined trajectory still ends farther
-    /// than the planner's tolerance from the goal (the last segment's optimization stalled),
-    /// each reached by a transition motion and followed by a new optimized segment; >= 0.
+    /// Goal-conditioned sampler regrasps allowed when the refined trajectory still ends farther
+    /// than the planner's tolerance from the goal: the optimization goes on from its end in
+    /// chunks of `stall_steps` commands, and each chunk that stalls (ends less than 5% closer)
+    /// is replaced by a regrasp, reached by a transition motion, and a chunk from it; >= 0.
     pub stall_regrasps: usize,
-    /// Command steps of the segment optimized after a stall regrasp, >= 1.
+    /// Command steps of each chunk optimized after the refined trajectory stalled, >= 1.
     pub stall_steps: usize,
     /// Distance (m) a transition keeps between the robot and the object from lift-off to
     /// closing, > 0.
@@ -77,7 +95,8 @@ impl Default for RefineSettings {
             goal_weight: 1e6,
             smoothness_weight: 1.0,
             kappa: None,
-            shorten: vec![0.5, 0.7],
+            shorten: vec![0.4, 0.55, 0.7],
+            merge: 3,
             segment_tolerance: None,
             stall_regrasps: 2,
             stall_steps: 10,
@@ -109,6 +128,9 @@ impl RefineSettings {
         }
         if let Some(t) = self.segment_tolerance {
             check_positive("refine.segment_tolerance", t)?;
+        }
+        if self.merge == 0 {
+            return Err(FieldError::new("refine.merge", self.merge, "must be >= 1"));
         }
         if self.stall_steps == 0 {
             return Err(FieldError::new("refine.stall_steps", self.stall_steps, "must be >= 1"));
@@ -152,8 +174,12 @@ impl RefineProblem<'_> {
 /// The outcome for one contact segment.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SegmentReport {
-    /// Segment index.
+    /// Segment index in the refined trajectory.
     pub segment: usize,
+    /// The original segments `[first, last]` this one replaces (one optimized segment from the
+    /// first's regrasp to the last's end pose, the regrasps between them dropped); `None` for a
+    /// segment added at a stall.
+    pub original_segments: Option<[usize; 2]>,
     /// Command steps before and after.
     pub steps_before: usize,
     /// Command steps after.
@@ -174,6 +200,9 @@ pub struct SegmentReport {
     pub stall_regrasp: bool,
     /// Steps of the transition motion into this segment.
     pub transition_steps: usize,
+    /// Sum of squared command changes within the transition motion (not in `smoothness_after`,
+    /// which is that of the commands in contact, the ones an original segment has).
+    pub transition_smoothness: f64,
     /// Levenberg-Marquardt iterations over all horizons tried.
     pub iterations: usize,
     /// Wall time (s).
@@ -214,6 +243,8 @@ pub struct RefineReport {
     pub smoothness_before: f64,
     /// Smoothness after.
     pub smoothness_after: f64,
+    /// Refinements run (see [`refine`]): 1, or up to 4 when the first had to keep the original.
+    pub attempts: usize,
     /// Wall time (s).
     pub time_s: f64,
 }
@@ -225,6 +256,16 @@ type Rollout = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 struct Segment {
     start: Vec<f64>,
     commands: Vec<Vec<f64>>,
+}
+
+/// Where a refined segment begins in the output: the steps and reports before it, its first
+/// original segment, and whether it started where that original did.
+#[derive(Clone, Copy)]
+struct Mark {
+    steps: usize,
+    reports: usize,
+    first: usize,
+    unmoved: bool,
 }
 
 /// Sum of squared changes between consecutive commands.
@@ -308,8 +349,9 @@ fn error_jacobian(sim: &Simulator<'_>, target: &GoalCost, x: &[f64]) -> Vec<Vec<
     cols
 }
 
-/// Levenberg-Marquardt on one horizon from `u0`: the best (states, commands, cost) found and
-/// the iterations used.
+/// Levenberg-Marquardt on one horizon from `u0`, stopping when an iteration lowers the cost by
+/// less than the fraction `min_rel`: the best (states, commands, cost) found and the iterations
+/// used.
 #[allow(clippy::too_many_arguments)]
 fn optimize(
     sim: &mut Simulator<'_>,
@@ -320,6 +362,7 @@ fn optimize(
     radius: f64,
     start: &[f64],
     u0: &[Vec<f64>],
+    min_rel: f64,
 ) -> Option<(Rollout, f64, usize)> {
     let model = sim.model();
     let (nq, na, nu) = (model.n_q, model.n_a, model.n_u_obj);
@@ -364,19 +407,29 @@ fn optimize(
         let d = target.distance(&states[t]);
         let mut jac = vec![0.0; nv * n];
         let mut r = vec![0.0; nv];
-        if d > radius {
-            let ej = error_jacobian(sim, target, &states[t]);
-            let mut ge = vec![0.0; nv * n];
-            for i in 0..nv {
-                for j in 0..nu {
-                    let x = ej[i][j];
-                    if x != 0.0 {
-                        for (o, v) in ge[i * n..(i + 1) * n].iter_mut().zip(&sens[j * n..(j + 1) * n]) {
-                            *o += x * v;
-                        }
+        let ej = error_jacobian(sim, target, &states[t]);
+        let mut ge = vec![0.0; nv * n];
+        for i in 0..nv {
+            for j in 0..nu {
+                let x = ej[i][j];
+                if x != 0.0 {
+                    for (o, v) in ge[i * n..(i + 1) * n].iter_mut().zip(&sens[j * n..(j + 1) * n]) {
+                        *o += x * v;
                     }
                 }
             }
+        }
+        if d <= radius {
+            // Inside the radius the goal term is 0, but the model keeps it from moving the end:
+            // residual 0, Jacobian that of sqrt(w W) e, so steps smooth the commands in the
+            // directions that leave the end where it is (to first order).
+            for i in 0..nv {
+                let sw = (w * target.weights[i]).sqrt();
+                for (o, g) in jac[i * n..(i + 1) * n].iter_mut().zip(&ge[i * n..(i + 1) * n]) {
+                    *o = sw * g;
+                }
+            }
+        } else {
             let scale = 1.0 - radius / d;
             let mut dd = vec![0.0; n];
             for j in 0..nv {
@@ -393,19 +446,17 @@ fn optimize(
                 }
             }
         }
-        // H = J'J + lambda D'D, g = J'r + lambda D'(D U).
-        let mut hm = vec![0.0; n * n];
+        // H = J'J + lambda D'D, g = J'r + lambda D'(D U). D'D couples a step's commands only
+        // with its neighbours' (a band of half-width n_a) and J'J has rank <= n_v, so H is
+        // factorized as a band plus a low-rank term (linear in the horizon).
+        let mut band = Band::zeros(n, na);
         let mut g = vec![0.0; n];
+        let mut diag = vec![0.0; n];
         for i in 0..nv {
             let row = &jac[i * n..(i + 1) * n];
             for a in 0..n {
-                if row[a] == 0.0 {
-                    continue;
-                }
                 g[a] += row[a] * r[i];
-                for b in 0..=a {
-                    hm[a * n + b] += row[a] * row[b];
-                }
+                diag[a] += row[a] * row[a];
             }
         }
         for k in 0..t.saturating_sub(1) {
@@ -414,24 +465,44 @@ fn optimize(
                 let diff = u[k + 1][d] - u[k][d];
                 g[i0] -= lambda * diff;
                 g[i1] += lambda * diff;
-                hm[i0 * n + i0] += lambda;
-                hm[i1 * n + i1] += lambda;
-                hm[i1 * n + i0] -= lambda;
+                band.add(i0, i0, lambda);
+                band.add(i1, i1, lambda);
+                band.add(i1, i0, -lambda);
+                diag[i0] += lambda;
+                diag[i1] += lambda;
+            }
+        }
+        // Commands at their cap (u_max around the robot, or a joint limit) whose gradient
+        // pushes them further out are held (the rollout would clamp them, so the model's
+        // decrease would not happen): a projected Gauss-Newton step on the others.
+        for k in 0..t {
+            for (dd, l) in p.limits.iter().enumerate() {
+                let a = k * na + dd;
+                let qa = states[k][nu + dd];
+                let (lo, hi) = ((qa - p.u_max()).max(l[0]), (qa + p.u_max()).min(l[1]));
+                let tol = 1e-9 * (1.0 + qa.abs());
+                if (u[k][dd] <= lo + tol && g[a] > 0.0) || (u[k][dd] >= hi - tol && g[a] < 0.0) {
+                    band.clear_row(a);
+                    for i in 0..nv {
+                        jac[i * n + a] = 0.0;
+                    }
+                    diag[a] = 1.0;
+                    g[a] = 0.0;
+                }
             }
         }
         // Damped steps until one lowers the exact cost (or the damping gives up).
         let mut improved = false;
         for _ in 0..8 {
-            let mut l = hm.clone();
-            for a in 0..n {
-                l[a * n + a] += mu * (1.0 + hm[a * n + a]);
+            let mut l = band.clone();
+            for (a, d) in diag.iter().enumerate() {
+                l.add(a, a, mu * (1.0 + d));
             }
-            if !cholesky_in_place(&mut l, n) {
+            let mut step: Vec<f64> = g.iter().map(|x| -x).collect();
+            if !l.cholesky() || !solve_band_plus_low_rank(&l, &jac, nv, &mut step) {
                 mu *= 10.0;
                 continue;
             }
-            let mut step: Vec<f64> = g.iter().map(|x| -x).collect();
-            cholesky_solve_in_place(&l, n, &mut step);
             let trial: Vec<Vec<f64>> =
                 (0..t).map(|k| (0..na).map(|d| u[k][d] + step[k * na + d]).collect()).collect();
             if let Some((ts, tu)) = rollout(sim, p, start, &trial) {
@@ -440,7 +511,7 @@ fn optimize(
                     let rel = (c - tc) / c.max(1e-300);
                     (states, u, c) = (ts, tu, tc);
                     mu = (mu / 3.0).max(1e-9);
-                    improved = rel > 1e-9;
+                    improved = rel > min_rel;
                     break;
                 }
             }
@@ -475,12 +546,214 @@ fn resample(commands: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
     (0..steps).map(|j| commands[((j + 1) * t).div_ceil(steps).saturating_sub(1).min(t - 1)].clone()).collect()
 }
 
-/// Refines `traj` (see the module documentation). `sim` must be the task's simulator.
+/// An initial guess of `steps` commands for a span whose original took `span` steps, of which
+/// `commands` (its first segment's, from the same regrasp) are the first: those commands
+/// resampled to their share of the steps, then continued at their final velocity.
+fn extend(commands: &[Vec<f64>], steps: usize, span: usize) -> Vec<Vec<f64>> {
+    let own = (commands.len() * steps).div_ceil(span.max(1)).clamp(1, steps);
+    let mut out = resample(commands, own);
+    let n = out.len();
+    let v: Vec<f64> = if n >= 2 {
+        out[n - 1].iter().zip(&out[n - 2]).map(|(a, b)| a - b).collect()
+    } else {
+        vec![0.0; out[0].len()]
+    };
+    while out.len() < steps {
+        let next = out[out.len() - 1].iter().zip(&v).map(|(a, b)| a + b).collect();
+        out.push(next);
+    }
+    out
+}
+
+/// The optimization's target radius, as a fraction of the distance within which a segment is
+/// kept (the margin absorbs the model's error near the end).
+const RADIUS: f64 = 0.8;
+
+/// The relative cost decrease below which the optimization of a span stops (many spans are
+/// tried; one that crawls is not going to reach its target). Repairs and stall chunks run on to
+/// 1e-9.
+const SPAN_MIN_DECREASE: f64 = 1e-3;
+
+/// Relative decrease of the distance to the goal below which an optimized chunk has stalled.
+const MIN_PROGRESS: f64 = 0.05;
+
+/// `steps` commands continuing `prev` at its final velocity.
+fn continued(prev: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
+    let n = prev.len();
+    let last = &prev[n - 1];
+    let v: Vec<f64> = if n >= 2 {
+        last.iter().zip(&prev[n - 2]).map(|(a, b)| a - b).collect()
+    } else {
+        vec![0.0; last.len()]
+    };
+    (1..=steps).map(|k| last.iter().zip(&v).map(|(a, b)| a + k as f64 * b).collect()).collect()
+}
+
+/// Contact-sampling trajectory optimization (the report's roadmap item 10) from `current`
+/// towards the goal. Chunks of `stall_steps` commands are optimized in the current contact
+/// while each ends at least [`MIN_PROGRESS`] closer to the goal; when one stalls, the
+/// goal-conditioned sampler regrasps at the state, a transition motion takes the robot there,
+/// and a chunk is optimized from it. Each chunk is cut at its first state within `stop` of the
+/// goal, where the search ends; it also ends after `stall_regrasps` regrasps, or when a
+/// regrasp's chunk stalls too. Appends the steps (a new segment at every transition) and their
+/// reports; returns the final state. `contact`: the commands of the segment `current` ends
+/// (continued by the first chunk and merged into its report), or none.
+#[allow(clippy::too_many_arguments)]
+fn sampled_segments(
+    sim: &mut Simulator<'_>,
+    p: &RefineProblem<'_>,
+    s: &RefineSettings,
+    kappa: f64,
+    mut current: Vec<f64>,
+    mut contact: Vec<Vec<f64>>,
+    stop: f64,
+    rng: &mut ChaCha8Rng,
+    steps: &mut Vec<TrajectoryStep>,
+    reports: &mut Vec<SegmentReport>,
+) -> Vec<f64> {
+    let model = sim.model();
+    let no = model.n_u_obj;
+    let planner = PlannerSettings { regrasp: RegraspMode::Goal, ..p.planner.clone() };
+    let dynamics = sim.settings().clone();
+    let mut regrasps = 0;
+    let mut regrasp_next = false;
+    while p.goal.distance(&current) > stop {
+        let seg_clock = Instant::now();
+        let before = p.goal.distance(&current);
+        let (moves, start) = if regrasp_next {
+            if regrasps == s.stall_regrasps {
+                break;
+            }
+            regrasps += 1;
+            let mut regrasper =
+                Regrasper::new(model, &dynamics, p.trajopt, p.sampler, &planner, p.goal.clone());
+            let Some(qa) = regrasper.regrasp(&current[..no], &p.goal.goal, rng) else { break };
+            let Some(moves) =
+                transition(sim, &p.limits, p.u_max(), s.clearance, p.penetration(), &current, &qa, rng)
+            else {
+                break;
+            };
+            let start = moves.last().map_or_else(|| current.clone(), |(q, _)| q.clone());
+            (moves, start)
+        } else {
+            (Vec::new(), current.clone())
+        };
+        let init = if contact.is_empty() {
+            vec![start[no..].to_vec(); s.stall_steps]
+        } else {
+            continued(&contact, s.stall_steps)
+        };
+        let Some(((mut xs, mut us), _, iterations)) =
+            optimize(sim, p, s, kappa, p.goal, 0.5 * stop, &start, &init, 1e-9)
+        else {
+            break;
+        };
+        if let Some(k) = xs.iter().position(|x| p.goal.distance(x) <= stop) {
+            xs.truncate(k.max(1) + 1);
+            us.truncate(k.max(1));
+        }
+        let after = p.goal.distance(xs.last().unwrap_or(&start));
+        if after > (1.0 - MIN_PROGRESS) * before && after > stop {
+            if !moves.is_empty() {
+                // A fresh grasp that does not help either: give up.
+                break;
+            }
+            regrasp_next = true;
+            continue;
+        }
+        let fresh = !moves.is_empty();
+        let segment = steps.last().map_or(0, |st| st.segment) + usize::from(!moves.is_empty());
+        steps.extend(command_steps(moves.iter().map(|(q, u)| (q, u)), segment, true));
+        steps.extend(command_steps(xs.iter().skip(1).zip(&us), segment, false));
+        current = xs.last().cloned().unwrap_or(start);
+        if !moves.is_empty() {
+            contact.clear();
+        }
+        contact.extend(us.iter().cloned());
+        regrasp_next = false;
+        let moves_u: Vec<Vec<f64>> = moves.iter().map(|(_, u)| u.clone()).collect();
+        match reports.last_mut() {
+            Some(r) if !fresh && r.segment == segment => {
+                r.steps_after += us.len();
+                r.distance_after = after;
+                r.smoothness_after = smoothness(&contact);
+                r.iterations += iterations;
+                r.time_s += seg_clock.elapsed().as_secs_f64();
+            }
+            _ => reports.push(SegmentReport {
+                segment,
+                original_segments: None,
+                steps_before: 0,
+                steps_after: moves.len() + us.len(),
+                distance_before: before,
+                distance_after: after,
+                smoothness_before: 0.0,
+                smoothness_after: smoothness(&contact),
+                transition_smoothness: smoothness(&moves_u),
+                refined: true,
+                stall_regrasp: true,
+                transition_steps: moves.len(),
+                iterations,
+                time_s: seg_clock.elapsed().as_secs_f64(),
+            }),
+        }
+    }
+    current
+}
+
+/// Refines `traj` (see the module documentation); `sim` must be the task's simulator. When the
+/// refinement has to return the original (a later regrasp would penetrate, or the final
+/// distance got worse), it is run again with one refined segment per original segment, and
+/// then with the original horizons only, and last with only the idle steps removed: the first
+/// of these that refines is returned (`attempts` in the report).
 pub fn refine(
     sim: &mut Simulator<'_>,
     traj: &Trajectory,
     p: &RefineProblem<'_>,
     s: &RefineSettings,
+) -> (Trajectory, RefineReport) {
+    let clock = Instant::now();
+    let variants = [
+        (s.clone(), true),
+        (RefineSettings { merge: 1, ..s.clone() }, true),
+        (RefineSettings { merge: 1, shorten: Vec::new(), ..s.clone() }, true),
+        (s.clone(), false),
+    ];
+    let failed = |r: &RefineReport| {
+        matches!(r.status, RefineStatus::RegraspPenetrates | RefineStatus::WorseFinalDistance)
+    };
+    let mut results: Vec<(Trajectory, RefineReport)> = Vec::new();
+    for (k, v) in variants.iter().enumerate() {
+        if k > 0 && *v == variants[k - 1] {
+            continue;
+        }
+        let out = refine_once(sim, traj, p, &v.0, v.1);
+        let done = !failed(&out.1);
+        results.push(out);
+        if done {
+            break;
+        }
+    }
+    let attempts = results.len();
+    // All failed: the first attempt's reason.
+    let (t, mut r) = if results.last().is_some_and(|(_, r)| failed(r)) {
+        results.swap_remove(0)
+    } else {
+        results.pop().expect("one attempt")
+    };
+    r.attempts = attempts;
+    r.time_s = clock.elapsed().as_secs_f64();
+    (t, r)
+}
+
+/// One refinement with the settings `s`; without `optimize`, the segments are only trimmed of
+/// their idle steps (and a stall continued).
+fn refine_once(
+    sim: &mut Simulator<'_>,
+    traj: &Trajectory,
+    p: &RefineProblem<'_>,
+    s: &RefineSettings,
+    optimize_segments: bool,
 ) -> (Trajectory, RefineReport) {
     let clock = Instant::now();
     let model = sim.model();
@@ -503,6 +776,7 @@ pub fn refine(
             final_distance_after: d,
             smoothness_before: sm,
             smoothness_after: sm,
+            attempts: 1,
             time_s: clock.elapsed().as_secs_f64(),
         };
         return (traj.clone(), report);
@@ -510,156 +784,258 @@ pub fn refine(
     let segs = segments(traj);
     let final_before = p.goal.distance(&last_state(traj));
     let mut steps: Vec<TrajectoryStep> = Vec::new();
-    let mut reports = Vec::new();
+    let mut reports: Vec<SegmentReport> = Vec::new();
     let mut status = RefineStatus::Refined;
     let mut current: Vec<f64> = traj.steps[0].q.clone();
     let mut adm = crate::sampler::Admissible::new(model, p.limits.clone(), 0.0);
     let mut admissible = |q: &[f64]| adm.min_phi(&q[..no], &q[no..]) >= -p.penetration() - 1e-12;
-    // The next regrasp's state with the object at `end`, when there is a next segment.
+    // Each original segment from its own start, with its trailing idle steps (the robot moving
+    // on after the object stopped, before the next regrasp teleports it) removed: its end is the
+    // target of the spans that end with it.
+    let originals: Vec<Option<Rollout>> = segs
+        .iter()
+        .map(|(_, seg)| {
+            rollout(sim, p, &seg.start, &seg.commands).map(|(mut xs, mut us)| {
+                let moved =
+                    |a: &[f64], b: &[f64]| a[..no].iter().zip(&b[..no]).any(|(x, y)| (x - y).abs() > 1e-12);
+                let end = xs.last().cloned().unwrap_or_default();
+                let keep = (0..us.len()).rev().find(|&k| moved(&xs[k], &end)).map_or(0, |k| k + 1);
+                xs.truncate(keep + 1);
+                us.truncate(keep);
+                (xs, us)
+            })
+        })
+        .collect();
+    let original_end = |j: usize| -> Vec<f64> {
+        originals[j].as_ref().map_or(segs[j].1.start.clone(), |(x, _)| x.last().cloned().unwrap_or_default())
+    };
+    // Segments (not the first or the last) that do nothing once trimmed: their regrasps are
+    // dropped.
+    let dropped: Vec<bool> = (0..segs.len())
+        .map(|k| {
+            k > 0
+                && k + 1 < segs.len()
+                && originals[k].as_ref().map_or(segs[k].1.commands.is_empty(), |(_, u)| u.is_empty())
+        })
+        .collect();
+    // The next regrasp's state with the object at `end`, when a segment follows segment `i`.
     let next_regrasp = |i: usize, end: &[f64]| -> Option<Vec<f64>> {
-        segs.get(i + 1).map(|(_, next)| {
-            let mut q = next.start.clone();
+        (i + 1..segs.len()).find(|&k| !dropped[k]).map(|k| {
+            let mut q = segs[k].1.start.clone();
             q[..no].copy_from_slice(&end[..no]);
             q
         })
     };
-    for (i, (regrasp, seg)) in segs.iter().enumerate() {
+    // The report of a refined segment that replaces the original segments `from..=to`.
+    let span_report = |segment: usize,
+                       [from, to]: [usize; 2],
+                       us: &[Vec<f64>],
+                       end: &[f64],
+                       refined: bool,
+                       iterations: usize,
+                       time_s: f64| {
+        let last = to + 1 == segs.len();
+        let target = if last { p.goal.clone() } else { p.goal.towards(&original_end(to)[..no]) };
+        SegmentReport {
+            segment,
+            original_segments: Some([from, to]),
+            steps_before: (from..=to).map(|k| segs[k].1.commands.len()).sum(),
+            steps_after: us.len(),
+            distance_before: if last { final_before } else { 0.0 },
+            distance_after: target.distance(end),
+            smoothness_before: (from..=to).map(|k| smoothness(&segs[k].1.commands)).sum(),
+            smoothness_after: smoothness(us),
+            refined,
+            stall_regrasp: false,
+            transition_steps: 0,
+            transition_smoothness: 0.0,
+            iterations,
+            time_s,
+        }
+    };
+    let mut i = 0;
+    let mut dropped_from: Option<usize> = None;
+    // Where each refined segment begins (to undo refinements), and the segment last undone to.
+    let mut marks: Vec<Mark> = Vec::new();
+    let mut backtracked: Option<usize> = None;
+    while i < segs.len() {
         let seg_clock = Instant::now();
-        let last = i + 1 == segs.len();
+        let (regrasp, seg) = &segs[i];
+        let commands = originals[i].as_ref().map_or(&seg.commands, |(_, u)| u);
+        if dropped[i] {
+            // A regrasp whose segment does nothing: dropped (the object has not moved, so the
+            // next segment's regrasp and target still hold); reported with the next span.
+            dropped_from.get_or_insert(i);
+            i += 1;
+            continue;
+        }
         // The segment starts at the regrasp configuration with the object where it is now.
         let mut start = seg.start.clone();
         start[..no].copy_from_slice(&current[..no]);
         if regrasp.is_some() && !admissible(&start) {
             status = RefineStatus::RegraspPenetrates;
         }
+        let segment = steps.last().map_or(0, |st| st.segment + usize::from(regrasp.is_some()));
+        let moved = start != seg.start;
+        marks.push(Mark {
+            steps: steps.len(),
+            reports: reports.len(),
+            first: dropped_from.unwrap_or(i),
+            unmoved: !moved,
+        });
         steps.push(TrajectoryStep {
             t: 0.0,
             q: start.clone(),
             u: None,
-            segment: i,
+            segment,
             regrasp: regrasp.is_some(),
             transition: false,
         });
-        // The original segment from its own start: its end is the target of an intermediate
-        // segment.
-        let original = rollout(sim, p, &seg.start, &seg.commands);
-        let original_end =
-            original.as_ref().map_or(seg.start.clone(), |(x, _)| x.last().cloned().unwrap_or_default());
-        let target = if last { p.goal.clone() } else { p.goal.towards(&original_end[..no]) };
-        let before = target.distance(&original_end);
-        // Kept when within `accept` of the target; optimized towards `radius` inside it.
-        let accept = if last { before.max(0.0) } else { seg_tol };
-        let radius = 0.5 * accept;
-        let mut best: Option<Rollout> = None;
+        // Spans i..=j, the longest first: one optimized segment from this start to segment j's
+        // end (the goal for the last), dropping the regrasps in between.
+        let mut best: Option<(usize, Rollout)> = None;
         let mut iterations = 0;
-        if !seg.commands.is_empty() {
-            let t = seg.commands.len();
+        let spans = if optimize_segments { i..segs.len().min(i + s.merge) } else { i..i };
+        for j in spans.rev() {
+            if j > i && segs[i + 1..=j].iter().all(|(_, s)| s.commands.is_empty()) {
+                continue;
+            }
+            let last = j + 1 == segs.len();
+            let end_j = original_end(j);
+            let target = if last { p.goal.clone() } else { p.goal.towards(&end_j[..no]) };
+            let before = if last { final_before } else { 0.0 };
+            let accept = if last { before.max(0.0) } else { seg_tol };
+            let radius = RADIUS * accept;
+            let span: usize = (i..=j)
+                .map(|k| originals[k].as_ref().map_or(segs[k].1.commands.len(), |(_, u)| u.len()))
+                .sum();
+            let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].1.commands)).sum();
+            if span == 0 {
+                continue;
+            }
             let mut horizons: Vec<usize> =
-                s.shorten.iter().map(|f| ((f * t as f64).ceil() as usize).clamp(1, t)).collect();
-            horizons.push(t);
+                s.shorten.iter().map(|f| ((f * span as f64).ceil() as usize).clamp(1, span)).collect();
+            horizons.push(span);
             horizons.dedup();
             for h in horizons {
-                let u0 = resample(&seg.commands, h);
-                if let Some(((xs, us), _, it)) = optimize(sim, p, s, kappa, &target, radius, &start, &u0) {
-                    iterations += it;
-                    let end = xs.last().unwrap_or(&start);
-                    let d = target.distance(end);
-                    let smoother = smoothness(&us) <= smoothness(&seg.commands);
-                    let regrasp_ok = next_regrasp(i, end).is_none_or(|q| admissible(&q));
-                    if d <= accept + 1e-12 && (h < t || smoother) && regrasp_ok {
-                        best = Some((xs, us));
-                        break;
-                    }
+                let u0 = if commands.is_empty() {
+                    vec![start[no..].to_vec(); h]
+                } else {
+                    extend(commands, h, span)
+                };
+                let Some(((xs, us), _, it)) =
+                    optimize(sim, p, s, kappa, &target, radius, &start, &u0, SPAN_MIN_DECREASE)
+                else {
+                    continue;
+                };
+                iterations += it;
+                let end = xs.last().unwrap_or(&start);
+                let d = target.distance(end);
+                let better = h < span || smoothness(&us) <= span_smoothness;
+                let regrasp_ok = next_regrasp(j, end).is_none_or(|q| admissible(&q));
+                if d <= accept + 1e-12 && better && regrasp_ok {
+                    best = Some((j, (xs, us)));
+                    break;
                 }
+            }
+            if best.is_some() {
+                break;
             }
         }
         let refined = best.is_some();
         // Not refined, but started where the original did not (a refined segment before it
         // moved the object): track the original end with the original horizon, no smoothing
         // term, so that the next regrasp stays admissible.
-        let moved = start != seg.start;
-        if best.is_none() && moved && !seg.commands.is_empty() {
+        let last = i + 1 == segs.len();
+        let target = if last { p.goal.clone() } else { p.goal.towards(&original_end(i)[..no]) };
+        let accept = if last { final_before.max(0.0) } else { seg_tol };
+        if best.is_none() && moved && !commands.is_empty() {
             let tracking = RefineSettings { smoothness_weight: 0.0, ..s.clone() };
             if let Some(((xs, us), _, it)) =
-                optimize(sim, p, &tracking, kappa, &target, radius, &start, &seg.commands)
+                optimize(sim, p, &tracking, kappa, &target, RADIUS * accept, &start, commands, 1e-9)
             {
                 iterations += it;
                 let end = xs.last().unwrap_or(&start);
                 let regrasp_ok = next_regrasp(i, end).is_none_or(|q| admissible(&q));
                 if target.distance(end) <= accept + 1e-12 && regrasp_ok {
-                    best = Some((xs, us));
+                    best = Some((i, (xs, us)));
                 }
             }
         }
-        let (xs, us) = match (best, original) {
+        // Still not within reach, from a moved start: undo the refinements back to the last
+        // segment that started where its original did, replay the originals from there (they
+        // end where this segment's original starts), and take this one again.
+        if best.is_none()
+            && moved
+            && backtracked != Some(i)
+            && let Some(root) = marks[..marks.len() - 1].iter().rposition(|m| m.unmoved)
+        {
+            let m = marks[root];
+            steps.truncate(m.steps);
+            reports.truncate(m.reports);
+            marks.truncate(root);
+            current = steps.last().map_or_else(|| traj.steps[0].q.clone(), |st| st.q.clone());
+            for k in (m.first..i).filter(|&k| k == m.first || !dropped[k]) {
+                let mut start = segs[k].1.start.clone();
+                start[..no].copy_from_slice(&current[..no]);
+                marks.push(Mark {
+                    steps: steps.len(),
+                    reports: reports.len(),
+                    first: k,
+                    unmoved: start == segs[k].1.start,
+                });
+                let segment = steps.last().map_or(0, |st| st.segment + usize::from(k > 0));
+                steps.push(TrajectoryStep {
+                    t: 0.0,
+                    q: start.clone(),
+                    u: None,
+                    segment,
+                    regrasp: k > 0,
+                    transition: false,
+                });
+                let own = originals[k].as_ref().map_or(&segs[k].1.commands, |(_, u)| u);
+                let (xs, us) = rollout(sim, p, &start, own).unwrap_or((vec![start.clone()], Vec::new()));
+                steps.extend(command_steps(xs.iter().skip(1).zip(&us), segment, false));
+                current = xs.last().cloned().unwrap_or(start);
+                let last_k = (k + 1..i).find(|&x| !dropped[x]).map_or(i - 1, |x| x - 1);
+                let refined = us.len() < segs[k].1.commands.len();
+                reports.push(span_report(segment, [k, last_k], &us, &current, refined, 0, 0.0));
+            }
+            dropped_from = None;
+            backtracked = Some(i);
+            continue;
+        }
+        let (j, (xs, us)) = match (best, &originals[i]) {
             (Some(b), _) => b,
-            (None, Some(o)) if !moved => o,
-            (None, _) => rollout(sim, p, &start, &seg.commands).unwrap_or((vec![start.clone()], Vec::new())),
+            (None, Some(o)) if !moved => (i, o.clone()),
+            (None, _) => (i, rollout(sim, p, &start, commands).unwrap_or((vec![start.clone()], Vec::new()))),
         };
-        steps.extend(command_steps(xs.iter().skip(1).zip(&us), i, false));
-        current = xs.last().cloned().unwrap_or(start);
-        reports.push(SegmentReport {
-            segment: i,
-            steps_before: seg.commands.len(),
-            steps_after: us.len(),
-            distance_before: before,
-            distance_after: target.distance(&current),
-            smoothness_before: smoothness(&seg.commands),
-            smoothness_after: smoothness(&us),
-            refined,
-            stall_regrasp: false,
-            transition_steps: 0,
-            iterations,
-            time_s: seg_clock.elapsed().as_secs_f64(),
-        });
-    }
-    // Stalled: the trajectory ends outside the goal tolerance. Regrasp with the goal-conditioned
-    // sampler at the end state, move there by a transition, and optimize a new segment.
-    let planner = PlannerSettings { regrasp: RegraspMode::Goal, ..p.planner.clone() };
-    let dynamics = sim.settings().clone();
-    let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
-    for _ in 0..s.stall_regrasps {
-        let before = p.goal.distance(&current);
-        if before <= p.tolerance() {
-            break;
-        }
-        let seg_clock = Instant::now();
-        let mut regrasper = Regrasper::new(model, &dynamics, p.trajopt, p.sampler, &planner, p.goal.clone());
-        let Some(qa) = regrasper.regrasp(&current[..no], &p.goal.goal, &mut rng) else { break };
-        let Some(moves) =
-            transition(sim, &p.limits, p.u_max(), s.clearance, p.penetration(), &current, &qa, &mut rng)
-        else {
-            break;
-        };
-        let start = moves.last().map_or_else(|| current.clone(), |(q, _)| q.clone());
-        let hold = vec![start[no..].to_vec(); s.stall_steps];
-        let Some(((xs, us), _, iterations)) =
-            optimize(sim, p, s, kappa, p.goal, 0.5 * p.tolerance(), &start, &hold)
-        else {
-            break;
-        };
-        let after = p.goal.distance(xs.last().unwrap_or(&start));
-        if after >= before {
-            break;
-        }
-        let segment = steps.last().map_or(0, |st| st.segment) + 1;
-        steps.extend(command_steps(moves.iter().map(|(q, u)| (q, u)), segment, true));
         steps.extend(command_steps(xs.iter().skip(1).zip(&us), segment, false));
         current = xs.last().cloned().unwrap_or(start);
-        reports.push(SegmentReport {
-            segment,
-            steps_before: 0,
-            steps_after: moves.len() + us.len(),
-            distance_before: before,
-            distance_after: after,
-            smoothness_before: 0.0,
-            smoothness_after: smoothness(&us),
-            refined: true,
-            stall_regrasp: true,
-            transition_steps: moves.len(),
-            iterations,
-            time_s: seg_clock.elapsed().as_secs_f64(),
-        });
+        let from = dropped_from.take().unwrap_or(i);
+        let refined = refined || us.len() < seg.commands.len();
+        let time_s = seg_clock.elapsed().as_secs_f64();
+        reports.push(span_report(segment, [from, j], &us, &current, refined, iterations, time_s));
+        i = j + 1;
+    }
+    // Stalled: the trajectory ends outside the goal tolerance. Contact-sampling trajectory
+    // optimization from its end state.
+    let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
+    if p.goal.distance(&current) > p.tolerance() {
+        let segment = steps.last().map_or(0, |st| st.segment);
+        let contact = steps.iter().filter(|st| st.segment == segment).filter_map(|st| st.u.clone()).collect();
+        sampled_segments(
+            sim,
+            p,
+            s,
+            kappa,
+            current,
+            contact,
+            p.tolerance(),
+            &mut rng,
+            &mut steps,
+            &mut reports,
+        );
     }
     for (k, st) in steps.iter_mut().enumerate() {
         st.t = k as f64 * traj.h;
@@ -687,6 +1063,7 @@ pub fn refine(
             smooth_total(&|r| r.smoothness_before)
         },
         segments: reports,
+        attempts: 1,
         time_s: clock.elapsed().as_secs_f64(),
     };
     (out, report)

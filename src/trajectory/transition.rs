@@ -17,6 +17,9 @@ use rand::{Rng, RngExt};
 
 /// Longest lift-off or pre-grasp, in steps.
 const MAX_RETREAT_STEPS: usize = 30;
+/// Times a step that moves the object before the closing step is halved before the transition
+/// gives up.
+const MAX_SPLITS: usize = 3;
 /// Intermediate configurations drawn before a transition gives up.
 const MAX_VIA_DRAWS: usize = 200;
 
@@ -120,15 +123,26 @@ pub fn transition(
             return None;
         }
     }
+    // The exact step linearizes the signed distances at its start, so a long step that passes
+    // close to the object can push it although no waypoint touches it: such a step is split in
+    // halves (in joint space, from where the robot is), up to MAX_SPLITS times.
     let mut q = from.to_vec();
     let mut out = Vec::with_capacity(waypoints.len());
-    for (k, u) in waypoints.into_iter().enumerate() {
+    let mut pending: std::collections::VecDeque<(Vec<f64>, usize, bool)> =
+        waypoints.into_iter().enumerate().map(|(k, w)| (w, 0, k == last)).collect();
+    while let Some((u, splits, closing)) = pending.pop_front() {
         let step = sim.step(&q, &u, &StepRequest::exact()).ok()?;
         if !step.status().is_ok() || step.q_next.iter().any(|v| !v.is_finite()) {
             return None;
         }
-        if k < last && step.q_next[..no].iter().zip(x).any(|(a, b)| (a - b).abs() > 1e-9) {
-            return None;
+        if !closing && step.q_next[..no].iter().zip(x).any(|(a, b)| (a - b).abs() > 1e-9) {
+            if splits == MAX_SPLITS {
+                return None;
+            }
+            let mid: Vec<f64> = q[no..].iter().zip(&u).map(|(a, b)| 0.5 * (a + b)).collect();
+            pending.push_front((u, splits + 1, false));
+            pending.push_front((mid, splits + 1, false));
+            continue;
         }
         q = step.q_next;
         out.push((q.clone(), u));
