@@ -238,6 +238,47 @@ fn plan_refine_replays_the_refined_trajectory_in_the_log_after_the_path() {
     // The start scene, the path replay (every node of the path), then the refined states.
     let path_nodes = v["path"].as_array().unwrap().len() + v["collapsed_regrasps"].as_u64().unwrap() as usize;
     assert_eq!(scene["message_count"].as_u64().unwrap() as usize, 1 + path_nodes + refined.steps.len());
+    // `refine --log` on the planned trajectory: the planned then the refined states, on a
+    // finished log.
+    let planned = dir.join("planned.json");
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .args(["plan", "planar_hand", "--no-log", "-q", "--trajectory"])
+        .arg(&planned)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (log2, out2) = (dir.join("refine.mcap"), dir.join("refined2.json"));
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .arg("refine")
+        .arg(&planned)
+        .arg("--log")
+        .arg(&log2)
+        .arg("--trajectory")
+        .arg(&out2)
+        .arg("-q")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = assert_cmd::Command::cargo_bin("contactplan")
+        .unwrap()
+        .arg("inspect")
+        .arg(&log2)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let i: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(i["valid"], true, "{i}");
+    let count = |topic: &str| {
+        i["channels"].as_array().unwrap().iter().find(|c| c["topic"] == topic).unwrap()["message_count"]
+            .as_u64()
+            .unwrap() as usize
+    };
+    let (before, after) = (Trajectory::read(&planned).unwrap(), Trajectory::read(&out2).unwrap());
+    assert_eq!(count("/scene"), before.steps.len() + after.steps.len());
+    assert_eq!(count("/tree"), 2, "one line per trajectory");
+    assert_eq!(after, refined, "the same refinement as plan --refine");
 }
 
 #[test]

@@ -32,6 +32,10 @@ pub struct RefineArgs {
     /// the goal and every command coordinate against time; its folder must exist [default: none].
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Write an MCAP log that replays the planned and then the refined trajectory on `/scene`
+    /// (their object-space lines on `/tree`); its folder must exist [default: no log].
+    #[arg(long)]
+    log: Option<PathBuf>,
     /// Print one JSON object (the report).
     #[arg(long)]
     json: bool,
@@ -96,6 +100,7 @@ pub fn run(a: RefineArgs) -> Result<()> {
     super::common::set_quiet(a.quiet);
     super::output::check_optional("--trajectory", a.out.as_deref())?;
     super::output::check_optional("--plot", a.plot.as_deref())?;
+    super::output::check_optional("--log", a.log.as_deref())?;
     let traj = Trajectory::read(&a.trajectory).map_err(|e| anyhow!("{e}"))?;
     let task = match &a.task {
         Some(t) => load_task(Some(t))?,
@@ -125,11 +130,41 @@ pub fn run(a: RefineArgs) -> Result<()> {
     if let Some(plot) = &a.plot {
         plot_before_after(plot, &task, &goal, &traj, &refined).map_err(|e| anyhow!("--plot {e}"))?;
     }
+    if let Some(path) = &a.log {
+        write_replay_log(path, &task, &goal, &traj, &refined)?;
+    }
     if a.json {
         print_json(&serde_json::to_value(&report)?);
     } else {
         print_report(&report);
     }
+    Ok(())
+}
+
+/// The log of `refine --log`: the run's task and parameters, then the planned and the refined
+/// trajectory replayed one after the other (written after the refinement, which takes seconds,
+/// so an interrupted run leaves no file rather than a partial one).
+fn write_replay_log(
+    path: &std::path::Path,
+    task: &Task,
+    goal: &[f64],
+    before: &Trajectory,
+    after: &Trajectory,
+) -> Result<()> {
+    use contactplan::log::Recorder;
+    use contactplan::viz::RunInfo;
+    use contactplan::viz::plan_log::PlanLog;
+    let mut rec = Recorder::new().write_to(path)?;
+    let mut parameters = std::collections::BTreeMap::new();
+    parameters.insert("refine".to_string(), serde_json::to_string(&task.refine)?);
+    parameters.insert("goal".to_string(), serde_json::to_string(goal)?);
+    RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(&rec)?;
+    let mut log = PlanLog::new(&rec, &task.model, goal);
+    let states = |t: &Trajectory| t.steps.iter().map(|s| s.q.clone()).collect::<Vec<_>>();
+    log.trajectory_replay("planned", &states(before));
+    log.trajectory_replay("refined", &states(after));
+    drop(log);
+    rec.finish_file()?;
     Ok(())
 }
 
