@@ -145,28 +145,41 @@ fn refinement_settings_are_validated_by_name() {
     assert!(e.contains("steps"), "{e}");
 }
 
+/// Runs the binary with `args`.
+fn contactplan(args: &[&str]) -> std::process::Output {
+    assert_cmd::Command::cargo_bin("contactplan").unwrap().args(args).output().unwrap()
+}
+
+/// Runs the binary with `args` and checks that it succeeded.
+fn contactplan_ok(args: &[&str]) -> std::process::Output {
+    let o = contactplan(args);
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+fn path(p: &std::path::Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The message count of each channel of a log that `inspect` finds valid.
+fn message_counts(log: &std::path::Path) -> std::collections::BTreeMap<String, usize> {
+    let o = contactplan(&["inspect", path(log), "--json"]);
+    let i: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(i["valid"], true, "{i}");
+    let channels = i["channels"].as_array().unwrap().iter();
+    channels
+        .map(|c| (c["topic"].as_str().unwrap().to_string(), c["message_count"].as_u64().unwrap() as usize))
+        .collect()
+}
+
 #[test]
 fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
     let dir = std::env::temp_dir().join(format!("contactplan-refine-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (planned_file, out) = (dir.join("planned.csv"), dir.join("refined.json"));
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .args(["plan", "planar_hand", "--no-log", "-q", "--trajectory"])
-        .arg(&planned_file)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    contactplan_ok(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", path(&planned_file)]);
     // The built-in task comes from the trajectory's task name.
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .arg("refine")
-        .arg(&planned_file)
-        .args(["--json", "--trajectory"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = contactplan_ok(&["refine", path(&planned_file), "--json", "--trajectory", path(&out)]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let r = Trajectory::read(&out).unwrap();
     let task = common::hand();
@@ -175,35 +188,17 @@ fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
     assert_eq!(r.replay_error(&mut sim), 0.0);
     // --plot draws the before/after figure.
     let png = dir.join("refine.png");
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .arg("refine")
-        .arg(&planned_file)
-        .arg("--plot")
-        .arg(&png)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    contactplan_ok(&["refine", path(&planned_file), "--plot", path(&png)]);
     let bytes = std::fs::read(&png).unwrap();
     assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "{} bytes", bytes.len());
     // plan --refine gives the same refinement of the same path.
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .args(["plan", "planar_hand", "--no-log", "--refine", "--json"])
-        .output()
-        .unwrap();
+    let o = contactplan(&["plan", "planar_hand", "--no-log", "--refine", "--json"]);
     let p: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     for key in ["steps_before", "steps_after", "final_distance_after", "smoothness_after"] {
         assert_eq!(p["refine"][key], v[key], "{key}");
     }
     // A trajectory of another task is refused by name.
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .arg("refine")
-        .arg(&planned_file)
-        .args(["--task", "planar_pushing"])
-        .output()
-        .unwrap();
+    let o = contactplan(&["refine", path(&planned_file), "--task", "planar_pushing"]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("planned.csv") && err.contains("coordinates"), "{err}");
@@ -214,70 +209,31 @@ fn plan_refine_replays_the_refined_trajectory_in_the_log_after_the_path() {
     let dir = std::env::temp_dir().join(format!("contactplan-refine-log-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (log, traj) = (dir.join("plan.mcap"), dir.join("refined.json"));
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .args(["plan", "planar_hand", "--refine", "--json", "--log"])
-        .arg(&log)
-        .arg("--trajectory")
-        .arg(&traj)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = contactplan_ok(&[
+        "plan",
+        "planar_hand",
+        "--refine",
+        "--json",
+        "--log",
+        path(&log),
+        "--trajectory",
+        path(&traj),
+    ]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let refined = Trajectory::read(&traj).unwrap();
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .arg("inspect")
-        .arg(&log)
-        .arg("--json")
-        .output()
-        .unwrap();
-    let i: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(i["valid"], true, "{i}");
-    let scene = i["channels"].as_array().unwrap().iter().find(|c| c["topic"] == "/scene").unwrap();
     // The start scene, the path replay (every node of the path), then the refined states.
     let path_nodes = v["path"].as_array().unwrap().len() + v["collapsed_regrasps"].as_u64().unwrap() as usize;
-    assert_eq!(scene["message_count"].as_u64().unwrap() as usize, 1 + path_nodes + refined.steps.len());
+    assert_eq!(message_counts(&log)["/scene"], 1 + path_nodes + refined.steps.len());
     // `refine --log` on the planned trajectory: the planned then the refined states, on a
     // finished log.
     let planned = dir.join("planned.json");
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .args(["plan", "planar_hand", "--no-log", "-q", "--trajectory"])
-        .arg(&planned)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    contactplan_ok(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", path(&planned)]);
     let (log2, out2) = (dir.join("refine.mcap"), dir.join("refined2.json"));
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .arg("refine")
-        .arg(&planned)
-        .arg("--log")
-        .arg(&log2)
-        .arg("--trajectory")
-        .arg(&out2)
-        .arg("-q")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = assert_cmd::Command::cargo_bin("contactplan")
-        .unwrap()
-        .arg("inspect")
-        .arg(&log2)
-        .arg("--json")
-        .output()
-        .unwrap();
-    let i: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(i["valid"], true, "{i}");
-    let count = |topic: &str| {
-        i["channels"].as_array().unwrap().iter().find(|c| c["topic"] == topic).unwrap()["message_count"]
-            .as_u64()
-            .unwrap() as usize
-    };
+    contactplan_ok(&["refine", path(&planned), "--log", path(&log2), "--trajectory", path(&out2), "-q"]);
+    let count = message_counts(&log2);
     let (before, after) = (Trajectory::read(&planned).unwrap(), Trajectory::read(&out2).unwrap());
-    assert_eq!(count("/scene"), before.steps.len() + after.steps.len());
-    assert_eq!(count("/tree"), 2, "one line per trajectory");
+    assert_eq!(count["/scene"], before.steps.len() + after.steps.len());
+    assert_eq!(count["/tree"], 2, "one line per trajectory");
     assert_eq!(after, refined, "the same refinement as plan --refine");
 }
 

@@ -123,7 +123,7 @@ pub fn solve_band_plus_low_rank(factor: &Band, j: &[f64], m: usize, b: &mut [f64
     for a in 0..m {
         for c in 0..m {
             let v: f64 = j[a * n..(a + 1) * n].iter().zip(&y[c * n..(c + 1) * n]).map(|(x, z)| x * z).sum();
-            s[a * m + c] = v + f64::from(u8::from(a == c));
+            s[a * m + c] = if a == c { v + 1.0 } else { v };
         }
     }
     let mut w: Vec<f64> =

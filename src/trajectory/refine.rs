@@ -268,21 +268,47 @@ struct Mark {
     unmoved: bool,
 }
 
+/// Starts a refined segment at original segment `first`'s regrasp configuration `regrasp`
+/// (the start state for the first) with the object where `current` has it: its mark and its
+/// first step. Returns that state and the segment's index.
+fn begin_segment(
+    steps: &mut Vec<TrajectoryStep>,
+    marks: &mut Vec<Mark>,
+    reports: usize,
+    first: usize,
+    regrasp: &[f64],
+    current: &[f64],
+    no: usize,
+) -> (Vec<f64>, usize) {
+    let mut start = regrasp.to_vec();
+    start[..no].copy_from_slice(&current[..no]);
+    marks.push(Mark { steps: steps.len(), reports, first, unmoved: start == regrasp });
+    let segment = steps.last().map_or(0, |st| st.segment + usize::from(first > 0));
+    steps.push(TrajectoryStep {
+        t: 0.0,
+        q: start.clone(),
+        u: None,
+        segment,
+        regrasp: first > 0,
+        transition: false,
+    });
+    (start, segment)
+}
+
 /// Sum of squared changes between consecutive commands.
 pub fn smoothness(commands: &[Vec<f64>]) -> f64 {
     commands.windows(2).map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (b - a).powi(2)).sum::<f64>()).sum()
 }
 
-/// The segments of a trajectory (split at regrasp steps), with their regrasp robot
-/// configurations (`None` for the first).
-fn segments(t: &Trajectory) -> Vec<(Option<Vec<f64>>, Segment)> {
-    let mut out: Vec<(Option<Vec<f64>>, Segment)> = Vec::new();
+/// The segments of a trajectory, split at regrasp steps (each starts at the first state or at
+/// a regrasp state).
+fn segments(t: &Trajectory) -> Vec<Segment> {
+    let mut out: Vec<Segment> = Vec::new();
     for (k, s) in t.steps.iter().enumerate() {
         if k == 0 || s.regrasp {
-            let regrasp = (k > 0).then(|| s.q.clone());
-            out.push((regrasp, Segment { start: s.q.clone(), commands: Vec::new() }));
+            out.push(Segment { start: s.q.clone(), commands: Vec::new() });
         } else if let (Some(u), Some(last)) = (&s.u, out.last_mut()) {
-            last.1.commands.push(u.clone());
+            last.commands.push(u.clone());
         }
     }
     out
@@ -552,16 +578,8 @@ fn resample(commands: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
 fn extend(commands: &[Vec<f64>], steps: usize, span: usize) -> Vec<Vec<f64>> {
     let own = (commands.len() * steps).div_ceil(span.max(1)).clamp(1, steps);
     let mut out = resample(commands, own);
-    let n = out.len();
-    let v: Vec<f64> = if n >= 2 {
-        out[n - 1].iter().zip(&out[n - 2]).map(|(a, b)| a - b).collect()
-    } else {
-        vec![0.0; out[0].len()]
-    };
-    while out.len() < steps {
-        let next = out[out.len() - 1].iter().zip(&v).map(|(a, b)| a + b).collect();
-        out.push(next);
-    }
+    let more = continued(&out, steps - own);
+    out.extend(more);
     out
 }
 
@@ -662,11 +680,11 @@ fn sampled_segments(
             continue;
         }
         let fresh = !moves.is_empty();
-        let segment = steps.last().map_or(0, |st| st.segment) + usize::from(!moves.is_empty());
+        let segment = steps.last().map_or(0, |st| st.segment) + usize::from(fresh);
         steps.extend(command_steps(moves.iter().map(|(q, u)| (q, u)), segment, true));
         steps.extend(command_steps(xs.iter().skip(1).zip(&us), segment, false));
         current = xs.last().cloned().unwrap_or(start);
-        if !moves.is_empty() {
+        if fresh {
             contact.clear();
         }
         contact.extend(us.iter().cloned());
@@ -785,7 +803,6 @@ fn refine_once(
     let final_before = p.goal.distance(&last_state(traj));
     let mut steps: Vec<TrajectoryStep> = Vec::new();
     let mut reports: Vec<SegmentReport> = Vec::new();
-    let mut status = RefineStatus::Refined;
     let mut current: Vec<f64> = traj.steps[0].q.clone();
     let mut adm = crate::sampler::Admissible::new(model, p.limits.clone(), 0.0);
     let mut admissible = |q: &[f64]| adm.min_phi(&q[..no], &q[no..]) >= -p.penetration() - 1e-12;
@@ -794,7 +811,7 @@ fn refine_once(
     // target of the spans that end with it.
     let originals: Vec<Option<Rollout>> = segs
         .iter()
-        .map(|(_, seg)| {
+        .map(|seg| {
             rollout(sim, p, &seg.start, &seg.commands).map(|(mut xs, mut us)| {
                 let moved =
                     |a: &[f64], b: &[f64]| a[..no].iter().zip(&b[..no]).any(|(x, y)| (x - y).abs() > 1e-12);
@@ -807,21 +824,28 @@ fn refine_once(
         })
         .collect();
     let original_end = |j: usize| -> Vec<f64> {
-        originals[j].as_ref().map_or(segs[j].1.start.clone(), |(x, _)| x.last().cloned().unwrap_or_default())
+        originals[j].as_ref().map_or(segs[j].start.clone(), |(x, _)| x.last().cloned().unwrap_or_default())
+    };
+    // Segment `k`'s commands without their idle tail.
+    let trimmed = |k: usize| originals[k].as_ref().map_or(&segs[k].commands, |(_, u)| u);
+    // What a refined segment ending with original segment `j` aims at, and the distance to it
+    // within which it is kept: the original end (within `seg_tol`), or for the last the goal
+    // (no farther than the original's end).
+    let aim = |j: usize| -> (GoalCost, f64) {
+        if j + 1 == segs.len() {
+            (p.goal.clone(), final_before.max(0.0))
+        } else {
+            (p.goal.towards(&original_end(j)[..no]), seg_tol)
+        }
     };
     // Segments (not the first or the last) that do nothing once trimmed: their regrasps are
     // dropped.
-    let dropped: Vec<bool> = (0..segs.len())
-        .map(|k| {
-            k > 0
-                && k + 1 < segs.len()
-                && originals[k].as_ref().map_or(segs[k].1.commands.is_empty(), |(_, u)| u.is_empty())
-        })
-        .collect();
+    let dropped: Vec<bool> =
+        (0..segs.len()).map(|k| k > 0 && k + 1 < segs.len() && trimmed(k).is_empty()).collect();
     // The next regrasp's state with the object at `end`, when a segment follows segment `i`.
     let next_regrasp = |i: usize, end: &[f64]| -> Option<Vec<f64>> {
         (i + 1..segs.len()).find(|&k| !dropped[k]).map(|k| {
-            let mut q = segs[k].1.start.clone();
+            let mut q = segs[k].start.clone();
             q[..no].copy_from_slice(&end[..no]);
             q
         })
@@ -835,15 +859,14 @@ fn refine_once(
                        iterations: usize,
                        time_s: f64| {
         let last = to + 1 == segs.len();
-        let target = if last { p.goal.clone() } else { p.goal.towards(&original_end(to)[..no]) };
         SegmentReport {
             segment,
             original_segments: Some([from, to]),
-            steps_before: (from..=to).map(|k| segs[k].1.commands.len()).sum(),
+            steps_before: (from..=to).map(|k| segs[k].commands.len()).sum(),
             steps_after: us.len(),
             distance_before: if last { final_before } else { 0.0 },
-            distance_after: target.distance(end),
-            smoothness_before: (from..=to).map(|k| smoothness(&segs[k].1.commands)).sum(),
+            distance_after: aim(to).0.distance(end),
+            smoothness_before: (from..=to).map(|k| smoothness(&segs[k].commands)).sum(),
             smoothness_after: smoothness(us),
             refined,
             stall_regrasp: false,
@@ -860,8 +883,8 @@ fn refine_once(
     let mut backtracked: Option<usize> = None;
     while i < segs.len() {
         let seg_clock = Instant::now();
-        let (regrasp, seg) = &segs[i];
-        let commands = originals[i].as_ref().map_or(&seg.commands, |(_, u)| u);
+        let seg = &segs[i];
+        let commands = trimmed(i);
         if dropped[i] {
             // A regrasp whose segment does nothing: dropped (the object has not moved, so the
             // next segment's regrasp and target still hold); reported with the next span.
@@ -869,47 +892,23 @@ fn refine_once(
             i += 1;
             continue;
         }
-        // The segment starts at the regrasp configuration with the object where it is now.
-        let mut start = seg.start.clone();
-        start[..no].copy_from_slice(&current[..no]);
-        if regrasp.is_some() && !admissible(&start) {
-            status = RefineStatus::RegraspPenetrates;
-        }
-        let segment = steps.last().map_or(0, |st| st.segment + usize::from(regrasp.is_some()));
+        let first = dropped_from.unwrap_or(i);
+        let (start, segment) =
+            begin_segment(&mut steps, &mut marks, reports.len(), first, &seg.start, &current, no);
         let moved = start != seg.start;
-        marks.push(Mark {
-            steps: steps.len(),
-            reports: reports.len(),
-            first: dropped_from.unwrap_or(i),
-            unmoved: !moved,
-        });
-        steps.push(TrajectoryStep {
-            t: 0.0,
-            q: start.clone(),
-            u: None,
-            segment,
-            regrasp: regrasp.is_some(),
-            transition: false,
-        });
         // Spans i..=j, the longest first: one optimized segment from this start to segment j's
         // end (the goal for the last), dropping the regrasps in between.
         let mut best: Option<(usize, Rollout)> = None;
         let mut iterations = 0;
         let spans = if optimize_segments { i..segs.len().min(i + s.merge) } else { i..i };
         for j in spans.rev() {
-            if j > i && segs[i + 1..=j].iter().all(|(_, s)| s.commands.is_empty()) {
+            if j > i && segs[i + 1..=j].iter().all(|s| s.commands.is_empty()) {
                 continue;
             }
-            let last = j + 1 == segs.len();
-            let end_j = original_end(j);
-            let target = if last { p.goal.clone() } else { p.goal.towards(&end_j[..no]) };
-            let before = if last { final_before } else { 0.0 };
-            let accept = if last { before.max(0.0) } else { seg_tol };
+            let (target, accept) = aim(j);
             let radius = RADIUS * accept;
-            let span: usize = (i..=j)
-                .map(|k| originals[k].as_ref().map_or(segs[k].1.commands.len(), |(_, u)| u.len()))
-                .sum();
-            let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].1.commands)).sum();
+            let span: usize = (i..=j).map(|k| trimmed(k).len()).sum();
+            let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].commands)).sum();
             if span == 0 {
                 continue;
             }
@@ -946,9 +945,7 @@ fn refine_once(
         // Not refined, but started where the original did not (a refined segment before it
         // moved the object): track the original end with the original horizon, no smoothing
         // term, so that the next regrasp stays admissible.
-        let last = i + 1 == segs.len();
-        let target = if last { p.goal.clone() } else { p.goal.towards(&original_end(i)[..no]) };
-        let accept = if last { final_before.max(0.0) } else { seg_tol };
+        let (target, accept) = aim(i);
         if best.is_none() && moved && !commands.is_empty() {
             let tracking = RefineSettings { smoothness_weight: 0.0, ..s.clone() };
             if let Some(((xs, us), _, it)) =
@@ -976,29 +973,14 @@ fn refine_once(
             marks.truncate(root);
             current = steps.last().map_or_else(|| traj.steps[0].q.clone(), |st| st.q.clone());
             for k in (m.first..i).filter(|&k| k == m.first || !dropped[k]) {
-                let mut start = segs[k].1.start.clone();
-                start[..no].copy_from_slice(&current[..no]);
-                marks.push(Mark {
-                    steps: steps.len(),
-                    reports: reports.len(),
-                    first: k,
-                    unmoved: start == segs[k].1.start,
-                });
-                let segment = steps.last().map_or(0, |st| st.segment + usize::from(k > 0));
-                steps.push(TrajectoryStep {
-                    t: 0.0,
-                    q: start.clone(),
-                    u: None,
-                    segment,
-                    regrasp: k > 0,
-                    transition: false,
-                });
-                let own = originals[k].as_ref().map_or(&segs[k].1.commands, |(_, u)| u);
-                let (xs, us) = rollout(sim, p, &start, own).unwrap_or((vec![start.clone()], Vec::new()));
+                let (start, segment) =
+                    begin_segment(&mut steps, &mut marks, reports.len(), k, &segs[k].start, &current, no);
+                let (xs, us) =
+                    rollout(sim, p, &start, trimmed(k)).unwrap_or((vec![start.clone()], Vec::new()));
                 steps.extend(command_steps(xs.iter().skip(1).zip(&us), segment, false));
                 current = xs.last().cloned().unwrap_or(start);
                 let last_k = (k + 1..i).find(|&x| !dropped[x]).map_or(i - 1, |x| x - 1);
-                let refined = us.len() < segs[k].1.commands.len();
+                let refined = us.len() < segs[k].commands.len();
                 reports.push(span_report(segment, [k, last_k], &us, &current, refined, 0, 0.0));
             }
             dropped_from = None;
@@ -1042,12 +1024,15 @@ fn refine_once(
     }
     let refined = Trajectory { steps, ..traj.clone() };
     let final_after = p.goal.distance(&last_state(&refined));
-    if status == RefineStatus::Refined && final_after > final_before + 1e-12 {
-        status = RefineStatus::WorseFinalDistance;
-    }
-    if status == RefineStatus::Refined && !reports.iter().any(|r| r.refined) {
-        status = RefineStatus::Unchanged;
-    }
+    let status = if refined.steps.iter().any(|st| st.regrasp && !admissible(&st.q)) {
+        RefineStatus::RegraspPenetrates
+    } else if final_after > final_before + 1e-12 {
+        RefineStatus::WorseFinalDistance
+    } else if !reports.iter().any(|r| r.refined) {
+        RefineStatus::Unchanged
+    } else {
+        RefineStatus::Refined
+    };
     let smooth_total = |f: &dyn Fn(&SegmentReport) -> f64| reports.iter().map(f).sum::<f64>();
     let out = if status == RefineStatus::Refined { refined } else { traj.clone() };
     let report = RefineReport {
