@@ -1,6 +1,7 @@
-//! Ctrl-C (SIGINT) and SIGTERM in the middle of `sample --log`, `plan --live --log` and
-//! `experiment`: every MCAP log is finished (summary and footer written) and valid, and an
-//! interrupted experiment keeps only complete result lines and resumes with the missing runs.
+//! Ctrl-C (SIGINT) and SIGTERM in the middle of `sample --log`, `plan --live --log`,
+//! `refine --log` and `experiment`: every MCAP log is finished (summary and footer written) and
+//! valid, and an interrupted experiment keeps only complete result lines and resumes with the
+//! missing runs.
 //! (`plan` itself and `plan --live --no-log` are covered in tests/plan_cli.rs and tests/live.rs.)
 //! Every test waits for the command's readiness line on stderr (the handler is installed before
 //! it is printed), never a fixed time.
@@ -144,6 +145,44 @@ fn plan_live_with_a_log_stops_with_a_finished_log_on_sigint_and_sigterm() {
         let r = check_finished_log(&log, &PLAN_TOPICS);
         let stats = r.channels.iter().find(|c| c.topic == "/stats").unwrap();
         assert_eq!(stats.message_count, v["iterations"].as_u64().unwrap(), "SIG{sig}: one per iteration");
+    }
+}
+
+#[test]
+fn refine_with_a_log_finishes_its_refinement_and_its_log_on_sigint_and_sigterm() {
+    let dir = scratch("refine");
+    let planned = dir.join("planned.json");
+    let (child, stderr) =
+        spawn(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", planned.to_str().unwrap()], &dir);
+    let (status, _, rest) = finish(child, stderr);
+    assert!(status.success(), "{rest}");
+    for sig in SIGNALS {
+        let (log, out) = (dir.join(format!("refine-{sig}.mcap")), dir.join(format!("refined-{sig}.json")));
+        let (child, mut stderr) = spawn(
+            &[
+                "refine",
+                planned.to_str().unwrap(),
+                "--json",
+                "--log",
+                log.to_str().unwrap(),
+                "--trajectory",
+                out.to_str().unwrap(),
+            ],
+            &dir,
+        );
+        let seen = wait_for_line(&mut stderr, "refining: started");
+        signal(&child, sig);
+        let (status, stdout, rest) = finish(child, stderr);
+        // The refinement runs to its end, then the report, the trajectory and the log are written.
+        assert_eq!(status.code(), Some(0), "SIG{sig}: {seen}{rest}");
+        let v: Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("SIG{sig}: {e}: {stdout}"));
+        let refined = contactplan::trajectory::Trajectory::read(&out).unwrap();
+        assert_eq!(
+            v["steps_after"].as_u64().unwrap() as usize,
+            refined.steps.iter().filter(|s| s.u.is_some()).count()
+        );
+        let r = check_finished_log(&log, &["/scene", "/tree", "/log"]);
+        assert!(r.metadata.contains(&"parameters".to_string()), "SIG{sig}: {:?}", r.metadata);
     }
 }
 

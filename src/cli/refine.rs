@@ -123,6 +123,13 @@ pub fn run(a: RefineArgs) -> Result<()> {
         ));
     }
     let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
+    // Ctrl-C and SIGTERM wait for the refinement (seconds), so that the trajectory, the figure
+    // and the log are written whole. The line is the readiness signal the interruption tests
+    // wait for.
+    let _interrupt = super::common::Interrupt::install();
+    super::common::hint(
+        "refining: started (Ctrl-C waits for the refinement, then writes the results and the log)",
+    );
     let (refined, report) = refine_trajectory(&task, &traj, &goal);
     if let Some(out) = &a.out {
         refined.write(out).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", out.display()))?;
@@ -142,8 +149,7 @@ pub fn run(a: RefineArgs) -> Result<()> {
 }
 
 /// The log of `refine --log`: the run's task and parameters, then the planned and the refined
-/// trajectory replayed one after the other (written after the refinement, which takes seconds,
-/// so an interrupted run leaves no file rather than a partial one).
+/// trajectory replayed one after the other (written after the refinement).
 fn write_replay_log(
     path: &std::path::Path,
     task: &Task,
