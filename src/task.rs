@@ -336,7 +336,7 @@ impl Task {
     }
 
     /// The refinement problem towards `goal` (the task's joint limits, sampler, one-step
-    /// optimization and planner settings).
+    /// optimization and planner settings, and the command cap from `[refine] max_speed`).
     pub fn refine_problem<'a>(
         &'a self,
         goal: &'a crate::goal::GoalCost,
@@ -346,6 +346,7 @@ impl Task {
             limits: self.model.robot_limits(),
             sampler: &self.sampler,
             trajopt: &self.trajopt,
+            u_max: self.refine.max_speed.map_or(self.trajopt.u_max, |v| v * self.dynamics.h),
             planner: &self.planner,
         }
     }

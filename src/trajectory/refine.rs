@@ -86,6 +86,25 @@ pub struct RefineSettings {
     pub clearance: f64,
     /// Seed of the sampler's draws at stall regrasps.
     pub seed: u64,
+    /// Refinement passes, >= 1: each further pass refines the previous pass's output (its
+    /// merged segments can merge again, and its smoother commands start the optimization) and
+    /// is kept while it has no more steps and a lower product of steps and smoothness (the
+    /// smoothness of a straight motion times its steps does not change with its speed).
+    pub passes: usize,
+    /// Cap on the speed of the refined commands (m/s or rad/s per coordinate): each command is
+    /// kept within `max_speed h` of the robot's position at its step, > 0; omitted: the
+    /// planner's cap `[trajopt] u_max` per step. Pang et al. refine with a looser cap than their
+    /// RRT's step (Allegro hand: 5 rad/s against 0.2 rad per 0.1 s step).
+    pub max_speed: Option<f64>,
+    /// Further initial guesses at the span and horizon kept: the original commands filtered
+    /// this many times by the kernel `[1/4, 1/2, 1/4]` (a zig-zag the planner took need not be
+    /// the local optimum's); the smoothest result kept wins. Empty: none.
+    pub low_pass: Vec<usize>,
+    /// Complete refinements run, >= 1: the `k`-th (from 0) without the last `k` entries of
+    /// `low_pass` (at most `low_pass.len() + 1`). The one with the lower steps times
+    /// smoothness is returned (a refinement is a chain of local choices, and a small change
+    /// early on leads elsewhere); their optimizations shared until they differ.
+    pub variants: usize,
 }
 
 impl Default for RefineSettings {
@@ -102,6 +121,10 @@ impl Default for RefineSettings {
             stall_steps: 10,
             clearance: 0.005,
             seed: 0,
+            passes: 4,
+            max_speed: None,
+            low_pass: vec![1, 2, 4],
+            variants: 1,
         }
     }
 }
@@ -132,6 +155,15 @@ impl RefineSettings {
         if self.merge == 0 {
             return Err(FieldError::new("refine.merge", self.merge, "must be >= 1"));
         }
+        if let Some(v) = self.max_speed {
+            check_positive("refine.max_speed", v)?;
+        }
+        if self.variants == 0 {
+            return Err(FieldError::new("refine.variants", self.variants, "must be >= 1"));
+        }
+        if self.passes == 0 {
+            return Err(FieldError::new("refine.passes", self.passes, "must be >= 1"));
+        }
         if self.stall_steps == 0 {
             return Err(FieldError::new("refine.stall_steps", self.stall_steps, "must be >= 1"));
         }
@@ -149,10 +181,12 @@ pub struct RefineProblem<'a> {
     pub limits: Vec<[f64; 2]>,
     /// The task's sampler settings (stall regrasps; their budget from `planner`).
     pub sampler: &'a SamplerSettings,
-    /// The task's one-step optimization settings: the command cap per step `u_max` (m or rad),
-    /// the barrier weight used when the refinement settings give none, and the scoring of stall
-    /// regrasp candidates.
+    /// The task's one-step optimization settings: the barrier weight used when the refinement
+    /// settings give none, and the scoring of stall regrasp candidates.
     pub trajopt: &'a TrajoptSettings,
+    /// Cap on `|u - q_a|` per coordinate and step of the refined commands (m or rad per step of
+    /// length `h`): `[refine] max_speed h`, or the planner's `[trajopt] u_max`.
+    pub u_max: f64,
     /// The task's planner settings: the goal tolerance (weighted distance), the penetration
     /// allowed at a regrasp state (`start_penetration`, m), the regrasp budget and contact
     /// distance.
@@ -161,7 +195,7 @@ pub struct RefineProblem<'a> {
 
 impl RefineProblem<'_> {
     fn u_max(&self) -> f64 {
-        self.trajopt.u_max
+        self.u_max
     }
     fn tolerance(&self) -> f64 {
         self.planner.tolerance
@@ -243,8 +277,11 @@ pub struct RefineReport {
     pub smoothness_before: f64,
     /// Smoothness after.
     pub smoothness_after: f64,
-    /// Refinements run (see [`refine`]): 1, or up to 4 when the first had to keep the original.
+    /// Refinements run (see [`refine`]) in the first pass: 1, or up to 4 when the first had to
+    /// keep the original.
     pub attempts: usize,
+    /// Passes kept (see [`RefineSettings::passes`]): 1 or more when refined.
+    pub passes: usize,
     /// Wall time (s).
     pub time_s: f64,
 }
@@ -375,9 +412,63 @@ fn error_jacobian(sim: &Simulator<'_>, target: &GoalCost, x: &[f64]) -> Vec<Vec<
     cols
 }
 
-/// Levenberg-Marquardt on one horizon from `u0`, stopping when an iteration lowers the cost by
-/// less than the fraction `min_rel`: the best (states, commands, cost) found and the iterations
-/// used.
+/// When [`optimize`] stops.
+#[derive(Clone, Copy)]
+struct Stop {
+    /// An iteration lowered the cost by less than this fraction.
+    min_rel: f64,
+    /// A candidate span that must end within this distance of its target: it gives up when its
+    /// distance beyond it has not fallen by the factor [`SLOW_FACTOR`] over [`SLOW_WINDOW`]
+    /// iterations (most candidates fail, and those crawl).
+    give_up: Option<f64>,
+}
+
+/// A span candidate's [`Stop`] for the accepted distance `accept`.
+fn span_stop(accept: f64) -> Stop {
+    Stop { min_rel: SPAN_MIN_DECREASE, give_up: Some(accept) }
+}
+
+/// Repairs and stall chunks run until the cost stops falling.
+const CONVERGE: Stop = Stop { min_rel: 1e-9, give_up: None };
+
+/// Results of [`optimize`] by their inputs: a further pass tries many of the previous pass's
+/// candidates again (segments it left as they were), and `optimize` is a pure function of them.
+type Memo = std::sync::Mutex<std::collections::HashMap<Vec<u64>, Option<(Rollout, f64, usize)>>>;
+
+/// [`optimize`] through `memo` (the settings are fixed within one [`refine`]).
+#[allow(clippy::too_many_arguments)]
+fn optimize_memo(
+    memo: &Memo,
+    sim: &mut Simulator<'_>,
+    p: &RefineProblem<'_>,
+    s: &RefineSettings,
+    kappa: f64,
+    target: &GoalCost,
+    radius: f64,
+    start: &[f64],
+    u0: &[Vec<f64>],
+    stop: Stop,
+) -> Option<(Rollout, f64, usize)> {
+    let mut key: Vec<u64> = [kappa, radius, stop.min_rel, stop.give_up.unwrap_or(-1.0), s.smoothness_weight]
+        .iter()
+        .chain(&target.goal)
+        .chain(start)
+        .chain(u0.iter().flatten())
+        .map(|x| x.to_bits())
+        .collect();
+    key.push(u0.len() as u64);
+    if let Some(r) = memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
+        return r;
+    }
+    let r = optimize(sim, p, s, kappa, target, radius, start, u0, stop);
+    if let Ok(mut m) = memo.lock() {
+        m.insert(key, r.clone());
+    }
+    r
+}
+
+/// Levenberg-Marquardt on one horizon from `u0`, until `stop`: the best (states, commands, cost)
+/// found and the iterations used.
 #[allow(clippy::too_many_arguments)]
 fn optimize(
     sim: &mut Simulator<'_>,
@@ -388,7 +479,7 @@ fn optimize(
     radius: f64,
     start: &[f64],
     u0: &[Vec<f64>],
-    min_rel: f64,
+    stop: Stop,
 ) -> Option<(Rollout, f64, usize)> {
     let model = sim.model();
     let (nq, na, nu) = (model.n_q, model.n_a, model.n_u_obj);
@@ -404,13 +495,19 @@ fn optimize(
     let mut iterations = 0;
     let nv = target.weights.len();
     let mut e = vec![0.0; nv];
+    let mut excess = stop.give_up.map(|a| vec![target.distance(&states[t]) - a]).unwrap_or_default();
     for _ in 0..s.iterations {
         iterations += 1;
         // Sensitivity S = d x_k / d U along the rollout (rows nq, columns n), forward.
         let mut sens = vec![0.0; nq * n];
-        for k in 0..t {
+        // The smoothed steps' A and B along the rollout (independent, so in parallel).
+        let jobs: Vec<usize> = (0..t).collect();
+        let ab = in_parallel(sim, &jobs, &|sim: &mut Simulator<'_>, &k: &usize| {
             let out = sim.step(&states[k], &u[k], &StepRequest::smoothed(kappa, Gradients::AB)).ok()?;
-            let (Some(a), Some(b)) = (out.a.as_ref(), out.b.as_ref()) else { return None };
+            out.a.zip(out.b)
+        });
+        for (k, ab) in ab.into_iter().enumerate() {
+            let (a, b) = ab?;
             let mut next = vec![0.0; nq * n];
             for i in 0..nq {
                 let ai = a.row(i);
@@ -537,11 +634,18 @@ fn optimize(
                     let rel = (c - tc) / c.max(1e-300);
                     (states, u, c) = (ts, tu, tc);
                     mu = (mu / 3.0).max(1e-9);
-                    improved = rel > min_rel;
+                    improved = rel > stop.min_rel;
                     break;
                 }
             }
             mu *= 4.0;
+        }
+        if let Some(accept) = stop.give_up {
+            excess.push(target.distance(&states[t]) - accept);
+            let k = excess.len() - 1;
+            if k >= SLOW_WINDOW && excess[k] > 0.0 && excess[k] > SLOW_FACTOR * excess[k - SLOW_WINDOW] {
+                break;
+            }
         }
         if !improved {
             break;
@@ -592,6 +696,19 @@ const RADIUS: f64 = 0.8;
 /// 1e-9.
 const SPAN_MIN_DECREASE: f64 = 1e-3;
 
+/// A span candidate gives up when its distance beyond the accepted one has not fallen by this
+/// factor over [`SLOW_WINDOW`] iterations.
+const SLOW_FACTOR: f64 = 0.7;
+/// See [`SLOW_FACTOR`].
+const SLOW_WINDOW: usize = 3;
+
+/// Fraction of the segment tolerance within which an original segment's object has settled at
+/// its end pose (the steps after are cut).
+const SETTLED: f64 = 0.1;
+
+/// Relative decrease of steps times smoothness below which a further pass is not kept.
+const PASS_MIN_DECREASE: f64 = 1e-3;
+
 /// Relative decrease of the distance to the goal below which an optimized chunk has stalled.
 const MIN_PROGRESS: f64 = 0.05;
 
@@ -605,6 +722,35 @@ fn continued(prev: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
         vec![0.0; last.len()]
     };
     (1..=steps).map(|k| last.iter().zip(&v).map(|(a, b)| a + k as f64 * b).collect()).collect()
+}
+
+/// `f` on every job, in parallel with a clone of `sim` per worker, the results in job order.
+fn in_parallel<J: Sync, T: Send>(
+    sim: &mut Simulator<'_>,
+    jobs: &[J],
+    f: &(impl Fn(&mut Simulator<'_>, &J) -> T + Sync),
+) -> Vec<T> {
+    use rayon::prelude::*;
+    if jobs.len() <= 1 {
+        return jobs.iter().map(|j| f(sim, j)).collect();
+    }
+    let sim = &*sim;
+    jobs.par_iter().map_init(|| sim.clone(), |sim, j| f(sim, j)).collect()
+}
+
+/// `commands` filtered `times` times by the kernel `[1/4, 1/2, 1/4]` (the ends repeated).
+fn low_pass(commands: &[Vec<f64>], times: usize) -> Vec<Vec<f64>> {
+    let mut u = commands.to_vec();
+    let t = u.len();
+    for _ in 0..times {
+        u = (0..t)
+            .map(|k| {
+                let (a, b, c) = (&u[k.saturating_sub(1)], &u[k], &u[(k + 1).min(t - 1)]);
+                (0..b.len()).map(|d| 0.25 * a[d] + 0.5 * b[d] + 0.25 * c[d]).collect()
+            })
+            .collect();
+    }
+    u
 }
 
 /// Contact-sampling trajectory optimization (the report's roadmap item 10) from `current`
@@ -662,7 +808,7 @@ fn sampled_segments(
             continued(&contact, s.stall_steps)
         };
         let Some(((mut xs, mut us), _, iterations)) =
-            optimize(sim, p, s, kappa, p.goal, 0.5 * stop, &start, &init, 1e-9)
+            optimize(sim, p, s, kappa, p.goal, 0.5 * stop, &start, &init, CONVERGE)
         else {
             break;
         };
@@ -723,7 +869,8 @@ fn sampled_segments(
 /// refinement has to return the original (a later regrasp would penetrate, or the final
 /// distance got worse), it is run again with one refined segment per original segment, and
 /// then with the original horizons only, and last with only the idle steps removed: the first
-/// of these that refines is returned (`attempts` in the report).
+/// of these that refines is returned (`attempts` in the report). Up to `passes - 1` further
+/// passes with the settings that succeeded then refine the result again.
 pub fn refine(
     sim: &mut Simulator<'_>,
     traj: &Trajectory,
@@ -731,6 +878,32 @@ pub fn refine(
     s: &RefineSettings,
 ) -> (Trajectory, RefineReport) {
     let clock = Instant::now();
+    let memo = Memo::default();
+    let mut best: Option<(Trajectory, RefineReport)> = None;
+    for k in 0..s.variants.min(s.low_pass.len() + 1) {
+        let v = RefineSettings { low_pass: s.low_pass[..s.low_pass.len() - k].to_vec(), ..s.clone() };
+        let out = refine_passes(sim, traj, p, &v, &memo);
+        // Refined first, then the lower steps times smoothness, then fewer steps.
+        let key = |r: &RefineReport| {
+            (r.status != RefineStatus::Refined, r.steps_after as f64 * r.smoothness_after, r.steps_after)
+        };
+        if best.as_ref().is_none_or(|(_, b)| key(&out.1) < key(b)) {
+            best = Some(out);
+        }
+    }
+    let (t, mut r) = best.expect("one variant");
+    r.time_s = clock.elapsed().as_secs_f64();
+    (t, r)
+}
+
+/// [`refine`] with one set of low-pass guesses: the attempts, then the further passes.
+fn refine_passes(
+    sim: &mut Simulator<'_>,
+    traj: &Trajectory,
+    p: &RefineProblem<'_>,
+    s: &RefineSettings,
+    memo: &Memo,
+) -> (Trajectory, RefineReport) {
     let variants = [
         (s.clone(), true),
         (RefineSettings { merge: 1, ..s.clone() }, true),
@@ -745,7 +918,7 @@ pub fn refine(
         if k > 0 && *v == variants[k - 1] {
             continue;
         }
-        let out = refine_once(sim, traj, p, &v.0, v.1);
+        let out = refine_once(sim, traj, p, &v.0, v.1, None, memo);
         let done = !failed(&out.1);
         results.push(out);
         if done {
@@ -754,14 +927,58 @@ pub fn refine(
     }
     let attempts = results.len();
     // All failed: the first attempt's reason.
-    let (t, mut r) = if results.last().is_some_and(|(_, r)| failed(r)) {
+    let (mut t, mut r) = if results.last().is_some_and(|(_, r)| failed(r)) {
         results.swap_remove(0)
     } else {
         results.pop().expect("one attempt")
     };
     r.attempts = attempts;
-    r.time_s = clock.elapsed().as_secs_f64();
+    let (used, optimized) = &variants[attempts - 1];
+    if r.status == RefineStatus::Refined && *optimized {
+        for _ in 1..s.passes {
+            let (t2, r2) = refine_once(sim, &t, p, used, true, Some(r.final_distance_before), memo);
+            let (n1, n2) = (r.steps_after as f64, r2.steps_after as f64);
+            let (s1, s2) = (r.smoothness_after, r2.smoothness_after);
+            let better = n2 <= n1 && (n2 * s2 < (1.0 - PASS_MIN_DECREASE) * n1 * s1 || (n2 < n1 && s2 <= s1));
+            if r2.status != RefineStatus::Refined || !better {
+                break;
+            }
+            r = RefineReport {
+                segments: compose(&r.segments, r2.segments),
+                steps_after: r2.steps_after,
+                final_distance_after: r2.final_distance_after,
+                smoothness_after: r2.smoothness_after,
+                passes: r.passes + 1,
+                ..r
+            };
+            t = t2;
+        }
+    }
     (t, r)
+}
+
+/// The segment reports of a further pass (`next`, over the segments of the previous pass's
+/// output) in terms of the original segments, through the previous pass's reports `prev`: the
+/// original segments covered, and the steps, smoothness, distance, iterations and time before.
+fn compose(prev: &[SegmentReport], next: Vec<SegmentReport>) -> Vec<SegmentReport> {
+    next.into_iter()
+        .map(|mut r| {
+            let Some([a, b]) = r.original_segments else { return r };
+            let rows: Vec<&SegmentReport> = prev.iter().filter(|q| (a..=b).contains(&q.segment)).collect();
+            let ends = (rows.first().and_then(|q| q.original_segments), rows.last().and_then(|q| q.original_segments));
+            r.original_segments = match ends {
+                (Some([f, _]), Some([_, l])) => Some([f, l]),
+                _ => None,
+            };
+            r.steps_before = rows.iter().map(|q| q.steps_before).sum();
+            r.smoothness_before = rows.iter().map(|q| q.smoothness_before).sum();
+            r.distance_before = rows.last().map_or(r.distance_before, |q| q.distance_before);
+            r.refined |= rows.iter().any(|q| q.refined);
+            r.iterations += rows.iter().map(|q| q.iterations).sum::<usize>();
+            r.time_s += rows.iter().map(|q| q.time_s).sum::<f64>();
+            r
+        })
+        .collect()
 }
 
 /// One refinement with the settings `s`; without `optimize`, the segments are only trimmed of
@@ -772,6 +989,8 @@ fn refine_once(
     p: &RefineProblem<'_>,
     s: &RefineSettings,
     optimize_segments: bool,
+    limit: Option<f64>,
+    memo: &Memo,
 ) -> (Trajectory, RefineReport) {
     let clock = Instant::now();
     let model = sim.model();
@@ -795,28 +1014,41 @@ fn refine_once(
             smoothness_before: sm,
             smoothness_after: sm,
             attempts: 1,
+            passes: 1,
             time_s: clock.elapsed().as_secs_f64(),
         };
         return (traj.clone(), report);
     }
     let segs = segments(traj);
     let final_before = p.goal.distance(&last_state(traj));
+    // The final distance the result must not exceed.
+    let limit = limit.unwrap_or(final_before).max(final_before);
     let mut steps: Vec<TrajectoryStep> = Vec::new();
     let mut reports: Vec<SegmentReport> = Vec::new();
     let mut current: Vec<f64> = traj.steps[0].q.clone();
     let mut adm = crate::sampler::Admissible::new(model, p.limits.clone(), 0.0);
     let mut admissible = |q: &[f64]| adm.min_phi(&q[..no], &q[no..]) >= -p.penetration() - 1e-12;
-    // Each original segment from its own start, with its trailing idle steps (the robot moving
-    // on after the object stopped, before the next regrasp teleports it) removed: its end is the
+    // Each original segment from its own start, cut at its first state where the object has
+    // settled (the robot moving on after the object stopped, before the next regrasp teleports
+    // it, and the object creeping the last micrometres): within `SETTLED seg_tol` of the
+    // segment's end pose, for the last segment as close to the goal as its end. Its end is the
     // target of the spans that end with it.
+    let last_segment = segs.len().saturating_sub(1);
     let originals: Vec<Option<Rollout>> = segs
         .iter()
-        .map(|seg| {
+        .enumerate()
+        .map(|(k, seg)| {
             rollout(sim, p, &seg.start, &seg.commands).map(|(mut xs, mut us)| {
-                let moved =
-                    |a: &[f64], b: &[f64]| a[..no].iter().zip(&b[..no]).any(|(x, y)| (x - y).abs() > 1e-12);
                 let end = xs.last().cloned().unwrap_or_default();
-                let keep = (0..us.len()).rev().find(|&k| moved(&xs[k], &end)).map_or(0, |k| k + 1);
+                let here = p.goal.towards(&end[..no]);
+                let settled = |x: &[f64]| {
+                    if k == last_segment {
+                        p.goal.distance(x) <= p.goal.distance(&end)
+                    } else {
+                        here.distance(x) <= SETTLED * seg_tol
+                    }
+                };
+                let keep = (0..=us.len()).find(|&k| settled(&xs[k])).unwrap_or(us.len());
                 xs.truncate(keep + 1);
                 us.truncate(keep);
                 (xs, us)
@@ -833,7 +1065,7 @@ fn refine_once(
     // (no farther than the original's end).
     let aim = |j: usize| -> (GoalCost, f64) {
         if j + 1 == segs.len() {
-            (p.goal.clone(), final_before.max(0.0))
+            (p.goal.clone(), limit.max(0.0))
         } else {
             (p.goal.towards(&original_end(j)[..no]), seg_tol)
         }
@@ -901,44 +1133,66 @@ fn refine_once(
         let mut best: Option<(usize, Rollout)> = None;
         let mut iterations = 0;
         let spans = if optimize_segments { i..segs.len().min(i + s.merge) } else { i..i };
+        let span_of = |j: usize| -> usize { (i..=j).map(|k| trimmed(k).len()).sum() };
+        // Candidates (j, horizon), the longest span and the shortest horizon first.
+        let mut candidates: Vec<(usize, usize)> = Vec::new();
         for j in spans.rev() {
-            if j > i && segs[i + 1..=j].iter().all(|s| s.commands.is_empty()) {
-                continue;
-            }
-            let (target, accept) = aim(j);
-            let radius = RADIUS * accept;
-            let span: usize = (i..=j).map(|k| trimmed(k).len()).sum();
-            let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].commands)).sum();
-            if span == 0 {
+            let span = span_of(j);
+            if span == 0 || (j > i && segs[i + 1..=j].iter().all(|s| s.commands.is_empty())) {
                 continue;
             }
             let mut horizons: Vec<usize> =
                 s.shorten.iter().map(|f| ((f * span as f64).ceil() as usize).clamp(1, span)).collect();
             horizons.push(span);
             horizons.dedup();
-            for h in horizons {
-                let u0 = if commands.is_empty() {
-                    vec![start[no..].to_vec(); h]
-                } else {
-                    extend(commands, h, span)
-                };
-                let Some(((xs, us), _, it)) =
-                    optimize(sim, p, s, kappa, &target, radius, &start, &u0, SPAN_MIN_DECREASE)
-                else {
-                    continue;
-                };
+            candidates.extend(horizons.into_iter().map(|h| (j, h)));
+        }
+        // One candidate optimized from the original commands filtered `filter` times.
+        let run = |sim: &mut Simulator<'_>, &(j, h, filter): &(usize, usize, usize)| {
+            let (target, accept) = aim(j);
+            let u0 = if commands.is_empty() {
+                vec![start[no..].to_vec(); h]
+            } else {
+                low_pass(&extend(commands, h, span_of(j)), filter)
+            };
+            optimize_memo(memo, sim, p, s, kappa, &target, RADIUS * accept, &start, &u0, span_stop(accept))
+        };
+        // Kept: within reach of its target, shorter or smoother than the original span, and
+        // the next regrasp admissible.
+        let mut kept = |j: usize, h: usize, (xs, us): &Rollout| {
+            let (target, accept) = aim(j);
+            let end = xs.last().unwrap_or(&start);
+            let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].commands)).sum();
+            let better = h < span_of(j) || smoothness(us) <= span_smoothness;
+            target.distance(end) <= accept + 1e-12 && better && next_regrasp(j, end).is_none_or(|q| admissible(&q))
+        };
+        // In batches of the worker count, the first kept in candidate order wins (so the result
+        // does not depend on the thread count); iterations are counted up to it.
+        let mut chosen: Option<(usize, usize)> = None;
+        'search: for batch in candidates.chunks(rayon::current_num_threads().max(1)) {
+            let jobs: Vec<_> = batch.iter().map(|&(j, h)| (j, h, 0)).collect();
+            for (&(j, h), out) in batch.iter().zip(in_parallel(sim, &jobs, &run)) {
+                let Some((r, _, it)) = out else { continue };
                 iterations += it;
-                let end = xs.last().unwrap_or(&start);
-                let d = target.distance(end);
-                let better = h < span || smoothness(&us) <= span_smoothness;
-                let regrasp_ok = next_regrasp(j, end).is_none_or(|q| admissible(&q));
-                if d <= accept + 1e-12 && better && regrasp_ok {
-                    best = Some((j, (xs, us)));
-                    break;
+                if kept(j, h, &r) {
+                    best = Some((j, r));
+                    chosen = Some((j, h));
+                    break 'search;
                 }
             }
-            if best.is_some() {
-                break;
+        }
+        // The chosen span and horizon again from low-pass filtered commands: the smoothest kept.
+        if let Some((j, h)) = chosen
+            && !commands.is_empty()
+        {
+            let jobs: Vec<_> = s.low_pass.iter().map(|&f| (j, h, f)).collect();
+            for out in in_parallel(sim, &jobs, &run) {
+                let Some((r, _, it)) = out else { continue };
+                iterations += it;
+                let smoother = best.as_ref().is_some_and(|(_, b)| smoothness(&r.1) < smoothness(&b.1));
+                if smoother && kept(j, h, &r) {
+                    best = Some((j, r));
+                }
             }
         }
         let refined = best.is_some();
@@ -949,7 +1203,7 @@ fn refine_once(
         if best.is_none() && moved && !commands.is_empty() {
             let tracking = RefineSettings { smoothness_weight: 0.0, ..s.clone() };
             if let Some(((xs, us), _, it)) =
-                optimize(sim, p, &tracking, kappa, &target, RADIUS * accept, &start, commands, 1e-9)
+                optimize(sim, p, &tracking, kappa, &target, RADIUS * accept, &start, commands, CONVERGE)
             {
                 iterations += it;
                 let end = xs.last().unwrap_or(&start);
@@ -1026,7 +1280,7 @@ fn refine_once(
     let final_after = p.goal.distance(&last_state(&refined));
     let status = if refined.steps.iter().any(|st| st.regrasp && !admissible(&st.q)) {
         RefineStatus::RegraspPenetrates
-    } else if final_after > final_before + 1e-12 {
+    } else if final_after > limit + 1e-12 {
         RefineStatus::WorseFinalDistance
     } else if !reports.iter().any(|r| r.refined) {
         RefineStatus::Unchanged
@@ -1049,6 +1303,7 @@ fn refine_once(
         },
         segments: reports,
         attempts: 1,
+        passes: 1,
         time_s: clock.elapsed().as_secs_f64(),
     };
     (out, report)
