@@ -98,6 +98,19 @@ fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did()
                     assert!(moved, "{name}: idle step {} before a regrasp", k - 1);
                 }
             }
+            // Every command within the refinement's cap of the robot's position at its step.
+            let cap = task.refine_problem(&g).u_max;
+            for k in 1..r.steps.len() {
+                if let Some(u) = &r.steps[k].u {
+                    for (x, qa) in u.iter().zip(&r.steps[k - 1].q[no..]) {
+                        assert!(
+                            (x - qa).abs() <= cap * (1.0 + 1e-12),
+                            "{name}: step {k} beyond the cap {cap}"
+                        );
+                    }
+                }
+            }
+            assert!(report.passes >= 1 && report.passes <= task.refine.passes, "{name}");
             if report.status == RefineStatus::Refined && report.steps_after < report.steps_before {
                 shorter += 1;
             }
@@ -110,13 +123,31 @@ fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did()
         }
     }
     assert!(
-        shorter >= 3,
-        "the hand's paths get shorter (measured: 52 -> 43, 68 -> 49, 69 -> 47); {shorter} of 6 did"
+        shorter >= 4,
+        "the paths get shorter (measured: pushing 26 -> 25, hand 52 -> 30, 68 -> 40, 69 -> 27); {shorter} of 6 did"
     );
-    assert!(
-        target >= 3,
-        "30% fewer steps or 2x smoother (measured: pushing seed 0, hand seeds 1 and 2); {target} of 6"
+    assert!(target >= 5, "30% fewer steps or 2x smoother (measured: all 6); {target} of 6");
+}
+
+#[test]
+fn the_refinement_does_not_depend_on_the_thread_count() {
+    // Candidates and gradients run in parallel; the first kept candidate in a fixed order wins.
+    let task = common::hand();
+    let t = planned(&task, 1);
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| refined(&task, &t))
+    };
+    let ((a, ra), (b, rb)) = (on(1), on(3));
+    assert_eq!(a, b);
+    assert_eq!(
+        (ra.steps_after, ra.smoothness_after, ra.passes),
+        (rb.steps_after, rb.smoothness_after, rb.passes)
     );
+    let iterations = |r: &contactplan::trajectory::refine::RefineReport| {
+        r.segments.iter().map(|s| s.iterations).collect::<Vec<_>>()
+    };
+    assert_eq!(iterations(&ra), iterations(&rb));
 }
 
 #[test]
@@ -131,6 +162,10 @@ fn refinement_settings_are_validated_by_name() {
         (RefineSettings { merge: 0, ..Default::default() }, "refine.merge"),
         (RefineSettings { stall_steps: 0, ..Default::default() }, "refine.stall_steps"),
         (RefineSettings { clearance: f64::INFINITY, ..Default::default() }, "refine.clearance"),
+        (RefineSettings { passes: 0, ..Default::default() }, "refine.passes"),
+        (RefineSettings { variants: 0, ..Default::default() }, "refine.variants"),
+        (RefineSettings { max_speed: Some(f64::NAN), ..Default::default() }, "refine.max_speed"),
+        (RefineSettings { max_speed: Some(0.0), ..Default::default() }, "refine.max_speed"),
     ] {
         let e = s.validate().unwrap_err().to_string();
         assert!(e.contains(field), "{field}: {e}");

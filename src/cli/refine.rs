@@ -84,13 +84,14 @@ pub fn print_report(r: &RefineReport) {
         RefineStatus::Unchanged => "kept the original (no segment improved)",
     };
     println!(
-        "{verdict}: {} -> {} command steps, final distance {} -> {}, smoothness {} -> {}, in {} s",
+        "{verdict}: {} -> {} command steps, final distance {} -> {}, smoothness {} -> {}, {} in {} s",
         r.steps_before,
         r.steps_after,
         num(r.final_distance_before),
         num(r.final_distance_after),
         num(r.smoothness_before),
         num(r.smoothness_after),
+        if r.passes == 1 { "1 pass".to_string() } else { format!("{} passes", r.passes) },
         num(r.time_s)
     );
 }

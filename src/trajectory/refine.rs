@@ -1,11 +1,12 @@
 //! Refinement of a planned trajectory by trajectory optimization on the smoothed dynamics
 //! (Pang et al. refine their RRT paths the same way, `refine_rrt_with_traj_opt.py`).
 //!
-//! The path is split at its regrasps into contact segments, and each segment is first cut after
-//! the last step that moves the object (RRT extensions often end with the robot wandering off
-//! before the next regrasp teleports it). Then, from the first segment on, one optimized
-//! segment replaces a run of up to `merge` original segments (the longest run first, the regrasps
-//! inside it dropped): its commands `U = [u_1 .. u_T]` are optimized by Levenberg-Marquardt
+//! The path is split at its regrasps into contact segments, and each segment is first cut where
+//! its object has settled: within a tenth of `segment_tolerance` of its end pose (RRT extensions
+//! often end with the robot wandering off, or the object creeping the last micrometres, before
+//! the next regrasp teleports the robot). Then, from the first segment on, one optimized segment
+//! replaces a run of up to `merge` original segments (the longest run first, the regrasps inside
+//! it dropped): its commands `U = [u_1 .. u_T]` are optimized by Levenberg-Marquardt
 //! (Gauss-Newton with an adaptive damping, the trust region) on
 //!
 //! `C(U) = w max(0, d(x_T, target) - r)^2 + lambda sum_k |u_{k+1} - u_k|^2`
@@ -15,11 +16,14 @@
 //! distance and the sum the command changes. The Jacobian of `x_T` comes from the smoothed
 //! dynamics' `A` and `B` along the exact rollout (`dx_T/du_k = A_T .. A_{k+1} B_k`), so the
 //! model is the smoothed one and every accepted step lowers the exact cost. Commands are kept
-//! within the joint limits and within `u_max` of the robot's position at each step (the planner's
-//! cap) while rolling out, and commands at that cap are held in a step that would push them
-//! further (a projected step). The Gauss-Newton matrix is a band (command changes couple
-//! neighbouring steps) plus a term of the object's rank, solved in time linear in the horizon.
-//! Horizons of `shorten` fractions of the run's steps are tried before its own.
+//! within the joint limits and within a cap of the robot's position at each step (`max_speed h`,
+//! or the planner's `u_max`) while rolling out, and commands at that cap are held in a step that
+//! would push them further (a projected step). The Gauss-Newton matrix is a band (command
+//! changes couple neighbouring steps) plus a term of the object's rank, solved in time linear in
+//! the horizon. Horizons of `shorten` fractions of the run's steps are tried before its own; a
+//! candidate gives up when its distance beyond the accepted one stops falling. The first kept
+//! candidate is optimized again from its original commands low-pass filtered (`low_pass`), and
+//! the smoothest kept result wins.
 //!
 //! A run is kept when its exact end is within `segment_tolerance` of the original end pose (the
 //! last: no farther from the goal than the original's end) and the next regrasp is free of
@@ -29,7 +33,15 @@
 //! trajectory as a whole is kept only when its final distance to the goal is no worse than the
 //! original's and every regrasp state is admissible; otherwise the refinement is retried with
 //! `merge = 1`, then without shorter horizons, then with only the cuts, and the original is
-//! returned with the reason if none succeeds.
+//! returned with the reason if none succeeds. Up to `passes - 1` further passes refine the
+//! result again (its merged segments merge further; the intermediate targets are then the
+//! previous pass's end poses, the last one still the original's final distance), each kept
+//! while it lowers steps times smoothness; `variants` repeats the whole with fewer low-pass
+//! guesses and keeps the best.
+//!
+//! Candidates are optimized in parallel in batches of the worker count, and the first kept one in
+//! candidate order wins, so the result does not depend on the thread count. Optimizations are
+//! memoized by their inputs across passes and variants (they are pure functions of them).
 //!
 //! When the refined trajectory still ends outside the goal tolerance, contact-sampling
 //! trajectory optimization continues from its end: optimized chunks in the current contact while
@@ -121,7 +133,7 @@ impl Default for RefineSettings {
             stall_steps: 10,
             clearance: 0.005,
             seed: 0,
-            passes: 4,
+            passes: 3,
             max_speed: None,
             low_pass: vec![1, 2, 4],
             variants: 1,
@@ -289,6 +301,9 @@ pub struct RefineReport {
 /// A rolled-out command sequence: the states (the start first) and the commands applied.
 type Rollout = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 
+/// What [`optimize`] found: the rollout, its cost and the iterations used.
+type Optimized = Option<(Rollout, f64, usize)>;
+
 /// A contact segment: the state it starts from and its commands.
 struct Segment {
     start: Vec<f64>,
@@ -431,25 +446,34 @@ fn span_stop(accept: f64) -> Stop {
 /// Repairs and stall chunks run until the cost stops falling.
 const CONVERGE: Stop = Stop { min_rel: 1e-9, give_up: None };
 
-/// Results of [`optimize`] by their inputs: a further pass tries many of the previous pass's
-/// candidates again (segments it left as they were), and `optimize` is a pure function of them.
-type Memo = std::sync::Mutex<std::collections::HashMap<Vec<u64>, Option<(Rollout, f64, usize)>>>;
+/// Results of [`optimize`] by their inputs (see [`memo_key`]): a further pass or variant tries
+/// many candidates again (segments left as they were), and `optimize` is a pure function of
+/// them (the settings are fixed within one [`refine`]).
+#[derive(Default)]
+struct Memo(std::sync::Mutex<std::collections::HashMap<Vec<u64>, Optimized>>);
 
-/// [`optimize`] through `memo` (the settings are fixed within one [`refine`]).
-#[allow(clippy::too_many_arguments)]
-fn optimize_memo(
-    memo: &Memo,
-    sim: &mut Simulator<'_>,
-    p: &RefineProblem<'_>,
-    s: &RefineSettings,
-    kappa: f64,
-    target: &GoalCost,
-    radius: f64,
-    start: &[f64],
-    u0: &[Vec<f64>],
-    stop: Stop,
-) -> Option<(Rollout, f64, usize)> {
-    let mut key: Vec<u64> = [kappa, radius, stop.min_rel, stop.give_up.unwrap_or(-1.0), s.smoothness_weight]
+impl Memo {
+    /// The result stored under `key`, or `f()` stored under it.
+    fn get_or(
+        &self,
+        key: Vec<u64>,
+        f: impl FnOnce() -> Option<(Rollout, f64, usize)>,
+    ) -> Option<(Rollout, f64, usize)> {
+        if let Some(r) = self.0.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return r;
+        }
+        let r = f();
+        if let Ok(mut m) = self.0.lock() {
+            m.insert(key, r.clone());
+        }
+        r
+    }
+}
+
+/// The bits of what an [`optimize`] call reads beside the fixed settings: the numbers `scalars`,
+/// the target pose, the start and the initial commands.
+fn memo_key(scalars: &[f64], target: &GoalCost, start: &[f64], u0: &[Vec<f64>]) -> Vec<u64> {
+    let mut key: Vec<u64> = scalars
         .iter()
         .chain(&target.goal)
         .chain(start)
@@ -457,14 +481,7 @@ fn optimize_memo(
         .map(|x| x.to_bits())
         .collect();
     key.push(u0.len() as u64);
-    if let Some(r) = memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
-        return r;
-    }
-    let r = optimize(sim, p, s, kappa, target, radius, start, u0, stop);
-    if let Ok(mut m) = memo.lock() {
-        m.insert(key, r.clone());
-    }
-    r
+    key
 }
 
 /// Levenberg-Marquardt on one horizon from `u0`, until `stop`: the best (states, commands, cost)
@@ -480,7 +497,7 @@ fn optimize(
     start: &[f64],
     u0: &[Vec<f64>],
     stop: Stop,
-) -> Option<(Rollout, f64, usize)> {
+) -> Optimized {
     let model = sim.model();
     let (nq, na, nu) = (model.n_q, model.n_a, model.n_u_obj);
     let (w, lambda) = (s.goal_weight, s.smoothness_weight);
@@ -500,14 +517,9 @@ fn optimize(
         iterations += 1;
         // Sensitivity S = d x_k / d U along the rollout (rows nq, columns n), forward.
         let mut sens = vec![0.0; nq * n];
-        // The smoothed steps' A and B along the rollout (independent, so in parallel).
-        let jobs: Vec<usize> = (0..t).collect();
-        let ab = in_parallel(sim, &jobs, &|sim: &mut Simulator<'_>, &k: &usize| {
+        for k in 0..t {
             let out = sim.step(&states[k], &u[k], &StepRequest::smoothed(kappa, Gradients::AB)).ok()?;
-            out.a.zip(out.b)
-        });
-        for (k, ab) in ab.into_iter().enumerate() {
-            let (a, b) = ab?;
+            let (Some(a), Some(b)) = (out.a.as_ref(), out.b.as_ref()) else { return None };
             let mut next = vec![0.0; nq * n];
             for i in 0..nq {
                 let ai = a.row(i);
@@ -965,7 +977,10 @@ fn compose(prev: &[SegmentReport], next: Vec<SegmentReport>) -> Vec<SegmentRepor
         .map(|mut r| {
             let Some([a, b]) = r.original_segments else { return r };
             let rows: Vec<&SegmentReport> = prev.iter().filter(|q| (a..=b).contains(&q.segment)).collect();
-            let ends = (rows.first().and_then(|q| q.original_segments), rows.last().and_then(|q| q.original_segments));
+            let ends = (
+                rows.first().and_then(|q| q.original_segments),
+                rows.last().and_then(|q| q.original_segments),
+            );
             r.original_segments = match ends {
                 (Some([f, _]), Some([_, l])) => Some([f, l]),
                 _ => None,
@@ -1155,7 +1170,9 @@ fn refine_once(
             } else {
                 low_pass(&extend(commands, h, span_of(j)), filter)
             };
-            optimize_memo(memo, sim, p, s, kappa, &target, RADIUS * accept, &start, &u0, span_stop(accept))
+            let (radius, stop) = (RADIUS * accept, span_stop(accept));
+            let key = memo_key(&[kappa, radius, accept], &target, &start, &u0);
+            memo.get_or(key, || optimize(sim, p, s, kappa, &target, radius, &start, &u0, stop))
         };
         // Kept: within reach of its target, shorter or smoother than the original span, and
         // the next regrasp admissible.
@@ -1164,7 +1181,9 @@ fn refine_once(
             let end = xs.last().unwrap_or(&start);
             let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].commands)).sum();
             let better = h < span_of(j) || smoothness(us) <= span_smoothness;
-            target.distance(end) <= accept + 1e-12 && better && next_regrasp(j, end).is_none_or(|q| admissible(&q))
+            target.distance(end) <= accept + 1e-12
+                && better
+                && next_regrasp(j, end).is_none_or(|q| admissible(&q))
         };
         // In batches of the worker count, the first kept in candidate order wins (so the result
         // does not depend on the thread count); iterations are counted up to it.
