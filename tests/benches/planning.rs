@@ -1,6 +1,7 @@
 //! Criterion benchmarks of whole calls: the contact sampler (the reference sizes), cost
 //! landscapes, the planner's nearest-node query, 1000 planner iterations, and the same with the
-//! MCAP log sink (the cost of logging: at most 1.25x the time without it).
+//! MCAP log sink (the cost of logging: at most 1.25x the time without it), and the refinement of
+//! planned paths (target: 2 s per planar path).
 
 use contactplan::landscape::{CellAggregation, LandscapeMethod, LandscapeSpec, compute};
 use contactplan::log::Recorder;
@@ -142,9 +143,31 @@ fn planner(c: &mut Criterion) {
     g.finish();
 }
 
+fn refinement(c: &mut Criterion) {
+    let mut g = c.benchmark_group("refine");
+    g.sample_size(10);
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    for (name, seed) in [("planar_pushing", 1), ("planar_hand", 1)] {
+        let t = Task::builtin(name).unwrap();
+        let goal = t.goal_cost(&t.query.goal);
+        let r = pool.install(|| plan(&t.plan_problem(&goal), seed, None, &mut ()).unwrap());
+        let mut sim = contactplan::dynamics::Simulator::new(&t.model, t.dynamics.clone());
+        let traj = contactplan::trajectory::Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap();
+        let p = t.refine_problem(&goal);
+        g.bench_function(format!("{name}_seed_{seed}"), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    black_box(contactplan::trajectory::refine::refine(&mut sim, &traj, &p, &t.refine))
+                })
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = sampler, landscapes, planner
+    targets = sampler, landscapes, planner, refinement
 }
 criterion_main!(benches);
