@@ -1327,3 +1327,56 @@ fn refine_once(
     };
     (out, report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn low_pass_removes_a_zig_zag_and_keeps_a_ramp() {
+        let zig: Vec<Vec<f64>> =
+            (0..10).map(|k| vec![if k % 2 == 0 { 0.3 } else { -0.3 }, -0.1 * k as f64]).collect();
+        let once = low_pass(&zig, 1);
+        assert!(smoothness(&once) < 0.1 * smoothness(&zig), "{} vs {}", smoothness(&once), smoothness(&zig));
+        // The ramp (second coordinate) is kept inside, where the kernel is symmetric.
+        for k in 1..9 {
+            assert!((once[k][1] + 0.1 * k as f64).abs() < 1e-12);
+        }
+        assert_eq!(low_pass(&zig, 0), zig);
+    }
+
+    fn row(segment: usize, original: Option<[usize; 2]>, steps: usize, smooth: f64) -> SegmentReport {
+        SegmentReport {
+            segment,
+            original_segments: original,
+            steps_before: steps,
+            steps_after: steps,
+            distance_before: 0.0,
+            distance_after: 0.0,
+            smoothness_before: smooth,
+            smoothness_after: smooth,
+            refined: false,
+            stall_regrasp: false,
+            transition_steps: 0,
+            transition_smoothness: 0.0,
+            iterations: 1,
+            time_s: 0.5,
+        }
+    }
+
+    #[test]
+    fn a_further_pass_reports_in_terms_of_the_original_segments() {
+        // Pass 1: segments 0 (original 0), 1 (originals 1-3), 2 (originals 4-5).
+        let prev =
+            vec![row(0, Some([0, 0]), 3, 1.0), row(1, Some([1, 3]), 7, 2.0), row(2, Some([4, 5]), 5, 4.0)];
+        // Pass 2 merges its segments 1 and 2; a stall segment stays as it is.
+        let next = vec![row(0, Some([0, 0]), 3, 1.0), row(1, Some([1, 2]), 9, 1.5), row(2, None, 0, 0.0)];
+        let out = compose(&prev, next);
+        assert_eq!(out[0].original_segments, Some([0, 0]));
+        assert_eq!(out[1].original_segments, Some([1, 5]));
+        assert_eq!((out[1].steps_before, out[1].smoothness_before), (12, 6.0));
+        assert_eq!((out[1].iterations, out[1].time_s), (3, 1.5));
+        assert_eq!(out[2].original_segments, None);
+        assert_eq!(out.iter().map(|r| r.steps_before).sum::<usize>(), 15);
+    }
+}
