@@ -206,9 +206,6 @@ pub struct RefineProblem<'a> {
 }
 
 impl RefineProblem<'_> {
-    fn u_max(&self) -> f64 {
-        self.u_max
-    }
     fn tolerance(&self) -> f64 {
         self.planner.tolerance
     }
@@ -384,7 +381,7 @@ fn rollout(
             .iter()
             .zip(&q[no..])
             .zip(&p.limits)
-            .map(|((u, qa), l)| u.clamp(qa - p.u_max(), qa + p.u_max()).clamp(l[0], l[1]))
+            .map(|((u, qa), l)| u.clamp(qa - p.u_max, qa + p.u_max).clamp(l[0], l[1]))
             .collect();
         let out = sim.step(q, &u, &StepRequest::exact()).ok()?;
         if !out.status().is_ok() || out.q_next.iter().any(|x| !x.is_finite()) {
@@ -454,11 +451,7 @@ struct Memo(std::sync::Mutex<std::collections::HashMap<Vec<u64>, Optimized>>);
 
 impl Memo {
     /// The result stored under `key`, or `f()` stored under it.
-    fn get_or(
-        &self,
-        key: Vec<u64>,
-        f: impl FnOnce() -> Option<(Rollout, f64, usize)>,
-    ) -> Option<(Rollout, f64, usize)> {
+    fn get_or(&self, key: Vec<u64>, f: impl FnOnce() -> Optimized) -> Optimized {
         if let Some(r) = self.0.lock().ok().and_then(|m| m.get(&key).cloned()) {
             return r;
         }
@@ -614,7 +607,7 @@ fn optimize(
             for (dd, l) in p.limits.iter().enumerate() {
                 let a = k * na + dd;
                 let qa = states[k][nu + dd];
-                let (lo, hi) = ((qa - p.u_max()).max(l[0]), (qa + p.u_max()).min(l[1]));
+                let (lo, hi) = ((qa - p.u_max).max(l[0]), (qa + p.u_max).min(l[1]));
                 let tol = 1e-9 * (1.0 + qa.abs());
                 if (u[k][dd] <= lo + tol && g[a] > 0.0) || (u[k][dd] >= hi - tol && g[a] < 0.0) {
                     band.clear_row(a);
@@ -805,7 +798,7 @@ fn sampled_segments(
                 Regrasper::new(model, &dynamics, p.trajopt, p.sampler, &planner, p.goal.clone());
             let Some(qa) = regrasper.regrasp(&current[..no], &p.goal.goal, rng) else { break };
             let Some(moves) =
-                transition(sim, &p.limits, p.u_max(), s.clearance, p.penetration(), &current, &qa, rng)
+                transition(sim, &p.limits, p.u_max, s.clearance, p.penetration(), &current, &qa, rng)
             else {
                 break;
             };
@@ -882,7 +875,8 @@ fn sampled_segments(
 /// distance got worse), it is run again with one refined segment per original segment, and
 /// then with the original horizons only, and last with only the idle steps removed: the first
 /// of these that refines is returned (`attempts` in the report). Up to `passes - 1` further
-/// passes with the settings that succeeded then refine the result again.
+/// passes with the settings that succeeded then refine the result again; with `variants > 1`
+/// the whole runs again with fewer low-pass guesses, and the best result is returned.
 pub fn refine(
     sim: &mut Simulator<'_>,
     traj: &Trajectory,
@@ -891,14 +885,14 @@ pub fn refine(
 ) -> (Trajectory, RefineReport) {
     let clock = Instant::now();
     let memo = Memo::default();
+    // Refined first, then the lower steps times smoothness, then fewer steps.
+    let key = |r: &RefineReport| {
+        (r.status != RefineStatus::Refined, r.steps_after as f64 * r.smoothness_after, r.steps_after)
+    };
     let mut best: Option<(Trajectory, RefineReport)> = None;
     for k in 0..s.variants.min(s.low_pass.len() + 1) {
         let v = RefineSettings { low_pass: s.low_pass[..s.low_pass.len() - k].to_vec(), ..s.clone() };
         let out = refine_passes(sim, traj, p, &v, &memo);
-        // Refined first, then the lower steps times smoothness, then fewer steps.
-        let key = |r: &RefineReport| {
-            (r.status != RefineStatus::Refined, r.steps_after as f64 * r.smoothness_after, r.steps_after)
-        };
         if best.as_ref().is_none_or(|(_, b)| key(&out.1) < key(b)) {
             best = Some(out);
         }
@@ -916,7 +910,7 @@ fn refine_passes(
     s: &RefineSettings,
     memo: &Memo,
 ) -> (Trajectory, RefineReport) {
-    let variants = [
+    let tries = [
         (s.clone(), true),
         (RefineSettings { merge: 1, ..s.clone() }, true),
         (RefineSettings { merge: 1, shorten: Vec::new(), ..s.clone() }, true),
@@ -926,8 +920,8 @@ fn refine_passes(
         matches!(r.status, RefineStatus::RegraspPenetrates | RefineStatus::WorseFinalDistance)
     };
     let mut results: Vec<(Trajectory, RefineReport)> = Vec::new();
-    for (k, v) in variants.iter().enumerate() {
-        if k > 0 && *v == variants[k - 1] {
+    for (k, v) in tries.iter().enumerate() {
+        if k > 0 && *v == tries[k - 1] {
             continue;
         }
         let out = refine_once(sim, traj, p, &v.0, v.1, None, memo);
@@ -945,7 +939,7 @@ fn refine_passes(
         results.pop().expect("one attempt")
     };
     r.attempts = attempts;
-    let (used, optimized) = &variants[attempts - 1];
+    let (used, optimized) = &tries[attempts - 1];
     if r.status == RefineStatus::Refined && *optimized {
         for _ in 1..s.passes {
             let (t2, r2) = refine_once(sim, &t, p, used, true, Some(r.final_distance_before), memo);
@@ -1174,16 +1168,16 @@ fn refine_once(
             let key = memo_key(&[kappa, radius, accept], &target, &start, &u0);
             memo.get_or(key, || optimize(sim, p, s, kappa, &target, radius, &start, &u0, stop))
         };
-        // Kept: within reach of its target, shorter or smoother than the original span, and
-        // the next regrasp admissible.
-        let mut kept = |j: usize, h: usize, (xs, us): &Rollout| {
+        // Reaches: ends within reach of the target of a span ending with segment `j`, the next
+        // regrasp admissible. Kept: also shorter or smoother than the original span.
+        let mut reaches = |j: usize, xs: &[Vec<f64>]| {
             let (target, accept) = aim(j);
             let end = xs.last().unwrap_or(&start);
+            target.distance(end) <= accept + 1e-12 && next_regrasp(j, end).is_none_or(|q| admissible(&q))
+        };
+        let mut kept = |j: usize, h: usize, (xs, us): &Rollout| {
             let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].commands)).sum();
-            let better = h < span_of(j) || smoothness(us) <= span_smoothness;
-            target.distance(end) <= accept + 1e-12
-                && better
-                && next_regrasp(j, end).is_none_or(|q| admissible(&q))
+            (h < span_of(j) || smoothness(us) <= span_smoothness) && reaches(j, xs)
         };
         // In batches of the worker count, the first kept in candidate order wins (so the result
         // does not depend on the thread count); iterations are counted up to it.
@@ -1218,16 +1212,14 @@ fn refine_once(
         // Not refined, but started where the original did not (a refined segment before it
         // moved the object): track the original end with the original horizon, no smoothing
         // term, so that the next regrasp stays admissible.
-        let (target, accept) = aim(i);
         if best.is_none() && moved && !commands.is_empty() {
+            let (target, accept) = aim(i);
             let tracking = RefineSettings { smoothness_weight: 0.0, ..s.clone() };
             if let Some(((xs, us), _, it)) =
                 optimize(sim, p, &tracking, kappa, &target, RADIUS * accept, &start, commands, CONVERGE)
             {
                 iterations += it;
-                let end = xs.last().unwrap_or(&start);
-                let regrasp_ok = next_regrasp(i, end).is_none_or(|q| admissible(&q));
-                if target.distance(end) <= accept + 1e-12 && regrasp_ok {
+                if reaches(i, &xs) {
                     best = Some((i, (xs, us)));
                 }
             }
