@@ -138,6 +138,34 @@ fn hand_fingertips_follow_the_documented_kinematics() {
     assert!(max_diff(&tip(&frames, "left_link2/1"), &[0.0, -0.1, 0.5]) < 1e-12);
 }
 
+/// A random state and command of the pushing or the hand task: the pusher around the box, the
+/// fingers anywhere in their range (penetrations included), commands within 0.4 of the robot.
+fn random_case(t: &Task, rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<f64>) {
+    let q: Vec<f64> = if t.model.name == "planar_pushing" {
+        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let d: f64 = rng.random_range(0.45..0.9);
+        vec![
+            rng.random_range(-0.2..0.2),
+            rng.random_range(-0.2..0.2),
+            rng.random_range(-1.0..1.0),
+            d * a.cos(),
+            d * a.sin(),
+        ]
+    } else {
+        vec![
+            rng.random_range(-0.05..0.05),
+            rng.random_range(0.3..0.4),
+            rng.random_range(-3.0..3.0),
+            rng.random_range(-1.5..0.0),
+            rng.random_range(-2.4..0.0),
+            rng.random_range(0.0..1.5),
+            rng.random_range(0.0..2.4),
+        ]
+    };
+    let u: Vec<f64> = q[t.model.n_u_obj..].iter().map(|x| x + rng.random_range(-0.4..0.4)).collect();
+    (q, u)
+}
+
 #[test]
 fn dense_exact_solver_agrees_with_clarabel_on_random_cases() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -148,28 +176,7 @@ fn dense_exact_solver_agrees_with_clarabel_on_random_cases() {
         let mut constrained = 0;
         let mut infeasible = 0;
         for _ in 0..300 {
-            let q: Vec<f64> = if t.model.name == "planar_pushing" {
-                let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-                let d: f64 = rng.random_range(0.45..0.9);
-                vec![
-                    rng.random_range(-0.2..0.2),
-                    rng.random_range(-0.2..0.2),
-                    rng.random_range(-1.0..1.0),
-                    d * a.cos(),
-                    d * a.sin(),
-                ]
-            } else {
-                vec![
-                    rng.random_range(-0.05..0.05),
-                    rng.random_range(0.3..0.4),
-                    rng.random_range(-3.0..3.0),
-                    rng.random_range(-1.5..0.0),
-                    rng.random_range(-2.4..0.0),
-                    rng.random_range(0.0..1.5),
-                    rng.random_range(0.0..2.4),
-                ]
-            };
-            let u: Vec<f64> = q[t.model.n_u_obj..].iter().map(|x| x + rng.random_range(-0.4..0.4)).collect();
+            let (q, u) = random_case(&t, &mut rng);
             let a = dense.step(&q, &u, &StepRequest::exact()).unwrap();
             let b = reference.step(&q, &u, &StepRequest::exact()).unwrap();
             if !b.status().is_ok() {
@@ -192,6 +199,43 @@ fn dense_exact_solver_agrees_with_clarabel_on_random_cases() {
         }
         assert!(constrained > 50, "the random cases must exercise the interior point ({constrained})");
         assert!(infeasible < 100, "most random cases are feasible ({infeasible})");
+    }
+}
+
+/// The fast exact step (contact subsets, looser tolerance; what the refinement's optimization
+/// rolls out) lands where the exact step does, with the same status and contact forces.
+#[test]
+fn the_fast_exact_step_agrees_with_the_exact_step() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let exact = StepRequest { contacts: true, ..StepRequest::exact() };
+    let fast = StepRequest { fast: true, ..exact };
+    for t in [pushing(), hand()] {
+        let mut sim = Simulator::new(&t.model, t.dynamics.clone());
+        let (mut constrained, mut differ) = (0, 0);
+        for _ in 0..300 {
+            let (q, u) = random_case(&t, &mut rng);
+            let a = sim.step(&q, &u, &exact).unwrap();
+            let b = sim.step(&q, &u, &fast).unwrap();
+            assert_eq!(a.status(), b.status(), "{}: q = {q:?} u = {u:?}", t.model.name);
+            if !a.status().is_ok() {
+                continue;
+            }
+            constrained += usize::from(a.iterations > 0);
+            differ += usize::from(a.q_next != b.q_next);
+            let what = format!("{}: q = {q:?} u = {u:?}", t.model.name);
+            assert!(max_diff(&a.q_next, &b.q_next) < 1e-7, "{what}: {:?} vs {:?}", a.q_next, b.q_next);
+            assert_eq!(a.contacts.len(), b.contacts.len(), "{what}");
+            for (ca, cb) in a.contacts.iter().zip(&b.contacts) {
+                assert!(
+                    max_diff(&ca.force, &cb.force) < 1e-4 * (1.0 + max_diff(&ca.force, &[0.0; 3])),
+                    "{what}"
+                );
+            }
+        }
+        assert!(constrained > 50, "{}: the cases must exercise the contacts ({constrained})", t.model.name);
+        if t.model.name == "planar_hand" {
+            assert!(differ > 0, "the fast step must be a different solve, not the exact one again");
+        }
     }
 }
 

@@ -48,16 +48,24 @@ pub struct StepRequest {
     pub gradients: Gradients,
     /// Whether to fill [`StepOutput::contacts`].
     pub contacts: bool,
+    /// Exact steps only: a faster solve of the same problem, for searches that replay what they
+    /// keep without it. Pyramid rows are solved by constraint generation, on the contacts that
+    /// the solution needs (as the cone step always is), and every solve stops at the relative
+    /// tolerance `dynamics.exact_tol.max(FAST_TOL)` ([`FAST_TOL`] = 1e-9). The next state agrees
+    /// with the exact step's to about that tolerance, not bit for bit; with many pairs in range
+    /// (the planar hand: 51 contacts, 1 to 3 of them active) it is several times faster. Off by
+    /// default (the planner's steps); the refinement's optimization turns it on.
+    pub fast: bool,
 }
 
 impl StepRequest {
     /// A smoothed step with the given gradients and no contact report.
     pub fn smoothed(kappa: f64, gradients: Gradients) -> Self {
-        StepRequest { mode: Mode::Smoothed { kappa }, gradients, contacts: false }
+        StepRequest { mode: Mode::Smoothed { kappa }, gradients, contacts: false, fast: false }
     }
     /// An exact step without contact report.
     pub fn exact() -> Self {
-        StepRequest { mode: Mode::Exact, gradients: Gradients::None, contacts: false }
+        StepRequest { mode: Mode::Exact, gradients: Gradients::None, contacts: false, fast: false }
     }
 }
 
@@ -180,6 +188,10 @@ pub struct Simulator<'m> {
     /// The rows of the contacts in the current constraint-generation round.
     sub: SubRows,
 }
+
+/// The solver tolerance of a [`StepRequest::fast`] exact step (relative; the settings' tighter
+/// `exact_tol` otherwise).
+pub const FAST_TOL: f64 = 1e-9;
 
 /// Constraint-generation rounds of phase 1 before it takes every contact at once.
 const PHASE1_ROUNDS: usize = 3;
@@ -319,7 +331,7 @@ impl<'m> Simulator<'m> {
         out.b = None;
         out.contacts.clear();
         let (status, iterations) = match req.mode {
-            Mode::Exact => self.exact(),
+            Mode::Exact => self.exact(req.fast),
             Mode::Smoothed { kappa } => self.smoothed(kappa, warm),
         };
         out.status = Some(status);
@@ -360,12 +372,16 @@ impl<'m> Simulator<'m> {
         Ok(())
     }
 
-    fn exact(&mut self) -> (StepStatus, usize) {
+    fn exact(&mut self, fast: bool) -> (StepStatus, usize) {
         let dense = self.settings.exact_solver == ExactSolver::Dense;
-        if let Cone::Lorentz { dim } = self.bar.cone
-            && dense
-            && dim <= dense_socp::MAX_DIM
-            && let Some(done) = self.exact_cone_subset(dim)
+        let tol = if fast { self.settings.exact_tol.max(FAST_TOL) } else { self.settings.exact_tol };
+        let subsets = match self.bar.cone {
+            Cone::Lorentz { dim } => dim <= dense_socp::MAX_DIM,
+            Cone::Nonnegative => fast,
+        };
+        if dense
+            && subsets
+            && let Some(done) = self.exact_subset(tol)
         {
             return done;
         }
@@ -378,7 +394,7 @@ impl<'m> Simulator<'m> {
                 &self.bar.g,
                 &self.bar.pattern,
                 &self.bar.c,
-                s.exact_tol,
+                tol,
                 s.exact_max_iterations,
                 &mut self.qp,
             );
@@ -398,7 +414,7 @@ impl<'m> Simulator<'m> {
                 &self.bar.pattern,
                 &self.bar.c,
                 dim,
-                s.exact_tol,
+                tol,
                 s.exact_max_iterations,
                 &mut self.socp,
             );
@@ -416,7 +432,7 @@ impl<'m> Simulator<'m> {
             &self.bar.g,
             &self.bar.c,
             self.bar.cone,
-            s.exact_tol,
+            tol,
             s.exact_max_iterations,
         );
         self.qp.v = o.v;
@@ -424,22 +440,28 @@ impl<'m> Simulator<'m> {
         (o.status, o.iterations)
     }
 
-    /// The exact cone step by constraint generation: the dense SOCP on the contacts outside
-    /// their cones at the unconstrained minimizer `Q^-1 tau`, adding the contacts its solution
-    /// leaves outside (beyond the tolerance), at most [`SUBSET_ROUNDS`] rounds. A solution of a
-    /// subset that every other contact admits is the solution of the whole problem (the
-    /// objective is strictly convex); the other contacts' impulses are zero. `None`: the
-    /// subsets did not settle (or a solve failed), solve the whole problem.
-    fn exact_cone_subset(&mut self, dim: usize) -> Option<(StepStatus, usize)> {
+    /// The exact step by constraint generation: the dense SOCP (or QP, for pyramid rows) on
+    /// the contacts outside their cones at the unconstrained minimizer `Q^-1 tau`, adding the
+    /// contacts its solution leaves outside (beyond the tolerance), at most [`SUBSET_ROUNDS`]
+    /// rounds. A solution of a subset that every other contact admits is the solution of the
+    /// whole problem (the objective is strictly convex); the other contacts' impulses are zero.
+    /// `None`: the subsets did not settle (or a solve failed), solve the whole problem.
+    fn exact_subset(&mut self, tol: f64) -> Option<(StepStatus, usize)> {
         let n_contacts = self.cons.contacts.len();
         let n = self.model.n_v;
+        let cone = self.bar.cone;
+        let per = self.cons.rows_per_contact();
         let (g, c) = (&self.bar.g, &self.bar.c);
-        let slack = |v: &[f64], k: usize| {
-            let w0 = dot(g.row(k * dim), v) + c[k * dim];
-            let t2: f64 = (1..dim).map(|i| (dot(g.row(k * dim + i), v) + c[k * dim + i]).powi(2)).sum();
-            w0 - t2.sqrt()
+        let row = |v: &[f64], r: usize| dot(g.row(r), v) + c[r];
+        // How far inside its cone (or its pyramid's rows) contact `k` is at `v`.
+        let slack = |v: &[f64], k: usize| match cone {
+            Cone::Lorentz { .. } => {
+                let t2: f64 = (1..per).map(|i| row(v, k * per + i).powi(2)).sum();
+                row(v, k * per) - t2.sqrt()
+            }
+            Cone::Nonnegative => (0..per).map(|i| row(v, k * per + i)).fold(f64::INFINITY, f64::min),
         };
-        let tol_abs = self.settings.exact_tol * (1.0 + dense_qp::inf_norm(c));
+        let tol_abs = tol * (1.0 + dense_qp::inf_norm(c));
         let mut free = self.tau.clone();
         cholesky_solve_in_place(&self.cost.q_chol, n, &mut free);
         let mut active: Vec<bool> = (0..n_contacts).map(|k| slack(&free, k) <= 0.0).collect();
@@ -451,25 +473,42 @@ impl<'m> Simulator<'m> {
             }
             let model = self.model;
             let cols = self.cons.contacts.iter().map(|ct| model.pair_columns(ct.pair));
-            gather_rows(g, c, dim, &active, cols, &mut self.sub);
+            gather_rows(g, c, per, &active, cols, &mut self.sub);
             let s = &self.settings;
             let sub = &self.sub;
-            let o = dense_socp::solve(
-                &self.cost,
-                &self.tau,
-                &sub.g,
-                &sub.pattern,
-                &sub.c,
-                dim,
-                s.exact_tol,
-                s.exact_max_iterations,
-                &mut self.socp,
-            );
-            iterations += o.iterations;
-            if !o.status.is_ok() {
+            let (status, its, v, z) = match cone {
+                Cone::Lorentz { dim } => {
+                    let o = dense_socp::solve(
+                        &self.cost,
+                        &self.tau,
+                        &sub.g,
+                        &sub.pattern,
+                        &sub.c,
+                        dim,
+                        tol,
+                        s.exact_max_iterations,
+                        &mut self.socp,
+                    );
+                    (o.status, o.iterations, &self.socp.v, &self.socp.z)
+                }
+                Cone::Nonnegative => {
+                    let o = dense_qp::solve(
+                        &self.cost,
+                        &self.tau,
+                        &sub.g,
+                        &sub.pattern,
+                        &sub.c,
+                        tol,
+                        s.exact_max_iterations,
+                        &mut self.qp,
+                    );
+                    (o.status, o.iterations, &self.qp.v, &self.qp.lambda)
+                }
+            };
+            iterations += its;
+            if !status.is_ok() {
                 return None;
             }
-            let v = &self.socp.v;
             let mut added = false;
             for (k, a) in active.iter_mut().enumerate() {
                 if !*a && slack(v, k) < -tol_abs {
@@ -478,15 +517,16 @@ impl<'m> Simulator<'m> {
                 }
             }
             if !added {
-                self.qp.v.clone_from(&self.socp.v);
+                let (v, z) = (v.clone(), z.clone());
+                self.qp.v = v;
                 self.lambda.clear();
                 self.lambda.resize(g.rows, 0.0);
-                let mut z = self.socp.z.chunks_exact(dim);
+                let mut z = z.chunks_exact(per);
                 for (k, _) in active.iter().enumerate().filter(|(_, a)| **a) {
                     let zk = z.next().expect("one block per active contact");
-                    self.lambda[k * dim..(k + 1) * dim].copy_from_slice(zk);
+                    self.lambda[k * per..(k + 1) * per].copy_from_slice(zk);
                 }
-                return Some((o.status, iterations));
+                return Some((status, iterations));
             }
         }
         None

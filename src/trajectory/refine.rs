@@ -50,16 +50,19 @@
 
 use super::transition::transition;
 use super::{Trajectory, TrajectoryStep};
-use crate::dynamics::{Gradients, Simulator, StepRequest};
+use crate::dynamics::{Gradients, Simulator, StepOutput, StepRequest};
 use crate::goal::GoalCost;
 use crate::math::{Band, solve_band_plus_low_rank};
 use crate::model::{FieldError, check_nonnegative, check_positive};
 use crate::planner::{PlannerSettings, RegraspMode, Regrasper};
+use crate::sampler::Admissible;
 use crate::sampler::SamplerSettings;
 use crate::trajopt::TrajoptSettings;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// `[refine]`: settings of the trajectory refinement.
@@ -133,7 +136,7 @@ impl Default for RefineSettings {
             stall_steps: 10,
             clearance: 0.005,
             seed: 0,
-            passes: 3,
+            passes: 6,
             max_speed: None,
             low_pass: vec![1, 2, 4],
             variants: 1,
@@ -372,6 +375,36 @@ fn rollout(
     start: &[f64],
     commands: &[Vec<f64>],
 ) -> Option<Rollout> {
+    rollout_with(sim, p, start, commands, StepRequest::exact())
+}
+
+/// [`rollout`] with the fast exact step ([`StepRequest::fast`]): the optimization's own rollouts.
+/// They agree with [`rollout`]'s to about the solver tolerance, not bit for bit, so what is kept
+/// is rolled out again with [`rollout`] ([`replayed`]).
+fn fast_rollout(
+    sim: &mut Simulator<'_>,
+    p: &RefineProblem<'_>,
+    start: &[f64],
+    commands: &[Vec<f64>],
+) -> Option<Rollout> {
+    rollout_with(sim, p, start, commands, StepRequest { fast: true, ..StepRequest::exact() })
+}
+
+/// `r`'s commands rolled out again from `start` under the exact step (see [`fast_rollout`]),
+/// with the iterations of `r`; `None` when `r` is or a step fails.
+fn replayed(sim: &mut Simulator<'_>, p: &RefineProblem<'_>, start: &[f64], r: &Optimized) -> Optimized {
+    let ((_, us), c, it) = r.as_ref()?;
+    rollout(sim, p, start, us).map(|x| (x, *c, *it))
+}
+
+/// [`rollout`] with the step `req`.
+fn rollout_with(
+    sim: &mut Simulator<'_>,
+    p: &RefineProblem<'_>,
+    start: &[f64],
+    commands: &[Vec<f64>],
+    req: StepRequest,
+) -> Option<Rollout> {
     let no = sim.model().n_u_obj;
     let mut states = vec![start.to_vec()];
     let mut applied = Vec::with_capacity(commands.len());
@@ -383,7 +416,7 @@ fn rollout(
             .zip(&p.limits)
             .map(|((u, qa), l)| u.clamp(qa - p.u_max, qa + p.u_max).clamp(l[0], l[1]))
             .collect();
-        let out = sim.step(q, &u, &StepRequest::exact()).ok()?;
+        let out = sim.step(q, &u, &req).ok()?;
         if !out.status().is_ok() || out.q_next.iter().any(|x| !x.is_finite()) {
             return None;
         }
@@ -450,16 +483,20 @@ const CONVERGE: Stop = Stop { min_rel: 1e-9, give_up: None };
 struct Memo(std::sync::Mutex<std::collections::HashMap<Vec<u64>, Optimized>>);
 
 impl Memo {
-    /// The result stored under `key`, or `f()` stored under it.
-    fn get_or(&self, key: Vec<u64>, f: impl FnOnce() -> Optimized) -> Optimized {
+    /// The result stored under `key`, or `f()` stored under it (unless cancelled).
+    fn get_or(
+        &self,
+        key: Vec<u64>,
+        f: impl FnOnce() -> Result<Optimized, Cancelled>,
+    ) -> Result<Optimized, Cancelled> {
         if let Some(r) = self.0.lock().ok().and_then(|m| m.get(&key).cloned()) {
-            return r;
+            return Ok(r);
         }
-        let r = f();
+        let r = f()?;
         if let Ok(mut m) = self.0.lock() {
             m.insert(key, r.clone());
         }
-        r
+        Ok(r)
     }
 }
 
@@ -490,14 +527,15 @@ fn optimize(
     start: &[f64],
     u0: &[Vec<f64>],
     stop: Stop,
-) -> Optimized {
+    cancel: Cancel<'_>,
+) -> Result<Optimized, Cancelled> {
     let model = sim.model();
     let (nq, na, nu) = (model.n_q, model.n_a, model.n_u_obj);
     let (w, lambda) = (s.goal_weight, s.smoothness_weight);
-    let (mut states, mut u) = rollout(sim, p, start, u0)?;
+    let Some((mut states, mut u)) = fast_rollout(sim, p, start, u0) else { return Ok(None) };
     let t = u.len();
     if t == 0 {
-        return None;
+        return Ok(None);
     }
     let n = t * na;
     let mut c = cost(target, radius, w, lambda, &states[t], &u);
@@ -506,13 +544,23 @@ fn optimize(
     let nv = target.weights.len();
     let mut e = vec![0.0; nv];
     let mut excess = stop.give_up.map(|a| vec![target.distance(&states[t]) - a]).unwrap_or_default();
+    // The smoothed velocities of the last linearization: Newton starts from them (the rollout
+    // has moved by one step of the optimization since).
+    let mut warm: Vec<Vec<f64>> = vec![Vec::new(); t];
+    let mut out = StepOutput::default();
     for _ in 0..s.iterations {
+        cancel.check()?;
         iterations += 1;
         // Sensitivity S = d x_k / d U along the rollout (rows nq, columns n), forward.
         let mut sens = vec![0.0; nq * n];
         for k in 0..t {
-            let out = sim.step(&states[k], &u[k], &StepRequest::smoothed(kappa, Gradients::AB)).ok()?;
-            let (Some(a), Some(b)) = (out.a.as_ref(), out.b.as_ref()) else { return None };
+            let req = StepRequest::smoothed(kappa, Gradients::AB);
+            let from = Some(&warm[k][..]).filter(|w| !w.is_empty());
+            if sim.step_into_from(&states[k], &u[k], &req, from, &mut out).is_err() {
+                return Ok(None);
+            }
+            warm[k].clone_from(&out.v);
+            let (Some(a), Some(b)) = (out.a.as_ref(), out.b.as_ref()) else { return Ok(None) };
             let mut next = vec![0.0; nq * n];
             for i in 0..nq {
                 let ai = a.row(i);
@@ -633,7 +681,8 @@ fn optimize(
             }
             let trial: Vec<Vec<f64>> =
                 (0..t).map(|k| (0..na).map(|d| u[k][d] + step[k * na + d]).collect()).collect();
-            if let Some((ts, tu)) = rollout(sim, p, start, &trial) {
+            cancel.check()?;
+            if let Some((ts, tu)) = fast_rollout(sim, p, start, &trial) {
                 let tc = cost(target, radius, w, lambda, &ts[t], &tu);
                 if tc < c {
                     let rel = (c - tc) / c.max(1e-300);
@@ -656,7 +705,7 @@ fn optimize(
             break;
         }
     }
-    Some(((states, u), c, iterations))
+    Ok(Some(((states, u), c, iterations)))
 }
 
 /// Trajectory steps of `(state, command)` pairs in `segment` (times set at the end).
@@ -729,18 +778,83 @@ fn continued(prev: &[Vec<f64>], steps: usize) -> Vec<Vec<f64>> {
     (1..=steps).map(|k| last.iter().zip(&v).map(|(a, b)| a + k as f64 * b).collect()).collect()
 }
 
-/// `f` on every job, in parallel with a clone of `sim` per worker, the results in job order.
-fn in_parallel<J: Sync, T: Send>(
-    sim: &mut Simulator<'_>,
-    jobs: &[J],
-    f: &(impl Fn(&mut Simulator<'_>, &J) -> T + Sync),
-) -> Vec<T> {
-    use rayon::prelude::*;
-    if jobs.len() <= 1 {
-        return jobs.iter().map(|j| f(sim, j)).collect();
+/// [`optimize`] stopped because its result is no longer wanted.
+#[derive(Clone, Copy, Debug)]
+struct Cancelled;
+
+/// Whether a job of [`first_taken`] is still wanted: not when a job before it has been taken.
+#[derive(Clone, Copy)]
+struct Cancel<'a> {
+    /// The index of the first job taken so far (`usize::MAX`: none).
+    first_taken: &'a AtomicUsize,
+    /// This job's index.
+    job: usize,
+}
+
+/// No job taken: never cancelled.
+static NONE_TAKEN: AtomicUsize = AtomicUsize::new(usize::MAX);
+
+impl Cancel<'_> {
+    /// A job that is never cancelled.
+    const NEVER: Cancel<'static> = Cancel { first_taken: &NONE_TAKEN, job: 0 };
+
+    /// `Err` once a job before this one has been taken.
+    fn check(&self) -> Result<(), Cancelled> {
+        if self.first_taken.load(Ordering::Relaxed) < self.job { Err(Cancelled) } else { Ok(()) }
     }
-    let sim = &*sim;
-    jobs.par_iter().map_init(|| sim.clone(), |sim, j| f(sim, j)).collect()
+}
+
+/// `run` on the jobs in order until the first whose result `take` accepts (it may also change
+/// the result): the results up to it (all of them when none is taken), each with the verdict,
+/// in job order. The rayon workers
+/// (each with its own state from `init`) pull the jobs in order from a shared counter, so a
+/// worker never waits for a batch to finish, and a job after a taken one is cancelled. Every job
+/// up to the first taken one runs to its end, so the results do not depend on the thread count.
+fn first_taken<J: Sync, W, T: Send>(
+    init: impl Fn() -> W + Sync,
+    jobs: &[J],
+    run: impl Fn(&mut W, &J, Cancel<'_>) -> Result<T, Cancelled> + Sync,
+    take: impl Fn(&mut W, &J, &mut T) -> bool + Sync,
+) -> Vec<(T, bool)> {
+    let first = AtomicUsize::new(usize::MAX);
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<(T, bool)>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    let work = || {
+        let mut w = init();
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k >= jobs.len() || k > first.load(Ordering::Relaxed) {
+                break;
+            }
+            let Ok(mut out) = run(&mut w, &jobs[k], Cancel { first_taken: &first, job: k }) else { continue };
+            let taken = take(&mut w, &jobs[k], &mut out);
+            if taken {
+                first.fetch_min(k, Ordering::Relaxed);
+            }
+            if let Ok(mut slot) = slots[k].lock() {
+                *slot = Some((out, taken));
+            }
+        }
+    };
+    let workers = rayon::current_num_threads().clamp(1, jobs.len().max(1));
+    if workers == 1 {
+        work();
+    } else {
+        rayon::scope(|sc| {
+            for _ in 0..workers {
+                sc.spawn(|_| work());
+            }
+        });
+    }
+    let mut out = Vec::new();
+    for slot in slots {
+        let Some((r, taken)) = slot.into_inner().ok().flatten() else { break };
+        out.push((r, taken));
+        if taken {
+            break;
+        }
+    }
+    out
 }
 
 /// `commands` filtered `times` times by the kernel `[1/4, 1/2, 1/4]` (the ends repeated).
@@ -812,9 +926,8 @@ fn sampled_segments(
         } else {
             continued(&contact, s.stall_steps)
         };
-        let Some(((mut xs, mut us), _, iterations)) =
-            optimize(sim, p, s, kappa, p.goal, 0.5 * stop, &start, &init, CONVERGE)
-        else {
+        let out = optimize(sim, p, s, kappa, p.goal, 0.5 * stop, &start, &init, CONVERGE, Cancel::NEVER);
+        let Some(((mut xs, mut us), _, iterations)) = replayed(sim, p, &start, &out.ok().flatten()) else {
             break;
         };
         if let Some(k) = xs.iter().position(|x| p.goal.distance(x) <= stop) {
@@ -1035,8 +1148,10 @@ fn refine_once(
     let mut steps: Vec<TrajectoryStep> = Vec::new();
     let mut reports: Vec<SegmentReport> = Vec::new();
     let mut current: Vec<f64> = traj.steps[0].q.clone();
-    let mut adm = crate::sampler::Admissible::new(model, p.limits.clone(), 0.0);
-    let mut admissible = |q: &[f64]| adm.min_phi(&q[..no], &q[no..]) >= -p.penetration() - 1e-12;
+    let new_admissible = || Admissible::new(model, p.limits.clone(), 0.0);
+    let admissible =
+        |adm: &mut Admissible<'_>, q: &[f64]| adm.min_phi(&q[..no], &q[no..]) >= -p.penetration() - 1e-12;
+    let mut adm = new_admissible();
     // Each original segment from its own start, cut at its first state where the object has
     // settled (the robot moving on after the object stopped, before the next regrasp teleports
     // it, and the object creeping the last micrometres): within `SETTLED seg_tol` of the
@@ -1157,7 +1272,7 @@ fn refine_once(
             candidates.extend(horizons.into_iter().map(|h| (j, h)));
         }
         // One candidate optimized from the original commands filtered `filter` times.
-        let run = |sim: &mut Simulator<'_>, &(j, h, filter): &(usize, usize, usize)| {
+        let run = |sim: &mut Simulator<'_>, &(j, h, filter): &(usize, usize, usize), cancel: Cancel<'_>| {
             let (target, accept) = aim(j);
             let u0 = if commands.is_empty() {
                 vec![start[no..].to_vec(); h]
@@ -1166,32 +1281,43 @@ fn refine_once(
             };
             let (radius, stop) = (RADIUS * accept, span_stop(accept));
             let key = memo_key(&[kappa, radius, accept], &target, &start, &u0);
-            memo.get_or(key, || optimize(sim, p, s, kappa, &target, radius, &start, &u0, stop))
+            memo.get_or(key, || optimize(sim, p, s, kappa, &target, radius, &start, &u0, stop, cancel))
         };
         // Reaches: ends within reach of the target of a span ending with segment `j`, the next
         // regrasp admissible. Kept: also shorter or smoother than the original span.
-        let mut reaches = |j: usize, xs: &[Vec<f64>]| {
+        let reaches = |adm: &mut Admissible<'_>, j: usize, xs: &[Vec<f64>]| {
             let (target, accept) = aim(j);
             let end = xs.last().unwrap_or(&start);
-            target.distance(end) <= accept + 1e-12 && next_regrasp(j, end).is_none_or(|q| admissible(&q))
+            target.distance(end) <= accept + 1e-12 && next_regrasp(j, end).is_none_or(|q| admissible(adm, &q))
         };
-        let mut kept = |j: usize, h: usize, (xs, us): &Rollout| {
+        let kept = |adm: &mut Admissible<'_>, &(j, h, _): &(usize, usize, usize), out: &Optimized| {
+            let Some(((xs, us), _, _)) = out else { return false };
             let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].commands)).sum();
-            (h < span_of(j) || smoothness(us) <= span_smoothness) && reaches(j, xs)
+            (h < span_of(j) || smoothness(us) <= span_smoothness) && reaches(adm, j, xs)
         };
-        // In batches of the worker count, the first kept in candidate order wins (so the result
-        // does not depend on the thread count); iterations are counted up to it.
+        // Each worker with its own simulator and admissibility check.
+        let worker = || (sim.clone(), new_admissible());
+        let run_on =
+            |w: &mut (Simulator<'_>, Admissible<'_>), job: &_, cancel: Cancel<'_>| run(&mut w.0, job, cancel);
+        // Kept after the replay under the exact step (checked first on the fast rollout, which
+        // agrees with it to about the solver tolerance: most candidates fail).
+        let kept_on = |w: &mut (Simulator<'_>, Admissible<'_>), job: &_, out: &mut Optimized| {
+            if !kept(&mut w.1, job, out) {
+                return false;
+            }
+            *out = replayed(&mut w.0, p, &start, out);
+            kept(&mut w.1, job, out)
+        };
+        // The first kept in candidate order wins (so the result does not depend on the thread
+        // count); iterations are counted up to it.
+        let jobs: Vec<_> = candidates.iter().map(|&(j, h)| (j, h, 0)).collect();
         let mut chosen: Option<(usize, usize)> = None;
-        'search: for batch in candidates.chunks(rayon::current_num_threads().max(1)) {
-            let jobs: Vec<_> = batch.iter().map(|&(j, h)| (j, h, 0)).collect();
-            for (&(j, h), out) in batch.iter().zip(in_parallel(sim, &jobs, &run)) {
-                let Some((r, _, it)) = out else { continue };
-                iterations += it;
-                if kept(j, h, &r) {
-                    best = Some((j, r));
-                    chosen = Some((j, h));
-                    break 'search;
-                }
+        for (&(j, h, _), (out, taken)) in jobs.iter().zip(first_taken(worker, &jobs, run_on, kept_on)) {
+            let Some((r, _, it)) = out else { continue };
+            iterations += it;
+            if taken {
+                best = Some((j, r));
+                chosen = Some((j, h));
             }
         }
         // The chosen span and horizon again from low-pass filtered commands: the smoothest kept.
@@ -1199,12 +1325,17 @@ fn refine_once(
             && !commands.is_empty()
         {
             let jobs: Vec<_> = s.low_pass.iter().map(|&f| (j, h, f)).collect();
-            for out in in_parallel(sim, &jobs, &run) {
-                let Some((r, _, it)) = out else { continue };
+            let never = |_: &mut _, _: &_, _: &mut _| false;
+            for (job, (mut out, _)) in jobs.iter().zip(first_taken(worker, &jobs, run_on, never)) {
+                let Some((r, _, it)) = &out else { continue };
                 iterations += it;
-                let smoother = best.as_ref().is_some_and(|(_, b)| smoothness(&r.1) < smoothness(&b.1));
-                if smoother && kept(j, h, &r) {
-                    best = Some((j, r));
+                let smoother =
+                    |r: &Rollout| best.as_ref().is_some_and(|(_, b)| smoothness(&r.1) < smoothness(&b.1));
+                if smoother(r) && kept(&mut adm, job, &out) {
+                    out = replayed(sim, p, &start, &out);
+                    if out.as_ref().is_some_and(|(r, _, _)| smoother(r)) && kept(&mut adm, job, &out) {
+                        best = out.map(|(r, _, _)| (j, r));
+                    }
                 }
             }
         }
@@ -1215,13 +1346,26 @@ fn refine_once(
         if best.is_none() && moved && !commands.is_empty() {
             let (target, accept) = aim(i);
             let tracking = RefineSettings { smoothness_weight: 0.0, ..s.clone() };
-            if let Some(((xs, us), _, it)) =
-                optimize(sim, p, &tracking, kappa, &target, RADIUS * accept, &start, commands, CONVERGE)
+            let radius = RADIUS * accept;
+            let out = optimize(
+                sim,
+                p,
+                &tracking,
+                kappa,
+                &target,
+                radius,
+                &start,
+                commands,
+                CONVERGE,
+                Cancel::NEVER,
+            )
+            .ok()
+            .flatten();
+            iterations += out.as_ref().map_or(0, |(_, _, it)| *it);
+            if let Some(((xs, us), _, _)) = replayed(sim, p, &start, &out)
+                && reaches(&mut adm, i, &xs)
             {
-                iterations += it;
-                if reaches(i, &xs) {
-                    best = Some((i, (xs, us)));
-                }
+                best = Some((i, (xs, us)));
             }
         }
         // Still not within reach, from a moved start: undo the refinements back to the last
@@ -1289,7 +1433,7 @@ fn refine_once(
     }
     let refined = Trajectory { steps, ..traj.clone() };
     let final_after = p.goal.distance(&last_state(&refined));
-    let status = if refined.steps.iter().any(|st| st.regrasp && !admissible(&st.q)) {
+    let status = if refined.steps.iter().any(|st| st.regrasp && !admissible(&mut adm, &st.q)) {
         RefineStatus::RegraspPenetrates
     } else if final_after > limit + 1e-12 {
         RefineStatus::WorseFinalDistance

@@ -99,7 +99,7 @@ pub fn evaluate(sim: &mut Simulator<'_>, q: &[f64], goal: &GoalCost, settings: &
         match sim.step_into(
             q,
             &u,
-            &StepRequest { mode, gradients: Gradients::None, contacts: false },
+            &StepRequest { mode, gradients: Gradients::None, contacts: false, fast: false },
             &mut out,
         ) {
             Ok(()) if out.status().is_ok() => (goal.cost(&out.q_next), out.status()),
