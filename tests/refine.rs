@@ -124,9 +124,10 @@ fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did()
     }
     assert!(
         shorter >= 4,
-        "the paths get shorter (measured: pushing 26 -> 25, hand 52 -> 30, 68 -> 40, 69 -> 27); {shorter} of 6 did"
+        "the paths get shorter (measured: pushing 26 -> 25, hand 52 -> 29, 68 -> 29, 69 -> 30); {shorter} of 6 did"
     );
-    assert!(target >= 5, "30% fewer steps or 2x smoother (measured: all 6); {target} of 6");
+    // The line on every path (pushing gets smoother, 60-99%; the hand 42-57% fewer steps).
+    assert_eq!(target, 6, "30% fewer steps or 2x smoother on every path; {target} of 6");
 }
 
 #[test]

@@ -14,8 +14,13 @@
 //! where `x_T` is the exact-dynamics rollout of `U` from the run's first regrasp, `target` the
 //! run's last original end pose (the final goal for the last segment), `d` the goal-weighted
 //! distance and the sum the command changes. The Jacobian of `x_T` comes from the smoothed
-//! dynamics' `A` and `B` along the exact rollout (`dx_T/du_k = A_T .. A_{k+1} B_k`), so the
-//! model is the smoothed one and every accepted step lowers the exact cost. Commands are kept
+//! dynamics' `A` and `B` along the exact rollout (`dx_T/du_k = A_T .. A_{k+1} B_k`; each
+//! smoothed step's Newton starts from its velocity at the previous iteration), so the model is
+//! the smoothed one and every accepted step lowers the exact cost. The optimization's own
+//! rollouts use the fast exact step ([`StepRequest::fast`]: contact subsets, tolerance 1e-9,
+//! several times faster on the planar hand's 51 contacts in range); a candidate that passes the
+//! checks below is rolled out again under the exact step and checked again, so what is kept
+//! replays bit for bit. Commands are kept
 //! within the joint limits and within a cap of the robot's position at each step (`max_speed h`,
 //! or the planner's `u_max`) while rolling out, and commands at that cap are held in a step that
 //! would push them further (a projected step). The Gauss-Newton matrix is a band (command
@@ -39,8 +44,9 @@
 //! while it lowers steps times smoothness; `variants` repeats the whole with fewer low-pass
 //! guesses and keeps the best.
 //!
-//! Candidates are optimized in parallel in batches of the worker count, and the first kept one in
-//! candidate order wins, so the result does not depend on the thread count. Optimizations are
+//! Candidates are optimized in parallel: the workers pull them in a fixed order from a shared
+//! queue, the ones after a kept one are cancelled, and the first kept one in that order wins, so
+//! the result does not depend on the thread count. Optimizations are
 //! memoized by their inputs across passes and variants (they are pure functions of them).
 //!
 //! When the refined trajectory still ends outside the goal tolerance, contact-sampling
@@ -368,43 +374,18 @@ fn segments(t: &Trajectory) -> Vec<Segment> {
 
 /// Rolls `commands` out from `start` under the exact step, each command first clamped to the
 /// joint limits and to `u_max` around the robot's position; the states (`start` first) and the
-/// commands applied, or `None` when a step fails.
+/// commands applied, or `None` when a step fails. `fast`: with the fast exact step
+/// ([`StepRequest::fast`]), the optimization's own rollouts. Those agree with the exact step's to
+/// about the solver tolerance, not bit for bit, so what is kept is rolled out again without it
+/// ([`replayed`]).
 fn rollout(
     sim: &mut Simulator<'_>,
     p: &RefineProblem<'_>,
     start: &[f64],
     commands: &[Vec<f64>],
+    fast: bool,
 ) -> Option<Rollout> {
-    rollout_with(sim, p, start, commands, StepRequest::exact())
-}
-
-/// [`rollout`] with the fast exact step ([`StepRequest::fast`]): the optimization's own rollouts.
-/// They agree with [`rollout`]'s to about the solver tolerance, not bit for bit, so what is kept
-/// is rolled out again with [`rollout`] ([`replayed`]).
-fn fast_rollout(
-    sim: &mut Simulator<'_>,
-    p: &RefineProblem<'_>,
-    start: &[f64],
-    commands: &[Vec<f64>],
-) -> Option<Rollout> {
-    rollout_with(sim, p, start, commands, StepRequest { fast: true, ..StepRequest::exact() })
-}
-
-/// `r`'s commands rolled out again from `start` under the exact step (see [`fast_rollout`]),
-/// with the iterations of `r`; `None` when `r` is or a step fails.
-fn replayed(sim: &mut Simulator<'_>, p: &RefineProblem<'_>, start: &[f64], r: &Optimized) -> Optimized {
-    let ((_, us), c, it) = r.as_ref()?;
-    rollout(sim, p, start, us).map(|x| (x, *c, *it))
-}
-
-/// [`rollout`] with the step `req`.
-fn rollout_with(
-    sim: &mut Simulator<'_>,
-    p: &RefineProblem<'_>,
-    start: &[f64],
-    commands: &[Vec<f64>],
-    req: StepRequest,
-) -> Option<Rollout> {
+    let req = StepRequest { fast, ..StepRequest::exact() };
     let no = sim.model().n_u_obj;
     let mut states = vec![start.to_vec()];
     let mut applied = Vec::with_capacity(commands.len());
@@ -424,6 +405,13 @@ fn rollout_with(
         applied.push(u);
     }
     Some((states, applied))
+}
+
+/// `r`'s commands rolled out again from `start` under the exact step (see [`rollout`]), with the
+/// cost and iterations of `r`; `None` when `r` is or a step fails.
+fn replayed(sim: &mut Simulator<'_>, p: &RefineProblem<'_>, start: &[f64], r: &Optimized) -> Optimized {
+    let ((_, us), c, it) = r.as_ref()?;
+    rollout(sim, p, start, us, false).map(|x| (x, *c, *it))
 }
 
 /// `w max(0, d - radius)^2 + lambda smoothness`, `d` the weighted distance of `end` to the
@@ -514,8 +502,9 @@ fn memo_key(scalars: &[f64], target: &GoalCost, start: &[f64], u0: &[Vec<f64>]) 
     key
 }
 
-/// Levenberg-Marquardt on one horizon from `u0`, until `stop`: the best (states, commands, cost)
-/// found and the iterations used.
+/// Levenberg-Marquardt on one horizon from `u0`, until `stop` (or `cancel`): the best (states,
+/// commands, cost) found, as a fast rollout (see [`rollout`]; [`replayed`] gives the exact one),
+/// and the iterations used.
 #[allow(clippy::too_many_arguments)]
 fn optimize(
     sim: &mut Simulator<'_>,
@@ -532,7 +521,7 @@ fn optimize(
     let model = sim.model();
     let (nq, na, nu) = (model.n_q, model.n_a, model.n_u_obj);
     let (w, lambda) = (s.goal_weight, s.smoothness_weight);
-    let Some((mut states, mut u)) = fast_rollout(sim, p, start, u0) else { return Ok(None) };
+    let Some((mut states, mut u)) = rollout(sim, p, start, u0, true) else { return Ok(None) };
     let t = u.len();
     if t == 0 {
         return Ok(None);
@@ -682,7 +671,7 @@ fn optimize(
             let trial: Vec<Vec<f64>> =
                 (0..t).map(|k| (0..na).map(|d| u[k][d] + step[k * na + d]).collect()).collect();
             cancel.check()?;
-            if let Some((ts, tu)) = fast_rollout(sim, p, start, &trial) {
+            if let Some((ts, tu)) = rollout(sim, p, start, &trial, true) {
                 let tc = cost(target, radius, w, lambda, &ts[t], &tu);
                 if tc < c {
                     let rel = (c - tc) / c.max(1e-300);
@@ -1162,7 +1151,7 @@ fn refine_once(
         .iter()
         .enumerate()
         .map(|(k, seg)| {
-            rollout(sim, p, &seg.start, &seg.commands).map(|(mut xs, mut us)| {
+            rollout(sim, p, &seg.start, &seg.commands, false).map(|(mut xs, mut us)| {
                 let end = xs.last().cloned().unwrap_or_default();
                 let here = p.goal.towards(&end[..no]);
                 let settled = |x: &[f64]| {
@@ -1385,7 +1374,7 @@ fn refine_once(
                 let (start, segment) =
                     begin_segment(&mut steps, &mut marks, reports.len(), k, &segs[k].start, &current, no);
                 let (xs, us) =
-                    rollout(sim, p, &start, trimmed(k)).unwrap_or((vec![start.clone()], Vec::new()));
+                    rollout(sim, p, &start, trimmed(k), false).unwrap_or((vec![start.clone()], Vec::new()));
                 steps.extend(command_steps(xs.iter().skip(1).zip(&us), segment, false));
                 current = xs.last().cloned().unwrap_or(start);
                 let last_k = (k + 1..i).find(|&x| !dropped[x]).map_or(i - 1, |x| x - 1);
@@ -1399,7 +1388,9 @@ fn refine_once(
         let (j, (xs, us)) = match (best, &originals[i]) {
             (Some(b), _) => b,
             (None, Some(o)) if !moved => (i, o.clone()),
-            (None, _) => (i, rollout(sim, p, &start, commands).unwrap_or((vec![start.clone()], Vec::new()))),
+            (None, _) => {
+                (i, rollout(sim, p, &start, commands, false).unwrap_or((vec![start.clone()], Vec::new())))
+            }
         };
         steps.extend(command_steps(xs.iter().skip(1).zip(&us), segment, false));
         current = xs.last().cloned().unwrap_or(start);
@@ -1467,6 +1458,47 @@ fn refine_once(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The results up to the first taken job, whatever the thread count; later jobs that see the
+    /// cancellation stop, and none before the taken one is cancelled.
+    #[test]
+    fn first_taken_returns_the_jobs_up_to_the_first_taken_one() {
+        let jobs: Vec<usize> = (0..40).collect();
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let cancelled = AtomicUsize::new(0);
+            let out = pool.install(|| {
+                first_taken(
+                    || 0usize,
+                    &jobs,
+                    |calls, &k, cancel| {
+                        *calls += 1;
+                        // Work in slices, checking for cancellation like `optimize` does.
+                        for _ in 0..200 {
+                            if cancel.check().is_err() {
+                                cancelled.fetch_add(1, Ordering::Relaxed);
+                                return Err(Cancelled);
+                            }
+                            std::hint::black_box((0..100).sum::<usize>());
+                        }
+                        Ok(k * k)
+                    },
+                    |_, &k, r| {
+                        *r += 1;
+                        k % 7 == 5
+                    },
+                )
+            });
+            let expect: Vec<(usize, bool)> = (0..=5).map(|k| (k * k + 1, k == 5)).collect();
+            assert_eq!(out, expect, "{threads} threads");
+            if threads == 1 {
+                assert_eq!(cancelled.load(Ordering::Relaxed), 0, "one worker stops at the taken job");
+            }
+        }
+        // None taken: every job's result, in order.
+        let out = first_taken(|| (), &jobs[..4], |_, &k, _| Ok(k), |_, _, _| false);
+        assert_eq!(out, vec![(0, false), (1, false), (2, false), (3, false)]);
+    }
 
     #[test]
     fn low_pass_removes_a_zig_zag_and_keeps_a_ramp() {
