@@ -62,6 +62,18 @@ fn finish(child: Child, mut stderr: BufReader<ChildStderr>) -> (ExitStatus, Stri
 
 /// The log is valid, finished (summary and footer present), has every topic with messages, and
 /// every message decodes.
+/// Runs `contactplan args` in `dir`, sends `SIG<sig>` once its stderr shows the readiness line
+/// `ready`, and waits for it to end: its exit status, its stdout as JSON and its whole stderr.
+fn interrupted(args: &[&str], dir: &Path, ready: &str, sig: &str) -> (ExitStatus, Value, String) {
+    let (child, mut stderr) = spawn(args, dir);
+    let seen = wait_for_line(&mut stderr, ready);
+    signal(&child, sig);
+    let (status, stdout, rest) = finish(child, stderr);
+    let err = format!("{seen}{rest}");
+    let v = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("SIG{sig}: {e}: {stdout}\n{err}"));
+    (status, v, err)
+}
+
 fn check_finished_log(path: &Path, topics: &[&str]) -> contactplan::log::InspectReport {
     let r = inspect(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert!(r.is_valid(), "{}: {:?}", path.display(), r.problems);
@@ -90,22 +102,16 @@ fn sample_with_a_log_finishes_its_run_and_its_log_on_sigint_and_sigterm() {
         let log = dir.join(format!("sample-{sig}.mcap"));
         // The planar pushing sampler at its task settings (50 samples x 700 iterations): long
         // enough that the signal arrives while it descends.
-        let (child, mut stderr) = spawn(
-            &["sample", "--seed", "3", "--threads", "1", "--json", "--log", log.to_str().unwrap()],
-            &dir,
-        );
-        let seen = wait_for_line(&mut stderr, "sampling: started");
-        signal(&child, sig);
-        let (status, stdout, rest) = finish(child, stderr);
+        let args = ["sample", "--seed", "3", "--threads", "1", "--json", "--log", log.to_str().unwrap()];
+        let (status, v, err) = interrupted(&args, &dir, "sampling: started", sig);
         // The sampler finishes its samples, then prints its results and writes the log.
-        assert_eq!(status.code(), Some(0), "SIG{sig}: {seen}{rest}");
-        let v: Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("SIG{sig}: {e}: {stdout}"));
+        assert_eq!(status.code(), Some(0), "SIG{sig}: {err}");
         let samples = v["contact"]["samples"].as_u64().unwrap();
         assert_eq!(samples, 50, "SIG{sig}: every sample descended");
         assert_eq!(v["best"].as_array().unwrap().len(), 5);
         let r = check_finished_log(&log, &SAMPLER_TOPICS);
         assert!(r.metadata.contains(&"parameters".to_string()), "SIG{sig}: {:?}", r.metadata);
-        assert!(rest.contains(&format!("wrote {}", log.display())), "SIG{sig}: {rest}");
+        assert!(err.contains(&format!("wrote {}", log.display())), "SIG{sig}: {err}");
     }
 }
 
@@ -115,7 +121,7 @@ fn plan_live_with_a_log_stops_with_a_finished_log_on_sigint_and_sigterm() {
     for sig in SIGNALS {
         let log = dir.join(format!("live-{sig}.mcap"));
         // Limits far beyond what is reached before the signal.
-        let (child, mut stderr) = spawn(
+        let (status, v, err) = interrupted(
             &[
                 "plan",
                 "planar_hand",
@@ -132,14 +138,12 @@ fn plan_live_with_a_log_stops_with_a_finished_log_on_sigint_and_sigterm() {
                 log.to_str().unwrap(),
             ],
             &dir,
+            "planning: started",
+            sig,
         );
-        let seen = wait_for_line(&mut stderr, "planning: started");
-        assert!(seen.contains("live view: ws://127.0.0.1:"), "the server runs: {seen}");
-        signal(&child, sig);
-        let (status, stdout, rest) = finish(child, stderr);
+        assert!(err.contains("live view: ws://127.0.0.1:"), "the server runs: {err}");
         // Interrupted: not reached (exit 3); the server does not linger after the signal.
-        assert_eq!(status.code(), Some(3), "SIG{sig}: {seen}{rest}");
-        let v: Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("SIG{sig}: {e}: {stdout}"));
+        assert_eq!(status.code(), Some(3), "SIG{sig}: {err}");
         assert_eq!(v["status"], "interrupted", "SIG{sig}");
         assert_eq!(v["log"], log.to_str().unwrap());
         let r = check_finished_log(&log, &PLAN_TOPICS);
@@ -158,30 +162,17 @@ fn refine_with_a_log_finishes_its_refinement_and_its_log_on_sigint_and_sigterm()
     assert!(status.success(), "{rest}");
     for sig in SIGNALS {
         let (log, out) = (dir.join(format!("refine-{sig}.mcap")), dir.join(format!("refined-{sig}.json")));
-        let (child, mut stderr) = spawn(
-            &[
-                "refine",
-                planned.to_str().unwrap(),
-                "--json",
-                "--log",
-                log.to_str().unwrap(),
-                "--trajectory",
-                out.to_str().unwrap(),
-            ],
-            &dir,
-        );
-        let seen = wait_for_line(&mut stderr, "refining: started");
-        signal(&child, sig);
-        let (status, stdout, rest) = finish(child, stderr);
+        let (planned, log, out) = (planned.to_str().unwrap(), log.to_str().unwrap(), out.to_str().unwrap());
+        let args = ["refine", planned, "--json", "--log", log, "--trajectory", out];
+        let (status, v, err) = interrupted(&args, &dir, "refining: started", sig);
         // The refinement runs to its end, then the report, the trajectory and the log are written.
-        assert_eq!(status.code(), Some(0), "SIG{sig}: {seen}{rest}");
-        let v: Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("SIG{sig}: {e}: {stdout}"));
-        let refined = contactplan::trajectory::Trajectory::read(&out).unwrap();
+        assert_eq!(status.code(), Some(0), "SIG{sig}: {err}");
+        let refined = contactplan::trajectory::Trajectory::read(Path::new(out)).unwrap();
         assert_eq!(
             v["steps_after"].as_u64().unwrap() as usize,
             refined.steps.iter().filter(|s| s.u.is_some()).count()
         );
-        let r = check_finished_log(&log, &["/scene", "/tree", "/log"]);
+        let r = check_finished_log(Path::new(log), &["/scene", "/tree", "/log"]);
         assert!(r.metadata.contains(&"parameters".to_string()), "SIG{sig}: {:?}", r.metadata);
     }
 }
