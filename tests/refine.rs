@@ -126,7 +126,7 @@ fn refined_trajectories_replay_exactly_end_no_farther_and_report_what_they_did()
         shorter >= 4,
         "the paths get shorter (measured: pushing 26 -> 25, hand 52 -> 29, 68 -> 29, 69 -> 30); {shorter} of 6 did"
     );
-    // The line on every path (pushing gets smoother, 60-99%; the hand 42-57% fewer steps).
+    // The line on every path (pushing gets smoother, 60-99%; the hand 44-57% fewer steps).
     assert_eq!(target, 6, "30% fewer steps or 2x smoother on every path; {target} of 6");
 }
 

@@ -142,7 +142,7 @@ impl Default for RefineSettings {
             stall_steps: 10,
             clearance: 0.005,
             seed: 0,
-            passes: 6,
+            passes: 8,
             max_speed: None,
             low_pass: vec![1, 2, 4],
             variants: 1,
