@@ -61,7 +61,7 @@ pub fn run(a: StepArgs) -> Result<()> {
     }
     let gradients = if a.gradients { Gradients::AB } else { Gradients::None };
     let mut sim = Simulator::new(m, task.dynamics.clone());
-    let out = sim.step(&q, &u, &StepRequest { mode, gradients, contacts: true, fast: false })?;
+    let out = sim.step(&q, &u, &StepRequest { mode, gradients, contacts: true, ..StepRequest::exact() })?;
     let status = out.status();
     let pair_name = |i: usize| {
         let p = &m.pairs[i];

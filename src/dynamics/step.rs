@@ -517,8 +517,10 @@ impl<'m> Simulator<'m> {
                 }
             }
             if !added {
-                let (v, z) = (v.clone(), z.clone());
-                self.qp.v = v;
+                // The QP left its solution in `self.qp.v` already.
+                if let Cone::Lorentz { .. } = cone {
+                    self.qp.v.clone_from(&self.socp.v);
+                }
                 self.lambda.clear();
                 self.lambda.resize(g.rows, 0.0);
                 let mut z = z.chunks_exact(per);

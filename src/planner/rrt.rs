@@ -213,8 +213,7 @@ impl<'a> Planner<'a> {
             RolloutMode::Smoothed => Mode::Smoothed { kappa: self.p.trajopt.kappa },
         };
         let q = node.q.clone();
-        let req =
-            StepRequest { mode, gradients: crate::dynamics::Gradients::None, contacts: false, fast: false };
+        let req = StepRequest { mode, ..StepRequest::exact() };
         // Roll out the command scaled by each of `command_scales` and keep the outcome closest to
         // the subgoal (the linearization is only trusted locally).
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;

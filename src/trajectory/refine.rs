@@ -20,10 +20,9 @@
 //! rollouts use the fast exact step ([`StepRequest::fast`]: contact subsets, tolerance 1e-9,
 //! several times faster on the planar hand's 51 contacts in range); a candidate that passes the
 //! checks below is rolled out again under the exact step and checked again, so what is kept
-//! replays bit for bit. Commands are kept
-//! within the joint limits and within a cap of the robot's position at each step (`max_speed h`,
-//! or the planner's `u_max`) while rolling out, and commands at that cap are held in a step that
-//! would push them further (a projected step). The Gauss-Newton matrix is a band (command
+//! replays bit for bit. Commands are kept within the joint limits and within a cap of the
+//! robot's position at each step (`max_speed h`, or the planner's `u_max`) while rolling out,
+//! and commands at that cap are held in a step that would push them further (a projected step). The Gauss-Newton matrix is a band (command
 //! changes couple neighbouring steps) plus a term of the object's rank, solved in time linear in
 //! the horizon. Horizons of `shorten` fractions of the run's steps are tried before its own; a
 //! candidate gives up when its distance beyond the accepted one stops falling. The first kept
@@ -46,8 +45,8 @@
 //!
 //! Candidates are optimized in parallel: the workers pull them in a fixed order from a shared
 //! queue, the ones after a kept one are cancelled, and the first kept one in that order wins, so
-//! the result does not depend on the thread count. Optimizations are
-//! memoized by their inputs across passes and variants (they are pure functions of them).
+//! the result does not depend on the thread count. Optimizations are memoized by their inputs
+//! across passes and variants (they are pure functions of them).
 //!
 //! When the refined trajectory still ends outside the goal tolerance, contact-sampling
 //! trajectory optimization continues from its end: optimized chunks in the current contact while
@@ -468,7 +467,7 @@ const CONVERGE: Stop = Stop { min_rel: 1e-9, give_up: None };
 /// many candidates again (segments left as they were), and `optimize` is a pure function of
 /// them (the settings are fixed within one [`refine`]).
 #[derive(Default)]
-struct Memo(std::sync::Mutex<std::collections::HashMap<Vec<u64>, Optimized>>);
+struct Memo(Mutex<std::collections::HashMap<Vec<u64>, Optimized>>);
 
 impl Memo {
     /// The result stored under `key`, or `f()` stored under it (unless cancelled).
@@ -795,9 +794,9 @@ impl Cancel<'_> {
 
 /// `run` on the jobs in order until the first whose result `take` accepts (it may also change
 /// the result): the results up to it (all of them when none is taken), each with the verdict,
-/// in job order. The rayon workers
-/// (each with its own state from `init`) pull the jobs in order from a shared counter, so a
-/// worker never waits for a batch to finish, and a job after a taken one is cancelled. Every job
+/// in job order. The rayon workers (each with its own state from `init`) pull the jobs in order
+/// from a shared counter, so a worker never waits for a batch to finish, and a job after a
+/// taken one is cancelled. Every job
 /// up to the first taken one runs to its end, so the results do not depend on the thread count.
 fn first_taken<J: Sync, W, T: Send>(
     init: impl Fn() -> W + Sync,
@@ -1284,18 +1283,22 @@ fn refine_once(
             let span_smoothness: f64 = (i..=j).map(|k| smoothness(&segs[k].commands)).sum();
             (h < span_of(j) || smoothness(us) <= span_smoothness) && reaches(adm, j, xs)
         };
+        // Kept after the replay under the exact step, which replaces `out` (checked first on the
+        // fast rollout, which agrees with it to about the solver tolerance: most candidates fail).
+        let kept_exactly =
+            |sim: &mut Simulator<'_>, adm: &mut Admissible<'_>, job: &_, out: &mut Optimized| {
+                if !kept(adm, job, out) {
+                    return false;
+                }
+                *out = replayed(sim, p, &start, out);
+                kept(adm, job, out)
+            };
         // Each worker with its own simulator and admissibility check.
         let worker = || (sim.clone(), new_admissible());
         let run_on =
             |w: &mut (Simulator<'_>, Admissible<'_>), job: &_, cancel: Cancel<'_>| run(&mut w.0, job, cancel);
-        // Kept after the replay under the exact step (checked first on the fast rollout, which
-        // agrees with it to about the solver tolerance: most candidates fail).
         let kept_on = |w: &mut (Simulator<'_>, Admissible<'_>), job: &_, out: &mut Optimized| {
-            if !kept(&mut w.1, job, out) {
-                return false;
-            }
-            *out = replayed(&mut w.0, p, &start, out);
-            kept(&mut w.1, job, out)
+            kept_exactly(&mut w.0, &mut w.1, job, out)
         };
         // The first kept in candidate order wins (so the result does not depend on the thread
         // count); iterations are counted up to it.
@@ -1320,11 +1323,11 @@ fn refine_once(
                 iterations += it;
                 let smoother =
                     |r: &Rollout| best.as_ref().is_some_and(|(_, b)| smoothness(&r.1) < smoothness(&b.1));
-                if smoother(r) && kept(&mut adm, job, &out) {
-                    out = replayed(sim, p, &start, &out);
-                    if out.as_ref().is_some_and(|(r, _, _)| smoother(r)) && kept(&mut adm, job, &out) {
-                        best = out.map(|(r, _, _)| (j, r));
-                    }
+                if smoother(r)
+                    && kept_exactly(sim, &mut adm, job, &mut out)
+                    && out.as_ref().is_some_and(|(r, _, _)| smoother(r))
+                {
+                    best = out.map(|(r, _, _)| (j, r));
                 }
             }
         }

@@ -96,12 +96,7 @@ pub fn evaluate(sim: &mut Simulator<'_>, q: &[f64], goal: &GoalCost, settings: &
     }
     let u: Vec<f64> = q[no..].iter().zip(&cmd.u_r).map(|(a, b)| a + b).collect();
     let mut cost = |mode: Mode| -> (f64, StepStatus) {
-        match sim.step_into(
-            q,
-            &u,
-            &StepRequest { mode, gradients: Gradients::None, contacts: false, fast: false },
-            &mut out,
-        ) {
+        match sim.step_into(q, &u, &StepRequest { mode, ..StepRequest::exact() }, &mut out) {
             Ok(()) if out.status().is_ok() => (goal.cost(&out.q_next), out.status()),
             Ok(()) => (f64::INFINITY, out.status()),
             Err(_) => (f64::INFINITY, StepStatus::NumericalError),
