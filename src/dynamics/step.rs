@@ -51,7 +51,7 @@ pub struct StepRequest {
     /// Exact steps only: a faster solve of the same problem, for searches that replay what they
     /// keep without it. Pyramid rows are solved by constraint generation, on the contacts that
     /// the solution needs (as the cone step always is), and every solve stops at the relative
-    /// tolerance `dynamics.exact_tol.max(FAST_TOL)` ([`FAST_TOL`] = 1e-9). The next state agrees
+    /// tolerance `dynamics.exact_tol.max(FAST_TOL)` (`FAST_TOL` = 1e-9). The next state agrees
     /// with the exact step's to about that tolerance, not bit for bit; with many pairs in range
     /// (the planar hand: 51 contacts, 1 to 3 of them active) it is several times faster. Off by
     /// default (the planner's steps); the refinement's optimization turns it on.

@@ -16,7 +16,7 @@ pub const TOUCHING_TOLERANCE: f64 = 1e-12;
 /// finite values, unit quaternions, the object's scalar coordinates within `object_bounds` (one
 /// per object tangent coordinate; a quaternion's roll-pitch-yaw bounds are a subgoal box and not
 /// checked), the robot within its joint limits, and no pair penetrating by more than
-/// `penetration` (m, the planner's `start_penetration`) plus [`TOUCHING_TOLERANCE`] (the error
+/// `penetration` (m, the planner's `start_penetration`) plus `TOUCHING_TOLERANCE` (the error
 /// names the deepest pair and its signed distance).
 pub fn check_start(
     model: &Model,
