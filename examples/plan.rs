@@ -21,7 +21,7 @@ use contactplan::planner::{Edge, collapse_regrasps, plan};
 use contactplan::task::Task;
 use std::path::PathBuf;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> anyhow::Result<()> {
     let default = concat!(env!("CARGO_MANIFEST_DIR"), "/planners/planar_pushing.toml");
     let path = std::env::args().nth(1).map_or_else(|| PathBuf::from(default), PathBuf::from);
     let task = Task::load(&path)?;

@@ -24,7 +24,7 @@ use contactplan::sampler::{self, SamplerProblem, SamplerSettings};
 use contactplan::task::Task;
 use contactplan::trajopt::{evaluate_all, n_best};
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> anyhow::Result<()> {
     let task = Task::builtin("planar_pushing").expect("a built-in task");
     let m = &task.model;
     let x = &task.query.start[..m.n_u_obj];

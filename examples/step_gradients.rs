@@ -19,7 +19,7 @@ use contactplan::dynamics::{Gradients, Simulator, StepRequest};
 use contactplan::math::DenseMat;
 use contactplan::task::Task;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> anyhow::Result<()> {
     let task = Task::builtin("planar_pushing").expect("a built-in task");
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     let q = task.query.start.clone();
@@ -35,7 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // Column 0 of B against a central difference of q+ in u[0] (smoothed steps, no gradients).
     let d = 1e-6;
-    let next = |sim: &mut Simulator, du: f64| -> Result<Vec<f64>, Box<dyn std::error::Error>> {
+    let next = |sim: &mut Simulator, du: f64| -> anyhow::Result<Vec<f64>> {
         let shifted = [u[0] + du, u[1]];
         Ok(sim.step(&q, &shifted, &StepRequest::smoothed(task.dynamics.kappa, Gradients::None))?.q_next)
     };
