@@ -2,6 +2,8 @@
 
 mod bench;
 mod common;
+#[cfg(test)]
+mod docs_check;
 mod experiment;
 mod figures;
 mod inspect;
