@@ -64,6 +64,21 @@ pub fn vector_sig(v: &[f64], sig: usize) -> String {
     format!("({})", parts.join(", "))
 }
 
+/// A count and its noun, the noun in the plural unless the count is 1: `plural(1, "regrasp")` is
+/// `1 regrasp`, `plural(3, "regrasp")` is `3 regrasps`, `plural(0, "run")` is `0 runs`. For
+/// nouns whose plural adds an `s` (what the outputs count: nodes, steps, runs, regrasps,
+/// iterations); a phrase pluralizes its last word (`plural(2, "consecutive regrasp")`). Every
+/// human-readable count goes through it (or [`plural_noun`]), never `"{n} regrasps"`.
+pub fn plural(n: usize, noun: &str) -> String {
+    format!("{n} {}", plural_noun(n, noun))
+}
+
+/// The noun alone, in the plural unless `n` is 1 (for a count printed apart, such as a padded
+/// table column): `plural_noun(1, "node")` is `node`, `plural_noun(2, "node")` is `nodes`.
+pub fn plural_noun(n: usize, noun: &str) -> String {
+    if n == 1 { noun.to_string() } else { format!("{noun}s") }
+}
+
 fn trim_zeros(s: &str) -> String {
     if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s.to_string() }
 }
@@ -98,6 +113,15 @@ mod tests {
         assert_eq!(fixed(3.7776123, 4), "3.7776");
         assert_eq!(fixed(-0.00006, 4), "-0.0001");
         assert_eq!(fixed(2.5e9, 2), "2.5e9");
+    }
+
+    #[test]
+    fn counts_take_the_plural_unless_one() {
+        assert_eq!(plural(1, "regrasp"), "1 regrasp");
+        assert_eq!(plural(0, "regrasp"), "0 regrasps");
+        assert_eq!(plural(2, "consecutive regrasp"), "2 consecutive regrasps");
+        assert_eq!(plural_noun(1, "node"), "node");
+        assert_eq!(plural_noun(668, "node"), "nodes");
     }
 
     #[test]

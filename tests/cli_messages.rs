@@ -368,3 +368,105 @@ fn bench_explains_its_columns() {
         "{out}"
     );
 }
+
+#[test]
+fn a_default_log_folder_that_cannot_be_made_is_named_as_the_default_not_as_a_flag() {
+    let dir = scratch("default-log-folder");
+    std::fs::write(dir.join("logs"), "a file where the log folder would be").unwrap();
+    let o = expect(&dir, &["plan"], 2);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("the default log folder logs") && err.contains("is not a folder"), "{err}");
+    assert!(err.contains("give --log PATH, or --no-log") && !err.contains("--log logs"), "{err}");
+    // The way out it names works.
+    expect(&dir, &["plan", "--no-log", "--quiet"], 0);
+}
+
+#[test]
+fn sample_takes_no_log_as_plan_does() {
+    let dir = scratch("sample-no-log");
+    let args = ["sample", "--no-log", "--samples", "2", "--iterations", "2", "--best", "1", "--json"];
+    let o = expect(&dir, &args, 0);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["log"].is_null(), "{v}");
+    let o = expect(&dir, &["sample", "--no-log", "--log", "x.mcap"], 2);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--no-log") && err.contains("--log"), "{err}");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "nothing is written");
+    // plan's conflicts the same way.
+    expect(&dir, &["plan", "--no-log", "--log", "x.mcap"], 2);
+}
+
+#[test]
+fn goal_orientations_are_checked_against_the_object_bounds() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let task = "planners/allegro_hand_ball.toml";
+    let bad = "1.0,0,3,-0.081,0.001,0.071";
+    let hand: String = {
+        let t = contactplan::task::Task::load(&root.join(task)).unwrap();
+        let robot: Vec<String> = t.query.start[t.model.n_u_obj..].iter().map(f64::to_string).collect();
+        format!("[[{}]]", robot.join(","))
+    };
+    let dir = scratch("goal-rpy");
+    std::fs::write(dir.join("configs.json"), hand).unwrap();
+    let configs = dir.join("configs.json");
+    let configs = configs.to_str().unwrap();
+    let commands: [Vec<&str>; 4] = [
+        vec!["plan", task, "--no-log", "--goal-rpy", bad],
+        vec!["sample", "--task", task, "--goal-rpy", bad],
+        vec!["metric", "--task", task, "--configs", configs, "--goal-rpy", bad],
+        vec!["landscape", "--task", task, "--out", "x.png", "--goal-rpy", bad],
+    ];
+    for args in &commands {
+        let o = expect(root, args, 2);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--goal-rpy") && err.contains("roll = 1"), "{args:?}: {err}");
+        assert!(err.contains("outside the object bounds [-0.1, 0.1]"), "{args:?}: {err}");
+    }
+    let o = expect(root, &["plan", task, "--no-log", "--goal-rpy", "0,-0.2,3,-0.081,0.001,0.071"], 2);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("pitch = -0.2"));
+    // The shipped goal (yaw pi) given as roll, pitch, yaw is accepted.
+    let ok = ["sample", "--task", task, "--goal-rpy", "0,0,3.14159,-0.081,0.001,0.071"];
+    let o = expect(
+        root,
+        &[&ok[..], &["--samples", "1", "--iterations", "1", "--best", "1", "--json"]].concat(),
+        0,
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((v["goal"][3].as_f64().unwrap() - 1.0).abs() < 1e-5, "{v}");
+}
+
+#[test]
+fn a_shipped_task_named_as_a_built_in_one_points_to_its_file() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (given, want) in [("allegro_hand_ball", "allegro_hand_ball"), ("planar_bimanul", "planar_bimanual")] {
+        let o = expect(root, &["plan", given, "--no-log"], 2);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(&format!("did you mean planners/{want}.toml?")), "{err}");
+    }
+    // Elsewhere (no planners/ folder) the built-in list is all there is.
+    let dir = scratch("no-planners");
+    let o = expect(&dir, &["plan", "allegro_hand_ball", "--no-log"], 2);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("built-in tasks: planar_pushing, planar_hand") && !err.contains("planners/"),
+        "{err}"
+    );
+}
+
+#[test]
+fn counts_in_the_text_outputs_take_the_right_plural() {
+    let dir = scratch("plurals");
+    let singular_plural = |t: &str| {
+        let words = ["node", "iteration", "regrasp", "step", "command", "rollout", "run", "sample"];
+        words.iter().any(|w| t.contains(&format!(" 1 {w}s")) || t.contains(&format!("(1 {w}s")))
+    };
+    // One iteration reaches nothing: counts of 0 and 1 in every line.
+    let o = expect(&dir, &["plan", "--no-log", "--max-iterations", "1"], 3);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("1 iteration,") && !singular_plural(&out), "{out}");
+    let o = expect(&dir, &["step", "--q", "0,0,0,-0.65,0", "--u", "-0.45,0.05"], 0);
+    assert!(!singular_plural(&String::from_utf8_lossy(&o.stdout)));
+    let o = expect(&dir, &["sample", "--samples", "1", "--iterations", "1", "--best", "1"], 0);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("1 sample x 1 iteration") && !singular_plural(&out), "{out}");
+}

@@ -358,3 +358,88 @@ fn landscape_writes_png_csv_and_json() {
     assert_eq!(v["axes"][0], "right_j1");
     fails(&["landscape", "--axes", "pusher_x,nope", "--out", png.to_str().unwrap()], &["--axes", "nope"]);
 }
+
+#[test]
+fn the_seeds_summary_explains_its_medians() {
+    let out = Command::cargo_bin("contactplan")
+        .unwrap()
+        .args(["plan", "--goal", "-1.5,-1.5,1", "--seeds", "2", "--no-log", "--quiet"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().last().unwrap();
+    assert!(last.starts_with("reached "), "{text}");
+    assert!(!last.contains("(reached runs:") && !last.contains("interrupted"), "{last}");
+    if out.status.code() == Some(0) {
+        assert!(
+            last.contains("reached 2/2; median nodes ") && last.contains("median time to goal"),
+            "{last}"
+        );
+    } else {
+        assert!(last.contains("no run reached") || last.contains("that reached"), "{last}");
+    }
+}
+
+#[test]
+fn an_interrupted_seeds_run_says_it_was_interrupted() {
+    for json in [false, true] {
+        let mut args = vec![
+            "plan",
+            "planar_hand",
+            "--seeds",
+            "20",
+            "--no-log",
+            "--max-nodes",
+            "1000000",
+            "--max-iterations",
+            "100000000",
+            "--time-limit",
+            "60",
+        ];
+        if json {
+            args.push("--json");
+        }
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait for the readiness line: the handler is installed and the first run plans.
+        let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+        let mut seen = String::new();
+        loop {
+            let mut line = String::new();
+            assert!(stderr.read_line(&mut line).unwrap() > 0, "exited before planning started: {seen}");
+            seen.push_str(&line);
+            if line.starts_with("planning: started") {
+                break;
+            }
+        }
+        let killed =
+            std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let rest = std::thread::spawn(move || {
+            let mut rest = String::new();
+            std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+            rest
+        });
+        let out = child.wait_with_output().unwrap();
+        let rest = rest.join().unwrap();
+        assert_eq!(out.status.code(), Some(3), "{seen}{rest}");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        if json {
+            let v: Value = serde_json::from_str(&stdout).unwrap();
+            let s = &v["summary"];
+            assert_eq!(
+                (s["interrupted"].as_bool(), s["seeds_asked"].as_u64()),
+                (Some(true), Some(20)),
+                "{v}"
+            );
+            assert_eq!(s["seeds"].as_u64(), Some(1), "{v}");
+        } else {
+            let last = stdout.lines().last().unwrap();
+            assert!(last.starts_with("interrupted after 1 of 20 runs; reached 0/1; "), "{stdout}");
+        }
+    }
+}

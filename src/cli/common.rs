@@ -11,7 +11,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// Loads `--task` (a path, or the name of a built-in task); default: built-in planar pushing. A
-/// name that is neither a file nor a built-in task gets the closest built-in name and the list.
+/// name that is neither a file nor a built-in task gets the closest built-in name (else the
+/// shipped task file it names, `planners/<name>.toml`) and the list.
 pub fn load_task(task: Option<&Path>) -> Result<Task> {
     match task {
         None => Ok(Task::builtin("planar_pushing").expect("built-in task")),
@@ -27,6 +28,13 @@ pub fn load_task(task: Option<&Path>) -> Result<Task> {
                     bail!(
                         "task `{}`: no such file or built-in task; did you mean {near}? (built-in tasks: {list})",
                         p.display()
+                    );
+                }
+                if let Some(file) = super::suggest::task_file(stem).filter(|f| f != p) {
+                    bail!(
+                        "task `{}`: no such file or built-in task; did you mean {}? (built-in tasks: {list})",
+                        p.display(),
+                        file.display()
                     );
                 }
                 if p.extension().is_none() && p.components().count() == 1 {
@@ -89,7 +97,7 @@ pub fn work_started() -> bool {
 /// A hint for a person (not a result): on stderr, unless `--quiet`.
 pub fn hint(text: &str) {
     if !quiet() {
-        eprintln!("{text}");
+        errln!("{text}");
     }
 }
 
@@ -160,7 +168,7 @@ pub fn finite_or_null(v: f64) -> serde_json::Value {
 
 /// Prints a JSON value on stdout.
 pub fn print_json(v: &serde_json::Value) {
-    println!("{}", serde_json::to_string_pretty(v).expect("JSON values serialize"));
+    outln!("{}", serde_json::to_string_pretty(v).expect("JSON values serialize"));
 }
 
 /// The template of the progress line: labelled fields around a bar that takes the rest of the
@@ -269,9 +277,37 @@ pub fn goal_pose(
         text,
         Some((m.n_v_obj, "roll, pitch, yaw (rad), then x, y, z (m) for each free body")),
     )?;
+    check_rpy_bounds(task, text, &s)?;
     let v = m.object_from_sampling(&s);
     task.check_object_pose("--goal-rpy", &v).map_err(|e| anyhow!("{e}"))?;
     Ok(v)
+}
+
+/// Checks the roll, pitch and yaw of each free body in `--goal-rpy` (sampling coordinates `s`,
+/// `text` as given) against the task's `query.object_bounds`, as positions are: the error names
+/// the flag, the coordinate (and its joint), the value and the bound.
+fn check_rpy_bounds(task: &contactplan::task::Task, text: &str, s: &[f64]) -> Result<()> {
+    use contactplan::model::ObjectBlock;
+    let m = &task.model;
+    let bounds = &task.query.object_bounds;
+    for b in &m.object_layout().blocks {
+        let ObjectBlock::Ball { q, v } = *b else { continue };
+        let joint = m.joints.iter().find(|j| j.q_index == q).map_or("", |j| j.name.as_str());
+        for (k, name) in ["roll", "pitch", "yaw"].into_iter().enumerate() {
+            let (x, [lo, hi]) = (s[v + k], bounds[v + k]);
+            if x < lo || x > hi {
+                let f = super::format::num;
+                bail!(
+                    "--goal-rpy = \"{text}\": {name} = {} (of joint {joint}) is outside the object bounds [{}, {}] (query.object_bounds[{}] of the task)",
+                    f(x),
+                    f(lo),
+                    f(hi),
+                    v + k
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Whether robot coordinates `axes` are translations along the plane's two axes (the pusher):
@@ -426,9 +462,9 @@ impl LiveArgs {
         let Some(addr) = self.addr()? else { return Ok(()) };
         rec.serve(addr, interrupt.wakeup.clone())?;
         let bound = rec.live_addr().expect("serving");
-        eprintln!("live view: ws://{bound} (Foxglove: Open connection -> Foxglove WebSocket)");
+        errln!("live view: ws://{bound} (Foxglove: Open connection -> Foxglove WebSocket)");
         if self.live_wait {
-            eprintln!("live view: waiting for a client to subscribe");
+            errln!("live view: waiting for a client to subscribe");
             interrupt.wakeup.wait_while(None, || rec.live_subscriptions() == 0 && !interrupt.is_set());
         }
         Ok(())
@@ -445,14 +481,14 @@ impl LiveArgs {
         match linger {
             Some(d) if d.is_zero() => {}
             Some(d) => {
-                eprintln!(
+                errln!(
                     "live view: serving the final state for {} s (Ctrl-C stops)",
                     super::format::num(d.as_secs_f64())
                 );
                 interrupt.wakeup.wait_while(Some(d), || !interrupt.is_set());
             }
             None => {
-                eprintln!("live view: serving the final state until Ctrl-C");
+                errln!("live view: serving the final state until Ctrl-C");
                 interrupt.wakeup.wait_while(None, || !interrupt.is_set());
             }
         }

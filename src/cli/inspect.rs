@@ -49,7 +49,7 @@ pub fn run(a: InspectArgs) -> Result<()> {
     let report = inspect(&a.log)?;
     if a.json {
         // Field order as in the report (`valid` near the top), not sorted as a `Value` would be.
-        println!("{}", serde_json::to_string_pretty(&WithUnits { report: &report, units: &UNITS })?);
+        outln!("{}", serde_json::to_string_pretty(&WithUnits { report: &report, units: &UNITS })?);
     } else {
         print_table(&report);
     }
@@ -70,31 +70,37 @@ fn secs(ns: Option<u64>) -> String {
 }
 
 fn print_table(r: &InspectReport) {
-    println!(
+    outln!(
         "file      {} ({} bytes, {})",
         r.path.display(),
         r.file_size,
         if r.summary_present { "summary present" } else { "no summary" }
     );
     if let Some(n) = r.chunk_count {
-        println!("chunks    {n}");
+        outln!("chunks    {n}");
     }
-    println!(
+    outln!(
         "messages  {} from {} s to {} s (log time)",
         r.message_count,
         secs(r.start_time),
         secs(r.end_time)
     );
-    println!("metadata  {}", if r.metadata.is_empty() { "-".to_string() } else { r.metadata.join(", ") });
+    outln!("metadata  {}", if r.metadata.is_empty() { "-".to_string() } else { r.metadata.join(", ") });
     let tw = r.channels.iter().map(|c| c.topic.len()).max().unwrap_or(0).max(5);
     let sw = r.channels.iter().map(|c| c.schema_name.len()).max().unwrap_or(0).max(6);
     let encodings: Vec<String> =
         r.channels.iter().map(|c| format!("{}/{}", c.message_encoding, c.schema_encoding)).collect();
     let ew = encodings.iter().map(String::len).max().unwrap_or(0).max(8);
-    println!("channels");
-    println!(
+    outln!("channels");
+    outln!(
         "  {:<tw$}  {:<sw$}  {:<ew$}  {:>8}  {:>14}  {:>14}  {:>7}  checked against",
-        "topic", "schema", "encoding", "messages", "first (s)", "last (s)", "invalid"
+        "topic",
+        "schema",
+        "encoding",
+        "messages",
+        "first (s)",
+        "last (s)",
+        "invalid"
     );
     for (c, enc) in r.channels.iter().zip(&encodings) {
         let against = match c.checked_against {
@@ -102,7 +108,7 @@ fn print_table(r: &InspectReport) {
             SchemaCheck::JsonOnly => "JSON only (no schema check)",
             SchemaCheck::Unusable => "nothing (unusable)",
         };
-        println!(
+        outln!(
             "  {:<tw$}  {:<sw$}  {:<ew$}  {:>8}  {:>14}  {:>14}  {:>7}  {against}",
             c.topic,
             c.schema_name,
@@ -113,14 +119,14 @@ fn print_table(r: &InspectReport) {
             c.invalid_count
         );
         if let Some(n) = &c.note {
-            println!("  {:<tw$}  note: {n}", "");
+            outln!("  {:<tw$}  note: {n}", "");
         }
         if let Some(e) = &c.first_error {
-            println!("  {:<tw$}  first error: {e}", "");
+            outln!("  {:<tw$}  first error: {e}", "");
         }
     }
     for p in &r.problems {
-        println!("problem   {p}");
+        outln!("problem   {p}");
     }
-    println!("verdict   {}", if r.is_valid() { "valid" } else { "INVALID" });
+    outln!("verdict   {}", if r.is_valid() { "valid" } else { "INVALID" });
 }

@@ -122,36 +122,12 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     let m = &task.model;
     let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;
     let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
-    let names = m.coordinate_names();
-    let robot_names = &names[m.n_u_obj..];
     if m.n_a < 2 {
         return Err(anyhow!("--task {}: a landscape needs two robot coordinates", task.origin));
     }
-    let axes: [usize; 2] = match a.axes.as_deref() {
-        None => [0, 1],
-        Some(t) => {
-            let parts: Vec<&str> = t.split(',').map(str::trim).collect();
-            if parts.len() != 2 {
-                return Err(anyhow!("--axes = {t:?}: expected two robot coordinates (names or indices)"));
-            }
-            let mut r = [0; 2];
-            for (k, p) in parts.iter().enumerate() {
-                r[k] = match robot_names.iter().position(|n| n == p) {
-                    Some(i) => i,
-                    None => p.parse::<usize>().ok().filter(|i| *i < m.n_a).ok_or_else(|| {
-                        anyhow!(
-                            "--axes = {t:?}: `{p}` is no robot coordinate (one of {})",
-                            robot_names.join(", ")
-                        )
-                    })?,
-                };
-            }
-            if r[0] == r[1] {
-                return Err(anyhow!("--axes = {t:?}: the two axes must differ"));
-            }
-            r
-        }
-    };
+    let names = m.coordinate_names();
+    let robot_names = &names[m.n_u_obj..];
+    let axes = parse_axes(a.axes.as_deref(), robot_names)?;
     let base = match a.fixed.as_deref() {
         None => task.query.start[m.n_u_obj..].to_vec(),
         Some(t) => parse_vec("--fixed", t, Some((m.n_a, &robot_names.join(", "))))?,
@@ -166,7 +142,75 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     if a.resolution < 2 || a.resolution > 2000 {
         return Err(anyhow!("--resolution = {}: must be in [2, 2000]", a.resolution));
     }
-    let method = match a.method {
+    let method = method_from(&a, &task)?;
+    let spec = LandscapeSpec {
+        axes,
+        ranges,
+        resolution: a.resolution,
+        base,
+        method,
+        seed: a.seed,
+        margin: task.sampler.margin,
+    };
+    validate_spec(&spec, m, a.fixed.is_some())?;
+    let goal = task.goal_cost(&goal_pose);
+    let pb = progress_bar(a.resolution as u64, "landscape");
+    let land = with_threads(a.threads, || compute(m, &task.dynamics, &x, &goal, &spec, Some(&|| pb.inc(1))))?;
+    pb.finish_and_clear();
+    let land = land.map_err(|e| anyhow!("{e}"))?;
+    let (xn, yn) = (&robot_names[axes[0]], &robot_names[axes[1]]);
+    if land.finite_cells() == 0 {
+        let limits = m.robot_limits();
+        return Err(no_value_error(&land, (xn, yn), ranges, [limits[axes[0]], limits[axes[1]]], &x));
+    }
+    let raw_range = finite_range(&land.values);
+    // The lowest cell and its cost before any rescaling.
+    let minimum = land.minimum();
+    let land = if a.normalize { land.normalized() } else { land };
+    if a.normalize && land.is_constant() {
+        super::common::hint("--normalize: every cell has the same cost; the rescaled landscape is all zeros");
+    }
+    let title = title(m, &spec, &x, &goal_pose, a.normalize);
+    let map = heatmap(m, &land, axes, title.clone(), outlines, a.normalize);
+    render_heatmap(&a.out, &map, (900, 800)).map_err(|e| anyhow!("{e}"))?;
+    if let Some(p) = &a.csv {
+        write_csv(p, &land, (xn, yn))?;
+    }
+    let done = Done { axes: (xn, yn), x, goal_pose, spec, title, raw_range, minimum };
+    if a.json {
+        print_landscape_json(&a, &land, &done)
+    } else {
+        print_landscape_text(&a, &land, &done)
+    }
+    // `wrote PATH` is said once for every checked output (cli::output::report_written).
+    Ok(())
+}
+
+/// `--axes`: two different robot coordinates, by name or robot index (default: the first two).
+fn parse_axes(text: Option<&str>, robot_names: &[String]) -> Result<[usize; 2]> {
+    let Some(t) = text else { return Ok([0, 1]) };
+    let parts: Vec<&str> = t.split(',').map(str::trim).collect();
+    if parts.len() != 2 {
+        return Err(anyhow!("--axes = {t:?}: expected two robot coordinates (names or indices)"));
+    }
+    let mut r = [0; 2];
+    for (k, p) in parts.iter().enumerate() {
+        r[k] = match robot_names.iter().position(|n| n == p) {
+            Some(i) => i,
+            None => p.parse::<usize>().ok().filter(|i| *i < robot_names.len()).ok_or_else(|| {
+                anyhow!("--axes = {t:?}: `{p}` is no robot coordinate (one of {})", robot_names.join(", "))
+            })?,
+        };
+    }
+    if r[0] == r[1] {
+        return Err(anyhow!("--axes = {t:?}: the two axes must differ"));
+    }
+    Ok(r)
+}
+
+/// The cost of a cell from `--method` and its parameters (flags over the task's `[sampler]`).
+fn method_from(a: &LandscapeArgs, task: &Task) -> Result<LandscapeMethod> {
+    Ok(match a.method {
         Method::Analytic => {
             let kappa = a.kappa.unwrap_or(task.sampler.kappa);
             if !(kappa.is_finite() && kappa > 0.0) {
@@ -190,19 +234,15 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
                 aggregation: a.aggregation,
             }
         }
-    };
-    let spec = LandscapeSpec {
-        axes,
-        ranges,
-        resolution: a.resolution,
-        base,
-        method,
-        seed: a.seed,
-        margin: task.sampler.margin,
-    };
+    })
+}
+
+/// Checks the spec against the model; a fixed coordinate outside its limits names `--fixed` (or
+/// the task's start, without `--fixed`).
+fn validate_spec(spec: &LandscapeSpec, m: &Model, fixed_flag: bool) -> Result<()> {
     spec.validate(m).map_err(|e| match e {
         LandscapeError::FixedOutsideLimits { coordinate, value, limits } => {
-            let from = if a.fixed.is_some() { "--fixed" } else { "the task's start" };
+            let from = if fixed_flag { "--fixed" } else { "the task's start" };
             anyhow!(
                 "{from}: {coordinate} = {} is outside its joint limits [{}, {}]",
                 num(value),
@@ -211,103 +251,113 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
             )
         }
         e => anyhow!("{e}"),
-    })?;
-    let goal = task.goal_cost(&goal_pose);
-    let pb = progress_bar(a.resolution as u64, "landscape");
-    let land = with_threads(a.threads, || compute(m, &task.dynamics, &x, &goal, &spec, Some(&|| pb.inc(1))))?;
-    pb.finish_and_clear();
-    let land = land.map_err(|e| anyhow!("{e}"))?;
-    let (xn, yn) = (&robot_names[axes[0]], &robot_names[axes[1]]);
-    if land.finite_cells() == 0 {
-        let limits = m.robot_limits();
-        return Err(no_value_error(&land, (xn, yn), ranges, [limits[axes[0]], limits[axes[1]]], &x));
-    }
-    let raw_range = finite_range(&land.values);
-    // The lowest cell and its cost before any rescaling.
-    let minimum = land.minimum();
-    let land = if a.normalize { land.normalized() } else { land };
-    if a.normalize && land.is_constant() {
-        super::common::hint("--normalize: every cell has the same cost; the rescaled landscape is all zeros");
-    }
+    })
+}
+
+/// The picture's title: the method, the object and goal poses, the fixed coordinates, the
+/// rescaling.
+fn title(m: &Model, spec: &LandscapeSpec, x: &[f64], goal_pose: &[f64], normalize: bool) -> String {
+    let names = m.coordinate_names();
+    let robot_names = &names[m.n_u_obj..];
     let fixed: Vec<String> = (0..m.n_a)
-        .filter(|k| !axes.contains(k))
+        .filter(|k| !spec.axes.contains(k))
         .map(|k| format!("{} = {}", robot_names[k], num(spec.base[k])))
         .collect();
-    let mut title = format!("{}\nobject {} → goal {}", method_title(&method), vector(&x), vector(&goal_pose));
+    let mut title =
+        format!("{}\nobject {} → goal {}", method_title(&spec.method), vector(x), vector(goal_pose));
     if !fixed.is_empty() {
         title.push_str(&format!("\nfixed {}", fixed.join(", ")));
     }
-    if a.normalize {
+    if normalize {
         title.push_str("\nnormalized: (cost - min) / (max - min) over the cells with a value");
     }
-    let map = heatmap(m, &land, axes, title.clone(), outlines, a.normalize);
-    render_heatmap(&a.out, &map, (900, 800)).map_err(|e| anyhow!("{e}"))?;
-    if let Some(p) = &a.csv {
-        let f = std::fs::File::create(p)
-            .with_context(|| format!("--csv {}: cannot create the file", p.display()))?;
-        let mut w = std::io::BufWriter::new(f);
-        writeln!(w, "{xn},{yn},cost,cell")?;
-        for (iy, y) in land.ys.iter().enumerate() {
-            for (ix, xv) in land.xs.iter().enumerate() {
-                let k = iy * a.resolution + ix;
-                let v = land.values[k];
-                let state = cell_name(land.cells[k]);
-                if v.is_finite() {
-                    writeln!(w, "{xv},{y},{v},{state}")?
-                } else {
-                    writeln!(w, "{xv},{y},,{state}")?
-                }
+    title
+}
+
+/// Writes `--csv`: one row per cell (`x, y, cost, cell`), the cost empty where the cell has no
+/// value.
+fn write_csv(p: &std::path::Path, land: &Landscape, (xn, yn): (&str, &str)) -> Result<()> {
+    let f =
+        std::fs::File::create(p).with_context(|| format!("--csv {}: cannot create the file", p.display()))?;
+    let mut w = std::io::BufWriter::new(f);
+    writeln!(w, "{xn},{yn},cost,cell")?;
+    let nx = land.xs.len();
+    for (iy, y) in land.ys.iter().enumerate() {
+        for (ix, xv) in land.xs.iter().enumerate() {
+            let k = iy * nx + ix;
+            let v = land.values[k];
+            let state = cell_name(land.cells[k]);
+            if v.is_finite() {
+                writeln!(w, "{xv},{y},{v},{state}")?
+            } else {
+                writeln!(w, "{xv},{y},,{state}")?
             }
         }
-        w.flush().with_context(|| format!("--csv {}: cannot write the file", p.display()))?;
     }
-    let (lo, hi) = finite_range(&land.values);
-    if a.json {
-        let rows: Vec<Vec<Value>> = (0..a.resolution)
-            .map(|iy| {
-                (0..a.resolution).map(|ix| finite_or_null(land.values[iy * a.resolution + ix])).collect()
-            })
-            .collect();
-        let cells: Vec<Vec<&str>> = (0..a.resolution)
-            .map(|iy| (0..a.resolution).map(|ix| cell_name(land.cells[iy * a.resolution + ix])).collect())
-            .collect();
-        print_json(&json!({
-            "axes": [xn, yn],
-            "layout": format!(
-                "values[i][j] is the cost at {yn} = ys[i], {xn} = xs[j]: one row per ys value (bottom to top), \
-                 one column per xs value (left to right); null where the cell has no value (see cells)"
-            ),
-            "xs": land.xs, "ys": land.ys, "values": rows, "cells": cells,
-            "x": x, "goal": goal_pose, "fixed": spec.base, "title": title,
-            "masked": land.masked, "penetrating": land.penetrating, "outside_limits": land.outside_limits,
-            "failed": land.failed, "min": lo, "max": hi,
-            "normalized": a.normalize, "cost_range": [raw_range.0, raw_range.1],
-            "min_at": minimum.map(|(at, _)| at),
-            "time_s": land.time_s, "png": a.out.display().to_string(),
-            "csv": a.csv.as_ref().map(|p| p.display().to_string()),
-        }));
-    } else {
-        let n = a.resolution;
-        println!(
-            "{n}x{n} landscape over ({xn}, {yn}) in {} s: cost from {} to {}{}",
-            num(land.time_s),
-            num(raw_range.0),
-            num(raw_range.1),
-            if a.normalize { " (drawn and written rescaled to [0, 1])" } else { "" }
-        );
-        if let Some(([mx, my], v)) = minimum {
-            println!("minimum {} at {xn} = {}, {yn} = {}", num(v), num(mx), num(my));
-        }
-        println!(
-            "cells: {} with a value, {} penetrating, {} outside the joint limits, {} failed",
-            land.finite_cells(),
-            land.penetrating,
-            land.outside_limits,
-            land.failed
-        );
-    }
-    // `wrote PATH` is said once for every checked output (cli::output::report_written).
+    w.flush().with_context(|| format!("--csv {}: cannot write the file", p.display()))?;
     Ok(())
+}
+
+/// A computed landscape's context for the report.
+struct Done<'a> {
+    axes: (&'a str, &'a str),
+    x: Vec<f64>,
+    goal_pose: Vec<f64>,
+    spec: LandscapeSpec,
+    title: String,
+    /// The cost range before any rescaling.
+    raw_range: (f64, f64),
+    /// The lowest cell and its cost before any rescaling.
+    minimum: Option<([f64; 2], f64)>,
+}
+
+/// The landscape as one JSON object: the numbers, the cells, the summary.
+fn print_landscape_json(a: &LandscapeArgs, land: &Landscape, d: &Done) {
+    let (xn, yn) = d.axes;
+    let n = a.resolution;
+    let (lo, hi) = finite_range(&land.values);
+    let rows: Vec<Vec<Value>> =
+        (0..n).map(|iy| (0..n).map(|ix| finite_or_null(land.values[iy * n + ix])).collect()).collect();
+    let cells: Vec<Vec<&str>> =
+        (0..n).map(|iy| (0..n).map(|ix| cell_name(land.cells[iy * n + ix])).collect()).collect();
+    print_json(&json!({
+        "axes": [xn, yn],
+        "layout": format!(
+            "values[i][j] is the cost at {yn} = ys[i], {xn} = xs[j]: one row per ys value (bottom to top), \
+             one column per xs value (left to right); null where the cell has no value (see cells)"
+        ),
+        "xs": land.xs, "ys": land.ys, "values": rows, "cells": cells,
+        "x": d.x, "goal": d.goal_pose, "fixed": d.spec.base, "title": d.title,
+        "masked": land.masked, "penetrating": land.penetrating, "outside_limits": land.outside_limits,
+        "failed": land.failed, "min": lo, "max": hi,
+        "normalized": a.normalize, "cost_range": [d.raw_range.0, d.raw_range.1],
+        "min_at": d.minimum.map(|(at, _)| at),
+        "time_s": land.time_s, "png": a.out.display().to_string(),
+        "csv": a.csv.as_ref().map(|p| p.display().to_string()),
+    }));
+}
+
+/// The landscape's summary as text: grid, cost range, minimum, cells.
+fn print_landscape_text(a: &LandscapeArgs, land: &Landscape, d: &Done) {
+    let (xn, yn) = d.axes;
+    let n = a.resolution;
+    outln!(
+        "{n}x{n} landscape over ({xn}, {yn}) in {} s: cost from {} to {}{}",
+        num(land.time_s),
+        num(d.raw_range.0),
+        num(d.raw_range.1),
+        if a.normalize { " (drawn and written rescaled to [0, 1])" } else { "" }
+    );
+    if let Some(([mx, my], v)) = d.minimum {
+        outln!("minimum {} at {xn} = {}, {yn} = {}", num(v), num(mx), num(my));
+    }
+    outln!(
+        "cells: {} with a value, {} penetrating, {} outside the joint limits, {} failed",
+        land.finite_cells(),
+        land.penetrating,
+        land.outside_limits,
+        land.failed
+    );
 }
 
 /// Smallest and largest finite value (`(inf, -inf)` without any).

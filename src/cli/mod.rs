@@ -1,5 +1,9 @@
 //! Command-line interface: argument parsing, the subcommands, and the exit codes.
 
+// First: the printing macros every module uses (`outln!`, `errln!`, ...).
+#[macro_use]
+mod print;
+
 mod bench;
 mod common;
 mod experiment;
@@ -139,11 +143,11 @@ pub fn run() -> i32 {
     match result {
         Ok(()) => exit::OK,
         Err(e) if e.downcast_ref::<common::NotReached>().is_some() => {
-            eprintln!("{e}");
+            errln!("{e}");
             exit::NOT_REACHED
         }
         Err(e) => {
-            eprintln!("error: {}", message(&e));
+            errln!("error: {}", message(&e));
             if common::work_started() { exit::FAILED } else { exit::BAD_INPUT }
         }
     }

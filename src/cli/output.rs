@@ -19,23 +19,28 @@ static CHECKED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 /// Checks that `path`, given with `flag`, can be written: its parent is an existing, writable
 /// folder and the path itself is not a folder. Creates nothing.
 pub fn check_output(flag: &str, path: &Path) -> Result<()> {
-    let shown = path.display();
     if path.as_os_str().is_empty() {
         bail!("{flag}: the path is empty");
     }
+    check_named(&format!("{flag} {}", path.display()), path)
+}
+
+/// [`check_output`] with the path named as `name` in the errors (`--out x.png`, or `the default
+/// log logs/x.mcap`, which names no flag the user did not give).
+fn check_named(name: &str, path: &Path) -> Result<()> {
     if path.is_dir() {
-        bail!("{flag} {shown}: is a folder; give a file name, for example {}", path.join("out").display());
+        bail!("{name}: is a folder; give a file name, for example {}", path.join("out").display());
     }
     let parent = parent_of(path);
     match std::fs::metadata(&parent) {
         Err(_) => bail!(
-            "{flag} {shown}: the folder {} does not exist (create it first: mkdir -p {})",
+            "{name}: the folder {} does not exist (create it first: mkdir -p {})",
             parent.display(),
             parent.display()
         ),
-        Ok(m) if !m.is_dir() => bail!("{flag} {shown}: {} is not a folder", parent.display()),
+        Ok(m) if !m.is_dir() => bail!("{name}: {} is not a folder", parent.display()),
         Ok(m) if m.permissions().readonly() => {
-            bail!("{flag} {shown}: the folder {} is read-only", parent.display())
+            bail!("{name}: the folder {} is read-only", parent.display())
         }
         Ok(_) => {
             CHECKED.lock().unwrap_or_else(|e| e.into_inner()).push(path.to_path_buf());
@@ -60,7 +65,7 @@ pub fn written_since(since: SystemTime) -> Vec<PathBuf> {
 /// error, so that partial results are not lost from sight).
 pub fn report_written(since: SystemTime) {
     for p in written_since(since) {
-        eprintln!("wrote {}", p.display());
+        errln!("wrote {}", p.display());
     }
 }
 
@@ -70,16 +75,23 @@ pub fn check_optional(flag: &str, path: Option<&Path>) -> Result<()> {
 }
 
 /// Prepares the default log path (no `--log` given): creates its folder if it is missing, saying
-/// so on stderr, then checks it like any output.
+/// so on stderr, then checks it like any output. The errors name the default log folder, not a
+/// `--log` flag the user never gave, and say how to choose another path.
 pub fn prepare_default_log(path: &Path) -> Result<()> {
+    const FIX: &str = "give --log PATH, or --no-log";
     let parent = parent_of(path);
-    if !parent.exists() {
-        std::fs::create_dir_all(&parent).map_err(|e| {
-            anyhow::anyhow!("--log {}: cannot create the folder {}: {e}", path.display(), parent.display())
-        })?;
-        eprintln!("created the log folder {}", parent.display());
+    let folder = parent.display();
+    match std::fs::metadata(&parent) {
+        Ok(m) if !m.is_dir() => bail!("the default log folder {folder}: is not a folder; {FIX}"),
+        Ok(_) => {}
+        Err(_) => {
+            std::fs::create_dir_all(&parent).map_err(|e| {
+                anyhow::anyhow!("the default log folder {folder}: cannot create it: {e}; {FIX}")
+            })?;
+            errln!("created the log folder {folder}");
+        }
     }
-    check_output("--log", path)
+    check_named(&format!("the default log {} ({FIX})", path.display()), path)
 }
 
 fn parent_of(path: &Path) -> PathBuf {
@@ -136,5 +148,17 @@ mod tests {
         prepare_default_log(&log).unwrap();
         assert!(dir.is_dir() && !log.exists());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn default_log_errors_name_the_default_folder_not_a_flag() {
+        let file = std::env::temp_dir().join(format!("contactplan-default-log-file-{}", std::process::id()));
+        std::fs::write(&file, "not a folder").unwrap();
+        let e = prepare_default_log(&file.join("run.mcap")).unwrap_err().to_string();
+        assert!(e.starts_with("the default log folder") && e.contains("is not a folder"), "{e}");
+        assert!(e.contains("give --log PATH, or --no-log") && !e.starts_with("--log"), "{e}");
+        let e = prepare_default_log(&file.join("sub").join("run.mcap")).unwrap_err().to_string();
+        assert!(e.starts_with("the default log folder") && e.contains("cannot create it"), "{e}");
+        std::fs::remove_file(&file).unwrap();
     }
 }

@@ -4,7 +4,7 @@ use super::common::{
     Interrupt, LiveArgs, finite_or_null, flag_error, goal_pose, load_task, named, object_pose, print_json,
     progress_bar, with_threads,
 };
-use super::format::{fixed, num, vector};
+use super::format::{fixed, num, plural, vector};
 use anyhow::Result;
 use contactplan::sampler::{
     self, Aggregation, Command, Method, Optimizer, SamplerProblem, SamplerSettings, Schedule,
@@ -96,6 +96,9 @@ pub struct SampleArgs {
     /// Write the descent trajectories to this MCAP log; its folder must exist [default: no log].
     #[arg(long)]
     pub log: Option<PathBuf>,
+    /// Write no log (the default without --log: sample logs only when asked; as `plan --no-log`).
+    #[arg(long, conflicts_with = "log")]
+    pub no_log: bool,
     #[command(flatten)]
     pub live: LiveArgs,
     /// Draw the descent (trajectories, cost histogram, cost per iteration) to this PNG; its folder
@@ -166,28 +169,84 @@ pub fn run(a: SampleArgs) -> Result<()> {
     let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     let settings = settings_from(&task, &a)?;
     let goal = task.goal_cost(&goal_pose);
-    let problem = SamplerProblem {
-        model: m,
-        dynamics: &task.dynamics,
-        x: &x,
-        goal: &goal,
-        settings: &settings,
-        trajopt: &task.trajopt,
-    };
+    let q = Query { task: &task, x, goal_pose, goal, settings };
     // The sinks (file and/or live view); the descent is logged after the run.
     let interrupt = Interrupt::install();
-    let mut rec = a.live.recorder(a.log.as_deref())?;
+    let mut rec = a.live.recorder(if a.no_log { None } else { a.log.as_deref() })?;
     let log = match rec.as_mut() {
         Some(r) => {
-            super::sample_output::metadata(r, &task, &x, &goal_pose, &settings, a.seed)?;
+            super::sample_output::metadata(r, &task, &q.x, &q.goal_pose, &q.settings, a.seed)?;
             let log = SamplerLog::new(r);
             a.live.start(r, &interrupt)?;
             Some(log)
         }
         None => None,
     };
-    let record = rec.is_some() || a.plot.is_some();
-    let pb = progress_bar(settings.samples as u64, "sampling");
+    let (run, time_s) = descend(&a, &q, rec.is_some() || a.plot.is_some())?;
+    let s = evaluate(&a, &q, run, time_s)?;
+    if let Some(path) = &a.plot {
+        super::sample_output::plot(path, &task, &q.x, &q.goal_pose, &q.settings, &s.run, &s.best_idx)?;
+    }
+    let log_path = match (rec.as_mut(), &log) {
+        (Some(r), Some(log)) => {
+            log.log(m, &q.x, &q.goal_pose, &s.run);
+            let written = r.finish_file()?;
+            a.live.linger(r, &interrupt)?;
+            written
+        }
+        _ => None,
+    };
+    if a.json {
+        print_sample_json(&a, &q, &s, log_path)
+    } else {
+        print_sample_text(&q, &s, log_path)
+    }
+    Ok(())
+}
+
+/// What is sampled: the task, the object pose, the goal, the settings (flags over the task's).
+struct Query<'a> {
+    task: &'a Task,
+    x: Vec<f64>,
+    goal_pose: Vec<f64>,
+    goal: contactplan::goal::GoalCost,
+    settings: SamplerSettings,
+}
+
+/// The sampler's run with its n-best metric.
+struct Sampled {
+    run: sampler::SamplerRun,
+    /// Wall time of the sampler and of the metric (s).
+    time_s: f64,
+    metric_time_s: f64,
+    /// The final samples as full states, and their one-step evaluations.
+    finals: Vec<Vec<f64>>,
+    fe: Vec<OneStep>,
+    /// The n-best metric of the final and of the initial samples.
+    fm: NBest,
+    im: NBest,
+    /// The written "best": the configurations that define the reported metric.
+    best_idx: Vec<usize>,
+    /// Failed one-step evaluations (final and initial samples).
+    metric_failures: usize,
+    /// Samples in contact, and of them among the best.
+    in_contact: usize,
+    best_in_contact: usize,
+}
+
+/// Runs the sampler (with the progress bar; `record`: keep every iterate for the log and the
+/// plot); its run and wall time (s).
+fn descend(a: &SampleArgs, q: &Query, record: bool) -> Result<(sampler::SamplerRun, f64)> {
+    let task = q.task;
+    let problem = SamplerProblem {
+        model: &task.model,
+        dynamics: &task.dynamics,
+        x: &q.x,
+        goal: &q.goal,
+        settings: &q.settings,
+        trajopt: &task.trajopt,
+    };
+    let pb = progress_bar(q.settings.samples as u64, "sampling");
     // The readiness signal the interruption tests wait for: the handler is installed, so Ctrl-C
     // and SIGTERM no longer kill the process before its log is finished.
     pb.suspend(|| {
@@ -199,146 +258,162 @@ pub fn run(a: SampleArgs) -> Result<()> {
     let result = with_threads(a.threads, || sampler::run(&problem, a.seed, record, Some(&|| pb.inc(1))))?;
     pb.finish_and_clear();
     let run = result?;
-    let time_s = t0.elapsed().as_secs_f64();
-    // The n-best metric on the final and the initial samples: the same evaluation and selection
-    // as `contactplan metric` (trajopt::evaluate_all, trajopt::n_best), so that `metric` on the
-    // configurations written below reproduces these numbers exactly.
+    Ok((run, t0.elapsed().as_secs_f64()))
+}
+
+/// The n-best metric on the final and the initial samples: the same evaluation and selection as
+/// `contactplan metric` (trajopt::evaluate_all, trajopt::n_best), so that `metric` on the
+/// configurations written reproduces these numbers exactly.
+fn evaluate(a: &SampleArgs, q: &Query, run: sampler::SamplerRun, time_s: f64) -> Result<Sampled> {
+    let (task, m, goal) = (q.task, &q.task.model, &q.goal);
     let t1 = Instant::now();
-    let full = |qa: &[f64]| -> Vec<f64> { x.iter().chain(qa).copied().collect() };
+    let full = |qa: &[f64]| -> Vec<f64> { q.x.iter().chain(qa).copied().collect() };
     let finals: Vec<Vec<f64>> = run.samples.iter().map(|s| full(&s.final_q)).collect();
     let initials: Vec<Vec<f64>> = run.samples.iter().map(|s| full(&s.initial)).collect();
     let (fe, ie): (Vec<OneStep>, Vec<OneStep>) = with_threads(a.threads, || {
         (
-            evaluate_all(m, &task.dynamics, &goal, &task.trajopt, &finals),
-            evaluate_all(m, &task.dynamics, &goal, &task.trajopt, &initials),
+            evaluate_all(m, &task.dynamics, goal, &task.trajopt, &finals),
+            evaluate_all(m, &task.dynamics, goal, &task.trajopt, &initials),
         )
     })?;
     let metric_time_s = t1.elapsed().as_secs_f64();
-    let (fm, im) = (n_best(&fe, settings.best), n_best(&ie, settings.best));
-    // The written "best" are the configurations that define the reported metric.
+    let (fm, im) = (n_best(&fe, q.settings.best), n_best(&ie, q.settings.best));
     let best_idx = fm.indices.clone();
     let metric_failures = fe.iter().chain(&ie).filter(|e| !e.status.is_ok()).count();
     let in_contact = run.samples.iter().filter(|s| s.in_contact).count();
     let best_in_contact = best_idx.iter().filter(|&&i| run.samples[i].in_contact).count();
-    if let Some(path) = &a.plot {
-        super::sample_output::plot(path, &task, &x, &goal_pose, &settings, &run, &best_idx)?;
-    }
-    let log_path = match (rec.as_mut(), &log) {
-        (Some(r), Some(log)) => {
-            log.log(m, &x, &goal_pose, &run);
-            let written = r.finish_file()?;
-            a.live.linger(r, &interrupt)?;
-            written
-        }
-        _ => None,
-    };
-    if a.json {
-        let best: Vec<_> = best_idx
-            .iter()
-            .map(|&i| {
-                let s = &run.samples[i];
-                json!({
-                    "q": finals[i],
-                    "sample": i,
-                    "cost": finite_or_null(s.cost),
-                    "u_r": fe[i].u_r,
-                    "metric_cost": finite_or_null(fe[i].cost_smoothed),
-                    "metric_cost_exact": finite_or_null(fe[i].cost_exact),
-                    "in_contact": s.in_contact,
-                    "signed_distance": finite_or_null(s.signed_distance),
-                })
+    Ok(Sampled {
+        run,
+        time_s,
+        metric_time_s,
+        finals,
+        fe,
+        fm,
+        im,
+        best_idx,
+        metric_failures,
+        in_contact,
+        best_in_contact,
+    })
+}
+
+/// The run as one JSON object.
+fn print_sample_json(a: &SampleArgs, q: &Query, s: &Sampled, log_path: Option<PathBuf>) {
+    let (run, settings) = (&s.run, &q.settings);
+    let best: Vec<_> = s
+        .best_idx
+        .iter()
+        .map(|&i| {
+            let t = &run.samples[i];
+            json!({
+                "q": s.finals[i],
+                "sample": i,
+                "cost": finite_or_null(t.cost),
+                "u_r": s.fe[i].u_r,
+                "metric_cost": finite_or_null(s.fe[i].cost_smoothed),
+                "metric_cost_exact": finite_or_null(s.fe[i].cost_exact),
+                "in_contact": t.in_contact,
+                "signed_distance": finite_or_null(t.signed_distance),
             })
+        })
+        .collect();
+    print_json(&json!({
+        "best": best,
+        "metric": metric_json(&s.fm),
+        "initial_metric": metric_json(&s.im),
+        "metric_definition": METRIC_DEFINITION,
+        "x": q.x,
+        "goal": q.goal_pose,
+        "contact": {
+            "distance": settings.contact_distance,
+            "in_contact": s.in_contact,
+            "samples": run.samples.len(),
+            "fraction": finite_or_null(run.contact_fraction()),
+            "best_in_contact": s.best_in_contact,
+        },
+        "time_s": s.time_s,
+        "sampler_time_s": run.time_s,
+        "metric_time_s": s.metric_time_s,
+        "method": settings.method.as_str(),
+        "samples": settings.samples,
+        "iterations": settings.iterations,
+        "seed": a.seed,
+        "failures": { "dynamics": run.failures(), "metric": s.metric_failures },
+        "no_admissible_start": run.no_admissible_start,
+        "log": log_path.map(|p| p.display().to_string()),
+    }));
+}
+
+/// The run as text: the query, the sampler, the best configurations, the metric, the contacts.
+fn print_sample_text(q: &Query, s: &Sampled, log_path: Option<PathBuf>) {
+    let (m, run, settings) = (&q.task.model, &s.run, &q.settings);
+    let names = m.coordinate_names();
+    outln!("task {} ({}), x = {}, goal = {}", m.name, q.task.origin, vector(&q.x), vector(&q.goal_pose));
+    outln!(
+        "{} sampler: {} x {} in {} s ({}, {} without an admissible start)",
+        settings.method,
+        plural(settings.samples, "sample"),
+        plural(settings.iterations, "iteration"),
+        fixed(run.time_s, 3),
+        plural(run.failures(), "failed dynamics evaluation"),
+        plural(run.no_admissible_start, "sample")
+    );
+    outln!(
+        "best {} by metric cost (the configurations that define the n-best metric below; cost = the sampler's estimate, metric = smoothed cost after the capped command u_r*, exact = the same command on the exact dynamics):",
+        s.best_idx.len()
+    );
+    for &i in &s.best_idx {
+        let t = &run.samples[i];
+        let qs: Vec<String> = names
+            .iter()
+            .zip(&s.finals[i])
+            .skip(m.n_u_obj)
+            .map(|(n, v)| format!("{n}={}", fixed(*v, 4)))
             .collect();
-        print_json(&json!({
-            "best": best,
-            "metric": metric_json(&fm),
-            "initial_metric": metric_json(&im),
-            "metric_definition": METRIC_DEFINITION,
-            "x": x,
-            "goal": goal_pose,
-            "contact": {
-                "distance": settings.contact_distance,
-                "in_contact": in_contact,
-                "samples": run.samples.len(),
-                "fraction": finite_or_null(run.contact_fraction()),
-                "best_in_contact": best_in_contact,
-            },
-            "time_s": time_s,
-            "sampler_time_s": run.time_s,
-            "metric_time_s": metric_time_s,
-            "method": settings.method.as_str(),
-            "samples": settings.samples,
-            "iterations": settings.iterations,
-            "seed": a.seed,
-            "failures": { "dynamics": run.failures(), "metric": metric_failures },
-            "no_admissible_start": run.no_admissible_start,
-            "log": log_path.map(|p| p.display().to_string()),
-        }));
-    } else {
-        let names = m.coordinate_names();
-        println!("task {} ({}), x = {}, goal = {}", m.name, task.origin, vector(&x), vector(&goal_pose));
-        println!(
-            "{} sampler: {} samples x {} iterations in {} s ({} failed dynamics evaluations, {} samples without an admissible start)",
-            settings.method,
-            settings.samples,
-            settings.iterations,
-            fixed(run.time_s, 3),
-            run.failures(),
-            run.no_admissible_start
+        outln!(
+            "  {}  cost {}  metric {} (exact {})  u_r {}  {}",
+            qs.join(" "),
+            fixed(t.cost, 6),
+            fixed(s.fe[i].cost_smoothed, 6),
+            fixed(s.fe[i].cost_exact, 6),
+            vector(&s.fe[i].u_r),
+            contact_text(t.in_contact, t.signed_distance)
         );
-        println!(
-            "best {} by metric cost (the configurations that define the n-best metric below; cost = the sampler's estimate, metric = smoothed cost after the capped command u_r*, exact = the same command on the exact dynamics):",
-            best_idx.len()
-        );
-        for &i in &best_idx {
-            let s = &run.samples[i];
-            let qs: Vec<String> = names
-                .iter()
-                .zip(&finals[i])
-                .skip(m.n_u_obj)
-                .map(|(n, v)| format!("{n}={}", fixed(*v, 4)))
-                .collect();
-            println!(
-                "  {}  cost {}  metric {} (exact {})  u_r {}  {}",
-                qs.join(" "),
-                fixed(s.cost, 6),
-                fixed(fe[i].cost_smoothed, 6),
-                fixed(fe[i].cost_exact, 6),
-                vector(&fe[i].u_r),
-                contact_text(s.in_contact, s.signed_distance)
-            );
-        }
-        let n_note = if fm.indices.len() < settings.best {
-            format!(" of the {} asked for: only {} samples were evaluated", settings.best, fm.indices.len())
-        } else {
-            String::new()
-        };
-        println!(
-            "n-best metric (N = {}{n_note}): initial {} -> final {} (smoothed, the report's definition); exact dynamics on the same configurations {} -> {}",
-            fm.indices.len(),
-            fixed(im.smoothed, 6),
-            fixed(fm.smoothed, 6),
-            fixed(im.exact, 6),
-            fixed(fm.exact, 6)
-        );
-        println!(
-            "in contact (robot within {} m of the object): {} of {} samples ({}), {} of the {} best",
-            num(settings.contact_distance),
-            in_contact,
-            run.samples.len(),
-            if run.samples.is_empty() {
-                "-".to_string()
-            } else {
-                format!("{}%", num(100.0 * run.contact_fraction()))
-            },
-            best_in_contact,
-            best_idx.len()
-        );
-        if let Some(p) = log_path {
-            println!("log: {}", p.display());
-        }
     }
-    Ok(())
+    let (fm, im) = (&s.fm, &s.im);
+    let n_note = if fm.indices.len() < settings.best {
+        format!(
+            " of the {} asked for: only {} were evaluated",
+            settings.best,
+            plural(fm.indices.len(), "sample")
+        )
+    } else {
+        String::new()
+    };
+    outln!(
+        "n-best metric (N = {}{n_note}): initial {} -> final {} (smoothed, the report's definition); exact dynamics on the same configurations {} -> {}",
+        fm.indices.len(),
+        fixed(im.smoothed, 6),
+        fixed(fm.smoothed, 6),
+        fixed(im.exact, 6),
+        fixed(fm.exact, 6)
+    );
+    outln!(
+        "in contact (robot within {} m of the object): {} of {} ({}), {} of the {} best",
+        num(settings.contact_distance),
+        s.in_contact,
+        plural(run.samples.len(), "sample"),
+        if run.samples.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{}%", num(100.0 * run.contact_fraction()))
+        },
+        s.best_in_contact,
+        s.best_idx.len()
+    );
+    if let Some(p) = log_path {
+        outln!("log: {}", p.display());
+    }
 }
 
 /// How the reported n-best metric is defined (written into the JSON output).

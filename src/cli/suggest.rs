@@ -30,6 +30,23 @@ pub fn closest<'a>(given: &str, known: &[&'a str]) -> Option<&'a str> {
     (d <= limit && unique).then_some(best)
 }
 
+/// The shipped task file a task name means: `planners/<name>.toml` when it exists (from the
+/// working folder), else the closest file name of `planners/` (a misspelling, see [`closest`]);
+/// for `plan allegro_hand_ball`, which is no built-in task but a shipped file.
+pub fn task_file(name: &str) -> Option<std::path::PathBuf> {
+    let dir = std::path::Path::new("planners");
+    let exact = dir.join(format!("{name}.toml"));
+    if exact.is_file() {
+        return Some(exact);
+    }
+    let stems: Vec<String> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok()?.file_name().to_str()?.strip_suffix(".toml").map(str::to_string))
+        .collect();
+    let known: Vec<&str> = stems.iter().map(String::as_str).collect();
+    closest(name, &known).map(|s| dir.join(format!("{s}.toml")))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,42 @@
+//! The printing macros of every command: `outln!`/`out!` (stdout) and `errln!`/`err!` (stderr),
+//! drop-in replacements for `println!`/`print!`/`eprintln!`/`eprint!` that ignore write errors.
+//!
+//! The standard macros panic when the stream is closed (`contactplan plan ... 2>&1 | head -4`:
+//! "failed printing to stdout: Broken pipe"; Rust ignores SIGPIPE, so the write fails instead of
+//! the process being killed). A reader that stops reading is the reader's choice, not a failure:
+//! these macros drop what cannot be written and the command finishes its work (its log is
+//! finished and valid) and exits with its usual code.
+
+/// `println!` that ignores write errors (a closed stdout).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::writeln!(::std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `print!` that ignores write errors (a closed stdout).
+#[allow(unused_macros)]
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::write!(::std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `eprintln!` that ignores write errors (a closed stderr).
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::writeln!(::std::io::stderr(), $($arg)*);
+    }};
+}
+
+/// `eprint!` that ignores write errors (a closed stderr).
+#[allow(unused_macros)]
+macro_rules! err {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::write!(::std::io::stderr(), $($arg)*);
+    }};
+}
