@@ -403,7 +403,8 @@ fn goal_orientations_are_checked_against_the_object_bounds() {
     let bad = "1.0,0,3,-0.081,0.001,0.071";
     let hand: String = {
         let t = contactplan::task::Task::load(&root.join(task)).unwrap();
-        let robot: Vec<String> = t.query.start[t.model.n_u_obj..].iter().map(f64::to_string).collect();
+        // The hand opened to its lower joint limits: admissible, away from the ball.
+        let robot: Vec<String> = t.model.robot_limits().iter().map(|l| l[0].to_string()).collect();
         format!("[[{}]]", robot.join(","))
     };
     let dir = scratch("goal-rpy");

@@ -5,9 +5,10 @@
 //! Each test spawns the binary with the stream piped and drops the reading end at once, before the
 //! child writes anything, so that every write to it fails with a broken pipe.
 
+mod common;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 
 /// Which of the child's output streams are closed.
 #[derive(Clone, Copy, Debug)]
@@ -27,14 +28,7 @@ fn scratch(name: &str) -> PathBuf {
 /// Runs `contactplan ARGS` in `dir` with the `closed` streams' readers dropped at once; the exit
 /// code and what the open stream (if any) said.
 fn run_closed(args: &[&str], dir: &Path, closed: Closed) -> (Option<i32>, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_contactplan"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = common::spawn_contactplan(args, dir);
     let (stdout, stderr) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
     let mut open: Option<Box<dyn Read>> = match closed {
         Closed::Stdout => {

@@ -1,6 +1,8 @@
 //! `contactplan plan`, `sample`, `metric`, `landscape` as users and scripts run them, and the
 //! MCAP logs they write.
 
+mod common;
+
 use assert_cmd::Command;
 use contactplan::log::{inspect, read_messages};
 use serde_json::Value;
@@ -87,6 +89,56 @@ fn plan_without_arguments_plans_the_default_task_into_logs() {
     check_log(&dir.join("logs/planar_pushing-0.mcap"), &PLAN_TOPICS);
 }
 
+/// A planar hand plan that runs until it is stopped (a minute at most).
+const LONG_HAND_PLAN: [&str; 8] =
+    ["plan", "planar_hand", "--max-nodes", "1000000", "--max-iterations", "100000000", "--time-limit", "60"];
+
+/// Starts `contactplan ARGS` with stdout and stderr piped and waits for its readiness line
+/// (`planning: started`: the Ctrl-C handler is installed and planning has begun); the child, its
+/// stderr and what it said so far.
+fn spawn_planning(
+    args: &[&str],
+) -> (std::process::Child, std::io::BufReader<std::process::ChildStderr>, String) {
+    let mut child = common::spawn_contactplan(args, Path::new("."));
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let seen = wait_for_start(&mut stderr);
+    (child, stderr, seen)
+}
+
+/// Reads stderr up to the line `planning: started`; everything read.
+fn wait_for_start(stderr: &mut std::io::BufReader<std::process::ChildStderr>) -> String {
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        assert!(stderr.read_line(&mut line).unwrap() > 0, "exited before planning started: {seen}");
+        seen.push_str(&line);
+        if line.starts_with("planning: started") {
+            return seen;
+        }
+    }
+}
+
+/// Sends SIG`signal` (`INT`, `TERM`) to the child and waits for it; its output and the rest of
+/// its stderr.
+fn signal_and_wait(
+    child: std::process::Child,
+    mut stderr: std::io::BufReader<std::process::ChildStderr>,
+    signal: &str,
+) -> (std::process::Output, String) {
+    let killed = std::process::Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let rest = std::thread::spawn(move || {
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+        rest
+    });
+    let out = child.wait_with_output().unwrap();
+    (out, rest.join().unwrap())
+}
+
 #[test]
 fn a_time_limit_and_ctrl_c_both_leave_a_finished_valid_log() {
     let log = tmp("time_limit.mcap");
@@ -116,47 +168,9 @@ fn a_time_limit_and_ctrl_c_both_leave_a_finished_valid_log() {
     // Ctrl-C (SIGINT) and SIGTERM stop the run after the current iteration with a finished log.
     for signal in ["INT", "TERM"] {
         let log = tmp(&format!("interrupted-{signal}.mcap"));
-        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
-            .args([
-                "plan",
-                "planar_hand",
-                "--max-nodes",
-                "1000000",
-                "--max-iterations",
-                "100000000",
-                "--time-limit",
-                "60",
-                "--json",
-                "--log",
-            ])
-            .arg(&log)
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        // Wait for the readiness line: the handler is installed and the first iteration is done.
-        let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
-        let mut seen = String::new();
-        loop {
-            let mut line = String::new();
-            assert!(stderr.read_line(&mut line).unwrap() > 0, "exited before planning started: {seen}");
-            seen.push_str(&line);
-            if line.starts_with("planning: started") {
-                break;
-            }
-        }
-        let killed = std::process::Command::new("kill")
-            .args([&format!("-{signal}"), &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(killed.success());
-        let rest = std::thread::spawn(move || {
-            let mut rest = String::new();
-            std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
-            rest
-        });
-        let out = child.wait_with_output().unwrap();
-        let rest = rest.join().unwrap();
+        let args = [&LONG_HAND_PLAN[..], &["--json", "--log", log.to_str().unwrap()]].concat();
+        let (child, stderr, seen) = spawn_planning(&args);
+        let (out, rest) = signal_and_wait(child, stderr, signal);
         assert_eq!(out.status.code(), Some(3), "SIG{signal}, not reached: {seen}{rest}");
         let v: Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["status"], "interrupted", "SIG{signal}");
@@ -383,49 +397,12 @@ fn the_seeds_summary_explains_its_medians() {
 #[test]
 fn an_interrupted_seeds_run_says_it_was_interrupted() {
     for json in [false, true] {
-        let mut args = vec![
-            "plan",
-            "planar_hand",
-            "--seeds",
-            "20",
-            "--no-log",
-            "--max-nodes",
-            "1000000",
-            "--max-iterations",
-            "100000000",
-            "--time-limit",
-            "60",
-        ];
+        let mut args = [&LONG_HAND_PLAN[..], &["--seeds", "20", "--no-log"]].concat();
         if json {
             args.push("--json");
         }
-        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("contactplan"))
-            .args(&args)
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        // Wait for the readiness line: the handler is installed and the first run plans.
-        let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
-        let mut seen = String::new();
-        loop {
-            let mut line = String::new();
-            assert!(stderr.read_line(&mut line).unwrap() > 0, "exited before planning started: {seen}");
-            seen.push_str(&line);
-            if line.starts_with("planning: started") {
-                break;
-            }
-        }
-        let killed =
-            std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-        assert!(killed.success());
-        let rest = std::thread::spawn(move || {
-            let mut rest = String::new();
-            std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
-            rest
-        });
-        let out = child.wait_with_output().unwrap();
-        let rest = rest.join().unwrap();
+        let (child, stderr, seen) = spawn_planning(&args);
+        let (out, rest) = signal_and_wait(child, stderr, "INT");
         assert_eq!(out.status.code(), Some(3), "{seen}{rest}");
         let stdout = String::from_utf8_lossy(&out.stdout);
         if json {

@@ -108,9 +108,10 @@ pub fn run(a: MetricArgs) -> Result<()> {
         Some(t) => Some(object_pose(&task, "--x", Some(t), &[])?),
         None => None,
     };
+    // The flags before the configurations' contents.
+    let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     let mut adm = Admissible::new(m, m.robot_limits(), -PENETRATION_TOLERANCE);
     let qs = configurations(&task, &mut adm, &list, &format!("{file}: {key}"), x_flag.as_deref())?;
-    let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     // `sample --json` records its goal: say so when this evaluation uses another one.
     if let Some(g) = data.get("goal").and_then(|g| floats("goal", g).ok())
         && (g.len() != goal_pose.len() || g.iter().zip(&goal_pose).any(|(a, b)| (a - b).abs() > 1e-12))

@@ -7,36 +7,32 @@
 //! these macros drop what cannot be written and the command finishes its work (its log is
 //! finished and valid) and exits with its usual code.
 
+/// Writes with `$write` (`write` or `writeln`) to `$stream`, dropping a write error.
+macro_rules! write_ignoring_errors {
+    ($stream:expr, $write:ident, $($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::$write!($stream, $($arg)*);
+    }};
+}
+
 /// `println!` that ignores write errors (a closed stdout).
 macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use ::std::io::Write as _;
-        let _ = ::std::writeln!(::std::io::stdout(), $($arg)*);
-    }};
+    ($($arg:tt)*) => { write_ignoring_errors!(::std::io::stdout(), writeln, $($arg)*) };
 }
 
 /// `print!` that ignores write errors (a closed stdout).
 #[allow(unused_macros)]
 macro_rules! out {
-    ($($arg:tt)*) => {{
-        use ::std::io::Write as _;
-        let _ = ::std::write!(::std::io::stdout(), $($arg)*);
-    }};
+    ($($arg:tt)*) => { write_ignoring_errors!(::std::io::stdout(), write, $($arg)*) };
 }
 
 /// `eprintln!` that ignores write errors (a closed stderr).
 macro_rules! errln {
-    ($($arg:tt)*) => {{
-        use ::std::io::Write as _;
-        let _ = ::std::writeln!(::std::io::stderr(), $($arg)*);
-    }};
+    ($($arg:tt)*) => { write_ignoring_errors!(::std::io::stderr(), writeln, $($arg)*) };
 }
 
 /// `eprint!` that ignores write errors (a closed stderr).
 #[allow(unused_macros)]
 macro_rules! err {
-    ($($arg:tt)*) => {{
-        use ::std::io::Write as _;
-        let _ = ::std::write!(::std::io::stderr(), $($arg)*);
-    }};
+    ($($arg:tt)*) => { write_ignoring_errors!(::std::io::stderr(), write, $($arg)*) };
 }
