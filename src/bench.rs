@@ -1,13 +1,128 @@
-//! Representative in-contact states of the reference tasks, shared by `contactplan bench` and the
-//! criterion benchmarks in `tests/benches/`.
+//! Representative states of any task, shared by `contactplan bench` and the criterion benchmarks
+//! in `tests/benches/`.
 //!
-//! The states are built from the model, not typed in: a base configuration is moved along one
-//! robot coordinate (bisection) until the robot is a small gap away from the object, and the
-//! command pushes on into it.
+//! The three reference tasks (`planar_pushing`, `planar_hand`, `allegro_hand_ball`) have states
+//! built from the model, not typed in: a base configuration is moved along one robot coordinate
+//! (bisection) until the robot is a small gap away from the object, and the command pushes on into
+//! it ([`representative_states`]). Every other task gets states drawn from its sampler's admissible
+//! set, seeded ([`drawn_states`]); [`states`] picks between the two.
 
-use crate::dynamics::{Constraints, DynamicsSettings, FrictionCone};
+use crate::dynamics::{Constraints, DynamicsSettings, FrictionCone, Simulator, StepOutput, StepRequest};
 use crate::model::{Model, Role};
+use crate::sampler::Admissible;
 use crate::task::Task;
+use crate::text::num;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// How many states a task is benchmarked on.
+pub const STATES: usize = 8;
+
+/// Where a task's benchmark states came from ([`states`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StateSource {
+    /// The fixed in-contact states of a reference task ([`representative_states`]).
+    Reference,
+    /// Drawn from the task's admissible set with this seed ([`drawn_states`]); `in_contact` of
+    /// them are within the sampler's `contact_distance` of contact.
+    Drawn {
+        /// The seed of the draw.
+        seed: u64,
+        /// How many of the states are in contact.
+        in_contact: usize,
+    },
+}
+
+/// The benchmark states of `task`: a reference task's own ([`representative_states`]), else
+/// [`STATES`] states drawn with `seed` ([`drawn_states`]).
+pub fn states(task: &Task, seed: u64) -> Result<(Vec<BenchState>, StateSource), String> {
+    if has_reference_states(task) {
+        return Ok((representative_states(task), StateSource::Reference));
+    }
+    let (states, in_contact) = drawn_states(task, seed)?;
+    Ok((states, StateSource::Drawn { seed, in_contact }))
+}
+
+/// Whether `task` is a reference task whose states [`representative_states`] builds: its name and
+/// its coordinates are those of `planar_pushing`, `planar_hand` or `allegro_hand_ball`.
+pub fn has_reference_states(task: &Task) -> bool {
+    let m = &task.model;
+    let shape = (m.n_q, m.n_u_obj, m.n_a);
+    match m.name.as_str() {
+        "planar_pushing" => shape == (5, 3, 2),
+        "planar_hand" => shape == (7, 3, 4),
+        "allegro_hand_ball" => shape == (23, 7, 16) && task.query.start.len() == m.n_q,
+        _ => false,
+    }
+}
+
+/// [`STATES`] states of any task, deterministic in `seed`: the object at its start pose
+/// (`query.start`), the robot drawn from the sampler's admissible set (its workspace, `margin`,
+/// `max_attempts` and `repair`) within `contact_distance` of contact (anywhere admissible once
+/// that fails as often as there are states), and a command that moves every robot coordinate by
+/// up to `trajopt.u_max` (uniform, kept within the workspace). A state is kept when the exact step
+/// solves it. Returns the states and how many are in contact; an error names the task file when
+/// no state is found.
+pub fn drawn_states(task: &Task, seed: u64) -> Result<(Vec<BenchState>, usize), String> {
+    let m = &task.model;
+    if task.query.start.len() != m.n_q {
+        return Err(format!(
+            "{}: query.start has {} values, expected {}",
+            task.origin,
+            task.query.start.len(),
+            m.n_q
+        ));
+    }
+    let mut x = task.query.start[..m.n_u_obj].to_vec();
+    m.object_layout().normalize(&mut x);
+    let bounds = task.sampler.bounds(m, &x);
+    if let Some(k) = bounds.iter().position(|b| !(b[0].is_finite() && b[1].is_finite() && b[0] <= b[1])) {
+        let name = &m.coordinate_names()[m.n_u_obj + k];
+        return Err(format!(
+            "{}: the sampler's workspace of {name} is [{}, {}]: benchmark states need a finite, non-empty range",
+            task.origin,
+            num(bounds[k][0]),
+            num(bounds[k][1])
+        ));
+    }
+    let s = &task.sampler;
+    let mut adm = Admissible::new(m, bounds.clone(), s.margin);
+    let mut sim = Simulator::new(m, task.dynamics.clone());
+    let mut out = StepOutput::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (mut states, mut in_contact, mut misses) = (Vec::with_capacity(STATES), 0, 0);
+    while states.len() < STATES && misses < 2 * STATES {
+        let contact = misses < STATES;
+        let Some(q_a) =
+            adm.sample_with(&x, &mut rng, s.max_attempts, contact.then_some(s.contact_distance), s.repair)
+        else {
+            misses += 1;
+            continue;
+        };
+        let u: Vec<f64> = q_a
+            .iter()
+            .zip(&bounds)
+            .map(|(q, b)| (q + task.trajopt.u_max * rng.random_range(-1.0..=1.0)).clamp(b[0], b[1]))
+            .collect();
+        let q = [&x[..], &q_a].concat();
+        if sim.step_into(&q, &u, &StepRequest::exact(), &mut out).is_ok() && out.status().is_ok() {
+            states.push(BenchState { q, u });
+            in_contact += usize::from(contact);
+        } else {
+            misses += 1;
+        }
+    }
+    if states.is_empty() {
+        return Err(format!(
+            "{}: no benchmark state found: no admissible robot configuration (sampler workspace, margin {}) with the object at its start pose that the exact step solves, in {} draws (sampler.max_attempts = {} each)",
+            task.origin,
+            num(s.margin),
+            2 * STATES,
+            s.max_attempts
+        ));
+    }
+    Ok((states, in_contact))
+}
 
 /// One benchmark state: configuration and command.
 #[derive(Clone, Debug, PartialEq)]
