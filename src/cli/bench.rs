@@ -1,12 +1,12 @@
 //! `contactplan bench`: measures the step operations on this machine, single-threaded.
 
 use super::common::{load_task, print_json};
-use super::experiment::plural;
 use super::format::{fixed, num, vector};
 use anyhow::{Result, anyhow};
 use contactplan::bench::{BenchState, StateSource};
 use contactplan::dynamics::{DynamicsSettings, ExactSolver, Gradients, Simulator, StepOutput, StepRequest};
 use contactplan::task::Task;
+use contactplan::text::plural;
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -186,14 +186,12 @@ fn print_json_report(tasks: &[Prepared], results: &[Measurement], rounds: usize)
 /// The table: the task column as wide as the longest task name, so every row's columns start at
 /// the same offsets.
 fn print_table(tasks: &[Prepared], results: &[Measurement], rounds: usize) {
-    println!(
-        "Time per step call, single-threaded: median and minimum over {rounds} rounds, in microseconds;"
-    );
-    println!("iterations: the solver's mean iterations per step over the task's representative states.");
+    outln!("Time per step call, single-threaded: median and minimum over {rounds} rounds, in microseconds;");
+    outln!("iterations: the solver's mean iterations per step over the task's representative states.");
     let w = results.iter().map(|m| m.task.chars().count()).chain([16]).max().unwrap_or(16);
-    println!("{:<w$} {:<22} {:>12} {:>10} {:>12}", "task", "op", "median (us)", "min (us)", "iterations");
+    outln!("{:<w$} {:<22} {:>12} {:>10} {:>12}", "task", "op", "median (us)", "min (us)", "iterations");
     for m in results {
-        println!(
+        outln!(
             "{:<w$} {:<22} {:>12} {:>10} {:>12}",
             m.task,
             m.op,
@@ -204,5 +202,5 @@ fn print_table(tasks: &[Prepared], results: &[Measurement], rounds: usize) {
     }
     let sources: Vec<String> =
         tasks.iter().map(|p| format!("{}: {}", p.task.model.name, source_text(p))).collect();
-    println!("single-threaded, {} per operation; states: {}", plural(rounds, "round"), sources.join("; "));
+    outln!("single-threaded, {} per operation; states: {}", plural(rounds, "round"), sources.join("; "));
 }

@@ -4,6 +4,7 @@
 use super::common::{Interrupt, check_threads, print_json, progress_bar, progress_message, start_work};
 use anyhow::{Result, anyhow, bail};
 use contactplan::experiment::{self, Options, Shard, Spec};
+use contactplan::text::plural;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -41,15 +42,10 @@ pub struct ExperimentArgs {
     pub quiet: bool,
 }
 
-/// `n word`, with an `s` unless `n` is 1: `1 run`, `3 runs`.
-// Until `contactplan::text::plural` lands (issue 21, another branch): then use that one.
-pub(super) fn plural(n: usize, word: &str) -> String {
-    if n == 1 { format!("{n} {word}") } else { format!("{n} {word}s") }
-}
-
+/// Says on stderr each file written.
 fn say_written(files: &[PathBuf]) {
     for f in files {
-        eprintln!("wrote {}", f.display());
+        errln!("wrote {}", f.display());
     }
 }
 
@@ -57,7 +53,7 @@ fn print_summary(s: &experiment::Summary, json: bool, md: &str) {
     if json {
         print_json(&serde_json::to_value(s).unwrap_or(serde_json::Value::Null));
     } else {
-        print!("{md}");
+        out!("{md}");
     }
 }
 
@@ -158,7 +154,7 @@ pub fn run(a: ExperimentArgs) -> Result<()> {
     let md = std::fs::read_to_string(out.path.join("summary.md")).unwrap_or_default();
     print_summary(&report.summary, a.json, &md);
     if !a.quiet {
-        eprintln!(
+        errln!(
             "experiment {}: shard {}/{}: {}, {} already recorded, {} run now ({} failed)",
             spec.name,
             shard.k,
@@ -235,7 +231,7 @@ fn dry_run(spec: &Spec, shard: Shard, out: &OutFolder, json: bool) {
         }));
         return;
     }
-    println!(
+    outln!(
         "experiment {} ({}): {} x {} x {}; shard {}/{}: {}, {} recorded in {}, {} pending",
         spec.name,
         spec.kind.as_str(),
@@ -250,10 +246,10 @@ fn dry_run(spec: &Spec, shard: Shard, out: &OutFolder, json: bool) {
         pending.len()
     );
     for id in pending_ids.iter().take(20) {
-        println!("  {id}");
+        outln!("  {id}");
     }
     if pending.len() > 20 {
-        println!("  ... and {} more", pending.len() - 20);
+        outln!("  ... and {} more", pending.len() - 20);
     }
 }
 
@@ -275,7 +271,7 @@ fn execute(spec: &Spec, shard: Shard, out: &OutFolder, threads: usize) -> Result
             super::common::hint(&format!("run {}: {} ({} of {total})", row.id, row.status, bar.position()));
         }
         if row.status == "error" {
-            bar.suspend(|| eprintln!("run {} failed: {}", row.id, row.error.as_deref().unwrap_or("")));
+            bar.suspend(|| errln!("run {} failed: {}", row.id, row.error.as_deref().unwrap_or("")));
         }
     };
     start_work();
