@@ -32,6 +32,7 @@ pub mod exit {
     pub const BAD_INPUT: i32 = 2;
     /// `plan` finished without reaching the goal (node, iteration or time limit, or Ctrl-C):
     /// its results are printed and its log is written. With `--seeds`: some run did not reach.
+    /// `refine` was interrupted (Ctrl-C or SIGTERM): the best result so far is written whole.
     pub const NOT_REACHED: i32 = 3;
 }
 
@@ -40,7 +41,8 @@ Exit codes:
   0  success (plan: the goal was reached)
   1  the work failed after it started (solver or I/O failure; inspect: the log is invalid)
   2  bad input: command line, flag value, task or input file, output path; nothing was written
-  3  plan ended without reaching the goal (a limit or Ctrl-C); results and log are complete
+  3  plan ended without reaching the goal (a limit or Ctrl-C), or refine was interrupted;
+     results and log are complete
 ";
 
 /// Planning contact-rich robot manipulation.
@@ -139,6 +141,10 @@ pub fn run() -> i32 {
     match result {
         Ok(()) => exit::OK,
         Err(e) if e.downcast_ref::<common::NotReached>().is_some() => {
+            eprintln!("{e}");
+            exit::NOT_REACHED
+        }
+        Err(e) if e.downcast_ref::<refine::Interrupted>().is_some() => {
             eprintln!("{e}");
             exit::NOT_REACHED
         }

@@ -7,8 +7,9 @@ use anyhow::{Result, anyhow};
 use contactplan::dynamics::Simulator;
 use contactplan::task::Task;
 use contactplan::trajectory::Trajectory;
-use contactplan::trajectory::refine::{RefineReport, RefineStatus, refine};
+use contactplan::trajectory::refine::{RefineReport, RefineStatus, refine_interruptible};
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
 /// Arguments of `contactplan refine`.
 #[derive(clap::Args, Debug)]
@@ -36,6 +37,10 @@ pub struct RefineArgs {
     /// (their object-space lines on `/tree`); its folder must exist [default: no log].
     #[arg(long)]
     log: Option<PathBuf>,
+    /// Write no log. `refine` writes a log only with `--log`, so this only makes the default
+    /// explicit (every command that can log takes `--log` and `--no-log`).
+    #[arg(long, conflicts_with = "log")]
+    no_log: bool,
     /// Print one JSON object (the report).
     #[arg(long)]
     json: bool,
@@ -46,10 +51,51 @@ pub struct RefineArgs {
 
 /// Refines `traj` on `task` towards `goal`; the refined (or original) trajectory and the report.
 pub fn refine_trajectory(task: &Task, traj: &Trajectory, goal: &[f64]) -> (Trajectory, RefineReport) {
+    refine_trajectory_until(task, traj, goal, &AtomicBool::new(false))
+}
+
+/// [`refine_trajectory`], stopped at its next safe point once `interrupt` is set (the report's
+/// status is then `interrupted`; the trajectory is the best one completed, which replays).
+fn refine_trajectory_until(
+    task: &Task,
+    traj: &Trajectory,
+    goal: &[f64],
+    interrupt: &AtomicBool,
+) -> (Trajectory, RefineReport) {
     let goal_cost = task.goal_cost(goal);
     let problem = task.refine_problem(&goal_cost);
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
-    refine(&mut sim, traj, &problem, &task.refine)
+    refine_interruptible(&mut sim, traj, &problem, &task.refine, interrupt)
+}
+
+/// `refine` was interrupted (Ctrl-C or SIGTERM): not an error, exit code 3 (see `cli::exit`);
+/// its results were written.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// Passes completed and kept (0: the original was written).
+    pub passes: usize,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "refine: interrupted, {}; exit code 3", kept_after_interrupt(self.passes))
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// What an interrupted refinement returned: the last completed pass, or the original.
+fn kept_after_interrupt(passes: usize) -> String {
+    if passes == 0 {
+        "kept the original (no pass had completed)".to_string()
+    } else {
+        format!("kept the result of the {} completed", plural(passes, "pass", "passes"))
+    }
+}
+
+/// `n` and the noun, singular for 1: `1 pass`, `3 passes`.
+fn plural(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 /// Prints the report as text.
@@ -61,7 +107,7 @@ pub fn print_report(r: &RefineReport) {
         let replaces = match s.original_segments {
             Some([a, b]) if a == b => format!("{a}"),
             Some([a, b]) => format!("{a}-{b}"),
-            None => format!("stall ({} transition steps)", s.transition_steps),
+            None => format!("stall ({})", plural(s.transition_steps, "transition step", "transition steps")),
         };
         println!(
             "{:>7}  {:>8}  {:>5} -> {:<5}  {:>12} -> {:<12}  {:>12} -> {:<12}  {:<7}  {}",
@@ -82,6 +128,7 @@ pub fn print_report(r: &RefineReport) {
         RefineStatus::WorseFinalDistance => "kept the original (the refined final distance was worse)",
         RefineStatus::RegraspPenetrates => "kept the original (a regrasp state penetrated after refinement)",
         RefineStatus::Unchanged => "kept the original (no segment improved)",
+        RefineStatus::Interrupted => &format!("interrupted: {}", kept_after_interrupt(r.passes)),
     };
     println!(
         "{verdict}: {} -> {} command steps, final distance {} -> {}, smoothness {} -> {}, {} in {} s",
@@ -91,7 +138,7 @@ pub fn print_report(r: &RefineReport) {
         num(r.final_distance_after),
         num(r.smoothness_before),
         num(r.smoothness_after),
-        if r.passes == 1 { "1 pass".to_string() } else { format!("{} passes", r.passes) },
+        plural(r.passes, "pass", "passes"),
         num(r.time_s)
     );
 }
@@ -124,14 +171,14 @@ pub fn run(a: RefineArgs) -> Result<()> {
         ));
     }
     let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
-    // Ctrl-C and SIGTERM wait for the refinement (seconds), so that the trajectory, the figure
-    // and the log are written whole. The line is the readiness signal the interruption tests
-    // wait for.
-    let _interrupt = super::common::Interrupt::install();
+    // Ctrl-C and SIGTERM stop the refinement at its next safe point; the best result so far
+    // (the last completed pass, or the original) is written whole, with the figure and the log.
+    // The line is the readiness signal the interruption tests wait for.
+    let interrupt = super::common::Interrupt::install();
     super::common::hint(
-        "refining: started (Ctrl-C waits for the refinement, then writes the results and the log)",
+        "refining: started (Ctrl-C stops it and writes the best result so far, with the figure and the log)",
     );
-    let (refined, report) = refine_trajectory(&task, &traj, &goal);
+    let (refined, report) = refine_trajectory_until(&task, &traj, &goal, &interrupt.flag);
     if let Some(out) = &a.out {
         refined.write(out).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", out.display()))?;
     }
@@ -145,6 +192,9 @@ pub fn run(a: RefineArgs) -> Result<()> {
         print_json(&serde_json::to_value(&report)?);
     } else {
         print_report(&report);
+    }
+    if report.status == RefineStatus::Interrupted {
+        return Err(Interrupted { passes: report.passes }.into());
     }
     Ok(())
 }
