@@ -1,7 +1,7 @@
 //! Ctrl-C (SIGINT) and SIGTERM in the middle of `sample --log`, `plan --live --log`,
 //! `refine --log` and `experiment`: every MCAP log is finished (summary and footer written) and
-//! valid, and an interrupted experiment keeps only complete result lines and resumes with the
-//! missing runs.
+//! valid, an interrupted refinement writes a trajectory that replays, and an interrupted
+//! experiment keeps only complete result lines and resumes with the missing runs.
 //! (`plan` itself and `plan --live --no-log` are covered in tests/plan_cli.rs and tests/live.rs.)
 //! Every test waits for the command's readiness line on stderr (the handler is installed before
 //! it is printed), never a fixed time.
@@ -153,25 +153,43 @@ fn plan_live_with_a_log_stops_with_a_finished_log_on_sigint_and_sigterm() {
 }
 
 #[test]
-fn refine_with_a_log_finishes_its_refinement_and_its_log_on_sigint_and_sigterm() {
+fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a_finished_log() {
     let dir = scratch("refine");
     let planned = dir.join("planned.json");
+    // A planar hand path: its refinement takes seconds (eight passes), the signal arrives in the
+    // first milliseconds after the readiness line.
     let (child, stderr) =
         spawn(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", planned.to_str().unwrap()], &dir);
     let (status, _, rest) = finish(child, stderr);
     assert!(status.success(), "{rest}");
+    let task = contactplan::task::Task::builtin("planar_hand").unwrap();
+    let original = contactplan::trajectory::Trajectory::read(&planned).unwrap();
     for sig in SIGNALS {
         let (log, out) = (dir.join(format!("refine-{sig}.mcap")), dir.join(format!("refined-{sig}.json")));
         let (planned, log, out) = (planned.to_str().unwrap(), log.to_str().unwrap(), out.to_str().unwrap());
         let args = ["refine", planned, "--json", "--log", log, "--trajectory", out];
         let (status, v, err) = interrupted(&args, &dir, "refining: started", sig);
-        // The refinement runs to its end, then the report, the trajectory and the log are written.
-        assert_eq!(status.code(), Some(0), "SIG{sig}: {err}");
+        // Stopped at the next safe point, like an interrupted plan: exit code 3, status
+        // `interrupted`, and the best result so far written whole.
+        assert_eq!(status.code(), Some(3), "SIG{sig}: {err}");
+        assert_eq!(v["status"], "interrupted", "SIG{sig}: {v}");
+        assert!(err.contains("refine: interrupted"), "SIG{sig}: {err}");
         let refined = contactplan::trajectory::Trajectory::read(Path::new(out)).unwrap();
-        assert_eq!(
-            v["steps_after"].as_u64().unwrap() as usize,
-            refined.steps.iter().filter(|s| s.u.is_some()).count()
+        refined.validate(&task.model).unwrap();
+        let count =
+            |t: &contactplan::trajectory::Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
+        assert_eq!(v["steps_after"].as_u64().unwrap() as usize, count(&refined), "SIG{sig}");
+        // The trajectory written is one that completed (a pass, or the original): it replays
+        // bit for bit under the exact step and ends no farther from the goal.
+        let mut sim = contactplan::dynamics::Simulator::new(&task.model, task.dynamics.clone());
+        assert_eq!(refined.replay_error(&mut sim), 0.0, "SIG{sig}: bit for bit");
+        assert!(
+            v["final_distance_after"].as_f64().unwrap() <= v["final_distance_before"].as_f64().unwrap(),
+            "SIG{sig}: {v}"
         );
+        if v["passes"] == 0 {
+            assert_eq!(count(&refined), count(&original), "SIG{sig}: no pass completed: the original");
+        }
         let r = check_finished_log(Path::new(log), &["/scene", "/tree", "/log"]);
         assert!(r.metadata.contains(&"parameters".to_string()), "SIG{sig}: {:?}", r.metadata);
     }

@@ -8,7 +8,9 @@ use contactplan::dynamics::Simulator;
 use contactplan::planner::{PlanStatus, plan};
 use contactplan::task::Task;
 use contactplan::trajectory::Trajectory;
-use contactplan::trajectory::refine::{RefineSettings, RefineStatus, refine, smoothness};
+use contactplan::trajectory::refine::{
+    RefineSettings, RefineStatus, refine, refine_interruptible, smoothness,
+};
 
 fn planned(task: &Task, seed: u64) -> Trajectory {
     let g = task.goal_cost(&task.query.goal);
@@ -151,6 +153,27 @@ fn the_refinement_does_not_depend_on_the_thread_count() {
     assert_eq!(iterations(&ra), iterations(&rb));
 }
 
+/// A refinement whose interrupt flag is already set stops before its first segment: the
+/// original, unchanged, with the status `interrupted` and no pass kept.
+#[test]
+fn an_interrupted_refinement_returns_the_original_when_no_pass_completed() {
+    let task = common::hand();
+    let t = planned(&task, 0);
+    let g = task.goal_cost(&task.query.goal);
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    let flag = std::sync::atomic::AtomicBool::new(true);
+    let (r, report) = refine_interruptible(&mut sim, &t, &task.refine_problem(&g), &task.refine, &flag);
+    assert_eq!(report.status, RefineStatus::Interrupted);
+    assert_eq!((report.passes, report.attempts), (0, 0));
+    assert_eq!(r.steps, t.steps);
+    assert_eq!(
+        (report.steps_before, report.steps_after),
+        (report.steps_after, t.steps.iter().filter(|s| s.u.is_some()).count())
+    );
+    assert_eq!(report.final_distance_after, report.final_distance_before);
+    assert_eq!(r.replay_error(&mut sim), 0.0);
+}
+
 #[test]
 fn refinement_settings_are_validated_by_name() {
     for (s, field) in [
@@ -222,9 +245,17 @@ fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
     assert_eq!(v["steps_after"].as_u64().unwrap() as usize, r.steps.iter().filter(|s| s.u.is_some()).count());
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     assert_eq!(r.replay_error(&mut sim), 0.0);
-    // --plot draws the before/after figure.
+    // --plot draws the before/after figure; --no-log is accepted (the default made explicit).
     let png = dir.join("refine.png");
-    contactplan_ok(&["refine", path(&planned_file), "--plot", path(&png)]);
+    let o = contactplan_ok(&["refine", path(&planned_file), "--plot", path(&png), "--no-log"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("refined: "), "{text}");
+    // ... but not together with --log (bad input, exit code 2, nothing written).
+    let log = dir.join("refine.mcap");
+    let o = contactplan(&["refine", path(&planned_file), "--log", path(&log), "--no-log"]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--no-log"));
+    assert!(!log.exists());
     let bytes = std::fs::read(&png).unwrap();
     assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "{} bytes", bytes.len());
     // plan --refine gives the same refinement of the same path.

@@ -6,8 +6,8 @@ use super::format::num;
 use anyhow::{Result, anyhow};
 use contactplan::dynamics::Simulator;
 use contactplan::task::Task;
-use contactplan::trajectory::Trajectory;
 use contactplan::trajectory::refine::{RefineReport, RefineStatus, refine_interruptible};
+use contactplan::trajectory::{Trajectory, TrajectoryStep};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -89,7 +89,7 @@ fn kept_after_interrupt(passes: usize) -> String {
     if passes == 0 {
         "kept the original (no pass had completed)".to_string()
     } else {
-        format!("kept the result of the {} completed", plural(passes, "pass", "passes"))
+        format!("kept the last completed pass ({} kept)", plural(passes, "pass", "passes"))
     }
 }
 
@@ -226,6 +226,10 @@ fn write_replay_log(
 }
 
 /// The before/after figure: the distance to the goal, then each command coordinate, against time.
+/// The curves break at every regrasp (the robot teleports between two steps): a shaded band marks
+/// each one, light for the planned trajectory's and dark for the refined one's, and a coloured
+/// band marks the refined trajectory's transition motions (the robot moving clear of the object
+/// to a new grasp).
 pub fn plot_before_after(
     path: &std::path::Path,
     task: &Task,
@@ -235,13 +239,10 @@ pub fn plot_before_after(
 ) -> std::result::Result<(), String> {
     use contactplan::plot::simple::{Curve, Panel, render_panels};
     let g = task.goal_cost(goal);
-    let dist = |t: &Trajectory, faint: bool, label: &str| Curve {
-        points: t.steps.iter().map(|s| (s.t, g.distance(&s.q))).collect(),
-        label: label.to_string(),
-        color: 0,
-        faint,
-    };
     let steps = |t: &Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
+    let bands = [regrasp_bands(before, false), regrasp_bands(after, true), transition_bands(after)].concat();
+    let dist =
+        |t: &Trajectory, faint: bool, label: &str| pieces(t, |s| Some(g.distance(&s.q)), label, 0, faint);
     let mut panels = vec![Panel {
         title: format!(
             "{}: distance to the goal ({} -> {} command steps)",
@@ -251,25 +252,93 @@ pub fn plot_before_after(
         ),
         x_label: "time (s)".into(),
         y_label: "distance to the goal".into(),
-        curves: vec![dist(before, true, "planned"), dist(after, false, "refined")],
+        curves: [dist(before, true, "planned"), dist(after, false, "refined")].concat(),
+        bands: bands.clone(),
     }];
-    let commands = |t: &Trajectory, j: usize, faint: bool, label: String| Curve {
-        points: t.steps.iter().filter_map(|s| s.u.as_ref().map(|u| (s.t, u[j]))).collect(),
-        label,
-        color: j,
-        faint,
-    };
-    let names = &after.commands;
-    let mut curves = Vec::new();
-    for (j, name) in names.iter().enumerate() {
-        curves.push(commands(before, j, true, String::new()));
-        curves.push(commands(after, j, false, name.clone()));
+    let mut curves: Vec<Curve> = Vec::new();
+    for (j, name) in after.commands.iter().enumerate() {
+        let command = |s: &TrajectoryStep| s.u.as_ref().map(|u| u[j]);
+        curves.extend(pieces(before, command, "", j, true));
+        curves.extend(pieces(after, command, name, j, false));
     }
+    let marked = if after.steps.iter().any(|s| s.transition) {
+        "shaded: regrasps (teleports) and transition motions"
+    } else {
+        "shaded: regrasps (teleports)"
+    };
     panels.push(Panel {
-        title: "commands: planned (faint) and refined (solid)".into(),
+        title: format!("commands: planned (faint) and refined (solid); {marked}"),
         x_label: "time (s)".into(),
         y_label: "command (m or rad)".into(),
         curves,
+        bands,
     });
     render_panels(path, &panels, 900, 380)
+}
+
+/// The curve `(t, value(step))` of `t`'s steps, one piece per contact segment (a regrasp breaks
+/// it: the robot teleports there), only the first piece labelled `label`. Steps without a value
+/// are left out.
+fn pieces(
+    t: &Trajectory,
+    value: impl Fn(&TrajectoryStep) -> Option<f64>,
+    label: &str,
+    color: usize,
+    faint: bool,
+) -> Vec<contactplan::plot::simple::Curve> {
+    let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for s in &t.steps {
+        if s.regrasp && runs.last().is_some_and(|r| !r.is_empty()) {
+            runs.push(Vec::new());
+        }
+        if let (Some(v), Some(run)) = (value(s), runs.last_mut()) {
+            run.push((s.t, v));
+        }
+    }
+    runs.into_iter()
+        .filter(|r| !r.is_empty())
+        .enumerate()
+        .map(|(k, points)| contactplan::plot::simple::Curve {
+            points,
+            label: if k == 0 { label.to_string() } else { String::new() },
+            color,
+            faint,
+        })
+        .collect()
+}
+
+/// A band over each regrasp of `t`: from the step before it to the regrasp state (the teleport);
+/// dark for the refined trajectory, light for the planned one.
+fn regrasp_bands(t: &Trajectory, refined: bool) -> Vec<contactplan::plot::simple::Band> {
+    let (label, opacity) = if refined { ("regrasp (refined)", 0.35) } else { ("regrasp (planned)", 0.12) };
+    t.steps
+        .windows(2)
+        .filter(|w| w[1].regrasp)
+        .map(|w| contactplan::plot::simple::Band {
+            x0: w[0].t,
+            x1: w[1].t,
+            color: (90, 90, 90),
+            opacity,
+            label: label.to_string(),
+        })
+        .collect()
+}
+
+/// A band over each transition motion of `t` (consecutive transition steps, from the step
+/// before the first).
+fn transition_bands(t: &Trajectory) -> Vec<contactplan::plot::simple::Band> {
+    let mut bands: Vec<contactplan::plot::simple::Band> = Vec::new();
+    for (k, s) in t.steps.iter().enumerate().skip(1).filter(|(_, s)| s.transition) {
+        match bands.last_mut() {
+            Some(b) if t.steps[k - 1].transition => b.x1 = s.t,
+            _ => bands.push(contactplan::plot::simple::Band {
+                x0: t.steps[k - 1].t,
+                x1: s.t,
+                color: (214, 39, 40),
+                opacity: 0.15,
+                label: "transition motion (refined)".to_string(),
+            }),
+        }
+    }
+    bands
 }

@@ -53,6 +53,25 @@ pub struct Panel {
     pub y_label: String,
     /// Curves.
     pub curves: Vec<Curve>,
+    /// Shaded vertical bands behind the curves (none: an empty list).
+    pub bands: Vec<Band>,
+}
+
+/// A shaded vertical band of a [`Panel`], behind its curves: a span of the horizontal axis
+/// marked (the refinement figure's regrasps and transition motions). Bands with the same label
+/// share one legend entry.
+#[derive(Clone, Debug)]
+pub struct Band {
+    /// Left end.
+    pub x0: f64,
+    /// Right end.
+    pub x1: f64,
+    /// Colour (red, green, blue).
+    pub color: (u8, u8, u8),
+    /// Opacity of the fill, in (0, 1].
+    pub opacity: f64,
+    /// Legend label (empty: no legend entry).
+    pub label: String,
 }
 
 /// Draws `panels` stacked vertically into the PNG `path`, `width` x `height_each` pixels each.
@@ -95,6 +114,7 @@ pub fn render_panels(
             .draw()
             .map_err(|e| err(&e))?;
         let mut labelled = false;
+        labelled |= draw_bands(&mut chart, &p.bands, (y0 - pad, y1 + pad)).map_err(|e| err(&e))?;
         for c in &p.curves {
             let color = COLORS[c.color % COLORS.len()];
             let style = if c.faint { color.mix(0.45).stroke_width(1) } else { color.stroke_width(2) };
@@ -120,4 +140,28 @@ pub fn render_panels(
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+/// Draws `bands` over the vertical range `y` of `chart`; whether one has a legend label.
+fn draw_bands<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    bands: &[Band],
+    (y0, y1): (f64, f64),
+) -> Result<bool, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut labels = std::collections::BTreeSet::new();
+    for b in bands {
+        let (r, g, bl) = b.color;
+        let style = RGBColor(r, g, bl).mix(b.opacity).filled();
+        let series = chart.draw_series(std::iter::once(Rectangle::new([(b.x0, y0), (b.x1, y1)], style)))?;
+        if !b.label.is_empty() && labels.insert(b.label.clone()) {
+            series
+                .label(b.label.clone())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], style));
+        }
+    }
+    Ok(!labels.is_empty())
 }
