@@ -30,7 +30,9 @@ pub struct RefineArgs {
     #[arg(long = "trajectory", visible_alias = "out", value_name = "FILE")]
     out: Option<PathBuf>,
     /// Draw the trajectory before (faint) and after (solid) refinement as a PNG: the distance to
-    /// the goal and every command coordinate against time; its folder must exist [default: none].
+    /// the goal and every command coordinate against time, the curves broken at each regrasp (a
+    /// teleport) and the regrasps and transition motions shaded; its folder must exist
+    /// [default: none].
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Write an MCAP log that replays the planned and then the refined trajectory on `/scene`
