@@ -6,9 +6,10 @@ use super::format::num;
 use anyhow::{Result, anyhow};
 use contactplan::dynamics::Simulator;
 use contactplan::task::Task;
-use contactplan::trajectory::Trajectory;
-use contactplan::trajectory::refine::{RefineReport, RefineStatus, refine};
+use contactplan::trajectory::refine::{RefineReport, RefineStatus, refine_interruptible};
+use contactplan::trajectory::{Trajectory, TrajectoryStep};
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
 /// Arguments of `contactplan refine`.
 #[derive(clap::Args, Debug)]
@@ -29,13 +30,19 @@ pub struct RefineArgs {
     #[arg(long = "trajectory", visible_alias = "out", value_name = "FILE")]
     out: Option<PathBuf>,
     /// Draw the trajectory before (faint) and after (solid) refinement as a PNG: the distance to
-    /// the goal and every command coordinate against time; its folder must exist [default: none].
+    /// the goal and every command coordinate against time, the curves broken at each regrasp (a
+    /// teleport) and the regrasps and transition motions shaded; its folder must exist
+    /// [default: none].
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Write an MCAP log that replays the planned and then the refined trajectory on `/scene`
     /// (their object-space lines on `/tree`); its folder must exist [default: no log].
     #[arg(long)]
     log: Option<PathBuf>,
+    /// Write no log. `refine` writes a log only with `--log`, so this only makes the default
+    /// explicit (every command that can log takes `--log` and `--no-log`).
+    #[arg(long, conflicts_with = "log")]
+    no_log: bool,
     /// Print one JSON object (the report).
     #[arg(long)]
     json: bool,
@@ -46,10 +53,51 @@ pub struct RefineArgs {
 
 /// Refines `traj` on `task` towards `goal`; the refined (or original) trajectory and the report.
 pub fn refine_trajectory(task: &Task, traj: &Trajectory, goal: &[f64]) -> (Trajectory, RefineReport) {
+    refine_trajectory_until(task, traj, goal, &AtomicBool::new(false))
+}
+
+/// [`refine_trajectory`], stopped at its next safe point once `interrupt` is set (the report's
+/// status is then `interrupted`; the trajectory is the best one completed, which replays).
+fn refine_trajectory_until(
+    task: &Task,
+    traj: &Trajectory,
+    goal: &[f64],
+    interrupt: &AtomicBool,
+) -> (Trajectory, RefineReport) {
     let goal_cost = task.goal_cost(goal);
     let problem = task.refine_problem(&goal_cost);
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
-    refine(&mut sim, traj, &problem, &task.refine)
+    refine_interruptible(&mut sim, traj, &problem, &task.refine, interrupt)
+}
+
+/// `refine` was interrupted (Ctrl-C or SIGTERM): not an error, exit code 3 (see `cli::exit`);
+/// its results were written.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// Passes completed and kept (0: the original was written).
+    pub passes: usize,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "refine: interrupted, {}; exit code 3", kept_after_interrupt(self.passes))
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// What an interrupted refinement returned: the last completed pass, or the original.
+fn kept_after_interrupt(passes: usize) -> String {
+    if passes == 0 {
+        "kept the original (no pass had completed)".to_string()
+    } else {
+        format!("kept the last completed pass ({} kept)", plural(passes, "pass", "passes"))
+    }
+}
+
+/// `n` and the noun, singular for 1: `1 pass`, `3 passes`.
+fn plural(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 /// Prints the report as text.
@@ -61,7 +109,7 @@ pub fn print_report(r: &RefineReport) {
         let replaces = match s.original_segments {
             Some([a, b]) if a == b => format!("{a}"),
             Some([a, b]) => format!("{a}-{b}"),
-            None => format!("stall ({} transition steps)", s.transition_steps),
+            None => format!("stall ({})", plural(s.transition_steps, "transition step", "transition steps")),
         };
         println!(
             "{:>7}  {:>8}  {:>5} -> {:<5}  {:>12} -> {:<12}  {:>12} -> {:<12}  {:<7}  {}",
@@ -82,6 +130,7 @@ pub fn print_report(r: &RefineReport) {
         RefineStatus::WorseFinalDistance => "kept the original (the refined final distance was worse)",
         RefineStatus::RegraspPenetrates => "kept the original (a regrasp state penetrated after refinement)",
         RefineStatus::Unchanged => "kept the original (no segment improved)",
+        RefineStatus::Interrupted => &format!("interrupted: {}", kept_after_interrupt(r.passes)),
     };
     println!(
         "{verdict}: {} -> {} command steps, final distance {} -> {}, smoothness {} -> {}, {} in {} s",
@@ -91,7 +140,7 @@ pub fn print_report(r: &RefineReport) {
         num(r.final_distance_after),
         num(r.smoothness_before),
         num(r.smoothness_after),
-        if r.passes == 1 { "1 pass".to_string() } else { format!("{} passes", r.passes) },
+        plural(r.passes, "pass", "passes"),
         num(r.time_s)
     );
 }
@@ -124,14 +173,14 @@ pub fn run(a: RefineArgs) -> Result<()> {
         ));
     }
     let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
-    // Ctrl-C and SIGTERM wait for the refinement (seconds), so that the trajectory, the figure
-    // and the log are written whole. The line is the readiness signal the interruption tests
-    // wait for.
-    let _interrupt = super::common::Interrupt::install();
+    // Ctrl-C and SIGTERM stop the refinement at its next safe point; the best result so far
+    // (the last completed pass, or the original) is written whole, with the figure and the log.
+    // The line is the readiness signal the interruption tests wait for.
+    let interrupt = super::common::Interrupt::install();
     super::common::hint(
-        "refining: started (Ctrl-C waits for the refinement, then writes the results and the log)",
+        "refining: started (Ctrl-C stops it and writes the best result so far, with the figure and the log)",
     );
-    let (refined, report) = refine_trajectory(&task, &traj, &goal);
+    let (refined, report) = refine_trajectory_until(&task, &traj, &goal, &interrupt.flag);
     if let Some(out) = &a.out {
         refined.write(out).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", out.display()))?;
     }
@@ -145,6 +194,9 @@ pub fn run(a: RefineArgs) -> Result<()> {
         print_json(&serde_json::to_value(&report)?);
     } else {
         print_report(&report);
+    }
+    if report.status == RefineStatus::Interrupted {
+        return Err(Interrupted { passes: report.passes }.into());
     }
     Ok(())
 }
@@ -176,6 +228,10 @@ fn write_replay_log(
 }
 
 /// The before/after figure: the distance to the goal, then each command coordinate, against time.
+/// The curves break at every regrasp (the robot teleports between two steps): a shaded band marks
+/// each one, light for the planned trajectory's and dark for the refined one's, and a coloured
+/// band marks the refined trajectory's transition motions (the robot moving clear of the object
+/// to a new grasp).
 pub fn plot_before_after(
     path: &std::path::Path,
     task: &Task,
@@ -185,13 +241,10 @@ pub fn plot_before_after(
 ) -> std::result::Result<(), String> {
     use contactplan::plot::simple::{Curve, Panel, render_panels};
     let g = task.goal_cost(goal);
-    let dist = |t: &Trajectory, faint: bool, label: &str| Curve {
-        points: t.steps.iter().map(|s| (s.t, g.distance(&s.q))).collect(),
-        label: label.to_string(),
-        color: 0,
-        faint,
-    };
     let steps = |t: &Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
+    let bands = [regrasp_bands(before, false), regrasp_bands(after, true), transition_bands(after)].concat();
+    let dist =
+        |t: &Trajectory, faint: bool, label: &str| pieces(t, |s| Some(g.distance(&s.q)), label, 0, faint);
     let mut panels = vec![Panel {
         title: format!(
             "{}: distance to the goal ({} -> {} command steps)",
@@ -201,25 +254,93 @@ pub fn plot_before_after(
         ),
         x_label: "time (s)".into(),
         y_label: "distance to the goal".into(),
-        curves: vec![dist(before, true, "planned"), dist(after, false, "refined")],
+        curves: [dist(before, true, "planned"), dist(after, false, "refined")].concat(),
+        bands: bands.clone(),
     }];
-    let commands = |t: &Trajectory, j: usize, faint: bool, label: String| Curve {
-        points: t.steps.iter().filter_map(|s| s.u.as_ref().map(|u| (s.t, u[j]))).collect(),
-        label,
-        color: j,
-        faint,
-    };
-    let names = &after.commands;
-    let mut curves = Vec::new();
-    for (j, name) in names.iter().enumerate() {
-        curves.push(commands(before, j, true, String::new()));
-        curves.push(commands(after, j, false, name.clone()));
+    let mut curves: Vec<Curve> = Vec::new();
+    for (j, name) in after.commands.iter().enumerate() {
+        let command = |s: &TrajectoryStep| s.u.as_ref().map(|u| u[j]);
+        curves.extend(pieces(before, command, "", j, true));
+        curves.extend(pieces(after, command, name, j, false));
     }
+    let marked = if after.steps.iter().any(|s| s.transition) {
+        "shaded: regrasps (teleports) and transition motions"
+    } else {
+        "shaded: regrasps (teleports)"
+    };
     panels.push(Panel {
-        title: "commands: planned (faint) and refined (solid)".into(),
+        title: format!("commands: planned (faint) and refined (solid); {marked}"),
         x_label: "time (s)".into(),
         y_label: "command (m or rad)".into(),
         curves,
+        bands,
     });
     render_panels(path, &panels, 900, 380)
+}
+
+/// The curve `(t, value(step))` of `t`'s steps, one piece per contact segment (a regrasp breaks
+/// it: the robot teleports there), only the first piece labelled `label`. Steps without a value
+/// are left out.
+fn pieces(
+    t: &Trajectory,
+    value: impl Fn(&TrajectoryStep) -> Option<f64>,
+    label: &str,
+    color: usize,
+    faint: bool,
+) -> Vec<contactplan::plot::simple::Curve> {
+    let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for s in &t.steps {
+        if s.regrasp && runs.last().is_some_and(|r| !r.is_empty()) {
+            runs.push(Vec::new());
+        }
+        if let (Some(v), Some(run)) = (value(s), runs.last_mut()) {
+            run.push((s.t, v));
+        }
+    }
+    runs.into_iter()
+        .filter(|r| !r.is_empty())
+        .enumerate()
+        .map(|(k, points)| contactplan::plot::simple::Curve {
+            points,
+            label: if k == 0 { label.to_string() } else { String::new() },
+            color,
+            faint,
+        })
+        .collect()
+}
+
+/// A band over each regrasp of `t`: from the step before it to the regrasp state (the teleport);
+/// dark for the refined trajectory, light for the planned one.
+fn regrasp_bands(t: &Trajectory, refined: bool) -> Vec<contactplan::plot::simple::Band> {
+    let (label, opacity) = if refined { ("regrasp (refined)", 0.35) } else { ("regrasp (planned)", 0.12) };
+    t.steps
+        .windows(2)
+        .filter(|w| w[1].regrasp)
+        .map(|w| contactplan::plot::simple::Band {
+            x0: w[0].t,
+            x1: w[1].t,
+            color: (90, 90, 90),
+            opacity,
+            label: label.to_string(),
+        })
+        .collect()
+}
+
+/// A band over each transition motion of `t` (consecutive transition steps, from the step
+/// before the first).
+fn transition_bands(t: &Trajectory) -> Vec<contactplan::plot::simple::Band> {
+    let mut bands: Vec<contactplan::plot::simple::Band> = Vec::new();
+    for (k, s) in t.steps.iter().enumerate().skip(1).filter(|(_, s)| s.transition) {
+        match bands.last_mut() {
+            Some(b) if t.steps[k - 1].transition => b.x1 = s.t,
+            _ => bands.push(contactplan::plot::simple::Band {
+                x0: t.steps[k - 1].t,
+                x1: s.t,
+                color: (214, 39, 40),
+                opacity: 0.15,
+                label: "transition motion (refined)".to_string(),
+            }),
+        }
+    }
+    bands
 }
