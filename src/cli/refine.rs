@@ -102,7 +102,7 @@ fn plural(n: usize, one: &str, many: &str) -> String {
 
 /// Prints the report as text.
 pub fn print_report(r: &RefineReport) {
-    println!(
+    outln!(
         "segment  replaces  steps before -> after  distance before -> after  smoothness before -> after  refined  time (s)"
     );
     for s in &r.segments {
@@ -111,7 +111,7 @@ pub fn print_report(r: &RefineReport) {
             Some([a, b]) => format!("{a}-{b}"),
             None => format!("stall ({})", plural(s.transition_steps, "transition step", "transition steps")),
         };
-        println!(
+        outln!(
             "{:>7}  {:>8}  {:>5} -> {:<5}  {:>12} -> {:<12}  {:>12} -> {:<12}  {:<7}  {}",
             s.segment,
             replaces,
@@ -132,7 +132,7 @@ pub fn print_report(r: &RefineReport) {
         RefineStatus::Unchanged => "kept the original (no segment improved)",
         RefineStatus::Interrupted => &format!("interrupted: {}", kept_after_interrupt(r.passes)),
     };
-    println!(
+    outln!(
         "{verdict}: {} -> {} command steps, final distance {} -> {}, smoothness {} -> {}, {} in {} s",
         r.steps_before,
         r.steps_after,
