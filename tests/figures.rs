@@ -114,7 +114,76 @@ fn list_names_the_sixteen_figures() {
 }
 
 #[test]
-fn an_unknown_figure_or_a_missing_folder_is_bad_input_and_writes_nothing() {
+fn a_missing_out_folder_is_created_with_its_parents_and_said() {
+    let dir = fresh_dir("create");
+    let missing = dir.join("no").join("such");
+    let out = bin()
+        .args(["figures", "--only", "fig06,fig13", "--scale", "small", "--json", "--out"])
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("created the folder {}", missing.display())), "{err}");
+    let v: Value = serde_json::from_slice(&out.stdout).expect("one JSON object on stdout");
+    assert_eq!(v["figures"].as_array().unwrap().len(), 2);
+    assert_eq!(png_size(&missing.join("fig06.png")), (DESCENT_ROW.0, FIGURE_CAPTION_HEIGHT + DESCENT_ROW.1));
+    assert!(missing.join("fig13.png").is_file());
+    // The second time the folder exists: nothing is said about it.
+    let again = bin()
+        .args(["figures", "--only", "fig13", "--scale", "small", "--out"])
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    assert!(!String::from_utf8_lossy(&again.stderr).contains("created the folder"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_file_at_out_or_a_folder_that_cannot_be_created_is_bad_input_naming_out() {
+    let dir = fresh_dir("file");
+    let file = dir.join("plain");
+    std::fs::write(&file, "x").unwrap();
+    for out_dir in [file.clone(), file.join("below")] {
+        let out = bin().args(["figures", "--only", "fig13", "--out"]).arg(&out_dir).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{}", out_dir.display());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--out") && err.contains(&out_dir.display().to_string()), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x", "the file is left alone");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn kappa_descents_are_compared_on_the_exact_cost_and_kappa_landscapes_share_one_colour_scale() {
+    let dir = fresh_dir("exact");
+    let v = run_small(&dir, "fig01,fig12,fig13,fig16", "0");
+    let figs = v["figures"].as_array().unwrap();
+    let by_name = |n: &str| figs.iter().find(|f| f["name"] == n).unwrap();
+    let fig16 = by_name("fig16");
+    assert!(fig16["compared_on"].as_str().unwrap().contains("exact dynamics"), "{fig16}");
+    assert!(by_name("fig13").get("compared_on").is_none(), "a single row is not compared");
+    for p in fig16["panels"].as_array().unwrap() {
+        let exact = p["metric"]["exact"].as_f64().expect("the n-best metric on the exact cost");
+        let initial = p["initial_metric"]["exact"].as_f64().unwrap();
+        assert!(exact.is_finite() && initial.is_finite(), "{p}");
+        assert_eq!(p["metric"]["n"], 3);
+        let best = p["best_cost_exact"].as_f64().unwrap();
+        assert!(best <= p["mean_final_cost_exact"].as_f64().unwrap(), "{p}");
+        // The fields that were there before are still there.
+        for key in ["mean_final_cost", "best_cost", "mean_initial_cost", "in_contact"] {
+            assert!(p.get(key).is_some(), "{key} in {p}");
+        }
+    }
+    assert_eq!(by_name("fig12")["color_scale"], "one colour scale for all panels");
+    assert!(by_name("fig01")["color_scale"].as_str().unwrap().starts_with("each panel its own"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_unknown_figure_is_bad_input_and_writes_nothing() {
     let dir = fresh_dir("bad");
     let out = bin().args(["figures", "--only", "fig06,fig99"]).arg("--out").arg(&dir).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
@@ -122,11 +191,9 @@ fn an_unknown_figure_or_a_missing_folder_is_bad_input_and_writes_nothing() {
     assert!(err.contains("--only") && err.contains("fig99") && err.contains("fig16"), "{err}");
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "nothing written");
     let missing = dir.join("no").join("such");
-    let out = bin().args(["figures", "--only", "fig13"]).arg("--out").arg(&missing).output().unwrap();
+    let out = bin().args(["figures", "--only", "fig99"]).arg("--out").arg(&missing).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--out") && err.contains("does not exist"), "{err}");
-    assert!(!missing.exists());
+    assert!(!missing.exists(), "bad input creates no folder");
     let out = bin()
         .args(["figures", "--scale", "small", "--resolution", "1"])
         .arg("--out")

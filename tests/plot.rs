@@ -114,6 +114,7 @@ fn sampler() -> SamplerFigure {
             box_outline(0.0, 0.0, 0.0, [0, 0, 0], false, "box"),
             box_outline(2.0, 0.0, 0.0, [0, 150, 0], true, "goal"),
         ],
+        histogram: None,
     }
 }
 
@@ -348,4 +349,107 @@ fn mask_kinds_are_drawn_apart_and_listed_in_the_legend() {
     let mut bad = map.clone();
     bad.mask[0] = Some(2);
     assert!(matches!(render_heatmap_to_buffer(&bad, (w, h)), Err(PlotError::InvalidFigure { .. })));
+}
+
+/// Whether a pixel of an RGB buffer is dark (text ink, not white background).
+fn inked(buffer: &[u8], width: u32, x: u32, y: u32) -> bool {
+    let i = 3 * (y as usize * width as usize + x as usize);
+    buffer[i..i + 3].iter().map(|&c| u32::from(c)).sum::<u32>() < 3 * 160
+}
+
+#[test]
+fn a_title_longer_than_the_panel_is_wrapped_or_set_smaller_never_cut_at_the_sides() {
+    // The Allegro landscape's third title line: fourteen joint values, far wider than a panel.
+    let others: Vec<String> = (0..14).map(|k| format!("joint_{k} = 0.{k}123")).collect();
+    let title = format!("analytic, κ = 100\nx: {}\nrobot: {}", others.join(", "), others[..6].join(", "));
+    let size = (900, 800);
+    let buffer = render_heatmap_to_buffer(&landscape(&title, 2.0), size).unwrap();
+    let plot = heatmap_row_layout(&[landscape(&title, 2.0)], size).unwrap()[0].plot;
+    let edge = 4;
+    let rows_with_ink =
+        (0..plot.top as u32).filter(|&y| (0..size.0).any(|x| inked(&buffer, size.0, x, y))).count();
+    assert!(rows_with_ink > 0, "the title is drawn");
+    for y in 0..plot.top as u32 {
+        for x in (0..edge).chain(size.0 - edge..size.0) {
+            assert!(!inked(&buffer, size.0, x, y), "ink at the side ({x}, {y}): the title is cut");
+        }
+    }
+    // The plot gets lower to make room for the wrapped lines.
+    let short = heatmap_row_layout(&[landscape("analytic, κ = 100", 2.0)], size).unwrap()[0].plot;
+    assert!(plot.top > short.top + 20, "{} vs {}", plot.top, short.top);
+}
+
+#[test]
+fn a_shared_colour_scale_spans_every_panel_and_a_per_panel_one_each_its_own() {
+    use contactplan::plot::{ColorScales, render_heatmap_row_scaled_to_buffer, shared_value_range};
+    let (low, high) = (landscape("low", 0.3), landscape("high", 2.0));
+    let maps = [low.clone(), high.clone()];
+    let (lo, hi) = (low.value_range().unwrap(), high.value_range().unwrap());
+    assert_eq!(shared_value_range(&maps), Some([lo[0].min(hi[0]), lo[1].max(hi[1])]));
+    let size = (1200, 500);
+    let layout = heatmap_row_layout(&maps, size).unwrap();
+    // The first map's top-left cell holds its highest cost: yellow on its own scale, in the
+    // dark half on the shared one (every cost of the first map is below the second's).
+    let corner = |buffer: &[u8]| {
+        let p = layout[0].plot;
+        let (x, y) = ((p.left + 3) as usize, (p.top + 3) as usize);
+        let i = 3 * (y * size.0 as usize + x);
+        [buffer[i], buffer[i + 1], buffer[i + 2]]
+    };
+    let own = render_heatmap_row_scaled_to_buffer(&maps, size, ColorScales::PerPanel).unwrap();
+    let shared = render_heatmap_row_scaled_to_buffer(&maps, size, ColorScales::Shared).unwrap();
+    assert_eq!(corner(&own), [254, 232, 37]);
+    let c = corner(&shared);
+    assert!(u32::from(c[0]) + u32::from(c[1]) < 200, "{c:?}");
+}
+
+#[test]
+fn line_charts_have_a_light_major_grid_and_the_figures_font() {
+    use contactplan::plot::simple::{Chart, Curve, Panel, render_charts, render_panels};
+    let curve = |color: usize, faint: bool, label: &str| Curve {
+        points: (0..50).map(|i| (i as f64 * 0.1, (i as f64 * 0.2).sin())).collect(),
+        label: label.into(),
+        color,
+        faint,
+    };
+    let panel = Panel {
+        title: "a chart whose title is long enough to need wrapping at this width, which it gets".into(),
+        x_label: "time (s)".into(),
+        y_label: "distance to the goal".into(),
+        curves: vec![curve(0, true, "planned"), curve(0, false, "refined")],
+    };
+    let path = temp_png("panels");
+    render_panels(&path, &[panel.clone(), panel.clone()], 400, 300).unwrap();
+    assert_eq!(png_size(&std::fs::read(&path).unwrap()), (400, 600));
+    clean_up(&path);
+    let chart = Chart {
+        x_categories: vec!["a".into(), "b".into()],
+        x_range: Some([-0.5, 1.5]),
+        ..Chart::from(&panel)
+    };
+    let path = temp_png("chart");
+    render_charts(&path, &[chart], 500, 400).unwrap();
+    assert_eq!(png_size(&std::fs::read(&path).unwrap()), (500, 400));
+    clean_up(&path);
+    let bad = temp_png("chart").with_extension("jpg");
+    assert!(render_panels(&bad, &[panel], 400, 300).unwrap_err().contains(".png"));
+}
+
+#[test]
+fn a_histogram_on_other_costs_renders_and_a_bad_range_is_refused() {
+    use contactplan::plot::CostHistogram;
+    let mut fig = sampler();
+    fig.histogram = Some(CostHistogram {
+        caption: "initial and final exact costs".into(),
+        x_label: "exact cost".into(),
+        initial: vec![1.0, 2.0, f64::INFINITY],
+        last: vec![0.5, 0.7],
+        range: Some([0.0, 3.0]),
+    });
+    assert!(render_sampler_figure_to_buffer(&fig, (1500, 520)).is_ok());
+    fig.histogram.as_mut().unwrap().range = Some([3.0, 0.0]);
+    assert!(matches!(
+        render_sampler_figure_to_buffer(&fig, (1500, 520)),
+        Err(PlotError::InvalidFigure { .. })
+    ));
 }

@@ -12,7 +12,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Draws the run like the report's Fig. 6, highlighting the samples `best` (in order: the N best
-/// the run reports). The left panel shows the robot tips (the pusher centre) in the plane with
+/// the run reports, ranked by the n-best metric's cost, which the title says; the histogram and
+/// the curves show the sampler's own cost). The left panel shows the robot tips (the pusher centre) in the plane with
 /// the object outline, or the first two robot coordinates when the tips are not a pair of plane
 /// translations.
 pub fn plot(
@@ -50,7 +51,7 @@ pub(super) fn figure(
     let unit = |k: usize| robot_unit(m, k);
     SamplerFigure {
         title: format!(
-            "{}, {} sampler: object {} → goal {}, {} samples × {} iterations, best {} highlighted",
+            "{}, {} sampler: object {} → goal {}, {} samples × {} iterations; highlighted: the {} best by the n-best metric's cost (the smoothed cost after the capped command u_r*), the histogram and curves show the sampler's own cost",
             m.name,
             settings.method,
             vector(x),
@@ -67,6 +68,7 @@ pub(super) fn figure(
         costs: run.samples.iter().map(|s| s.costs.clone()).collect(),
         best: best.to_vec(),
         outlines,
+        histogram: None,
     }
 }
 
@@ -122,7 +124,8 @@ mod tests {
         assert_eq!(fig.best_labels().len(), 5);
         assert_eq!(fig.trajectories.len(), 12);
         assert!(fig.title.contains("object (0.3, 0, 0) → goal (2, 0, 3.142)"), "{}", fig.title);
-        assert!(fig.title.contains("analytic sampler") && fig.title.contains("best 5"), "{}", fig.title);
+        assert!(fig.title.contains("analytic sampler"), "{}", fig.title);
+        assert!(fig.title.contains("the 5 best by the n-best metric's cost"), "{}", fig.title);
         for bad in ["[", "Some(", "Analytic", "0.30000000000000004"] {
             assert!(!fig.title.contains(bad), "`{bad}` in {}", fig.title);
         }

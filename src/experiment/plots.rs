@@ -3,20 +3,13 @@
 //! Fig. 11), or the n-best metric of each sampler variant (median with the interquartile range).
 
 use super::summary::{Group, Summary};
-use plotters::coord::Shift;
-use plotters::coord::types::RangedCoordf64;
-use plotters::prelude::*;
 use std::path::Path;
 
-use crate::plot::simple::{COLORS, register_font};
+use crate::plot::simple::{Band, Chart, Curve, Point, register_font, render_charts};
 
 /// A file-name-safe version of a label.
 pub fn file_label(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
-}
-
-fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ {
-    move |e| format!("{}: cannot draw: {e:?}", path.display())
 }
 
 /// Draws the plots of `s` into `dir`; returns the file names written.
@@ -46,6 +39,8 @@ pub fn draw(s: &Summary, dir: &Path) -> Result<Vec<String>, String> {
     Ok(written)
 }
 
+/// The closest distance to the goal against iteration of each planner variant: the mean over
+/// seeds with a band of one standard deviation.
 fn curve_plot(path: &Path, task: &str, gs: &[&Group]) -> Result<bool, String> {
     let curves: Vec<(&str, &super::summary::Curve)> = gs
         .iter()
@@ -63,55 +58,32 @@ fn curve_plot(path: &Path, task: &str, gs: &[&Group]) -> Result<bool, String> {
         .fold(0.0f64, f64::max)
         .max(1e-9)
         * 1.05;
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(err(path))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("{task}: closest distance to the goal (mean, band: +-1 std over seeds)"),
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(65)
-        .build_cartesian_2d(0.0..x_max, 0.0..y_max)
-        .map_err(err(path))?;
-    chart
-        .configure_mesh()
-        .x_desc("iteration")
-        .x_label_formatter(&|x| format!("{}", x.round() as i64))
-        .y_desc("closest distance to the goal")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .draw()
-        .map_err(err(path))?;
+    let mut chart = Chart {
+        title: format!("{task}: closest distance to the goal (mean, band: +-1 std over seeds)"),
+        x_label: "iteration".into(),
+        y_label: "closest distance to the goal".into(),
+        x_range: Some([0.0, x_max]),
+        y_range: Some([0.0, y_max]),
+        x_integer: true,
+        ..Chart::default()
+    };
     for (k, (name, c)) in curves.iter().enumerate() {
-        let color = COLORS[k % COLORS.len()];
-        let mut band: Vec<(f64, f64)> = c
-            .iterations
-            .iter()
-            .zip(c.mean.iter().zip(&c.std))
-            .map(|(&i, (m, s))| (i as f64, m + s))
-            .collect();
-        band.extend(
+        let at = |f: &dyn Fn(f64, f64) -> f64| -> Vec<(f64, f64)> {
             c.iterations
                 .iter()
                 .zip(c.mean.iter().zip(&c.std))
-                .rev()
-                .map(|(&i, (m, s))| (i as f64, (m - s).max(0.0))),
-        );
-        chart.draw_series(std::iter::once(Polygon::new(band, color.mix(0.18)))).map_err(err(path))?;
-        chart
-            .draw_series(std::iter::once(PathElement::new(
-                c.iterations.iter().zip(&c.mean).map(|(&i, &m)| (i as f64, m)).collect::<Vec<_>>(),
-                color.stroke_width(2),
-            )))
-            .map_err(err(path))?
-            .label(name.to_string())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                .map(|(&i, (&m, &s))| (i as f64, f(m, s)))
+                .collect()
+        };
+        chart.bands.push(Band { upper: at(&|m, s| m + s), lower: at(&|m, s| (m - s).max(0.0)), color: k });
+        chart.curves.push(Curve { points: at(&|m, _| m), label: name.to_string(), color: k, faint: false });
     }
-    legend_and_present(&mut chart, &root, path)
+    render_charts(path, &[chart], 900, 600)?;
+    Ok(true)
 }
 
+/// The n-best metric of each sampler variant, smoothed and exact: the median over seeds with a
+/// bar over the interquartile range.
 fn metric_plot(path: &Path, task: &str, gs: &[&Group]) -> Result<bool, String> {
     let vals: Vec<(f64, f64, f64)> = gs
         .iter()
@@ -124,71 +96,27 @@ fn metric_plot(path: &Path, task: &str, gs: &[&Group]) -> Result<bool, String> {
     }
     let y_max = vals.iter().map(|v| v.2).fold(0.0f64, f64::max).max(1e-9) * 1.1;
     let n = gs.len();
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(err(path))?;
-    let labels: Vec<String> = gs.iter().map(|g| g.variant.clone()).collect();
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("{task}: n-best metric (median, bars: interquartile range)"), ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(65)
-        .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..y_max)
-        .map_err(err(path))?;
-    chart
-        .configure_mesh()
-        .x_labels(n.max(1))
-        .x_label_formatter(&|x| {
-            let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < labels.len() {
-                labels[i as usize].clone()
-            } else {
-                String::new()
-            }
-        })
-        .y_desc("n-best metric (cost after the capped command)")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .disable_x_mesh()
-        .draw()
-        .map_err(err(path))?;
+    let mut chart = Chart {
+        title: format!("{task}: n-best metric (median, bars: interquartile range)"),
+        y_label: "n-best metric (cost after the capped command)".into(),
+        x_range: Some([-0.5, n as f64 - 0.5]),
+        y_range: Some([0.0, y_max]),
+        x_categories: gs.iter().map(|g| g.variant.clone()).collect(),
+        ..Chart::default()
+    };
     for (k, (what, off)) in [("smoothed", -0.12), ("exact", 0.12)].into_iter().enumerate() {
-        let color = COLORS[k];
-        let pts: Vec<(f64, f64, f64, f64)> = gs
-            .iter()
-            .enumerate()
-            .filter_map(|(i, g)| {
-                let s = if k == 0 { g.metric_smoothed.as_ref() } else { g.metric_exact.as_ref() }?;
-                Some((i as f64 + off, s.median?, s.q1?, s.q3?))
-            })
-            .collect();
-        chart
-            .draw_series(
-                pts.iter()
-                    .map(|&(x, _, q1, q3)| PathElement::new(vec![(x, q1), (x, q3)], color.stroke_width(2))),
-            )
-            .map_err(err(path))?;
-        chart
-            .draw_series(pts.iter().map(|&(x, m, _, _)| Circle::new((x, m), 5, color.filled())))
-            .map_err(err(path))?
-            .label(what)
-            .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+        for (i, g) in gs.iter().enumerate() {
+            let stats = if k == 0 { g.metric_smoothed.as_ref() } else { g.metric_exact.as_ref() };
+            if let Some((m, q1, q3)) = stats.and_then(|s| Some((s.median?, s.q1?, s.q3?))) {
+                chart.points.push(Point {
+                    at: (i as f64 + off, m),
+                    bar: Some([q1, q3]),
+                    color: k,
+                    label: what.into(),
+                });
+            }
+        }
     }
-    legend_and_present(&mut chart, &root, path)
-}
-
-/// Draws the series legend of `chart` and writes `root` to `path`.
-fn legend_and_present<'a, 'b: 'a>(
-    chart: &mut ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
-    root: &DrawingArea<BitMapBackend<'b>, Shift>,
-    path: &Path,
-) -> Result<bool, String> {
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(err(path))?;
-    root.present().map_err(err(path))?;
+    render_charts(path, &[chart], 900, 600)?;
     Ok(true)
 }

@@ -178,63 +178,85 @@ const TURN: [f64; 3] = [-1.5, -1.5, 1.0];
 
 /// The report's figure numbers in order with the table's specification of each.
 pub fn figures() -> Vec<FigureSpec> {
-    let randomized = |sigma_u: f64, increments: usize, aggregation: CellAggregation| {
-        PanelKind::Landscape(LandscapeMethod::Randomized {
-            sigma_u,
-            samples: Scale::FULL.cell_samples,
-            increments,
-            aggregation,
-        })
-    };
-    let mean = CellAggregation::Mean;
-    let analytic = |kappa: f64| PanelKind::Landscape(LandscapeMethod::Analytic { kappa });
-    let zeroth = |sigma_q: f64, sigma_u: f64, h: f64| {
-        PanelKind::Descent(DescentParams {
-            method: Method::Randomized,
-            sigma_q,
-            sigma_u,
-            kappa: 100.0,
-            h,
-            iterations: 100,
-        })
-    };
-    let first = |kappa: f64| {
-        PanelKind::Descent(DescentParams {
-            method: Method::Analytic,
-            sigma_q: 0.1,
-            sigma_u: 0.1,
-            kappa,
-            h: 0.01,
-            iterations: 700,
-        })
-    };
-    let panel = |label: String, goal: [f64; 3], kind: PanelKind| Panel { label, goal, kind };
-    let goal_text = |g: [f64; 3]| format!("x_g = [{}, {}, {}]", g[0], g[1], g[2]);
-    let fig = |number: u32, caption: &str, kind: FigureKind, panels: Vec<Panel>| FigureSpec {
+    let mut all = randomized_landscapes();
+    all.extend(zeroth_order_descents());
+    all.extend(analytic_landscapes());
+    all.extend(first_order_descents());
+    all
+}
+
+/// The sigma_u values the report varies.
+const SIGMAS_U: [f64; 3] = [0.01, 0.1, 0.3];
+/// The kappa values the report varies.
+const KAPPAS: [f64; 3] = [1000.0, 100.0, 10.0];
+
+/// A randomized-smoothing landscape panel at the full-scale commands per cell.
+fn randomized(sigma_u: f64, increments: usize, aggregation: CellAggregation) -> PanelKind {
+    PanelKind::Landscape(LandscapeMethod::Randomized {
+        sigma_u,
+        samples: Scale::FULL.cell_samples,
+        increments,
+        aggregation,
+    })
+}
+
+/// An analytic-smoothing landscape panel.
+fn analytic(kappa: f64) -> PanelKind {
+    PanelKind::Landscape(LandscapeMethod::Analytic { kappa })
+}
+
+/// A zeroth-order (randomized) descent panel: the report's kappa 100 and 100 iterations.
+fn zeroth(sigma_q: f64, sigma_u: f64, h: f64) -> PanelKind {
+    PanelKind::Descent(DescentParams {
+        method: Method::Randomized,
+        sigma_q,
+        sigma_u,
+        kappa: 100.0,
+        h,
+        iterations: 100,
+    })
+}
+
+/// A first-order (analytic) descent panel: the report's step 0.01 and 700 iterations.
+fn first(kappa: f64) -> PanelKind {
+    PanelKind::Descent(DescentParams {
+        method: Method::Analytic,
+        sigma_q: 0.1,
+        sigma_u: 0.1,
+        kappa,
+        h: 0.01,
+        iterations: 700,
+    })
+}
+
+/// A panel of the table.
+fn panel(label: String, goal: [f64; 3], kind: PanelKind) -> Panel {
+    Panel { label, goal, kind }
+}
+
+/// A goal as the captions and labels print it: `x_g = [2, 0, 0]`.
+fn goal_text(g: [f64; 3]) -> String {
+    format!("x_g = [{}, {}, {}]", g[0], g[1], g[2])
+}
+
+/// A figure of the table: its name `figNN` and its caption `Fig. N: ...`.
+fn fig(number: u32, caption: &str, kind: FigureKind, panels: Vec<Panel>) -> FigureSpec {
+    FigureSpec {
         name: format!("fig{number:02}"),
         number,
         caption: format!("Fig. {number}: {caption}"),
         kind,
         panels,
-    };
-    let sigmas_u = [0.01, 0.1, 0.3];
-    let kappas = [1000.0, 100.0, 10.0];
+    }
+}
+
+/// Figs. 1-5: randomized-smoothing landscapes (goal distance, sigma_u, aggregation, steps).
+fn randomized_landscapes() -> Vec<FigureSpec> {
+    let mean = CellAggregation::Mean;
     let sigma_u_row = |goal: [f64; 3]| -> Vec<Panel> {
-        sigmas_u.iter().map(|&s| panel(format!("σ_u = {s}"), goal, randomized(s, 1, mean))).collect()
+        SIGMAS_U.iter().map(|&s| panel(format!("σ_u = {s}"), goal, randomized(s, 1, mean))).collect()
     };
-    let kappa_row = |goal: [f64; 3]| -> Vec<Panel> {
-        kappas.iter().map(|&k| panel(format!("κ = {k}"), goal, analytic(k))).collect()
-    };
-    let kappa_descent = |goal: [f64; 3]| -> Vec<Panel> {
-        kappas.iter().map(|&k| panel(format!("κ = {k}, h = 0.01"), goal, first(k))).collect()
-    };
-    let sigma_q_descent = |h: f64| -> Vec<Panel> {
-        [0.03, 0.1, 0.3]
-            .iter()
-            .map(|&s| panel(format!("σ_q = {s}, σ_u = 0.3, h = {h}"), FAR, zeroth(s, 0.3, h)))
-            .collect()
-    };
-    use FigureKind::{Descent, Landscape};
+    use FigureKind::Landscape;
     vec![
         fig(
             1,
@@ -272,6 +294,19 @@ pub fn figures() -> Vec<FigureSpec> {
                 .map(|&n| panel(format!("steps = {n}, σ_u = 0.5"), FAR, randomized(0.5, n, mean)))
                 .collect(),
         ),
+    ]
+}
+
+/// Figs. 6-9: zeroth-order descents (the reference run, sigma_u, sigma_q at two steps).
+fn zeroth_order_descents() -> Vec<FigureSpec> {
+    let sigma_q_descent = |h: f64| -> Vec<Panel> {
+        [0.03, 0.1, 0.3]
+            .iter()
+            .map(|&s| panel(format!("σ_q = {s}, σ_u = 0.3, h = {h}"), FAR, zeroth(s, 0.3, h)))
+            .collect()
+    };
+    use FigureKind::Descent;
+    vec![
         fig(
             6,
             "zeroth-order descent, x_g = [-1.5, -1.5, 1], σ_q = 0.1, σ_u = 0.1, h = 0.01",
@@ -299,28 +334,38 @@ pub fn figures() -> Vec<FigureSpec> {
             Descent,
             sigma_q_descent(0.05),
         ),
-        fig(10, "log barrier weight κ, analytic smoothing, x_g = [0.3, 0, 0]", Landscape, kappa_row(NEAR)),
-        fig(11, "log barrier weight κ, analytic smoothing, x_g = [2, 0, 0]", Landscape, kappa_row(FAR)),
-        fig(
-            12,
-            "log barrier weight κ, analytic smoothing, x_g = [-1.5, -1.5, 1]",
-            Landscape,
-            kappa_row(TURN),
-        ),
+    ]
+}
+
+/// Figs. 10-12: analytic-smoothing landscapes over kappa, one figure per goal.
+fn analytic_landscapes() -> Vec<FigureSpec> {
+    let kappa_row = |goal: [f64; 3]| -> Vec<Panel> {
+        KAPPAS.iter().map(|&k| panel(format!("κ = {k}"), goal, analytic(k))).collect()
+    };
+    let caption = |goal: &str| format!("log barrier weight κ, analytic smoothing, x_g = {goal}");
+    vec![
+        fig(10, &caption("[0.3, 0, 0]"), FigureKind::Landscape, kappa_row(NEAR)),
+        fig(11, &caption("[2, 0, 0]"), FigureKind::Landscape, kappa_row(FAR)),
+        fig(12, &caption("[-1.5, -1.5, 1]"), FigureKind::Landscape, kappa_row(TURN)),
+    ]
+}
+
+/// Figs. 13-16: first-order descents (the reference run, then kappa, one figure per goal).
+fn first_order_descents() -> Vec<FigureSpec> {
+    let kappa_descent = |goal: [f64; 3]| -> Vec<Panel> {
+        KAPPAS.iter().map(|&k| panel(format!("κ = {k}, h = 0.01"), goal, first(k))).collect()
+    };
+    let caption = |goal: &str| format!("log barrier weight κ, first-order descent, x_g = {goal}");
+    vec![
         fig(
             13,
             "first-order descent, x_g = [2, 0, 0], κ = 100, h = 0.01",
-            Descent,
+            FigureKind::Descent,
             vec![panel("κ = 100, h = 0.01".into(), FAR, first(100.0))],
         ),
-        fig(14, "log barrier weight κ, first-order descent, x_g = [0.3, 0, 0]", Descent, kappa_descent(NEAR)),
-        fig(15, "log barrier weight κ, first-order descent, x_g = [2, 0, 0]", Descent, kappa_descent(FAR)),
-        fig(
-            16,
-            "log barrier weight κ, first-order descent, x_g = [-1.5, -1.5, 1]",
-            Descent,
-            kappa_descent(TURN),
-        ),
+        fig(14, &caption("[0.3, 0, 0]"), FigureKind::Descent, kappa_descent(NEAR)),
+        fig(15, &caption("[2, 0, 0]"), FigureKind::Descent, kappa_descent(FAR)),
+        fig(16, &caption("[-1.5, -1.5, 1]"), FigureKind::Descent, kappa_descent(TURN)),
     ]
 }
 

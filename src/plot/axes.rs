@@ -32,6 +32,10 @@ pub(crate) struct AxesSpec<'s> {
     pub x_integer: bool,
     /// Ticks at whole numbers only on the vertical axis.
     pub y_integer: bool,
+    /// Horizontal ticks at these values with these labels (categories) instead of nice values.
+    pub x_ticks: Option<&'s [(f64, String)]>,
+    /// A light grid at the major ticks (no minor grid), under the data.
+    pub grid: bool,
 }
 
 /// A rectangle of pixels (relative to a drawing area, or to the image where said): columns
@@ -109,9 +113,26 @@ fn fitting_ticks(range: [f64; 2], pixels: u32, horizontal: bool, integer: bool, 
     ticks
 }
 
+/// The lines of a panel title (one per `\n`, each fitted to `width` pixels: wrapped onto two
+/// lines or set smaller, see [`text::fit`]) with their styles; none for an empty title.
+pub(crate) fn caption_layout(caption: &str, width: u32, theme: &Theme) -> Vec<(String, TextStyle<'static>)> {
+    if caption.is_empty() {
+        return vec![];
+    }
+    let (style, min_size) = (theme.caption(), theme.tick().font.get_size());
+    caption
+        .split('\n')
+        .flat_map(|part| {
+            let fitted = text::fit(part, &style, width, 2, min_size);
+            fitted.lines.into_iter().map(move |l| (l, fitted.style.clone()))
+        })
+        .collect()
+}
+
 /// Builds the axes of a panel on `area`, leaving `right_margin` pixels free on the right (for a
 /// colour bar) and `bottom_margin` below the horizontal axis description (for a legend), and
-/// draws the caption (one line per `\n`), ticks, tick labels and axis descriptions (no grid).
+/// draws the caption (one line per `\n`), ticks, tick labels, axis descriptions and, when asked,
+/// a light grid at the major ticks.
 pub(crate) fn build_axes<'a, 'b>(
     area: &'a Area<'b>,
     spec: &AxesSpec<'_>,
@@ -120,14 +141,12 @@ pub(crate) fn build_axes<'a, 'b>(
     bottom_margin: u32,
 ) -> Result<Axes<'a, 'b>, String> {
     let (width, height) = area.dim_in_pixel();
-    let (tick_style, desc_style, caption_style) = (theme.tick(), theme.axis_label(), theme.caption());
+    let (tick_style, desc_style) = (theme.tick(), theme.axis_label());
     let (tick_len, gap, margin) = (theme.px(5.0), theme.px(5.0), theme.px(10.0));
     let (tick_h, desc_h) = (text::height(&tick_style), text::height(&desc_style));
-    let caption_lines: Vec<&str> =
-        if spec.caption.is_empty() { vec![] } else { spec.caption.split('\n').collect() };
-    let caption_line_h = text::height(&caption_style) + gap;
-    let caption_h =
-        if caption_lines.is_empty() { 0 } else { caption_line_h * caption_lines.len() as u32 + gap };
+    let caption_lines = caption_layout(spec.caption, width.saturating_sub(2 * margin), theme);
+    let caption_h: u32 = caption_lines.iter().map(|(_, st)| text::height(st) + gap).sum::<u32>()
+        + if caption_lines.is_empty() { 0 } else { gap };
     let desc_block = |label: &str| if label.is_empty() { 0 } else { 2 * gap + desc_h };
 
     // Vertical layout first: it fixes the plot height, which fixes the vertical ticks.
@@ -142,7 +161,13 @@ pub(crate) fn build_axes<'a, 'b>(
     let left = margin + y_area;
     let right = margin + right_margin;
     let plot_w = width.saturating_sub(left + right).max(10);
-    let x_ticks = fitting_ticks(spec.x, plot_w, true, spec.x_integer, theme);
+    let x_ticks: Vec<(f64, String)> = match spec.x_ticks {
+        Some(given) => given.iter().filter(|(v, _)| *v >= spec.x[0] && *v <= spec.x[1]).cloned().collect(),
+        None => {
+            let ticks = fitting_ticks(spec.x, plot_w, true, spec.x_integer, theme);
+            ticks.values.iter().copied().zip(ticks.labels()).collect()
+        }
+    };
 
     let chart = ChartBuilder::on(area)
         .margin_top(top)
@@ -161,17 +186,22 @@ pub(crate) fn build_axes<'a, 'b>(
         bottom: ys.end - base_y,
     };
 
+    let x_at: Vec<i32> =
+        x_ticks.iter().map(|(v, _)| chart.backend_coord(&(*v, spec.y[0])).0 - base_x).collect();
+    let y_at: Vec<i32> =
+        y_ticks.values.iter().map(|v| chart.backend_coord(&(spec.x[0], *v)).1 - base_y).collect();
+    if spec.grid {
+        draw_grid(area, &plot, &x_at, &y_at)?;
+    }
     let tick_line = BLACK.stroke_width(theme.px(1.0));
     let (tick_len, gap) = (tick_len as i32, gap as i32);
-    for (&v, label) in x_ticks.values.iter().zip(x_ticks.labels()) {
-        let x = chart.backend_coord(&(v, spec.y[0])).0 - base_x;
+    for ((_, label), &x) in x_ticks.iter().zip(&x_at) {
         area.draw(&PathElement::new(vec![(x, plot.bottom), (x, plot.bottom + tick_len)], tick_line))
             .map_err(drawing)?;
         let at = (x, plot.bottom + tick_len + gap);
-        text::draw(area, &label, &tick_style, at, (HPos::Center, VPos::Top), Direction::Right)?;
+        text::draw(area, label, &tick_style, at, (HPos::Center, VPos::Top), Direction::Right)?;
     }
-    for (&v, label) in y_ticks.values.iter().zip(&y_labels) {
-        let y = chart.backend_coord(&(spec.x[0], v)).1 - base_y;
+    for (label, &y) in y_labels.iter().zip(&y_at) {
         area.draw(&PathElement::new(vec![(plot.left - tick_len, y), (plot.left - 1, y)], tick_line))
             .map_err(drawing)?;
         let at = (plot.left - tick_len - gap, y);
@@ -179,20 +209,38 @@ pub(crate) fn build_axes<'a, 'b>(
     }
     let centre_x = (plot.left + plot.right) / 2;
     let centre_y = (plot.top + plot.bottom) / 2;
+    let min_size = theme.tick().font.get_size().min(desc_style.font.get_size());
     if !spec.x_label.is_empty() {
+        let fitted = text::fit(spec.x_label, &desc_style, plot_w, 1, min_size);
         let at = (centre_x, plot.bottom + tick_len + gap + tick_h as i32 + 2 * gap);
-        text::draw(area, spec.x_label, &desc_style, at, (HPos::Center, VPos::Top), Direction::Right)?;
+        text::draw(area, spec.x_label, &fitted.style, at, (HPos::Center, VPos::Top), Direction::Right)?;
     }
     if !spec.y_label.is_empty() {
+        let fitted = text::fit(spec.y_label, &desc_style, plot_h, 1, min_size);
         let at = (margin as i32, centre_y);
-        text::draw(area, spec.y_label, &desc_style, at, (HPos::Center, VPos::Top), Direction::Up)?;
+        text::draw(area, spec.y_label, &fitted.style, at, (HPos::Center, VPos::Top), Direction::Up)?;
     }
-    for (k, line) in caption_lines.iter().enumerate() {
-        let at = (centre_x, (margin + k as u32 * caption_line_h) as i32);
-        text::draw(area, line, &caption_style, at, (HPos::Center, VPos::Top), Direction::Right)?;
+    let mut y = margin as i32;
+    for (line, style) in &caption_lines {
+        let x =
+            text::centre_within(centre_x, text::width(line, style), (margin as i32, (width - margin) as i32));
+        text::draw(area, line, style, (x, y), (HPos::Center, VPos::Top), Direction::Right)?;
+        y += (text::height(style) + gap as u32) as i32;
     }
     let below = plot.bottom + x_area as i32 + gap;
     Ok(Axes { chart, plot, plot_absolute, below })
+}
+
+/// Draws a light grid over the plotting area `plot` at the tick columns `xs` and rows `ys`.
+fn draw_grid(area: &Area<'_>, plot: &PixelRect, xs: &[i32], ys: &[i32]) -> Result<(), String> {
+    let grid = RGBColor(225, 225, 225).stroke_width(1);
+    for &x in xs {
+        area.draw(&PathElement::new(vec![(x, plot.top), (x, plot.bottom - 1)], grid)).map_err(drawing)?;
+    }
+    for &y in ys {
+        area.draw(&PathElement::new(vec![(plot.left, y), (plot.right - 1, y)], grid)).map_err(drawing)?;
+    }
+    Ok(())
 }
 
 /// Draws the black frame around the plotting area (after the data, so it stays on top).

@@ -7,7 +7,7 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::heatmap::{Heatmap, render_heatmap_row_to_buffer};
+use super::heatmap::{ColorScales, Heatmap, render_heatmap_row_scaled_to_buffer};
 use super::output::{draw_to_buffer, drawing, write_png};
 use super::sampler_figure::{SamplerFigure, render_sampler_figure_to_buffer};
 use super::text::{self, Direction};
@@ -18,17 +18,23 @@ use super::types::PlotError;
 pub const FIGURE_CAPTION_HEIGHT: u32 = 44;
 
 /// The caption strip: `caption` centred on a white `width` x [`FIGURE_CAPTION_HEIGHT`] image,
-/// in the figure-title size, or smaller when it would not fit.
+/// in the figure-title size when it fits on one line, else wrapped onto two lines and set
+/// smaller as far as it takes (measured with the font metrics, [`text::fit`]).
 fn caption_strip(path: &Path, caption: &str, width: u32) -> Result<Vec<u8>, PlotError> {
     draw_to_buffer(path, (width, FIGURE_CAPTION_HEIGHT), |area| {
         area.fill(&WHITE).map_err(drawing)?;
         let theme = Theme::for_panel(450, 450);
-        let mut style = theme.title();
-        if text::width(caption, &style) + 20 > width {
-            style = theme.tick();
+        let fitted = text::fit(caption, &theme.title(), width.saturating_sub(20), 2, 8.0);
+        let gap = 4;
+        let line_h = text::height(&fitted.style) as i32;
+        let n = fitted.lines.len() as i32;
+        let mut y = (FIGURE_CAPTION_HEIGHT as i32 - (n * line_h + (n - 1) * gap)) / 2;
+        for line in &fitted.lines {
+            let at = (width as i32 / 2, y);
+            text::draw(area, line, &fitted.style, at, (HPos::Center, VPos::Top), Direction::Right)?;
+            y += line_h + gap;
         }
-        let at = (width as i32 / 2, (FIGURE_CAPTION_HEIGHT / 2) as i32);
-        text::draw(area, caption, &style, at, (HPos::Center, VPos::Center), Direction::Right)
+        Ok(())
     })
 }
 
@@ -63,8 +69,20 @@ pub fn render_captioned_heatmap_row(
     maps: &[Heatmap],
     panel: (u32, u32),
 ) -> Result<(u32, u32), PlotError> {
+    render_captioned_heatmap_row_scaled(path, caption, maps, panel, ColorScales::PerPanel)
+}
+
+/// [`render_captioned_heatmap_row`] with the colour scales `scales`: each panel its own, or one
+/// range shared by every panel (for panels meant to be compared; say so in the caption).
+pub fn render_captioned_heatmap_row_scaled(
+    path: &Path,
+    caption: &str,
+    maps: &[Heatmap],
+    panel: (u32, u32),
+    scales: ColorScales,
+) -> Result<(u32, u32), PlotError> {
     let width = panel.0.saturating_mul(maps.len() as u32);
-    let row = render_heatmap_row_to_buffer(maps, (width, panel.1)).map_err(|e| at(e, path))?;
+    let row = render_heatmap_row_scaled_to_buffer(maps, (width, panel.1), scales).map_err(|e| at(e, path))?;
     stack(path, caption, width, vec![row])
 }
 

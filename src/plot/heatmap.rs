@@ -188,7 +188,23 @@ pub(crate) fn check_range(name: &str, r: [f64; 2]) -> Result<(), String> {
     }
 }
 
-/// The colour scale of a map: the finite value range, widened when constant.
+/// How the panels of a row of heat maps colour their values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColorScales {
+    /// Each panel's colour bar spans its own finite values.
+    PerPanel,
+    /// One colour bar range for every panel: the smallest to the largest finite unmasked value
+    /// over all of them ([`shared_value_range`]), for panels meant to be compared.
+    Shared,
+}
+
+/// The smallest and largest finite unmasked value over every map (see
+/// [`Heatmap::value_range`]), `None` when no map has one.
+pub fn shared_value_range(maps: &[Heatmap]) -> Option<[f64; 2]> {
+    maps.iter().filter_map(Heatmap::value_range).reduce(|a, b| [a[0].min(b[0]), a[1].max(b[1])])
+}
+
+/// The colour scale of a map: a finite value range, widened when constant.
 #[derive(Clone, Copy, Debug)]
 struct ColorScale {
     lo: f64,
@@ -196,9 +212,9 @@ struct ColorScale {
 }
 
 impl ColorScale {
-    /// The scale of a map, `None` when no value is finite.
-    fn of(map: &Heatmap) -> Option<ColorScale> {
-        let [lo, hi] = map.value_range()?;
+    /// The scale over `range` (a map's value range, or one shared by a row), `None` without one.
+    fn over(range: Option<[f64; 2]>) -> Option<ColorScale> {
+        let [lo, hi] = range?;
         if hi > lo {
             Some(ColorScale { lo, hi })
         } else {
@@ -217,29 +233,109 @@ impl ColorScale {
     }
 }
 
-/// Draws one heat-map panel filling `area`; returns where its plotting area landed (absolute
-/// image coordinates).
-fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PanelLayout, String> {
+/// The colour bar's sizes right of the plot: gap, bar, ticks and labels, description.
+struct ColorBar {
+    ticks: Ticks,
+    labels: Vec<String>,
+    gap: u32,
+    bar_w: u32,
+    tick_len: u32,
+    small: u32,
+    /// Tick marks and their labels (pixels).
+    tick_area: u32,
+    /// The whole strip (pixels).
+    strip: u32,
+}
+
+impl ColorBar {
+    /// The colour bar of a map `height` pixels high on `scale`.
+    fn layout(map: &Heatmap, scale: Option<ColorScale>, height: u32, theme: &Theme) -> ColorBar {
+        let ticks = match scale {
+            Some(s) => Ticks::nice(s.lo, s.hi, (height / theme.px(55.0)).clamp(3, 8) as usize, false),
+            None => Ticks::none(),
+        };
+        let labels = ticks.labels();
+        let (gap, bar_w, tick_len, small) = (theme.px(14.0), theme.px(18.0), theme.px(5.0), theme.px(5.0));
+        let tick_area = tick_len + small + text::max_width(&labels, &theme.tick());
+        let desc =
+            if map.colorbar_label.is_empty() { 0 } else { 2 * small + text::height(&theme.axis_label()) };
+        ColorBar {
+            ticks,
+            labels,
+            gap,
+            bar_w,
+            tick_len,
+            small,
+            tick_area,
+            strip: gap + bar_w + tick_area + desc,
+        }
+    }
+
+    /// Draws the bar as tall as the plotting area `plot`, one row of pixels per colour, with
+    /// its ticks, labels and description (set smaller when longer than the bar).
+    fn draw(
+        &self,
+        area: &Area<'_>,
+        map: &Heatmap,
+        scale: Option<ColorScale>,
+        plot: &PixelRect,
+        theme: &Theme,
+    ) -> Result<(), String> {
+        let bar = PixelRect {
+            left: plot.right + self.gap as i32,
+            top: plot.top,
+            right: plot.right + (self.gap + self.bar_w) as i32,
+            bottom: plot.bottom,
+        };
+        let rows = (bar.bottom - bar.top).max(1);
+        let (lo, hi) = scale.map_or((0.0, 1.0), |s| (s.lo, s.hi));
+        let value_at = |row: f64| hi - (hi - lo) * row / f64::from(rows - 1).max(1.0);
+        let mask = rgb(MASK_GREY);
+        for r in 0..rows {
+            let color = scale.and_then(|s| s.color(value_at(f64::from(r)))).unwrap_or(mask);
+            area.draw(&PathElement::new(
+                vec![(bar.left, bar.top + r), (bar.right - 1, bar.top + r)],
+                color.stroke_width(1),
+            ))
+            .map_err(drawing)?;
+        }
+        draw_frame(area, &bar, theme)?;
+        let (tick_style, tick_line) = (theme.tick(), BLACK.stroke_width(theme.px(1.0)));
+        for (&v, label) in self.ticks.values.iter().zip(&self.labels) {
+            let y = bar.top + ((hi - v) / (hi - lo) * f64::from(rows - 1)).round() as i32;
+            let tick = vec![(bar.right, y), (bar.right + self.tick_len as i32 - 1, y)];
+            area.draw(&PathElement::new(tick, tick_line)).map_err(drawing)?;
+            let at = (bar.right + (self.tick_len + self.small) as i32, y);
+            text::draw(area, label, &tick_style, at, (HPos::Left, VPos::Center), Direction::Right)?;
+        }
+        if !map.colorbar_label.is_empty() {
+            let min_size = theme.tick().font.get_size();
+            let fitted =
+                text::fit(&map.colorbar_label, &theme.axis_label(), (rows as u32).max(1), 1, min_size);
+            let at = (bar.right + (self.tick_area + 2 * self.small) as i32, (bar.top + bar.bottom) / 2);
+            text::draw(
+                area,
+                &map.colorbar_label,
+                &fitted.style,
+                at,
+                (HPos::Center, VPos::Top),
+                Direction::Up,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Draws one heat-map panel filling `area`, coloured over `range` (its own value range, or
+/// one shared by the row); returns where its plotting area landed (absolute image coordinates).
+fn draw_heatmap(area: &Area<'_>, map: &Heatmap, range: Option<[f64; 2]>) -> Result<PanelLayout, String> {
     let (width, height) = area.dim_in_pixel();
     let theme = Theme::for_panel(width, height);
-    let scale = ColorScale::of(map);
+    let scale = ColorScale::over(range);
     let (x_extent, y_extent) = map.axes_range();
     let legend = map.legend(&theme);
     let block = legend_block(&legend, width as i32, &theme);
-
-    // Colour-bar strip to the right of the plot: gap, bar, ticks and labels, description.
-    let tick_style = theme.tick();
-    let label_style = theme.axis_label();
-    let cb_ticks = match scale {
-        Some(s) => Ticks::nice(s.lo, s.hi, (height / theme.px(55.0)).clamp(3, 8) as usize, false),
-        None => Ticks::none(),
-    };
-    let cb_labels = cb_ticks.labels();
-    let (gap, bar_w, tick_len, small) = (theme.px(14.0), theme.px(18.0), theme.px(5.0), theme.px(5.0));
-    let cb_tick_area = tick_len + small + text::max_width(&cb_labels, &tick_style);
-    let cb_desc = if map.colorbar_label.is_empty() { 0 } else { 2 * small + text::height(&label_style) };
-    let strip = gap + bar_w + cb_tick_area + cb_desc;
-
+    let colorbar = ColorBar::layout(map, scale, height, &theme);
     let spec = AxesSpec {
         caption: &map.title,
         x_label: &map.x_label,
@@ -248,8 +344,10 @@ fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PanelLayout, String> {
         y: y_extent,
         x_integer: false,
         y_integer: false,
+        x_ticks: None,
+        grid: false,
     };
-    let axes = build_axes(area, &spec, &theme, strip, block.height as u32)?;
+    let axes = build_axes(area, &spec, &theme, colorbar.strip, block.height as u32)?;
     let (mut chart, plot, below) = (axes.chart, axes.plot, axes.below);
 
     // Cells.
@@ -272,12 +370,13 @@ fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PanelLayout, String> {
     let bounds = Bounds { x: x_extent, y: y_extent };
     draw_outlines(&mut chart, &map.outlines, bounds, &theme)?;
     draw_markers(&mut chart, &map.markers, bounds, &theme)?;
-    let centre = ((plot.left + plot.right) / 2, (plot.top + plot.bottom) / 2);
-    if scale.is_none() {
+    if map.value_range().is_none() {
+        let centre = ((plot.left + plot.right) / 2, (plot.top + plot.bottom) / 2);
+        let style = theme.axis_label();
         text::draw(
             area,
             "every cell masked",
-            &label_style,
+            &style,
             centre,
             (HPos::Center, VPos::Center),
             Direction::Right,
@@ -286,38 +385,7 @@ fn draw_heatmap(area: &Area<'_>, map: &Heatmap) -> Result<PanelLayout, String> {
     draw_frame(area, &plot, &theme)?;
     let centre_x = (plot.left + plot.right) / 2;
     let legend_rect = draw_legend_block(area, &legend, &block, centre_x, below, &theme)?;
-
-    // Colour bar, as tall as the plotting area, one row of pixels per colour.
-    let bar = PixelRect {
-        left: plot.right + gap as i32,
-        top: plot.top,
-        right: plot.right + (gap + bar_w) as i32,
-        bottom: plot.bottom,
-    };
-    let rows = (bar.bottom - bar.top).max(1);
-    let (lo, hi) = scale.map_or((0.0, 1.0), |s| (s.lo, s.hi));
-    let value_at = |row: f64| hi - (hi - lo) * row / f64::from(rows - 1).max(1.0);
-    for r in 0..rows {
-        let color = scale.and_then(|s| s.color(value_at(f64::from(r)))).unwrap_or(mask);
-        area.draw(&PathElement::new(
-            vec![(bar.left, bar.top + r), (bar.right - 1, bar.top + r)],
-            color.stroke_width(1),
-        ))
-        .map_err(drawing)?;
-    }
-    draw_frame(area, &bar, &theme)?;
-    let tick_line = BLACK.stroke_width(theme.px(1.0));
-    for (&v, label) in cb_ticks.values.iter().zip(&cb_labels) {
-        let y = bar.top + ((hi - v) / (hi - lo) * f64::from(rows - 1)).round() as i32;
-        area.draw(&PathElement::new(vec![(bar.right, y), (bar.right + tick_len as i32 - 1, y)], tick_line))
-            .map_err(drawing)?;
-        let at = (bar.right + (tick_len + small) as i32, y);
-        text::draw(area, label, &tick_style, at, (HPos::Left, VPos::Center), Direction::Right)?;
-    }
-    if !map.colorbar_label.is_empty() {
-        let at = (bar.right + (cb_tick_area + 2 * small) as i32, (bar.top + bar.bottom) / 2);
-        text::draw(area, &map.colorbar_label, &label_style, at, (HPos::Center, VPos::Top), Direction::Up)?;
-    }
+    colorbar.draw(area, map, scale, &plot, &theme)?;
     let shift = (axes.plot_absolute.left - plot.left, axes.plot_absolute.top - plot.top);
     Ok(PanelLayout {
         plot: axes.plot_absolute,
@@ -343,13 +411,19 @@ fn draw_row(
     path: &Path,
     maps: &[Heatmap],
     size: (u32, u32),
+    scales: ColorScales,
 ) -> Result<(Vec<u8>, Vec<PanelLayout>), PlotError> {
     validate_row(path, maps, size)?;
+    let shared = shared_value_range(maps);
     let mut pixels = Vec::with_capacity(maps.len());
     let buffer = draw_to_buffer(path, size, |root| {
         root.fill(&WHITE).map_err(drawing)?;
         for (panel, map) in root.split_evenly((1, maps.len())).iter().zip(maps) {
-            pixels.push(draw_heatmap(panel, map)?);
+            let range = match scales {
+                ColorScales::PerPanel => map.value_range(),
+                ColorScales::Shared => shared.filter(|_| map.value_range().is_some()),
+            };
+            pixels.push(draw_heatmap(panel, map, range)?);
         }
         Ok(())
     })?;
@@ -370,26 +444,36 @@ pub fn render_heatmap(path: &Path, map: &Heatmap, size: (u32, u32)) -> Result<()
 /// panel per parameter value), each panel with its own title and colour bar. `size` is the
 /// whole image; each panel needs at least 240 x 180 pixels.
 pub fn render_heatmap_row(path: &Path, maps: &[Heatmap], size: (u32, u32)) -> Result<(), PlotError> {
-    let (buffer, _) = draw_row(path, maps, size)?;
+    let (buffer, _) = draw_row(path, maps, size, ColorScales::PerPanel)?;
     write_png(path, size, &buffer)
 }
 
 /// Where the parts of each panel of a row of heat maps land in a `size` image (the same layout
 /// as [`render_heatmap_row`] draws), without writing anything.
 pub fn heatmap_row_layout(maps: &[Heatmap], size: (u32, u32)) -> Result<Vec<PanelLayout>, PlotError> {
-    Ok(draw_row(Path::new(MEMORY), maps, size)?.1)
+    Ok(draw_row(Path::new(MEMORY), maps, size, ColorScales::PerPanel)?.1)
 }
 
 /// Renders a row of heat maps (as [`render_heatmap_row`]) into memory: `3 * width * height`
 /// bytes, RGB, row by row from the top-left pixel. Errors name `<in-memory buffer>`.
 pub fn render_heatmap_row_to_buffer(maps: &[Heatmap], size: (u32, u32)) -> Result<Vec<u8>, PlotError> {
-    Ok(draw_row(Path::new(MEMORY), maps, size)?.0)
+    render_heatmap_row_scaled_to_buffer(maps, size, ColorScales::PerPanel)
+}
+
+/// Renders a row of heat maps into memory (as [`render_heatmap_row_to_buffer`]) with the colour
+/// scales `scales`: each panel its own, or one shared range.
+pub fn render_heatmap_row_scaled_to_buffer(
+    maps: &[Heatmap],
+    size: (u32, u32),
+    scales: ColorScales,
+) -> Result<Vec<u8>, PlotError> {
+    Ok(draw_row(Path::new(MEMORY), maps, size, scales)?.0)
 }
 
 /// Renders a heat map into memory instead of a file: the returned buffer holds `3 * width *
 /// height` bytes, RGB, row by row from the top-left pixel. Errors name `<in-memory buffer>`.
 pub fn render_heatmap_to_buffer(map: &Heatmap, size: (u32, u32)) -> Result<Vec<u8>, PlotError> {
-    Ok(draw_row(Path::new(MEMORY), std::slice::from_ref(map), size)?.0)
+    Ok(draw_row(Path::new(MEMORY), std::slice::from_ref(map), size, ColorScales::PerPanel)?.0)
 }
 
 #[cfg(test)]
@@ -441,7 +525,8 @@ mod tests {
     #[test]
     fn masked_cells_are_grey_and_others_are_not() {
         let size = (640, 480);
-        let (buffer, areas) = draw_row(Path::new(MEMORY), &[ramp(true)], size).unwrap();
+        let (buffer, areas) =
+            draw_row(Path::new(MEMORY), &[ramp(true)], size, ColorScales::PerPanel).unwrap();
         let area = &areas[0].plot;
         let (x0, x1) = (area.left, area.right);
         let ym = (area.top + area.bottom) / 2;
@@ -456,7 +541,8 @@ mod tests {
     #[test]
     fn lowest_and_highest_cells_get_the_ends_of_viridis() {
         let size = (640, 480);
-        let (buffer, areas) = draw_row(Path::new(MEMORY), &[ramp(false)], size).unwrap();
+        let (buffer, areas) =
+            draw_row(Path::new(MEMORY), &[ramp(false)], size, ColorScales::PerPanel).unwrap();
         let area = &areas[0].plot;
         let low = pixel(&buffer, size.0, area.left + 3, area.bottom - 4);
         let high = pixel(&buffer, size.0, area.right - 4, area.top + 3);

@@ -19,12 +19,17 @@ mod theme;
 mod ticks;
 mod types;
 
-pub use figure_grid::{FIGURE_CAPTION_HEIGHT, render_captioned_heatmap_row, render_sampler_figure_stack};
+pub use figure_grid::{
+    FIGURE_CAPTION_HEIGHT, render_captioned_heatmap_row, render_captioned_heatmap_row_scaled,
+    render_sampler_figure_stack,
+};
 pub use heatmap::{
-    Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, heatmap_row_layout, render_heatmap, render_heatmap_row,
-    render_heatmap_row_to_buffer, render_heatmap_to_buffer,
+    ColorScales, Heatmap, MASK_DARK_GREY, MASK_GREY, MaskClass, heatmap_row_layout, render_heatmap,
+    render_heatmap_row, render_heatmap_row_scaled_to_buffer, render_heatmap_row_to_buffer,
+    render_heatmap_to_buffer, shared_value_range,
 };
 pub use sampler_figure::{
-    SamplerFigure, render_sampler_figure, render_sampler_figure_to_buffer, sampler_figure_layout,
+    CostHistogram, SamplerFigure, render_sampler_figure, render_sampler_figure_to_buffer,
+    sampler_figure_layout,
 };
 pub use types::{Outline, PanelLayout, PixelRect, PlotError};

@@ -68,6 +68,25 @@ pub struct SamplerFigure {
     pub best: Vec<usize>,
     /// Polylines drawn under the trajectories (e.g. the box at its current and goal poses).
     pub outlines: Vec<Outline>,
+    /// What the histogram panel shows when not the first and last of `costs` (e.g. a cost
+    /// that is comparable across figures, on a range shared by them); `None`: `costs`.
+    pub histogram: Option<CostHistogram>,
+}
+
+/// The histogram panel of a [`SamplerFigure`] drawn from other costs than the descent's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CostHistogram {
+    /// Panel title, e.g. "initial and final exact costs".
+    pub caption: String,
+    /// Horizontal axis description, e.g. "exact cost".
+    pub x_label: String,
+    /// The initial costs (non-finite ones are left out).
+    pub initial: Vec<f64>,
+    /// The final costs (non-finite ones are left out).
+    pub last: Vec<f64>,
+    /// The cost range of the bins (finite, lo <= hi), e.g. one shared by several figures;
+    /// `None`: the range of `initial` and `last`.
+    pub range: Option<[f64; 2]>,
 }
 
 impl SamplerFigure {
@@ -75,6 +94,11 @@ impl SamplerFigure {
     fn validate(&self) -> Result<(), String> {
         check_range("x_range", self.x_range)?;
         check_range("y_range", self.y_range)?;
+        if let Some(r) = self.histogram.as_ref().and_then(|h| h.range)
+            && !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1])
+        {
+            return Err(format!("histogram range [{}, {}] must be finite and ordered", r[0], r[1]));
+        }
         if self.trajectories.len() != self.costs.len() {
             return Err(format!(
                 "{} trajectories but {} cost histories (one of each per sample)",
@@ -183,6 +207,8 @@ fn draw_trajectories(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Res
         y,
         x_integer: false,
         y_integer: false,
+        x_ticks: None,
+        grid: false,
     };
     let axes = build_axes(area, &spec, theme, 0, block.height as u32)?;
     let (mut chart, plot) = (axes.chart, axes.plot);
@@ -231,11 +257,16 @@ fn finish(
 
 /// Middle panel: histograms of the initial and of the final costs, overlaid.
 fn draw_histogram(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result<PanelLayout, String> {
-    let initial: Vec<f64> =
-        fig.costs.iter().filter_map(|c| c.first().copied()).filter(|v| v.is_finite()).collect();
-    let last: Vec<f64> =
-        fig.costs.iter().filter_map(|c| c.last().copied()).filter(|v| v.is_finite()).collect();
-    let range = finite_range(initial.iter().chain(&last).copied());
+    let finite = |v: &[f64]| v.iter().copied().filter(|v| v.is_finite()).collect::<Vec<f64>>();
+    let (caption, x_label, initial, last, given) = match &fig.histogram {
+        Some(h) => (h.caption.as_str(), h.x_label.as_str(), finite(&h.initial), finite(&h.last), h.range),
+        None => {
+            let firsts: Vec<f64> = fig.costs.iter().filter_map(|c| c.first().copied()).collect();
+            let lasts: Vec<f64> = fig.costs.iter().filter_map(|c| c.last().copied()).collect();
+            ("initial and final costs", "cost", finite(&firsts), finite(&lasts), None)
+        }
+    };
+    let range = given.or_else(|| finite_range(initial.iter().chain(&last).copied()));
     let [lo, hi] = padded(range.unwrap_or([0.0, 1.0]), 0.0);
     let n_bins = ((initial.len().max(last.len()) as f64).sqrt() * 1.5).round().clamp(5.0, 30.0) as usize;
     let width = (hi - lo) / n_bins as f64;
@@ -249,13 +280,15 @@ fn draw_histogram(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Result
     let (initial_counts, last_counts) = (count(&initial), count(&last));
     let tallest = initial_counts.iter().chain(&last_counts).copied().max().unwrap_or(0).max(1);
     let spec = AxesSpec {
-        caption: "initial and final costs",
-        x_label: "cost",
+        caption,
+        x_label,
         y_label: "samples",
         x: padded([lo, hi], 0.04),
         y: [0.0, (tallest as f64 * 1.12).max(1.0)],
         x_integer: false,
         y_integer: true,
+        x_ticks: None,
+        grid: false,
     };
     let kinds = [(&initial_counts, INITIAL, "initial"), (&last_counts, FINAL, "final")];
     let legend: Vec<LegendEntry> = kinds
@@ -337,6 +370,8 @@ fn draw_cost_curves(area: &Area<'_>, fig: &SamplerFigure, theme: &Theme) -> Resu
         y: padded(range.unwrap_or([0.0, 1.0]), 0.05),
         x_integer: true,
         y_integer: false,
+        x_ticks: None,
+        grid: false,
     };
     let axes = build_axes(area, &spec, theme, 0, block.height as u32)?;
     let Axes { mut chart, plot, plot_absolute, below } = axes;
@@ -402,11 +437,17 @@ fn draw(
         let body = if fig.title.is_empty() {
             root.clone()
         } else {
-            let style = theme.title();
-            let strip = text::height(&style) + theme.px(14.0);
+            let min_size = theme.tick().font.get_size();
+            let fitted =
+                text::fit(&fig.title, &theme.title(), size.0.saturating_sub(theme.px(20.0)), 2, min_size);
+            let (line_h, gap) = (text::height(&fitted.style), theme.px(5.0));
+            let n = fitted.lines.len() as u32;
+            let strip = n * line_h + (n - 1) * gap + theme.px(14.0);
             let (top, body) = root.split_vertically(strip);
-            let at = (size.0 as i32 / 2, theme.ipx(10.0));
-            text::draw(&top, &fig.title, &style, at, (HPos::Center, VPos::Top), Direction::Right)?;
+            for (k, line) in fitted.lines.iter().enumerate() {
+                let at = (size.0 as i32 / 2, (theme.px(10.0) + k as u32 * (line_h + gap)) as i32);
+                text::draw(&top, line, &fitted.style, at, (HPos::Center, VPos::Top), Direction::Right)?;
+            }
             body
         };
         let panels = body.split_evenly((1, 3));
@@ -468,6 +509,7 @@ mod tests {
             costs,
             best: vec![0],
             outlines: vec![],
+            histogram: None,
         }
     }
 

@@ -1,19 +1,20 @@
-//! Plain plotters charts (line plots with legends) with the embedded font: the experiment's
-//! curves and the refinement's before/after figure.
+//! Line charts in the look of the landscape and sampler figures (the embedded font laid out
+//! with its metrics, black frame, ticks pointing out, a light grid at the major ticks only, the
+//! legend below the axes): the experiment's curves and metrics and the refinement's
+//! before/after figure.
+
+use std::path::Path;
 
 use plotters::prelude::*;
 
-/// The text font (DejaVu Sans, embedded: no system font needed).
-static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+use super::axes::{AxesSpec, build_axes, draw_frame};
+use super::output::{Area, draw_to_buffer, drawing, write_png};
+use super::overlay::{Bounds, LegendEntry, Mark, draw_legend_block, legend_block};
+use super::theme::Theme;
 
 /// Registers the embedded font as plotters' `sans-serif` (once per process).
 pub fn register_font() -> Result<(), String> {
-    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
-    DONE.get_or_init(|| {
-        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-            .map_err(|_| "the embedded font could not be parsed".to_string())
-    })
-    .clone()
+    super::font::ensure_registered()
 }
 
 /// Line colours (matplotlib's tab10).
@@ -55,69 +56,196 @@ pub struct Panel {
     pub curves: Vec<Curve>,
 }
 
-/// Draws `panels` stacked vertically into the PNG `path`, `width` x `height_each` pixels each.
-pub fn render_panels(
-    path: &std::path::Path,
-    panels: &[Panel],
-    width: u32,
-    height_each: u32,
-) -> Result<(), String> {
-    register_font()?;
-    let err = |e: &dyn std::fmt::Debug| format!("{}: cannot draw: {e:?}", path.display());
-    let root =
-        BitMapBackend::new(path, (width, height_each * panels.len().max(1) as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    for (area, p) in root.split_evenly((panels.len().max(1), 1)).iter().zip(panels) {
-        let pts =
-            p.curves.iter().flat_map(|c| c.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
+/// A filled band between two curves (e.g. one standard deviation around a mean), drawn light
+/// under the curves.
+#[derive(Clone, Debug)]
+pub struct Band {
+    /// Upper edge, by increasing x.
+    pub upper: Vec<(f64, f64)>,
+    /// Lower edge, by increasing x.
+    pub lower: Vec<(f64, f64)>,
+    /// Colour index into [`COLORS`].
+    pub color: usize,
+}
+
+/// A marked point with an optional vertical bar (e.g. a median and its interquartile range).
+#[derive(Clone, Debug)]
+pub struct Point {
+    /// Position.
+    pub at: (f64, f64),
+    /// The bar's low and high ends, if any.
+    pub bar: Option<[f64; 2]>,
+    /// Colour index into [`COLORS`].
+    pub color: usize,
+    /// Legend label (one entry per distinct label; empty: none).
+    pub label: String,
+}
+
+/// A line chart with everything a [`Panel`] has and more: bands, points with bars, fixed
+/// ranges, category labels on the horizontal axis.
+#[derive(Clone, Debug, Default)]
+pub struct Chart {
+    /// Title (one line per `\n`; long lines are wrapped or set smaller to fit).
+    pub title: String,
+    /// Horizontal axis description, with units.
+    pub x_label: String,
+    /// Vertical axis description, with units.
+    pub y_label: String,
+    /// Curves, drawn over the bands.
+    pub curves: Vec<Curve>,
+    /// Bands, drawn first.
+    pub bands: Vec<Band>,
+    /// Points, drawn last.
+    pub points: Vec<Point>,
+    /// Horizontal range; `None`: the data's.
+    pub x_range: Option<[f64; 2]>,
+    /// Vertical range; `None`: the data's, padded by 5 %.
+    pub y_range: Option<[f64; 2]>,
+    /// Labels of the horizontal positions 0, 1, ... (categories) instead of numeric ticks.
+    pub x_categories: Vec<String>,
+    /// Numeric horizontal ticks at whole numbers only (iterations).
+    pub x_integer: bool,
+}
+
+impl From<&Panel> for Chart {
+    fn from(p: &Panel) -> Chart {
+        Chart {
+            title: p.title.clone(),
+            x_label: p.x_label.clone(),
+            y_label: p.y_label.clone(),
+            curves: p.curves.clone(),
+            ..Chart::default()
+        }
+    }
+}
+
+impl Chart {
+    /// The displayed ranges: the given ones, else the finite data's (y padded by 5 %).
+    fn ranges(&self) -> ([f64; 2], [f64; 2]) {
+        let curves = self.curves.iter().flat_map(|c| c.points.iter().copied());
+        let bands = self.bands.iter().flat_map(|b| b.upper.iter().chain(&b.lower).copied());
+        let bars = self.points.iter().flat_map(|p| {
+            let ends = p.bar.map(|[lo, hi]| [(p.at.0, lo), (p.at.0, hi)]);
+            std::iter::once(p.at).chain(ends.into_iter().flatten())
+        });
         let (mut x0, mut x1, mut y0, mut y1) =
             (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-        for &(x, y) in pts {
+        for (x, y) in curves.chain(bands).chain(bars).filter(|(x, y)| x.is_finite() && y.is_finite()) {
             (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
         }
         if !x0.is_finite() {
             (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
         }
         let pad = ((y1 - y0) * 0.05).max(1e-9);
-        let mut chart = ChartBuilder::on(area)
-            .caption(&p.title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1.max(x0 + 1e-9), (y0 - pad)..(y1 + pad))
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc(&p.x_label)
-            .y_desc(&p.y_label)
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 15))
-            .draw()
-            .map_err(|e| err(&e))?;
-        let mut labelled = false;
-        for c in &p.curves {
-            let color = COLORS[c.color % COLORS.len()];
-            let style = if c.faint { color.mix(0.45).stroke_width(1) } else { color.stroke_width(2) };
-            let series = chart
-                .draw_series(std::iter::once(PathElement::new(c.points.clone(), style)))
-                .map_err(|e| err(&e))?;
-            if !c.label.is_empty() {
-                labelled = true;
-                series
-                    .label(c.label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        let x = self.x_range.unwrap_or([x0, x1.max(x0 + 1e-9)]);
+        let y = self.y_range.unwrap_or([y0 - pad, y1 + pad]);
+        (x, [y[0], y[1].max(y[0] + 1e-9)])
+    }
+
+    /// The legend: the labelled curves, then one entry per distinct point label.
+    fn legend(&self, theme: &Theme) -> Vec<LegendEntry> {
+        let mut legend: Vec<LegendEntry> = vec![];
+        for c in self.curves.iter().filter(|c| !c.label.is_empty()) {
+            let (color, width) = curve_style(c, theme);
+            legend.push(LegendEntry {
+                label: c.label.clone(),
+                mark: Mark::Line { color, width, dashed: false },
+            });
+        }
+        for p in &self.points {
+            if !p.label.is_empty() && !legend.iter().any(|e| e.label == p.label) {
+                legend.push(LegendEntry { label: p.label.clone(), mark: Mark::Dot(color(p.color)) });
             }
         }
-        if labelled {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 12))
-                .draw()
-                .map_err(|e| err(&e))?;
-        }
+        legend
     }
-    root.present().map_err(|e| err(&e))?;
+}
+
+/// Colour `k` of [`COLORS`], cycled.
+fn color(k: usize) -> RGBColor {
+    COLORS[k % COLORS.len()]
+}
+
+/// Colour and width of a curve: faint ones light and thin.
+fn curve_style(c: &Curve, theme: &Theme) -> (RGBColor, u32) {
+    let base = color(c.color);
+    if c.faint {
+        let light = |v: u8| (f64::from(v) * 0.45 + 255.0 * 0.55).round() as u8;
+        (RGBColor(light(base.0), light(base.1), light(base.2)), 1)
+    } else {
+        (base, theme.px(2.0))
+    }
+}
+
+/// Draws one chart filling `area`.
+fn draw_chart(area: &Area<'_>, c: &Chart) -> Result<(), String> {
+    let (width, height) = area.dim_in_pixel();
+    let theme = Theme::for_panel(width, height);
+    let legend = c.legend(&theme);
+    let block = legend_block(&legend, width as i32, &theme);
+    let (x, y) = c.ranges();
+    let categories: Vec<(f64, String)> =
+        c.x_categories.iter().enumerate().map(|(i, l)| (i as f64, l.clone())).collect();
+    let spec = AxesSpec {
+        caption: &c.title,
+        x_label: &c.x_label,
+        y_label: &c.y_label,
+        x,
+        y,
+        x_integer: c.x_integer,
+        y_integer: false,
+        x_ticks: if categories.is_empty() { None } else { Some(&categories) },
+        grid: true,
+    };
+    let axes = build_axes(area, &spec, &theme, 0, block.height as u32)?;
+    let (mut chart, plot) = (axes.chart, axes.plot);
+    let bounds = Bounds { x, y };
+    for b in &c.bands {
+        let base = color(b.color);
+        let polygon: Vec<(f64, f64)> = b.upper.iter().chain(b.lower.iter().rev()).copied().collect();
+        chart.draw_series(std::iter::once(Polygon::new(polygon, base.mix(0.18)))).map_err(drawing)?;
+    }
+    for curve in &c.curves {
+        let (color, width) = curve_style(curve, &theme);
+        let points: Vec<[f64; 2]> = curve.points.iter().map(|&(x, y)| [x, y]).collect();
+        let pieces = bounds.clip_polyline(&points);
+        chart
+            .draw_series(pieces.into_iter().map(|piece| PathElement::new(piece, color.stroke_width(width))))
+            .map_err(drawing)?;
+    }
+    let radius = theme.ipx(5.0);
+    for p in &c.points {
+        let style = color(p.color);
+        if let Some([lo, hi]) = p.bar {
+            let bar = vec![(p.at.0, lo), (p.at.0, hi)];
+            chart
+                .draw_series(std::iter::once(PathElement::new(bar, style.stroke_width(theme.px(2.0)))))
+                .map_err(drawing)?;
+        }
+        chart.draw_series(std::iter::once(Circle::new(p.at, radius, style.filled()))).map_err(drawing)?;
+    }
+    draw_frame(area, &plot, &theme)?;
+    draw_legend_block(area, &legend, &block, (plot.left + plot.right) / 2, axes.below, &theme)?;
     Ok(())
+}
+
+/// Draws `charts` stacked vertically into the PNG `path`, `width` x `height_each` pixels each.
+pub fn render_charts(path: &Path, charts: &[Chart], width: u32, height_each: u32) -> Result<(), String> {
+    let size = (width, height_each * charts.len().max(1) as u32);
+    let err = |e: super::types::PlotError| e.to_string();
+    let buffer = draw_to_buffer(path, size, |root| {
+        root.fill(&WHITE).map_err(drawing)?;
+        for (area, c) in root.split_evenly((charts.len().max(1), 1)).iter().zip(charts) {
+            draw_chart(area, c)?;
+        }
+        Ok(())
+    })
+    .map_err(err)?;
+    write_png(path, size, &buffer).map_err(err)
+}
+
+/// Draws `panels` stacked vertically into the PNG `path`, `width` x `height_each` pixels each.
+pub fn render_panels(path: &Path, panels: &[Panel], width: u32, height_each: u32) -> Result<(), String> {
+    let charts: Vec<Chart> = panels.iter().map(Chart::from).collect();
+    render_charts(path, &charts, width, height_each)
 }

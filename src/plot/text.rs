@@ -72,6 +72,128 @@ pub(crate) fn max_width(texts: &[String], style: &TextStyle<'_>) -> u32 {
     texts.iter().map(|t| width(t, style)).max().unwrap_or(0)
 }
 
+/// A line of text fitted to a width: the lines to draw, top to bottom, and their common style.
+#[derive(Clone)]
+pub(crate) struct Fitted {
+    /// The lines (one, or the text wrapped at spaces).
+    pub lines: Vec<String>,
+    /// The style, the given one or a smaller size of it.
+    pub style: TextStyle<'static>,
+}
+
+/// `style` at another size (rounded to an even number of pixels, as the theme's sizes).
+fn resized(style: &TextStyle<'static>, size: f64) -> TextStyle<'static> {
+    let size = 2.0 * (0.5 * size).round();
+    TextStyle { font: style.font.resize(size), ..style.clone() }
+}
+
+/// The best break of `text` into two lines no wider than `max_width`: the break at a space
+/// that makes the wider line narrowest, preferring a break after a comma, a semicolon or a
+/// colon, or before an arrow, when one fits; `None` when no break fits.
+fn two_lines(text: &str, style: &TextStyle<'_>, max_width: u32) -> Option<Vec<String>> {
+    let mut best: Option<(bool, u32, usize)> = None;
+    for (at, _) in text.match_indices(' ') {
+        let (a, b) = (text[..at].trim_end(), text[at..].trim_start());
+        if a.is_empty() || b.is_empty() {
+            continue;
+        }
+        let widest = width(a, style).max(width(b, style));
+        if widest > max_width {
+            continue;
+        }
+        let plain = !(a.ends_with([',', ';', ':']) || b.starts_with('→'));
+        if best.is_none_or(|(p, w, _)| (plain, widest) < (p, w)) {
+            best = Some((plain, widest, at));
+        }
+    }
+    best.map(|(_, _, at)| vec![text[..at].trim_end().to_string(), text[at..].trim_start().to_string()])
+}
+
+/// Greedy wrap of `text` into lines no wider than `max_width`: at the spaces after commas and
+/// semicolons where it can, else at any space, a word wider than that split between characters.
+fn wrap(text: &str, style: &TextStyle<'_>, max_width: u32) -> Vec<String> {
+    let mut chunks: Vec<String> = vec![];
+    for word in text.split(' ').filter(|w| !w.is_empty()) {
+        match chunks.last_mut() {
+            Some(last) if !last.ends_with([',', ';']) => {
+                last.push(' ');
+                last.push_str(word);
+            }
+            _ => chunks.push(word.to_string()),
+        }
+    }
+    let words = |chunk: &str| -> Vec<String> {
+        if width(chunk, style) <= max_width {
+            vec![chunk.to_string()]
+        } else {
+            chunk.split(' ').map(str::to_string).collect()
+        }
+    };
+    let mut lines: Vec<String> = vec![];
+    let mut current = String::new();
+    for piece in chunks.iter().flat_map(|c| words(c)) {
+        let joined = if current.is_empty() { piece.clone() } else { format!("{current} {piece}") };
+        if width(&joined, style) <= max_width {
+            current = joined;
+            continue;
+        }
+        if !current.is_empty() {
+            lines.push(std::mem::take(&mut current));
+        }
+        for c in piece.chars() {
+            current.push(c);
+            if width(&current, style) > max_width && current.chars().count() > 1 {
+                current.pop();
+                lines.push(std::mem::replace(&mut current, c.to_string()));
+            }
+        }
+    }
+    if !current.is_empty() || lines.is_empty() {
+        lines.push(current);
+    }
+    lines
+}
+
+/// Fits one line of text into `max_width` pixels, measured with the font metrics: the text as
+/// it is when it fits; else wrapped at a space onto two lines; else the font shrunk by steps of
+/// 2 px down to `min_size` until it fits on one line, or on two when `max_lines` >= 2; at the
+/// smallest size it is wrapped onto as many lines as it takes (at most `max_lines` unless a
+/// line cannot be made to fit otherwise).
+pub(crate) fn fit(
+    text: &str,
+    style: &TextStyle<'static>,
+    max_width: u32,
+    max_lines: usize,
+    min_size: f64,
+) -> Fitted {
+    let base = style.font.get_size();
+    let mut size = base;
+    loop {
+        let st = if size == base { style.clone() } else { resized(style, size) };
+        if width(text, &st) <= max_width {
+            return Fitted { lines: vec![text.to_string()], style: st };
+        }
+        if max_lines >= 2
+            && let Some(lines) = two_lines(text, &st, max_width)
+        {
+            return Fitted { lines, style: st };
+        }
+        if size - 2.0 < min_size {
+            let lines = if max_lines >= 2 { wrap(text, &st, max_width) } else { vec![text.to_string()] };
+            return Fitted { lines, style: st };
+        }
+        size -= 2.0;
+    }
+}
+
+/// The centre column of a line `text_width` pixels wide, as close to `centre` as keeps the line
+/// inside the columns `bounds` (the middle of them when it is wider).
+pub(crate) fn centre_within(centre: i32, text_width: u32, bounds: (i32, i32)) -> i32 {
+    let half = (text_width / 2) as i32;
+    let (lo, hi) = (bounds.0 + half, bounds.1 - (text_width as i32 - half));
+    if lo > hi { (bounds.0 + bounds.1) / 2 } else { centre.clamp(lo, hi) }
+}
+
 /// Draws a line of text on `area` (coordinates relative to the area) anchored at `pos`.
 pub(crate) fn draw(
     area: &Area<'_>,
@@ -137,6 +259,39 @@ mod tests {
             let (estimate, _) = area.estimate_text_size(text, &st).unwrap();
             assert!(width(text, &st).abs_diff(estimate) <= 1, "{text}: {} vs {estimate}", width(text, &st));
         }
+    }
+
+    #[test]
+    fn long_lines_wrap_onto_two_lines_then_shrink_and_short_ones_stay() {
+        let st = style(16.0);
+        let short = fit("κ = 100", &st, 300, 2, 8.0);
+        assert_eq!((short.lines.len(), short.style.font.get_size()), (1, 16.0));
+        let text = "object (1, 0, 0, 0, -0.081, 0.001, 0.071) → goal (0, 0, 0, 1, -0.081, 0.001, 0.071)";
+        let two = fit(text, &st, width(text, &st) * 6 / 10, 2, 8.0);
+        assert_eq!(two.lines.len(), 2, "{:?}", two.lines);
+        assert!(two.lines[1].starts_with('→'), "broken before the arrow: {:?}", two.lines);
+        assert_eq!(two.style.font.get_size(), 16.0);
+        let narrow = width(text, &st) / 3;
+        let small = fit(text, &st, narrow, 2, 8.0);
+        assert!(small.style.font.get_size() < 16.0 && small.lines.len() <= 2);
+        for line in &small.lines {
+            assert!(width(line, &small.style) <= narrow, "{line}");
+        }
+        // One line only: set smaller, never wrapped.
+        let one = fit(text, &st, narrow * 2, 1, 8.0);
+        assert_eq!(one.lines.len(), 1);
+        assert!(width(text, &one.style) <= narrow * 2);
+        // At the smallest size, as many lines as it takes, each within the width.
+        let many = fit(text, &st, 60, 2, 12.0);
+        assert!(
+            many.lines.len() > 2 && many.lines.iter().all(|l| width(l, &many.style) <= 60),
+            "{:?}",
+            many.lines
+        );
+        assert_eq!(many.lines.join(" ").replace("  ", " "), text);
+        assert_eq!(centre_within(10, 40, (0, 100)), 20);
+        assert_eq!(centre_within(90, 40, (0, 100)), 80);
+        assert_eq!(centre_within(50, 400, (0, 100)), 50);
     }
 
     #[test]
