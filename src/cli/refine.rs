@@ -242,7 +242,7 @@ pub fn plot_before_after(
     use contactplan::plot::simple::{Curve, Panel, render_panels};
     let g = task.goal_cost(goal);
     let steps = |t: &Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
-    let bands = [regrasp_bands(before, false), regrasp_bands(after, true), transition_bands(after)].concat();
+    let spans = [regrasp_spans(before, false), regrasp_spans(after, true), transition_spans(after)].concat();
     let dist =
         |t: &Trajectory, faint: bool, label: &str| pieces(t, |s| Some(g.distance(&s.q)), label, 0, faint);
     let mut panels = vec![Panel {
@@ -255,7 +255,7 @@ pub fn plot_before_after(
         x_label: "time (s)".into(),
         y_label: "distance to the goal".into(),
         curves: [dist(before, true, "planned"), dist(after, false, "refined")].concat(),
-        bands: bands.clone(),
+        spans: spans.clone(),
     }];
     let mut curves: Vec<Curve> = Vec::new();
     for (j, name) in after.commands.iter().enumerate() {
@@ -273,7 +273,7 @@ pub fn plot_before_after(
         x_label: "time (s)".into(),
         y_label: "command (m or rad)".into(),
         curves,
-        bands,
+        spans,
     });
     render_panels(path, &panels, 900, 380)
 }
@@ -309,14 +309,14 @@ fn pieces(
         .collect()
 }
 
-/// A band over each regrasp of `t`: from the step before it to the regrasp state (the teleport);
+/// A span over each regrasp of `t`: from the step before it to the regrasp state (the teleport);
 /// dark for the refined trajectory, light for the planned one.
-fn regrasp_bands(t: &Trajectory, refined: bool) -> Vec<contactplan::plot::simple::Band> {
+fn regrasp_spans(t: &Trajectory, refined: bool) -> Vec<contactplan::plot::simple::Span> {
     let (label, opacity) = if refined { ("regrasp (refined)", 0.35) } else { ("regrasp (planned)", 0.12) };
     t.steps
         .windows(2)
         .filter(|w| w[1].regrasp)
-        .map(|w| contactplan::plot::simple::Band {
+        .map(|w| contactplan::plot::simple::Span {
             x0: w[0].t,
             x1: w[1].t,
             color: (90, 90, 90),
@@ -326,14 +326,14 @@ fn regrasp_bands(t: &Trajectory, refined: bool) -> Vec<contactplan::plot::simple
         .collect()
 }
 
-/// A band over each transition motion of `t` (consecutive transition steps, from the step
+/// A span over each transition motion of `t` (consecutive transition steps, from the step
 /// before the first).
-fn transition_bands(t: &Trajectory) -> Vec<contactplan::plot::simple::Band> {
-    let mut bands: Vec<contactplan::plot::simple::Band> = Vec::new();
+fn transition_spans(t: &Trajectory) -> Vec<contactplan::plot::simple::Span> {
+    let mut spans: Vec<contactplan::plot::simple::Span> = Vec::new();
     for (k, s) in t.steps.iter().enumerate().skip(1).filter(|(_, s)| s.transition) {
-        match bands.last_mut() {
+        match spans.last_mut() {
             Some(b) if t.steps[k - 1].transition => b.x1 = s.t,
-            _ => bands.push(contactplan::plot::simple::Band {
+            _ => spans.push(contactplan::plot::simple::Span {
                 x0: t.steps[k - 1].t,
                 x1: s.t,
                 color: (214, 39, 40),
@@ -342,5 +342,5 @@ fn transition_bands(t: &Trajectory) -> Vec<contactplan::plot::simple::Band> {
             }),
         }
     }
-    bands
+    spans
 }
