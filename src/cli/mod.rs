@@ -151,7 +151,7 @@ pub fn run() -> i32 {
             exit::NOT_REACHED
         }
         Err(e) if e.downcast_ref::<refine::Interrupted>().is_some() => {
-            eprintln!("{e}");
+            errln!("{e}");
             exit::NOT_REACHED
         }
         Err(e) => {
