@@ -166,7 +166,14 @@ pub fn run(a: PlanArgs) -> Result<()> {
     } else {
         print_plan_text(&job, &run, trajectory.as_ref());
     }
-    not_reached(&[run.result.status])
+    not_reached(&[run.result.status])?;
+    // A plan that reached, whose `--refine` was interrupted: exit code 3 as `refine`'s.
+    match run.exported.as_ref().and_then(|(_, report)| report.as_ref()) {
+        Some(r) if r.status == contactplan::trajectory::refine::RefineStatus::Interrupted => {
+            Err(super::refine::Interrupted { passes: r.passes }.into())
+        }
+        _ => Ok(()),
+    }
 }
 
 /// The checks before any work: the output paths, the live and thread flags, `--seeds` with its
@@ -303,7 +310,8 @@ impl<'a> Job<'a> {
         let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
             .map_err(|e| anyhow!("the path's trajectory: {e}"))?;
         Ok(if self.a.refine {
-            let (t, report) = super::refine::refine_trajectory(task, &t, &self.goal);
+            let (t, report) =
+                super::refine::refine_trajectory_until(task, &t, &self.goal, &self.interrupt.flag);
             (t, Some(report))
         } else {
             (t, None)

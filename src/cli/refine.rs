@@ -51,14 +51,10 @@ pub struct RefineArgs {
     quiet: bool,
 }
 
-/// Refines `traj` on `task` towards `goal`; the refined (or original) trajectory and the report.
-pub fn refine_trajectory(task: &Task, traj: &Trajectory, goal: &[f64]) -> (Trajectory, RefineReport) {
-    refine_trajectory_until(task, traj, goal, &AtomicBool::new(false))
-}
-
-/// [`refine_trajectory`], stopped at its next safe point once `interrupt` is set (the report's
-/// status is then `interrupted`; the trajectory is the best one completed, which replays).
-fn refine_trajectory_until(
+/// Refines `traj` on `task` towards `goal`, stopped at its next safe point once `interrupt` is
+/// set (Ctrl-C, SIGTERM: the report's status is then `interrupted` and the trajectory is the best
+/// one completed, which replays); the refined (or original) trajectory and the report.
+pub fn refine_trajectory_until(
     task: &Task,
     traj: &Trajectory,
     goal: &[f64],
