@@ -3,9 +3,11 @@
 //! This is the configuration boundary: it parses, validates (naming file, field and value on
 //! every error) and hands typed pieces to the layers below.
 
+mod items;
+
 use crate::dynamics::DynamicsSettings;
 use crate::model::{
-    BodySpec, ContactsSpec, FieldError, Model, ModelFileSpec, ModelSpec, SystemSpec, WorldSpec,
+    BodySpec, ContactsSpec, FieldError, LoadedModel, Model, ModelFileSpec, ModelSpec, SystemSpec, WorldSpec,
     append_model_bodies, check_bounds, check_vec,
 };
 use crate::planner::PlannerSettings;
@@ -117,6 +119,8 @@ pub struct Task {
     pub planner: PlannerSettings,
     /// Trajectory refinement settings.
     pub refine: RefineSettings,
+    /// The collision geometry of `[[models]]` files left out by `skip_unsupported_geometry`.
+    skipped_geometry: Vec<String>,
 }
 
 /// A task file that cannot be used.
@@ -187,16 +191,19 @@ impl Task {
     fn parse_in(text: &str, origin: &str, base: Option<&Path>) -> Result<Task, TaskError> {
         let mut file: TaskFile = toml::from_str(text).map_err(|e| TaskError::Parse {
             origin: origin.into(),
-            message: e.to_string().trim_end().to_string(),
+            message: items::located_message(text, &e).trim_end().to_string(),
         })?;
         let field = |error: FieldError| TaskError::Field { origin: origin.into(), error };
         // The typed parse succeeded, so the text is valid TOML.
         if let Ok(value) = toml::from_str::<toml::Value>(text) {
             check_magnitudes("", &value).map_err(field)?;
         }
+        let mut sources = BodySources::new(&file.bodies);
         match base {
             Some(base) => {
-                append_model_bodies(&file.models, base, file.task.plane, &mut file.bodies).map_err(field)?;
+                let loaded = append_model_bodies(&file.models, base, file.task.plane, &mut file.bodies)
+                    .map_err(field)?;
+                sources.add_models(&loaded);
             }
             None if !file.models.is_empty() => {
                 return Err(field(FieldError::new(
@@ -209,7 +216,8 @@ impl Task {
         }
         let spec =
             ModelSpec { system: file.task, bodies: file.bodies, world: file.world, contacts: file.contacts };
-        let model = Model::from_spec(&spec).map_err(field)?;
+        let model = Model::from_spec_described(&spec, &|i| sources.describe(&spec.bodies, i))
+            .map_err(|e| field(sources.name_body(&spec.bodies, e)))?;
         let planar = model.plane.normal().is_some();
         file.dynamics.validate(planar).map_err(field)?;
         if crate::dynamics::CostMatrix::try_new(&model, file.dynamics.h).is_none() {
@@ -248,7 +256,16 @@ impl Task {
             trajopt: file.trajopt,
             planner: file.planner,
             refine: file.refine,
+            skipped_geometry: sources.skipped_geometry,
         })
+    }
+
+    /// The collision geometry of the task's `[[models]]` files that `skip_unsupported_geometry
+    /// = true` left out, one line each for a person: the model file, the link (as the task names
+    /// it), the collision and its geometry type (`models/x.sdf: link finger1, collision 'c1':
+    /// cylinder`). Empty when nothing was skipped.
+    pub fn skipped_geometry(&self) -> &[String] {
+        &self.skipped_geometry
     }
 
     /// The path of the task file, when it came from one.
@@ -258,6 +275,62 @@ impl Task {
 }
 
 pub use crate::model::MAX_MAGNITUDE;
+
+/// Where each body of a task comes from: its `[[bodies]]` entries first, then the links of each
+/// `[[models]]` entry (in the order `append_model_bodies` appends them), for messages.
+struct BodySources {
+    /// Number of `[[bodies]]` entries.
+    toml: usize,
+    /// Per `[[models]]` entry: its number of bodies and the model file as resolved.
+    models: Vec<(usize, String)>,
+    /// See [`Task::skipped_geometry`].
+    skipped_geometry: Vec<String>,
+}
+
+impl BodySources {
+    fn new(bodies: &[BodySpec]) -> BodySources {
+        BodySources { toml: bodies.len(), models: Vec::new(), skipped_geometry: Vec::new() }
+    }
+
+    fn add_models(&mut self, loaded: &[LoadedModel]) {
+        for l in loaded {
+            self.models.push((l.bodies.len(), l.path.display().to_string()));
+            self.skipped_geometry.extend(l.skipped_geometry.iter().cloned());
+        }
+    }
+
+    /// `body "box" (bodies[0])`, or `link "l1" (models[0]: x.sdf)` for a body from a model file.
+    fn describe(&self, bodies: &[BodySpec], i: usize) -> String {
+        let name = &bodies[i].name;
+        let mut first = self.toml;
+        if i < first {
+            return format!("body \"{name}\" (bodies[{i}])");
+        }
+        for (m, (n, path)) in self.models.iter().enumerate() {
+            if i < first + n {
+                return format!("link \"{name}\" (models[{m}]: {path})");
+            }
+            first += n;
+        }
+        format!("body \"{name}\"")
+    }
+
+    /// `e` with the body it is about named at the end of its reason, when its field is one of
+    /// a body's (`bodies[3].joints[0].kp`: `(in body "arm" (bodies[3]), joint "arm_j0")`).
+    fn name_body(&self, bodies: &[BodySpec], mut e: FieldError) -> FieldError {
+        let index = |text: &str, key: &str| -> Option<usize> {
+            text.strip_prefix(key)?.strip_prefix('[')?.split(']').next()?.parse().ok()
+        };
+        let Some(i) = index(&e.field, "bodies").filter(|&i| i < bodies.len()) else { return e };
+        let rest = e.field.split_once("].").map_or("", |(_, r)| r);
+        let joint = index(rest, "joints").and_then(|j| bodies[i].joints.get(j)).map(|j| &j.name);
+        e.reason = match joint {
+            Some(j) => format!("{} (in {}, joint \"{j}\")", e.reason, self.describe(bodies, i)),
+            None => format!("{} (in {})", e.reason, self.describe(bodies, i)),
+        };
+        e
+    }
+}
 
 /// Checks every floating-point number of a task file's TOML against [`MAX_MAGNITUDE`]; `path`
 /// is the dotted path of `v` (`bodies[0].mass`). Integers (counts, seeds) are not checked.

@@ -33,8 +33,21 @@ pub fn load_task(task: Option<&Path>) -> Result<Task> {
                     bail!("task `{}`: no such file or built-in task (built-in tasks: {list})", p.display());
                 }
             }
-            Ok(Task::load(p)?)
+            let task = Task::load(p)?;
+            warn_skipped_geometry(&task);
+            Ok(task)
         }
+    }
+}
+
+/// Names on stderr (even with `--quiet`: the task is not the one written) each collision
+/// geometry that `skip_unsupported_geometry` left out of the task's model files.
+fn warn_skipped_geometry(task: &Task) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    for line in task.skipped_geometry() {
+        // A closed stderr is no reason to fail.
+        let _ = writeln!(err, "warning: skipped unsupported geometry: {line}");
     }
 }
 

@@ -6,6 +6,7 @@
 
 mod body;
 mod build;
+mod convert;
 mod error;
 mod joint;
 mod kinematics;
@@ -16,6 +17,7 @@ mod object_space;
 mod pairs;
 mod planar_projection;
 mod plane;
+mod raw;
 mod sdf;
 mod shape;
 mod spec;
@@ -34,7 +36,7 @@ pub(crate) use named::named_enum;
 pub use object_space::{ObjectBlock, ObjectLayout, QUATERNION_NORM_TOLERANCE};
 pub use pairs::ContactPair;
 pub use plane::Plane;
-pub use shape::{Geometry, Shape, pair_supported};
+pub use shape::{Geometry, SUPPORTED_PAIRS, Shape, pair_supported};
 pub use spec::{
     BodySpec, ContactsSpec, InertiaSpec, JointSpec, JointType, ModelSpec, ShapeSpec, SystemSpec, WorldSpec,
 };
@@ -91,7 +93,16 @@ impl Model {
     /// with a signed-distance routine ([`pair_supported`]); the error names the field, the value
     /// and the reason.
     pub fn from_spec(spec: &ModelSpec) -> Result<Model, FieldError> {
-        build::build(spec)
+        build::build(spec, &|i| format!("body \"{}\" (bodies[{i}])", spec.bodies[i].name))
+    }
+
+    /// [`Model::from_spec`] with `body(i)` saying where `spec.bodies[i]` comes from in the
+    /// messages that name bodies (`link "l1" (models[0]: x.sdf)` for a body from a model file).
+    pub(crate) fn from_spec_described(
+        spec: &ModelSpec,
+        body: &dyn Fn(usize) -> String,
+    ) -> Result<Model, FieldError> {
+        build::build(spec, body)
     }
 
     /// Index of the body with this name.

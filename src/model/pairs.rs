@@ -2,6 +2,7 @@
 //! combined friction, the velocity columns each pair's Jacobian can involve, and the check that
 //! the geometry layer has a signed-distance routine for every pair.
 
+use super::shape::SUPPORTED_PAIRS;
 use super::{Body, ContactsSpec, FieldError, Geometry, Model, Role, check_positive, pair_supported};
 
 /// A pair of geometries that may touch.
@@ -137,20 +138,48 @@ pub(super) fn pair_columns(model: &Model) -> Vec<Vec<usize>> {
         .collect()
 }
 
-/// Rejects a pair of shapes without a signed-distance routine (its distance would be silently
-/// infinite), naming both geometries and shapes.
-pub(super) fn check_supported(model: &Model) -> Result<(), FieldError> {
-    for p in &model.pairs {
-        let (a, b) = (&model.geometries[p.a], &model.geometries[p.b]);
-        if !pair_supported(&a.shape, &b.shape) {
-            return Err(FieldError::new(
-                "contacts",
-                format!("{} ({}) - {} ({})", a.name, a.shape.type_name(), b.name, b.shape.type_name()),
-                "no signed-distance routine for this shape pair; leave it out with [contacts].exclude",
-            ));
-        }
+/// Rejects the contact pairs of shapes without a signed-distance routine (their distance would
+/// be silently infinite), all of them in one error: each pair with its two geometries, shapes
+/// and bodies (`body(b)` says where body `b` comes from), the supported pairs and what to do.
+pub(super) fn check_supported(model: &Model, body: &dyn Fn(usize) -> String) -> Result<(), FieldError> {
+    let unsupported: Vec<&ContactPair> = model
+        .pairs
+        .iter()
+        .filter(|p| !pair_supported(&model.geometries[p.a].shape, &model.geometries[p.b].shape))
+        .collect();
+    if unsupported.is_empty() {
+        return Ok(());
     }
-    Ok(())
+    let owner = |g: &Geometry| match g.body {
+        Some(b) => body(b),
+        None => "the world ([world] shapes)".to_string(),
+    };
+    let mut lines = String::new();
+    let mut exclude = Vec::new();
+    for p in &unsupported {
+        let (a, b) = (&model.geometries[p.a], &model.geometries[p.b]);
+        lines.push_str(&format!(
+            "\n  {} ({}) - {} ({}): {} and {}",
+            a.name,
+            a.shape.type_name(),
+            b.name,
+            b.shape.type_name(),
+            owner(a),
+            owner(b)
+        ));
+        exclude.push(format!("[\"{}\", \"{}\"]", a.name, b.name));
+    }
+    let n = unsupported.len();
+    Err(FieldError::new(
+        "contacts",
+        format!("{n} unsupported shape {}", if n == 1 { "pair" } else { "pairs" }),
+        format!(
+            "no signed-distance routine for {}:{lines}\nsupported pairs: {SUPPORTED_PAIRS}.\nfix: leave {} out in [contacts] with exclude = [{}] (geometry or body names), or replace one shape of each pair by spheres",
+            if n == 1 { "this shape pair" } else { "these shape pairs" },
+            if n == 1 { "it" } else { "them" },
+            exclude.join(", ")
+        ),
+    ))
 }
 
 fn model_body_name(bodies: &[Body], g: &Geometry) -> String {

@@ -17,7 +17,7 @@
 //!
 //! Anything else is an error naming the link, joint or collision and the offending value.
 
-use super::{BodySpec, InertiaSpec, JointType, Plane, ShapeSpec};
+use super::{BodySpec, InertiaSpec, JointSpec, JointType, Plane, ShapeSpec};
 use crate::math::{M3, rot_from_rpy};
 
 /// Tolerance on `|R n - n|` and on axis components (unit vectors), well above the rounding of
@@ -77,7 +77,7 @@ fn index_of(e: [f64; 3]) -> usize {
 /// the task plane `plane` (which must be planar), or says which link, joint or collision does
 /// not move in it.
 pub(super) fn to_plane(plane: Plane, bodies: &[BodySpec]) -> Result<Vec<BodySpec>, String> {
-    let ((e1, e2), n) = axes(plane);
+    let (_, n) = axes(plane);
     let mut out = Vec::with_capacity(bodies.len());
     for b in bodies {
         let link = format!("link \"{}\"", b.name);
@@ -87,75 +87,8 @@ pub(super) fn to_plane(plane: Plane, bodies: &[BodySpec]) -> Result<Vec<BodySpec
             format!("{link}: its joint's pose")
         };
         let angle = planar_angle(plane, &rotation(&b.rpy), &frame)?;
-        let mut joints = Vec::with_capacity(b.joints.len());
-        for js in &b.joints {
-            let a = js.axis.as_deref().map_or([0.0; 3], |a| [a[0], a[1], a[2]]);
-            let mut planar = js.clone();
-            match js.kind {
-                JointType::Revolute => {
-                    let along = dot(a, n);
-                    if along < 1.0 - TOL {
-                        let fix = if along <= -1.0 + TOL {
-                            "; flip the axis and swap and negate the limits in the file"
-                        } else {
-                            ""
-                        };
-                        return Err(format!(
-                            "joint \"{}\" axis = {a:?} (in the child link frame): a planar task's revolute joints turn about the plane normal +{n:?}{fix}",
-                            js.name
-                        ));
-                    }
-                    planar.axis = None;
-                }
-                JointType::Prismatic => {
-                    if dot(a, n).abs() > TOL {
-                        return Err(format!(
-                            "joint \"{}\" axis = {a:?} (in the child link frame): a planar task's prismatic joints move in the plane (normal {n:?})",
-                            js.name
-                        ));
-                    }
-                    planar.axis = Some(plane.project(a));
-                }
-            }
-            joints.push(planar);
-        }
-        let mut shapes = Vec::with_capacity(b.shapes.len());
-        for s in &b.shapes {
-            shapes.push(match s {
-                ShapeSpec::Sphere { name, radius, position } => {
-                    ShapeSpec::Sphere { name: name.clone(), radius: *radius, position: project(plane, position) }
-                }
-                ShapeSpec::Box { name, size, position, rpy, .. } => {
-                    let what = format!("collision \"{}\"", name.as_deref().unwrap_or(&b.name));
-                    let angle = planar_angle(plane, &rotation(rpy), &what)?;
-                    ShapeSpec::Box {
-                        name: name.clone(),
-                        size: vec![size[index_of(e1)], size[index_of(e2)]],
-                        position: project(plane, position),
-                        angle: Some(angle),
-                        rpy: None,
-                    }
-                }
-                ShapeSpec::Capsule { name, radius, length, position, rpy, .. } => {
-                    // The segment runs along the shape frame's first axis.
-                    let d = mul(&rotation(rpy), [1.0, 0.0, 0.0]);
-                    if dot(d, n).abs() > TOL {
-                        return Err(format!(
-                            "collision \"{}\": the capsule's axis {d:.6?} leaves the plane (normal {n:?}); in a planar task a capsule lies in the plane",
-                            name.as_deref().unwrap_or(&b.name)
-                        ));
-                    }
-                    ShapeSpec::Capsule {
-                        name: name.clone(),
-                        radius: *radius,
-                        length: *length,
-                        position: project(plane, position),
-                        angle: Some(dot(e2, d).atan2(dot(e1, d))),
-                        rpy: None,
-                    }
-                }
-            });
-        }
+        let joints = b.joints.iter().map(|js| planar_joint(plane, js)).collect::<Result<Vec<_>, _>>()?;
+        let shapes = b.shapes.iter().map(|s| planar_shape(plane, b, s)).collect::<Result<Vec<_>, _>>()?;
         // An object (a free body in 3D) moves in the plane: x, y and the angle about n, with
         // the inertia about n through its centre of mass.
         let (joint, inertia) = match (&b.joint, &b.inertia) {
@@ -177,4 +110,79 @@ pub(super) fn to_plane(plane: Plane, bodies: &[BodySpec]) -> Result<Vec<BodySpec
         });
     }
     Ok(out)
+}
+
+/// A joint in the plane: a revolute joint about `+n` (its axis left out), a prismatic one
+/// along an in-plane axis.
+fn planar_joint(plane: Plane, js: &JointSpec) -> Result<JointSpec, String> {
+    let (_, n) = axes(plane);
+    let a = js.axis.as_deref().map_or([0.0; 3], |a| [a[0], a[1], a[2]]);
+    let mut planar = js.clone();
+    match js.kind {
+        JointType::Revolute => {
+            let along = dot(a, n);
+            if along < 1.0 - TOL {
+                let fix = if along <= -1.0 + TOL {
+                    "; flip the axis and swap and negate the limits in the file"
+                } else {
+                    ""
+                };
+                return Err(format!(
+                    "joint \"{}\" axis = {a:?} (in the child link frame): a planar task's revolute joints turn about the plane normal +{n:?}{fix}",
+                    js.name
+                ));
+            }
+            planar.axis = None;
+        }
+        JointType::Prismatic => {
+            if dot(a, n).abs() > TOL {
+                return Err(format!(
+                    "joint \"{}\" axis = {a:?} (in the child link frame): a planar task's prismatic joints move in the plane (normal {n:?})",
+                    js.name
+                ));
+            }
+            planar.axis = Some(plane.project(a));
+        }
+    }
+    Ok(planar)
+}
+
+/// A collision shape of body `b` in the plane: a disk, a rectangle (a box rotated only about
+/// `n`) or a stadium (a capsule in the plane).
+fn planar_shape(plane: Plane, b: &BodySpec, s: &ShapeSpec) -> Result<ShapeSpec, String> {
+    let ((e1, e2), n) = axes(plane);
+    Ok(match s {
+        ShapeSpec::Sphere { name, radius, origin } => {
+            ShapeSpec::Sphere { name: name.clone(), radius: *radius, origin: project(plane, origin) }
+        }
+        ShapeSpec::Box { name, size, origin, rpy, .. } => {
+            let what = format!("collision \"{}\"", name.as_deref().unwrap_or(&b.name));
+            let angle = planar_angle(plane, &rotation(rpy), &what)?;
+            ShapeSpec::Box {
+                name: name.clone(),
+                size: vec![size[index_of(e1)], size[index_of(e2)]],
+                origin: project(plane, origin),
+                angle: Some(angle),
+                rpy: None,
+            }
+        }
+        ShapeSpec::Capsule { name, radius, length, origin, rpy, .. } => {
+            // The segment runs along the shape frame's first axis.
+            let d = mul(&rotation(rpy), [1.0, 0.0, 0.0]);
+            if dot(d, n).abs() > TOL {
+                return Err(format!(
+                    "collision \"{}\": the capsule's axis {d:.6?} leaves the plane (normal {n:?}); in a planar task a capsule lies in the plane",
+                    name.as_deref().unwrap_or(&b.name)
+                ));
+            }
+            ShapeSpec::Capsule {
+                name: name.clone(),
+                radius: *radius,
+                length: *length,
+                origin: project(plane, origin),
+                angle: Some(dot(e2, d).atan2(dot(e1, d))),
+                rpy: None,
+            }
+        }
+    })
 }

@@ -11,7 +11,7 @@
 //! errors. Visuals, the model's own `<pose>` (its placement in a world) and other elements
 //! are ignored.
 
-use super::model_file::{
+use super::raw::{
     RawCollision, RawGeometry, RawInertial, RawJoint, RawJointKind, RawLink, RawModel, inertia_in_link,
     inertia_matrix, pose_from_xyz_rpy, pose_inverse, transpose,
 };

@@ -45,6 +45,10 @@ pub fn pair_supported(a: &Shape, b: &Shape) -> bool {
     matches!((a, b), (Sphere { .. }, _) | (_, Sphere { .. }) | (Capsule { .. }, Capsule { .. }))
 }
 
+/// The shape pairs [`pair_supported`] accepts, for messages (a sphere is a disk, a box a
+/// rectangle and a capsule a stadium in planar tasks).
+pub const SUPPORTED_PAIRS: &str = "sphere-sphere, sphere-box, sphere-capsule, capsule-capsule";
+
 /// A shape attached to a body (or to the world).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Geometry {
@@ -56,4 +60,27 @@ pub struct Geometry {
     pub local: Pose<f64>,
     /// The shape.
     pub shape: Shape,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn supported_pairs_lists_exactly_what_pair_supported_accepts() {
+        let shapes = [
+            Shape::Sphere { radius: 1.0 },
+            Shape::Box { half: [1.0; 3] },
+            Shape::Capsule { radius: 1.0, half_length: 1.0 },
+        ];
+        let listed: Vec<&str> = SUPPORTED_PAIRS.split(", ").collect();
+        for a in &shapes {
+            for b in &shapes {
+                let (x, y) = (a.type_name(), b.type_name());
+                let named = listed.contains(&format!("{x}-{y}").as_str())
+                    || listed.contains(&format!("{y}-{x}").as_str());
+                assert_eq!(named, pair_supported(a, b), "{x}-{y}");
+            }
+        }
+    }
 }

@@ -39,7 +39,10 @@ pub struct BodySpec {
     /// Parent body name, or `world` (default).
     #[serde(default)]
     pub parent: Option<String>,
-    /// Position of the joint frame in the parent frame (m, task coordinates); default zero.
+    /// Position of the joint frame (the body frame at zero joint coordinates) in the parent
+    /// frame, or in the world frame without a parent (m, task coordinates: 2 values for planar
+    /// tasks, 3 in 3D; each finite, |value| <= 1e12); default zero. Shapes use the same word for
+    /// their offset in the body frame.
     #[serde(default)]
     pub origin: Option<Vec<f64>>,
     /// Orientation of the joint frame in the parent frame as roll, pitch, yaw (rad,
@@ -132,9 +135,12 @@ pub enum ShapeSpec {
         name: Option<String>,
         /// Radius (m), > 0.
         radius: f64,
-        /// Centre in the body frame (m, task coordinates); default zero.
-        #[serde(default)]
-        position: Option<Vec<f64>>,
+        /// Offset of the shape's centre (the origin of its frame) in the body frame (m, task
+        /// coordinates: 2 values for planar tasks, 3 in 3D; each finite, |value| <= 1e12);
+        /// default zero. The same word as a body's `origin`; `position` is accepted as another
+        /// name (not both).
+        #[serde(default, alias = "position")]
+        origin: Option<Vec<f64>>,
     },
     /// A box (a rectangle in planar tasks).
     Box {
@@ -143,9 +149,12 @@ pub enum ShapeSpec {
         name: Option<String>,
         /// Side lengths (m, task coordinates: 2 values for planar tasks, 3 in 3D), > 0.
         size: Vec<f64>,
-        /// Centre in the body frame (m); default zero.
-        #[serde(default)]
-        position: Option<Vec<f64>>,
+        /// Offset of the shape's centre (the origin of its frame) in the body frame (m, task
+        /// coordinates: 2 values for planar tasks, 3 in 3D; each finite, |value| <= 1e12);
+        /// default zero. The same word as a body's `origin`; `position` is accepted as another
+        /// name (not both).
+        #[serde(default, alias = "position")]
+        origin: Option<Vec<f64>>,
         /// Rotation in the body frame (rad, about the plane normal); planar tasks only.
         #[serde(default)]
         angle: Option<f64>,
@@ -162,9 +171,12 @@ pub enum ShapeSpec {
         radius: f64,
         /// Length of the core segment (m), > 0.
         length: f64,
-        /// Centre in the body frame (m); default zero.
-        #[serde(default)]
-        position: Option<Vec<f64>>,
+        /// Offset of the shape's centre (the origin of its frame) in the body frame (m, task
+        /// coordinates: 2 values for planar tasks, 3 in 3D; each finite, |value| <= 1e12);
+        /// default zero. The same word as a body's `origin`; `position` is accepted as another
+        /// name (not both).
+        #[serde(default, alias = "position")]
+        origin: Option<Vec<f64>>,
         /// Rotation in the body frame (rad, about the plane normal); planar tasks only.
         #[serde(default)]
         angle: Option<f64>,
