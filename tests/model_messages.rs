@@ -45,6 +45,10 @@ fn task_text(ball_shapes: &str, fields: &str) -> String {
 name = "t"
 plane = "3d"
 
+[dynamics]
+h = 0.1
+n_d = 4
+
 [[bodies]]
 name = "ball"
 role = "object"
@@ -156,30 +160,40 @@ fn skipped_geometry_is_a_warning_on_stderr_even_when_quiet() {
     let ball = r#"{ type = "sphere", radius = 0.1 }"#;
     let (path, arm) =
         write_task("skip_cli", &arm_sdf(SKIPPING), &task_text(ball, "skip_unsupported_geometry = true"));
-    for quiet in [false, true] {
-        let mut cmd = Command::cargo_bin("contactplan").unwrap();
-        cmd.args([
-            "step",
-            "--task",
-            path.to_str().unwrap(),
-            "--q",
-            "1,0,0,0,1,0,0.5,0",
-            "--u",
-            "0",
-            "--json",
-        ]);
-        if quiet {
-            cmd.arg("--quiet");
-        }
-        let out = cmd.output().unwrap();
+    let dir = path.parent().unwrap();
+    let task = path.to_str().unwrap();
+    let step = ["step", "--task", task, "--q", "1,0,0,0,1,0,0.5,0", "--u", "0", "--json"];
+    let pose = "1,0,0,0,1,0,0.5";
+    let sample = [
+        "sample",
+        "--task",
+        task,
+        "--x",
+        pose,
+        "--goal",
+        pose,
+        "--samples",
+        "2",
+        "--iterations",
+        "2",
+        "--best",
+        "1",
+        "--json",
+        "--quiet",
+    ];
+    for args in [&step[..], &sample[..]] {
+        let out = Command::cargo_bin("contactplan").unwrap().current_dir(dir).args(args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success(), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        if args[0] == "step" {
+            assert!(out.status.success(), "{err}");
+        }
         for (c, kind) in [("c1", "cylinder"), ("m", "mesh")] {
             let line = format!(
                 "warning: skipped unsupported geometry: {}: link l1, collision '{c}': {kind}",
                 arm.display()
             );
-            assert_eq!(err.lines().filter(|l| *l == line).count(), 1, "quiet {quiet}: {line} in: {err}");
+            assert_eq!(err.lines().filter(|l| *l == line).count(), 1, "{}: {line} in: {err}", args[0]);
         }
     }
 }
@@ -225,7 +239,7 @@ fn a_shape_offset_is_origin_and_position_is_its_other_name() {
     // Both at once: an error naming the shape and the two words.
     let both = hand.replacen("position = [-0.1, 0.0]", "position = [-0.1, 0.0], origin = [-0.1, 0.0]", 1);
     let e = parse_error(&both);
-    has(&e, &["shapes[0]: duplicate field `origin`", "`position` is another name for a shape's `origin`"]);
+    has(&e, &["', shapes[0]: duplicate field `origin`", "`position` is another name for a shape's `origin`"]);
     // A bad offset is named by the word `origin`.
     let e = parse_error(&hand.replacen("position = [-0.1, 0.0]", "origin = [-0.1]", 1));
     has(&e, &[".shapes[0].origin", "expected 2 values"]);

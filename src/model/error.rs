@@ -45,7 +45,8 @@ pub fn check_nonnegative(field: &str, v: f64) -> Result<(), FieldError> {
 /// Checks a vector's length and finiteness.
 pub fn check_vec(field: &str, v: &[f64], len: usize) -> Result<(), FieldError> {
     if v.len() != len {
-        return Err(FieldError::new(field, v, format!("expected {len} values, got {}", v.len())));
+        let values = if len == 1 { "value" } else { "values" };
+        return Err(FieldError::new(field, v, format!("expected {len} {values}, got {}", v.len())));
     }
     check_finite(field, v)
 }

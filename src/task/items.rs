@@ -21,7 +21,7 @@ struct Lists {
 #[derive(Deserialize)]
 struct World {
     #[serde(default)]
-    shapes: Vec<Spanned<Item>>,
+    shapes: Vec<Spanned<toml::Value>>,
 }
 
 /// An item of a list: its name (or file), and its own lists.
@@ -34,42 +34,75 @@ struct Item {
     #[serde(default)]
     joints: Vec<Spanned<Item>>,
     #[serde(default)]
-    shapes: Vec<Spanned<Item>>,
+    shapes: Vec<Spanned<toml::Value>>,
 }
 
-impl Item {
-    /// ` 'name'` (or ` 'file'`), when the item gives one as a string.
-    fn label(&self) -> String {
-        match self.name.as_ref().or(self.file.as_ref()).and_then(|v| v.as_str()) {
-            Some(n) => format!(" '{n}'"),
-            None => String::new(),
-        }
+/// ` 'name'` (or ` 'file'`), when the item gives one as a string.
+fn label(name: Option<&toml::Value>) -> String {
+    match name.and_then(|v| v.as_str()) {
+        Some(n) => format!(" '{n}'"),
+        None => String::new(),
     }
+}
+
+/// Whether the item at `span` holds `at`. An item of an array of tables (`[[bodies]]`) spans
+/// only its header in the text: its keys run to the next table header.
+fn holds(text: &str, span: Range<usize>, at: &Range<usize>) -> bool {
+    let mut end = span.end;
+    if text.get(span.start..).is_some_and(|t| t.starts_with("[[")) {
+        let header = |line: &str| {
+            let l = line.trim_start_matches('[');
+            line.starts_with('[') && l.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+        };
+        let rest = &text[span.end..];
+        end = span.end
+            + rest
+                .split_inclusive('\n')
+                .scan(0, |offset, line| {
+                    let start = *offset;
+                    *offset += line.len();
+                    Some((start, line))
+                })
+                .find(|(start, line)| *start > 0 && header(line))
+                .map_or(rest.len(), |(start, _)| start);
+    }
+    span.start <= at.start && at.end <= end
 }
 
 /// The item of `list` (called `key`) whose text holds `at`, as `key[i] 'name'`, with the
 /// innermost item of its own lists after a comma.
-fn find(key: &str, list: &[Spanned<Item>], at: &Range<usize>) -> Option<String> {
-    let (i, item) = list.iter().enumerate().find(|(_, it)| {
-        let s = it.span();
-        s.start <= at.start && at.end <= s.end
-    })?;
+fn find(text: &str, key: &str, list: &[Spanned<Item>], at: &Range<usize>) -> Option<String> {
+    let (i, item) = list.iter().enumerate().find(|(_, it)| holds(text, it.span(), at))?;
     let item = item.get_ref();
-    let here = format!("{key}[{i}]{}", item.label());
-    let inner = find("joints", &item.joints, at).or_else(|| find("shapes", &item.shapes, at));
+    let here = format!("{key}[{i}]{}", label(item.name.as_ref().or(item.file.as_ref())));
+    let inner = find(text, "joints", &item.joints, at).or_else(|| find_shape(&item.shapes, at));
     Some(match inner {
         Some(inner) => format!("{here}, {inner}"),
         None => here,
     })
 }
 
+/// The shape of `shapes` that holds `at`. An error inside a shape spans the whole list (shapes
+/// are read through their `type`): then it is the first that does not read as a shape.
+fn find_shape(shapes: &[Spanned<toml::Value>], at: &Range<usize>) -> Option<String> {
+    let (first, last) = (shapes.first()?.span(), shapes.last()?.span());
+    let i = match shapes.iter().position(|s| s.span().start <= at.start && at.end <= s.span().end) {
+        Some(i) => i,
+        None if at.start <= first.start && last.end <= at.end => {
+            shapes.iter().position(|s| crate::model::ShapeSpec::deserialize(s.get_ref().clone()).is_err())?
+        }
+        None => return None,
+    };
+    Some(format!("shapes[{i}]{}", label(shapes[i].get_ref().get("name"))))
+}
+
 /// Which list item of `text` the parse error `e` is in (`bodies[1] 'pusher'`), if any.
 fn locate(text: &str, e: &toml::de::Error) -> Option<String> {
     let at = e.span()?;
     let lists: Lists = toml::from_str(text).ok()?;
-    find("bodies", &lists.bodies, &at)
-        .or_else(|| find("models", &lists.models, &at))
-        .or_else(|| lists.world.and_then(|w| find("world.shapes", &w.shapes, &at)))
+    find(text, "bodies", &lists.bodies, &at)
+        .or_else(|| find(text, "models", &lists.models, &at))
+        .or_else(|| lists.world.and_then(|w| find_shape(&w.shapes, &at)).map(|s| format!("world.{s}")))
 }
 
 /// The message of parse error `e` of task text `text`, its last line (the parser's message)
