@@ -91,7 +91,8 @@ pub struct Model {
 impl Model {
     /// Builds and validates a model: every field, and that every contact pair is a shape pair
     /// with a signed-distance routine ([`pair_supported`]); the error names the field, the value
-    /// and the reason.
+    /// and the reason (for unsupported pairs: all of them at once, each with its bodies, then
+    /// [`SUPPORTED_PAIRS`] and the `[contacts] exclude` list that leaves them out).
     pub fn from_spec(spec: &ModelSpec) -> Result<Model, FieldError> {
         build::build(spec, &|i| format!("body \"{}\" (bodies[{i}])", spec.bodies[i].name))
     }

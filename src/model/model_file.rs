@@ -69,7 +69,8 @@ pub struct ModelFileSpec {
     #[serde(default)]
     pub friction: Option<f64>,
     /// Skip collision geometry of unsupported types (mesh, cylinder, plane, ...) instead of
-    /// failing; default false. Skipped geometries are listed in [`LoadedModel::skipped`].
+    /// failing; default false. Skipped geometries are listed in [`LoadedModel::skipped`] and
+    /// [`crate::task::Task::skipped_geometry`], and the commands name each on stderr.
     #[serde(default)]
     pub skip_unsupported_geometry: bool,
     /// Limits `[lower, upper]` (rad, lower < upper, finite) given to `continuous` joints, which
