@@ -11,7 +11,7 @@
 //! errors. Visuals, the model's own `<pose>` (its placement in a world) and other elements
 //! are ignored.
 
-use super::model_file::{
+use super::raw::{
     RawCollision, RawGeometry, RawInertial, RawJoint, RawJointKind, RawLink, RawModel, inertia_in_link,
     inertia_matrix, pose_from_xyz_rpy, pose_inverse, transpose,
 };
@@ -37,7 +37,8 @@ impl<'a> Reader<'a> {
         let at = format!("line {}: {what}", self.line(n));
         let v = parsed.map_err(|_| format!("{at} = \"{}\": not a list of numbers", text.trim()))?;
         if v.len() != count {
-            return Err(format!("{at} = \"{}\": expected {count} numbers, got {}", text.trim(), v.len()));
+            let numbers = if count == 1 { "number" } else { "numbers" };
+            return Err(format!("{at} = \"{}\": expected {count} {numbers}, got {}", text.trim(), v.len()));
         }
         if !v.iter().all(|x| x.is_finite()) {
             return Err(format!("{at} = \"{}\": every value must be finite (no NaN or inf)", text.trim()));
