@@ -156,7 +156,7 @@ fn skipped_geometry_is_listed_on_the_task() {
 }
 
 #[test]
-fn skipped_geometry_is_a_warning_on_stderr_even_when_quiet() {
+fn skipped_geometry_is_a_warning_on_stderr_even_when_quiet_and_listed_in_the_json() {
     let ball = r#"{ type = "sphere", radius = 0.1 }"#;
     let (path, arm) =
         write_task("skip_cli", &arm_sdf(SKIPPING), &task_text(ball, "skip_unsupported_geometry = true"));
@@ -195,7 +195,26 @@ fn skipped_geometry_is_a_warning_on_stderr_even_when_quiet() {
             );
             assert_eq!(err.lines().filter(|l| *l == line).count(), 1, "{}: {line} in: {err}", args[0]);
         }
+        // The same lines in the command's --json.
+        if out.status.success() {
+            let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let skipped: Vec<&str> =
+                json["skipped_geometry"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+            let expected: Vec<String> = [("c1", "cylinder"), ("m", "mesh")]
+                .iter()
+                .map(|(c, kind)| format!("{}: link l1, collision '{c}': {kind}", arm.display()))
+                .collect();
+            assert_eq!(skipped, expected, "{}", args[0]);
+        }
     }
+    // A task without skipped geometry says so with an empty list.
+    let out = Command::cargo_bin("contactplan")
+        .unwrap()
+        .args(["step", "--q", "0,0,0,-0.65,0", "--u", "-0.45,0.05", "--json"])
+        .output()
+        .unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["skipped_geometry"], serde_json::json!([]));
 }
 
 fn parse_error(text: &str) -> String {

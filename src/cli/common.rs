@@ -14,6 +14,13 @@ use std::time::Duration;
 /// name that is neither a file nor a built-in task gets the closest built-in name (else the
 /// shipped task file it names, `planners/<name>.toml`) and the list.
 pub fn load_task(task: Option<&Path>) -> Result<Task> {
+    let task = find_and_load(task)?;
+    warn_skipped_geometry(&task);
+    Ok(task)
+}
+
+/// [`load_task`] before its warnings.
+fn find_and_load(task: Option<&Path>) -> Result<Task> {
     match task {
         None => Ok(Task::builtin("planar_pushing").expect("built-in task")),
         Some(p) => {
@@ -41,17 +48,23 @@ pub fn load_task(task: Option<&Path>) -> Result<Task> {
                     bail!("task `{}`: no such file or built-in task (built-in tasks: {list})", p.display());
                 }
             }
-            let task = Task::load(p)?;
-            warn_skipped_geometry(&task);
-            Ok(task)
+            Ok(Task::load(p)?)
         }
     }
 }
 
+/// The collision geometry that `skip_unsupported_geometry` left out of the tasks this command
+/// loaded (`None`: no task loaded): every `--json` object says it (see [`print_json`]).
+static SKIPPED_GEOMETRY: std::sync::Mutex<Option<Vec<String>>> = std::sync::Mutex::new(None);
+
 /// Names on stderr (even with `--quiet`: the task is not the one written) each collision
-/// geometry that `skip_unsupported_geometry` left out of the task's model files.
+/// geometry that `skip_unsupported_geometry` left out of the task's model files, and keeps them
+/// for the command's `--json`.
 fn warn_skipped_geometry(task: &Task) {
     use std::io::Write;
+    if let Ok(mut kept) = SKIPPED_GEOMETRY.lock() {
+        kept.get_or_insert_with(Vec::new).extend(task.skipped_geometry().iter().cloned());
+    }
     let mut err = std::io::stderr().lock();
     for line in task.skipped_geometry() {
         // A closed stderr is no reason to fail.
@@ -179,9 +192,20 @@ pub fn finite_or_null(v: f64) -> serde_json::Value {
     if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null }
 }
 
-/// Prints a JSON value on stdout.
+/// Prints a JSON value on stdout. An object printed by a command that loaded a task gets the
+/// field `skipped_geometry`: the collision geometry `skip_unsupported_geometry` left out (one
+/// line each; empty when none was).
 pub fn print_json(v: &serde_json::Value) {
-    outln!("{}", serde_json::to_string_pretty(v).expect("JSON values serialize"));
+    let skipped = SKIPPED_GEOMETRY.lock().ok().and_then(|k| k.clone());
+    let text = match (v, skipped) {
+        (serde_json::Value::Object(fields), Some(skipped)) if !fields.contains_key("skipped_geometry") => {
+            let mut fields = fields.clone();
+            fields.insert("skipped_geometry".into(), serde_json::json!(skipped));
+            serde_json::to_string_pretty(&fields)
+        }
+        _ => serde_json::to_string_pretty(v),
+    };
+    outln!("{}", text.expect("JSON values serialize"));
 }
 
 /// The template of the progress line: labelled fields around a bar that takes the rest of the
