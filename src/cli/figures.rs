@@ -15,6 +15,7 @@ use contactplan::plot::{
 };
 use contactplan::sampler::{self, Admissible, SamplerProblem, SamplerRun, SamplerSettings};
 use contactplan::task::Task;
+use contactplan::text::plural;
 use contactplan::trajopt::{NBest, OneStep, evaluate_all, n_best};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -185,15 +186,15 @@ pub fn run(a: FiguresArgs) -> Result<()> {
     } else {
         for r in &results {
             outln!(
-                "{}  {:<9}  {} panel(s)  {} s  {}",
+                "{}  {:<9}  {:<9}  {} s  {}",
                 r["name"].as_str().unwrap_or_default(),
                 r["kind"].as_str().unwrap_or_default(),
-                r["panels"].as_array().map_or(0, Vec::len),
+                plural(r["panels"].as_array().map_or(0, Vec::len), "panel"),
                 fixed(r["time_s"].as_f64().unwrap_or(f64::NAN), 2),
                 r["file"].as_str().unwrap_or_default()
             );
         }
-        outln!("{} figure(s) in {} s ({} scale)", results.len(), fixed(time_s, 1), a.scale.as_str());
+        outln!("{} in {} s ({} scale)", plural(results.len(), "figure"), fixed(time_s, 1), a.scale.as_str());
     }
     Ok(())
 }
