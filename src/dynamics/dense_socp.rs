@@ -280,6 +280,39 @@ fn nt_scaling(
     if lambda.iter().all(|x| x.is_finite()) && lambda[0] > tail_norm(lambda) { Some(()) } else { None }
 }
 
+/// The data of one solve, shared by its steps.
+#[derive(Clone, Copy)]
+struct Problem<'a> {
+    cost: &'a CostMatrix,
+    tau: &'a [f64],
+    g: &'a DenseMat,
+    pattern: &'a RowPattern,
+    c: &'a [f64],
+    /// Cone dimension.
+    dim: usize,
+    /// Velocity coordinates.
+    n: usize,
+    /// Rows.
+    m: usize,
+    n_cones: usize,
+}
+
+/// The residuals and the gap of one iterate.
+struct Measures {
+    /// `s'z / cones`.
+    mu: f64,
+    /// Dual residual relative to its terms.
+    res_d: f64,
+    /// Primal residual relative to its terms.
+    res_p: f64,
+    /// The scale of the dual terms at this iterate.
+    scale_d: f64,
+    /// `s'z`.
+    gap: f64,
+    /// The gap relative to the scales.
+    gap_rel: f64,
+}
+
 /// Solves the problem into `ws.v`, `ws.z`. `dim` is the cone dimension (1 ..= [`MAX_DIM`]; the
 /// rows of `g` come in blocks of `dim`); `pattern` gives each row's structural columns, and the
 /// rows of one block must share the columns (as [`RowPattern::rebuild`] builds them). `tol` is the
@@ -296,190 +329,252 @@ pub fn solve(
     max_iter: usize,
     ws: &mut SocpWorkspace,
 ) -> SocpOutcome {
-    let n = cost.n_v;
-    let m = g.rows;
+    let (n, m) = (cost.n_v, g.rows);
     if dim == 0 || dim > MAX_DIM || !m.is_multiple_of(dim) {
         return SocpOutcome { status: StepStatus::NumericalError, iterations: 0 };
     }
-    let n_cones = m / dim;
-    // Unconstrained minimizer.
-    ws.v.clear();
-    ws.v.extend_from_slice(tau);
-    cholesky_solve_in_place(&cost.q_chol, n, &mut ws.v);
-    set(&mut ws.z, m, 0.0);
-    ws.s.clear();
-    ws.s.extend((0..m).map(|r| dot(g.row(r), &ws.v) + c[r]));
-    if ws.s.chunks_exact(dim).all(|b| b[0] >= tail_norm(b)) {
+    let p = Problem { cost, tau, g, pattern, c, dim, n, m, n_cones: m / dim };
+    if unconstrained_feasible(&p, ws) {
         return SocpOutcome { status: StepStatus::Solved, iterations: 0 };
     }
+    if !cvxopt_start(&p, ws) {
+        return SocpOutcome { status: StepStatus::NumericalError, iterations: 0 };
+    }
+    let scale_d = 1.0 + inf_norm(tau);
+    let scale_p = 1.0 + inf_norm(c);
+    let reduced = (1e4 * tol).min(tol.sqrt());
+    set(&mut ws.lambda, m, 0.0);
+    ws.best.status = None;
+    for it in 1..=max_iter {
+        let r = measure(&p, ws, scale_d, scale_p);
+        if let Some(outcome) = verdict(&p, ws, &r, tol, reduced, it) {
+            return outcome;
+        }
+        let stalled = SocpOutcome { status: StepStatus::NumericalError, iterations: it - 1 };
+        if !rescale(&p, ws) {
+            return ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, stalled);
+        }
+        let sigma = predictor(&p, ws, r.gap);
+        corrector(&p, ws, sigma, r.mu);
+        if !take_step(&p, ws) {
+            return ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, stalled);
+        }
+    }
+    let limit = SocpOutcome { status: StepStatus::IterationLimit, iterations: max_iter };
+    ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, limit)
+}
+
+/// The unconstrained minimizer `Q^-1 tau` into `ws.v` (with `z = 0`, `s = G v + c`); whether it
+/// is feasible (then it is the solution).
+fn unconstrained_feasible(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
+    ws.v.clear();
+    ws.v.extend_from_slice(p.tau);
+    cholesky_solve_in_place(&p.cost.q_chol, p.n, &mut ws.v);
+    set(&mut ws.z, p.m, 0.0);
+    ws.s.clear();
+    ws.s.extend((0..p.m).map(|r| dot(p.g.row(r), &ws.v) + p.c[r]));
+    ws.s.chunks_exact(p.dim).all(|b| b[0] >= tail_norm(b))
+}
+
+/// Sizes the buffers and sets CVXOPT's start: `v` minimizes `1/2 v'Qv - tau'v + 1/2 |G v + c|^2`;
+/// `s = G v + c`, `z = -s`, each shifted into the cone. `false` when the matrix does not factor.
+fn cvxopt_start(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
+    let (n, m) = (p.n, p.m);
     for t in [&mut ws.rhs, &mut ws.dir, &mut ws.aff, &mut ws.err, &mut ws.corr] {
         t.resize(n, m);
     }
     set(&mut ws.sc.tn, n, 0.0);
-    // CVXOPT's start: v minimizes 1/2 v'Qv - tau'v + 1/2 |G v + c|^2; s = G v + c, z = -s, each
-    // shifted into the cone.
     let sc = &mut ws.sc;
     let mut eye = [0.0; MAX_DIM * MAX_DIM];
     for i in 0..MAX_DIM {
         eye[i * MAX_DIM + i] = 1.0;
     }
     sc.w.clear();
-    sc.w.resize(n_cones, eye);
+    sc.w.resize(p.n_cones, eye);
     sc.winv.clear();
-    sc.winv.resize(n_cones, eye);
-    if !sc.factor(cost, g, pattern, dim) {
-        return SocpOutcome { status: StepStatus::NumericalError, iterations: 0 };
+    sc.winv.resize(p.n_cones, eye);
+    if !sc.factor(p.cost, p.g, p.pattern, p.dim) {
+        return false;
     }
-    tr_mul_sparse(g, pattern, c, &mut ws.v);
+    tr_mul_sparse(p.g, p.pattern, p.c, &mut ws.v);
     for i in 0..n {
-        ws.v[i] = tau[i] - ws.v[i];
+        ws.v[i] = p.tau[i] - ws.v[i];
     }
     cholesky_solve_in_place(&sc.k, n, &mut ws.v);
     ws.s.clear();
-    ws.s.extend((0..m).map(|r| dot(g.row(r), &ws.v) + c[r]));
+    ws.s.extend((0..m).map(|r| dot(p.g.row(r), &ws.v) + p.c[r]));
     ws.z.clear();
     ws.z.extend(ws.s.iter().map(|x| -x));
-    shift_inside(&mut ws.s, dim);
-    shift_inside(&mut ws.z, dim);
+    shift_inside(&mut ws.s, p.dim);
+    shift_inside(&mut ws.z, p.dim);
+    true
+}
 
-    let scale_d = 1.0 + inf_norm(tau);
-    let scale_p = 1.0 + inf_norm(c);
-    let reduced = (1e4 * tol).min(tol.sqrt());
-    set(&mut ws.lambda, m, 0.0);
-    ws.best.status = None;
+/// The residuals `rd = Q v - tau - G'z`, `rp = G v + c - s` (into `ws.rd`, `ws.rp`) and the gap,
+/// relative to the sizes of their terms (as Clarabel's criteria); `scale_d`, `scale_p` are the
+/// data's scales.
+fn measure(p: &Problem<'_>, ws: &mut SocpWorkspace, scale_d: f64, scale_p: f64) -> Measures {
+    let n = p.n;
+    set(&mut ws.rd, n, 0.0);
+    super::problem::mat_vec(&p.cost.q, n, &ws.v, &mut ws.rd);
+    tr_mul_sparse(p.g, p.pattern, &ws.z, &mut ws.sc.tn);
+    for i in 0..n {
+        ws.rd[i] -= p.tau[i] + ws.sc.tn[i];
+    }
+    ws.rp.clear();
+    ws.rp.extend((0..p.m).map(|r| dot(p.g.row(r), &ws.v) + p.c[r] - ws.s[r]));
+    let gap = dot(&ws.s, &ws.z);
+    let mu = gap / p.n_cones as f64;
+    let scale_d = scale_d.max(1.0 + inf_norm(&ws.sc.tn));
+    let (res_d, res_p) = (inf_norm(&ws.rd) / scale_d, inf_norm(&ws.rp) / scale_p);
+    Measures { mu, res_d, res_p, scale_d, gap, gap_rel: gap / (scale_p * scale_d) }
+}
+
+/// How iteration `it` ends the solve, if it does: a numerical error, multipliers growing without
+/// bound ([`diverged`]), convergence, or a kept iterate put back when the accuracy was lost.
+///
+/// Converged: the residuals at `tol` and the gap 100 times below (v converges more slowly than
+/// the gap on nearly degenerate contacts). Iterates with the gap only at `tol` (Clarabel's
+/// criterion) or at the `reduced` tolerance are kept, to return when the reduced matrix's
+/// conditioning ends the progress first.
+fn verdict(
+    p: &Problem<'_>,
+    ws: &mut SocpWorkspace,
+    r: &Measures,
+    tol: f64,
+    reduced: f64,
+    it: usize,
+) -> Option<SocpOutcome> {
+    let (res_d, res_p, gap_rel) = (r.res_d, r.res_p, r.gap_rel);
+    let finite = r.mu.is_finite() && res_d.is_finite() && res_p.is_finite();
+    if !finite {
+        return Some(SocpOutcome { status: StepStatus::NumericalError, iterations: it });
+    }
+    if inf_norm(&ws.z) > 1e12 * r.scale_d {
+        return Some(SocpOutcome { status: diverged(p.g, p.pattern, p.c, p.dim, ws), iterations: it });
+    }
+    if res_d <= tol && res_p <= tol && gap_rel <= STRICT_GAP * tol {
+        return Some(SocpOutcome { status: StepStatus::Solved, iterations: it - 1 });
+    }
+    let level = if res_d <= tol && res_p <= tol && gap_rel <= tol {
+        Some(StepStatus::Solved)
+    } else if res_d <= reduced && res_p <= reduced && gap_rel <= reduced {
+        Some(StepStatus::AlmostSolved)
+    } else {
+        None
+    };
+    let rank = |l: Option<StepStatus>| match l {
+        Some(StepStatus::Solved) => 2,
+        Some(_) => 1,
+        None => 0,
+    };
+    if rank(level) > 0 && rank(level) >= rank(ws.best.status) {
+        ws.best.keep(&ws.v, &ws.s, &ws.z, level, it - 1);
+    } else if rank(level) < rank(ws.best.status) {
+        let lost = SocpOutcome { status: StepStatus::NumericalError, iterations: it - 1 };
+        return Some(ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, lost));
+    }
+    None
+}
+
+/// The Nesterov-Todd scaling of every cone (and `lambda = W z`) and the reduced matrix
+/// `K = Q + (W^-1 G)'(W^-1 G)`, factored; `false` when an iterate is numerically on a cone's
+/// boundary or `K` does not factor.
+fn rescale(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
+    for k in 0..p.n_cones {
+        let b = k * p.dim..(k + 1) * p.dim;
+        if nt_scaling(
+            &ws.s[b.clone()],
+            &ws.z[b.clone()],
+            &mut ws.sc.w[k],
+            &mut ws.sc.winv[k],
+            &mut ws.lambda[b],
+        )
+        .is_none()
+        {
+            return false;
+        }
+    }
+    ws.sc.factor(p.cost, p.g, p.pattern, p.dim)
+}
+
+/// The predictor: the affine direction of `lambda o (dz~ + ds~) = -lambda o lambda` (so
+/// `r3 = -lambda`) into `ws.dir`; returns Mehrotra's centering `sigma = (gap_aff / gap)^3`.
+fn predictor(p: &Problem<'_>, ws: &mut SocpWorkspace, gap: f64) -> f64 {
+    for i in 0..p.n {
+        ws.rhs.v[i] = -ws.rd[i];
+    }
+    for r in 0..p.m {
+        ws.rhs.s[r] = -ws.rp[r];
+        ws.rhs.z[r] = -ws.lambda[r];
+    }
+    direction(p.cost, p.g, p.pattern, p.dim, ws, false);
+    let dim = p.dim;
+    let alpha_aff = max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim)).min(1.0);
+    let mut gap_aff = 0.0;
+    for r in 0..p.m {
+        gap_aff += (ws.s[r] + alpha_aff * ws.dir.s[r]) * (ws.z[r] + alpha_aff * ws.dir.z[r]);
+    }
+    (gap_aff.max(0.0) / gap).powi(3).clamp(0.0, 1.0)
+}
+
+/// The corrector direction into `ws.dir` (the affine one moves to `ws.aff`):
+/// `lambda o (dz~ + ds~) = -lambda o lambda - ds~a o dz~a + sigma mu e`, with the scaled affine
+/// directions `ds~a = W^-1 ds_a`, `dz~a = W dz_a`.
+fn corrector(p: &Problem<'_>, ws: &mut SocpWorkspace, sigma: f64, mu: f64) {
+    let dim = p.dim;
     let mut blk = [0.0; MAX_DIM];
     let mut blk2 = [0.0; MAX_DIM];
-    for it in 1..=max_iter {
-        // Residuals rd = Q v - tau - G'z, rp = G v + c - s.
-        set(&mut ws.rd, n, 0.0);
-        super::problem::mat_vec(&cost.q, n, &ws.v, &mut ws.rd);
-        tr_mul_sparse(g, pattern, &ws.z, &mut ws.sc.tn);
-        for i in 0..n {
-            ws.rd[i] -= tau[i] + ws.sc.tn[i];
+    std::mem::swap(&mut ws.aff, &mut ws.dir);
+    for k in 0..p.n_cones {
+        let b = k * dim..(k + 1) * dim;
+        block_mul(&ws.sc.winv[k], &ws.aff.s[b.clone()], &mut blk[..dim]);
+        block_mul(&ws.sc.w[k], &ws.aff.z[b.clone()], &mut blk2[..dim]);
+        let r3 = &mut ws.rhs.z[b.clone()];
+        jordan(&blk[..dim], &blk2[..dim], r3);
+        for x in r3.iter_mut() {
+            *x = -*x;
         }
-        ws.rp.clear();
-        ws.rp.extend((0..m).map(|r| dot(g.row(r), &ws.v) + c[r] - ws.s[r]));
-        let gap = dot(&ws.s, &ws.z);
-        let mu = gap / n_cones as f64;
-        // Residuals relative to the sizes of their terms (as Clarabel's criteria).
-        let scale_d = scale_d.max(1.0 + inf_norm(&ws.sc.tn));
-        let (res_d, res_p) = (inf_norm(&ws.rd) / scale_d, inf_norm(&ws.rp) / scale_p);
-        let finite = mu.is_finite() && res_d.is_finite() && res_p.is_finite();
-        if !finite {
-            return SocpOutcome { status: StepStatus::NumericalError, iterations: it };
+        r3[0] += sigma * mu;
+        jordan_solve(&ws.lambda[b.clone()], r3);
+        for (x, l) in r3.iter_mut().zip(&ws.lambda[b]) {
+            *x -= l;
         }
-        if inf_norm(&ws.z) > 1e12 * scale_d {
-            return SocpOutcome { status: diverged(g, pattern, c, dim, ws), iterations: it };
-        }
-        let gap_rel = gap / (scale_p * scale_d);
-        // Converged: the residuals at `tol` and the gap 100 times below (v converges more slowly
-        // than the gap on nearly degenerate contacts). Iterates with the gap only at `tol`
-        // (Clarabel's criterion) or at the reduced tolerance are kept, to return when the
-        // reduced matrix's conditioning ends the progress first.
-        if res_d <= tol && res_p <= tol && gap_rel <= STRICT_GAP * tol {
-            return SocpOutcome { status: StepStatus::Solved, iterations: it - 1 };
-        }
-        let level = if res_d <= tol && res_p <= tol && gap_rel <= tol {
-            Some(StepStatus::Solved)
-        } else if res_d <= reduced && res_p <= reduced && gap_rel <= reduced {
-            Some(StepStatus::AlmostSolved)
-        } else {
-            None
-        };
-        let rank = |l: Option<StepStatus>| match l {
-            Some(StepStatus::Solved) => 2,
-            Some(_) => 1,
-            None => 0,
-        };
-        if rank(level) > 0 && rank(level) >= rank(ws.best.status) {
-            ws.best.keep(&ws.v, &ws.s, &ws.z, level, it - 1);
-        } else if rank(level) < rank(ws.best.status) {
-            let lost = SocpOutcome { status: StepStatus::NumericalError, iterations: it - 1 };
-            return ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, lost);
-        }
-        let stalled = SocpOutcome { status: StepStatus::NumericalError, iterations: it - 1 };
-        // Scaling and the reduced matrix K = Q + (W^-1 G)'(W^-1 G).
-        for k in 0..n_cones {
-            let b = k * dim..(k + 1) * dim;
-            if nt_scaling(
-                &ws.s[b.clone()],
-                &ws.z[b.clone()],
-                &mut ws.sc.w[k],
-                &mut ws.sc.winv[k],
-                &mut ws.lambda[b],
-            )
-            .is_none()
-            {
-                return ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, stalled);
-            }
-        }
-        if !ws.sc.factor(cost, g, pattern, dim) {
-            return ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, stalled);
-        }
-        // Predictor: lambda o (dz~ + ds~) = -lambda o lambda, so r3 = -lambda.
-        for i in 0..n {
-            ws.rhs.v[i] = -ws.rd[i];
-        }
-        for r in 0..m {
-            ws.rhs.s[r] = -ws.rp[r];
-            ws.rhs.z[r] = -ws.lambda[r];
-        }
-        direction(cost, g, pattern, dim, ws, false);
-        let alpha_aff = max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim)).min(1.0);
-        let mut gap_aff = 0.0;
-        for r in 0..m {
-            gap_aff += (ws.s[r] + alpha_aff * ws.dir.s[r]) * (ws.z[r] + alpha_aff * ws.dir.z[r]);
-        }
-        let sigma = (gap_aff.max(0.0) / gap).powi(3).clamp(0.0, 1.0);
-        // Corrector: lambda o (dz~ + ds~) = -lambda o lambda - ds~a o dz~a + sigma mu e, with the
-        // scaled affine directions ds~a = W^-1 ds_a, dz~a = W dz_a.
-        std::mem::swap(&mut ws.aff, &mut ws.dir);
-        for k in 0..n_cones {
-            let b = k * dim..(k + 1) * dim;
-            block_mul(&ws.sc.winv[k], &ws.aff.s[b.clone()], &mut blk[..dim]);
-            block_mul(&ws.sc.w[k], &ws.aff.z[b.clone()], &mut blk2[..dim]);
-            let r3 = &mut ws.rhs.z[b.clone()];
-            jordan(&blk[..dim], &blk2[..dim], r3);
-            for x in r3.iter_mut() {
-                *x = -*x;
-            }
-            r3[0] += sigma * mu;
-            jordan_solve(&ws.lambda[b.clone()], r3);
-            for (x, l) in r3.iter_mut().zip(&ws.lambda[b]) {
-                *x -= l;
-            }
-        }
-        direction(cost, g, pattern, dim, ws, true);
-        let mut alpha =
-            (0.99 * max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim))).min(1.0);
-        // Rounding can leave a full step a hair outside a cone whose slack goes to zero (a
-        // sticking contact: s at the apex); shorten the step then.
-        let mut inside = false;
-        for _ in 0..20 {
-            if alpha.is_nan() || alpha <= 1e-12 {
-                break;
-            }
-            ws.sc.t.clear();
-            ws.sc.t.extend(ws.s.iter().zip(&ws.dir.s).map(|(x, d)| x + alpha * d));
-            ws.lambda.clear();
-            ws.lambda.extend(ws.z.iter().zip(&ws.dir.z).map(|(x, d)| x + alpha * d));
-            if strictly_inside(&ws.sc.t, dim) && strictly_inside(&ws.lambda, dim) {
-                inside = true;
-                break;
-            }
-            alpha *= 0.5;
-        }
-        if !inside {
-            return ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, stalled);
-        }
-        for i in 0..n {
-            ws.v[i] += alpha * ws.dir.v[i];
-        }
-        std::mem::swap(&mut ws.s, &mut ws.sc.t);
-        std::mem::swap(&mut ws.z, &mut ws.lambda);
     }
-    let limit = SocpOutcome { status: StepStatus::IterationLimit, iterations: max_iter };
-    ws.best.restore(&mut ws.v, &mut ws.s, &mut ws.z, limit)
+    direction(p.cost, p.g, p.pattern, p.dim, ws, true);
+}
+
+/// Steps along `ws.dir` by 0.99 of the largest step inside the cones (at most 1); `false` when no
+/// step keeps `s` and `z` strictly inside.
+fn take_step(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
+    let dim = p.dim;
+    let mut alpha = (0.99 * max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim))).min(1.0);
+    // Rounding can leave a full step a hair outside a cone whose slack goes to zero (a
+    // sticking contact: s at the apex); shorten the step then.
+    let mut inside = false;
+    for _ in 0..20 {
+        if alpha.is_nan() || alpha <= 1e-12 {
+            break;
+        }
+        ws.sc.t.clear();
+        ws.sc.t.extend(ws.s.iter().zip(&ws.dir.s).map(|(x, d)| x + alpha * d));
+        ws.lambda.clear();
+        ws.lambda.extend(ws.z.iter().zip(&ws.dir.z).map(|(x, d)| x + alpha * d));
+        if strictly_inside(&ws.sc.t, dim) && strictly_inside(&ws.lambda, dim) {
+            inside = true;
+            break;
+        }
+        alpha *= 0.5;
+    }
+    if !inside {
+        return false;
+    }
+    for i in 0..p.n {
+        ws.v[i] += alpha * ws.dir.v[i];
+    }
+    std::mem::swap(&mut ws.s, &mut ws.sc.t);
+    std::mem::swap(&mut ws.z, &mut ws.lambda);
+    true
 }
 
 /// Verdict when the multipliers grow without bound: `Infeasible` if `y = z / |z|` is an

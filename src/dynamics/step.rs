@@ -575,8 +575,6 @@ impl<'m> Simulator<'m> {
     /// adding the contacts its solution leaves outside (at most [`PHASE1_ROUNDS`] rounds; then
     /// all contacts at once).
     fn phase1(&mut self) -> bool {
-        let friction = self.cons.friction;
-        let rpc = friction.rows_per_contact();
         // For the cone, the dense QP over the inscribed pyramid `w0 >= +-w1 +- w2` (its feasible
         // points are strictly inside the cone once w0 is pushed in by the margin): our own dense
         // solver, with Clarabel on the cone itself only as a fallback.
@@ -584,106 +582,123 @@ impl<'m> Simulator<'m> {
         if pyramid {
             self.inscribed_pyramid();
         }
-        let n_contacts = self.cons.contacts.len();
-        let s = &self.settings;
         for shrink in [1.0, 1e-2, 1e-4] {
-            let margin = s.phase1_margin * shrink / s.h;
-            // The rows (the inscribed pyramid's for the cone) and the margin of each.
-            let (g, _, c0) = if pyramid {
-                (&self.p1_g, &self.p1_pattern, &self.p1_c)
-            } else {
-                (&self.bar.g, &self.bar.pattern, &self.bar.c)
-            };
-            let per = g.rows.checked_div(n_contacts).unwrap_or(1);
-            let row_margin: Vec<f64> = (0..g.rows)
-                .map(|r| {
-                    let mu = self.cons.contacts[r / per].mu;
-                    margin * friction.phi_weight(mu, if pyramid { 0 } else { r % per })
-                })
-                .collect();
-            let shifted: Vec<f64> = c0.iter().zip(&row_margin).map(|(c, m)| c - m).collect();
-            let outside = |v: &[f64], k: usize, frac: f64| {
-                (k * per..(k + 1) * per).any(|r| dot(g.row(r), v) + c0[r] < frac * row_margin[r])
-            };
-            let interior = |v: &[f64]| (0..n_contacts).all(|k| !outside(v, k, 0.1));
-            // Start with the contacts outside at `v = 0` or at the unconstrained minimizer
-            // `Q^-1 tau` (where the interior-point solve starts).
-            let zero = vec![0.0; self.model.n_v];
-            let mut free = self.tau.clone();
-            cholesky_solve_in_place(&self.cost.q_chol, self.model.n_v, &mut free);
-            let mut active: Vec<bool> =
-                (0..n_contacts).map(|k| outside(&zero, k, 1.0) || outside(&free, k, 1.0)).collect();
-            let mut found = false;
-            for round in 0..=PHASE1_ROUNDS {
-                if round == PHASE1_ROUNDS {
-                    active.iter_mut().for_each(|a| *a = true);
-                }
-                let model = self.model;
-                let cols = self.cons.contacts.iter().map(|c| model.pair_columns(c.pair));
-                gather_rows(g, &shifted, per, &active, cols, &mut self.sub);
-                let sub = &self.sub;
-                let o = dense_qp::solve_until(
-                    &self.cost,
-                    &self.tau,
-                    &sub.g,
-                    &sub.pattern,
-                    &sub.c,
-                    s.exact_tol.max(1e-8),
-                    s.exact_max_iterations,
-                    &mut self.qp,
-                    interior,
-                );
-                // Any strictly feasible point will do: the last iterate even when the solve
-                // stopped short.
-                let usable = o.status.is_ok()
-                    || o.status == StepStatus::NumericalError
-                    || o.status == StepStatus::IterationLimit;
-                if !usable || !self.qp.v.iter().all(|x| x.is_finite()) {
-                    break;
-                }
-                if interior(&self.qp.v) {
-                    found = true;
-                    break;
-                }
-                let mut added = false;
-                for (k, a) in active.iter_mut().enumerate() {
-                    if !*a && outside(&self.qp.v, k, 1.0) {
-                        *a = true;
-                        added = true;
-                    }
-                }
-                if !added && active.iter().all(|a| *a) {
-                    break;
-                }
-            }
-            if found
-                && self.qp.v.len() == self.model.n_v
-                && smoothed::strictly_feasible(&self.bar, &self.qp.v, &mut self.newton.s)
-            {
-                self.newton.v.clone_from(&self.qp.v);
+            let margin = self.settings.phase1_margin * shrink / self.settings.h;
+            if self.phase1_dense(margin, pyramid) || (pyramid && self.phase1_cone(margin)) {
                 return true;
             }
-            if pyramid {
-                let mut c = self.bar.c.clone();
-                for (k, contact) in self.cons.contacts.iter().enumerate() {
-                    for r in 0..rpc {
-                        c[k * rpc + r] -= margin * friction.phi_weight(contact.mu, r);
-                    }
-                }
-                let o = exact_clarabel::solve(
-                    &self.cost,
-                    &self.tau,
-                    &self.bar.g,
-                    &c,
-                    self.bar.cone,
-                    s.exact_tol,
-                    s.exact_max_iterations,
-                );
-                if o.status.is_ok() && smoothed::strictly_feasible(&self.bar, &o.v, &mut self.newton.s) {
-                    self.newton.v = o.v;
-                    return true;
+        }
+        false
+    }
+
+    /// Phase 1 at `margin` (m/s) by the dense QP (over the inscribed pyramid when `pyramid`) on
+    /// a growing set of contacts; `true` with a strictly feasible start in `self.newton.v`.
+    fn phase1_dense(&mut self, margin: f64, pyramid: bool) -> bool {
+        let friction = self.cons.friction;
+        let n_contacts = self.cons.contacts.len();
+        let s = &self.settings;
+        // The rows (the inscribed pyramid's for the cone) and the margin of each.
+        let (g, _, c0) = if pyramid {
+            (&self.p1_g, &self.p1_pattern, &self.p1_c)
+        } else {
+            (&self.bar.g, &self.bar.pattern, &self.bar.c)
+        };
+        let per = g.rows.checked_div(n_contacts).unwrap_or(1);
+        let row_margin: Vec<f64> = (0..g.rows)
+            .map(|r| {
+                let mu = self.cons.contacts[r / per].mu;
+                margin * friction.phi_weight(mu, if pyramid { 0 } else { r % per })
+            })
+            .collect();
+        let shifted: Vec<f64> = c0.iter().zip(&row_margin).map(|(c, m)| c - m).collect();
+        let outside = |v: &[f64], k: usize, frac: f64| {
+            (k * per..(k + 1) * per).any(|r| dot(g.row(r), v) + c0[r] < frac * row_margin[r])
+        };
+        let interior = |v: &[f64]| (0..n_contacts).all(|k| !outside(v, k, 0.1));
+        // Start with the contacts outside at `v = 0` or at the unconstrained minimizer
+        // `Q^-1 tau` (where the interior-point solve starts).
+        let zero = vec![0.0; self.model.n_v];
+        let mut free = self.tau.clone();
+        cholesky_solve_in_place(&self.cost.q_chol, self.model.n_v, &mut free);
+        let mut active: Vec<bool> =
+            (0..n_contacts).map(|k| outside(&zero, k, 1.0) || outside(&free, k, 1.0)).collect();
+        let mut found = false;
+        for round in 0..=PHASE1_ROUNDS {
+            if round == PHASE1_ROUNDS {
+                active.iter_mut().for_each(|a| *a = true);
+            }
+            let model = self.model;
+            let cols = self.cons.contacts.iter().map(|c| model.pair_columns(c.pair));
+            gather_rows(g, &shifted, per, &active, cols, &mut self.sub);
+            let sub = &self.sub;
+            let o = dense_qp::solve_until(
+                &self.cost,
+                &self.tau,
+                &sub.g,
+                &sub.pattern,
+                &sub.c,
+                s.exact_tol.max(1e-8),
+                s.exact_max_iterations,
+                &mut self.qp,
+                interior,
+            );
+            // Any strictly feasible point will do: the last iterate even when the solve
+            // stopped short.
+            let usable = o.status.is_ok()
+                || o.status == StepStatus::NumericalError
+                || o.status == StepStatus::IterationLimit;
+            if !usable || !self.qp.v.iter().all(|x| x.is_finite()) {
+                break;
+            }
+            if interior(&self.qp.v) {
+                found = true;
+                break;
+            }
+            let mut added = false;
+            for (k, a) in active.iter_mut().enumerate() {
+                if !*a && outside(&self.qp.v, k, 1.0) {
+                    *a = true;
+                    added = true;
                 }
             }
+            if !added && active.iter().all(|a| *a) {
+                break;
+            }
+        }
+        if found
+            && self.qp.v.len() == self.model.n_v
+            && smoothed::strictly_feasible(&self.bar, &self.qp.v, &mut self.newton.s)
+        {
+            self.newton.v.clone_from(&self.qp.v);
+            return true;
+        }
+        false
+    }
+
+    /// Phase 1 at `margin` (m/s) by Clarabel on the cone itself (the fallback when the pyramid's
+    /// dense QP found no start); `true` with a strictly feasible start in `self.newton.v`.
+    fn phase1_cone(&mut self, margin: f64) -> bool {
+        let friction = self.cons.friction;
+        let rpc = friction.rows_per_contact();
+        let s = &self.settings;
+        let mut c = self.bar.c.clone();
+        for (k, contact) in self.cons.contacts.iter().enumerate() {
+            for r in 0..rpc {
+                c[k * rpc + r] -= margin * friction.phi_weight(contact.mu, r);
+            }
+        }
+        let o = exact_clarabel::solve(
+            &self.cost,
+            &self.tau,
+            &self.bar.g,
+            &c,
+            self.bar.cone,
+            s.exact_tol,
+            s.exact_max_iterations,
+        );
+        if o.status.is_ok() && smoothed::strictly_feasible(&self.bar, &o.v, &mut self.newton.s) {
+            self.newton.v = o.v;
+            return true;
         }
         false
     }
