@@ -5,41 +5,19 @@
 use super::failure::{PlanFailure, PlanFailures};
 use super::nearest::NearestIndex;
 use super::node::{Edge, Node, Reachability};
+use super::problem::PlanProblem;
 use super::regrasp::Regrasper;
-use super::settings::{NearestMetric, PlannerSettings, RegraspMode, RolloutMode};
+use super::settings::{NearestMetric, RegraspMode, RolloutMode};
 use super::start::check_start;
 use super::status::PlanStatus;
-use crate::dynamics::{DynamicsSettings, Mode, Simulator, StepOutput, StepRequest};
+use crate::dynamics::{Mode, Simulator, StepOutput, StepRequest};
 use crate::goal::GoalCost;
-use crate::model::{FieldError, Model, ObjectBlock};
-use crate::sampler::SamplerSettings;
-use crate::trajopt::{TrajoptSettings, capped_command, linearize};
+use crate::model::{FieldError, ObjectBlock};
+use crate::trajopt::{capped_command, linearize};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-
-/// A planning query with everything it uses.
-#[derive(Clone, Copy, Debug)]
-pub struct PlanProblem<'a> {
-    /// The system.
-    pub model: &'a Model,
-    /// Dynamics settings.
-    pub dynamics: &'a DynamicsSettings,
-    /// The capped one-step command (cap, kappa of the linearization).
-    pub trajopt: &'a TrajoptSettings,
-    /// Sampler settings of goal-conditioned regrasps.
-    pub sampler: &'a SamplerSettings,
-    /// Planner settings.
-    pub settings: &'a PlannerSettings,
-    /// Start configuration.
-    pub start: &'a [f64],
-    /// Goal object pose and weights (with the model's object layout).
-    pub goal: &'a GoalCost,
-    /// Bounds of the object sampling coordinates for subgoals, one per object tangent
-    /// coordinate (roll, pitch, yaw for a quaternion block; see [`crate::task::QuerySpec`]).
-    pub object_bounds: &'a [[f64; 2]],
-}
 
 /// One iteration, for observers.
 #[derive(Clone, Debug, PartialEq)]
@@ -311,6 +289,176 @@ impl<'a> Planner<'a> {
     }
 }
 
+/// What one iteration did: the node it grew from, the nodes it added and why it stopped adding.
+struct Growth {
+    nearest: usize,
+    added: Vec<usize>,
+    failure: Option<PlanFailure>,
+}
+
+/// The state of a run the iterations share beside the tree: the RNG, the regrasp sampler, the
+/// regrasp count, and per node whether its goal-directed extension was tried and how many goal
+/// regrasps it made.
+struct Search<'a> {
+    rng: ChaCha8Rng,
+    regrasper: Regrasper<'a>,
+    regrasps: usize,
+    tried: Vec<bool>,
+    goal_regrasps: Vec<usize>,
+}
+
+impl<'a> Planner<'a> {
+    /// A planner for `p` with an empty tree.
+    fn new(p: &PlanProblem<'a>) -> Planner<'a> {
+        let m = p.model;
+        Planner {
+            p: *p,
+            sim: Simulator::new(m, p.dynamics.clone()),
+            out: StepOutput::default(),
+            nodes: Vec::new(),
+            index: NearestIndex::new(p.goal.layout.clone()),
+            failures: PlanFailures::default(),
+            limits: m.robot_limits(),
+            objective: GoalCost::new(
+                p.goal.layout.clone(),
+                p.goal.goal.clone(),
+                p.settings.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone()),
+            ),
+            origins: m
+                .object_origins()
+                .into_iter()
+                .map(|o| o.into_iter().map(|i| (i, p.start[i])).collect())
+                .collect(),
+            nearest: NearestTiming::default(),
+        }
+    }
+
+    /// Checks the start ([`check_start`]) and adds it as the root; `false` when it is
+    /// inadmissible or its linearization failed. With `max_object_travel` the object bounds are
+    /// only the subgoal box: the start may be outside it.
+    fn add_root(&mut self) -> bool {
+        let (m, s) = (self.p.model, self.p.settings);
+        let unbounded = vec![[f64::NEG_INFINITY, f64::INFINITY]; m.n_v_obj];
+        let start_bounds = if s.max_object_travel.is_some() { &unbounded[..] } else { self.p.object_bounds };
+        check_start(m, start_bounds, self.p.start, s.start_penetration, "start").is_ok()
+            && self.add(self.p.start.to_vec(), None, Edge::Root, 0).is_some()
+    }
+
+    /// The subgoal of an iteration: the goal, or an object pose drawn uniformly from the object
+    /// bounds.
+    fn subgoal(&self, towards_goal: bool, rng: &mut ChaCha8Rng) -> Vec<f64> {
+        let p = &self.p;
+        if towards_goal {
+            return p.goal.goal.clone();
+        }
+        let sample: Vec<f64> = p.object_bounds.iter().map(|b| rng.random_range(b[0]..=b[1])).collect();
+        let mut x = vec![0.0; p.model.n_u_obj];
+        p.goal.layout.from_sampling(&sample, &mut x);
+        x
+    }
+
+    /// A goal-directed iteration. Such an extension is deterministic, so each node makes at most
+    /// one (`tried`). When the node nearest to the goal has tried, a regrasp there (at most
+    /// `goal_regrasps` per node) gives it a new contact to push with; beyond that the nearest
+    /// untried node extends.
+    fn towards_goal(&mut self, search: &mut Search<'_>, subgoal: &[f64], iteration: usize) -> Growth {
+        let s = self.p.settings;
+        let mut added = Vec::new();
+        let (overall, _) = self.timed_nearest(|index| index.nearest(subgoal)).expect("the tree has its root");
+        search.tried.resize(self.nodes.len(), false);
+        search.goal_regrasps.resize(self.nodes.len(), 0);
+        if !search.tried[overall] {
+            let failure = self.connect(overall, iteration, &mut search.tried, &mut added);
+            return Growth { nearest: overall, added, failure };
+        }
+        if s.regrasp != RegraspMode::None && search.goal_regrasps[overall] < s.goal_regrasps {
+            search.goal_regrasps[overall] += 1;
+            let failure =
+                match self.regrasp(&mut search.regrasper, overall, subgoal, &mut search.rng, iteration) {
+                    Ok(j) => {
+                        search.regrasps += 1;
+                        added.push(j);
+                        self.connect(j, iteration, &mut search.tried, &mut added)
+                    }
+                    Err(e) => Some(e),
+                };
+            return Growth { nearest: overall, added, failure };
+        }
+        let tried = &search.tried;
+        match self.timed_nearest(|index| index.nearest_where(subgoal, |i| !tried[i])) {
+            Some((i, _)) => {
+                let failure = self.connect(i, iteration, &mut search.tried, &mut added);
+                Growth { nearest: i, added, failure }
+            }
+            None => {
+                let failure = Some(self.failures.record(PlanFailure::NoProgress));
+                Growth { nearest: overall, added, failure }
+            }
+        }
+    }
+
+    /// An exploring iteration: the node nearest to the random `subgoal` regrasps (with
+    /// probability `p_regrasp`) or extends towards it.
+    fn explore(&mut self, search: &mut Search<'_>, subgoal: &[f64], iteration: usize) -> Growth {
+        let s = self.p.settings;
+        let (i, _) = self.timed_nearest(|index| index.nearest(subgoal)).expect("the tree has its root");
+        let regrasp = s.regrasp != RegraspMode::None && search.rng.random::<f64>() < s.p_regrasp;
+        let r = if regrasp {
+            self.regrasp(&mut search.regrasper, i, subgoal, &mut search.rng, iteration)
+                .inspect(|_| search.regrasps += 1)
+        } else {
+            self.extend(i, subgoal, iteration)
+        };
+        match r {
+            Ok(j) => Growth { nearest: i, added: vec![j], failure: None },
+            Err(e) => Growth { nearest: i, added: Vec::new(), failure: Some(e) },
+        }
+    }
+
+    /// The result of the run started at `t0`, given to `observer`: the node closest to the goal
+    /// and the path to it.
+    fn finish(
+        self,
+        t0: Instant,
+        status: PlanStatus,
+        iterations: usize,
+        regrasps: usize,
+        observer: &mut dyn PlanObserver,
+    ) -> PlanResult {
+        let goal = self.p.goal;
+        let (best, final_distance) = self
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (i, goal.distance(&n.q)))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .unwrap_or((0, f64::INFINITY));
+        let mut path = Vec::new();
+        if !self.nodes.is_empty() {
+            let mut k = Some(best);
+            while let Some(i) = k {
+                path.push(i);
+                k = self.nodes[i].parent;
+            }
+            path.reverse();
+        }
+        let result = PlanResult {
+            status,
+            nodes: self.nodes,
+            iterations,
+            regrasps,
+            time_s: t0.elapsed().as_secs_f64(),
+            best,
+            final_distance,
+            path,
+            failures: self.failures,
+            nearest: self.nearest,
+        };
+        observer.finished(&result);
+        result
+    }
+}
+
 /// Plans from `p.start` to `p.goal` with the seeded RNG; stops on the goal, the node, iteration
 /// or time limit, or when `interrupt` is set. Inputs of the wrong length and invalid settings are
 /// an error ([`PlanProblem::validate`]); an inadmissible start ([`check_start`]) is the status
@@ -323,156 +471,43 @@ pub fn plan(
 ) -> Result<PlanResult, FieldError> {
     p.validate()?;
     let t0 = Instant::now();
-    let m = p.model;
-    let no = m.n_u_obj;
     let s = p.settings;
-    let mut planner = Planner {
-        p: *p,
-        sim: Simulator::new(m, p.dynamics.clone()),
-        out: StepOutput::default(),
-        nodes: Vec::new(),
-        index: NearestIndex::new(p.goal.layout.clone()),
-        failures: PlanFailures::default(),
-        limits: m.robot_limits(),
-        objective: GoalCost::new(
-            p.goal.layout.clone(),
-            p.goal.goal.clone(),
-            s.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone()),
-        ),
-        origins: m
-            .object_origins()
-            .into_iter()
-            .map(|o| o.into_iter().map(|i| (i, p.start[i])).collect())
-            .collect(),
-        nearest: NearestTiming::default(),
-    };
-    let finish = |planner: Planner<'_>,
-                  status: PlanStatus,
-                  iterations: usize,
-                  regrasps: usize,
-                  observer: &mut dyn PlanObserver| {
-        let goal = planner.p.goal;
-        let (best, final_distance) = planner
-            .nodes
-            .iter()
-            .enumerate()
-            .map(|(i, n)| (i, goal.distance(&n.q)))
-            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
-            .unwrap_or((0, f64::INFINITY));
-        let mut path = Vec::new();
-        if !planner.nodes.is_empty() {
-            let mut k = Some(best);
-            while let Some(i) = k {
-                path.push(i);
-                k = planner.nodes[i].parent;
-            }
-            path.reverse();
-        }
-        let result = PlanResult {
-            status,
-            nodes: planner.nodes,
-            iterations,
-            regrasps,
-            time_s: t0.elapsed().as_secs_f64(),
-            best,
-            final_distance,
-            path,
-            failures: planner.failures,
-            nearest: planner.nearest,
-        };
-        observer.finished(&result);
-        result
-    };
-    // With `max_object_travel` the object bounds are only the subgoal box: the start may be
-    // outside it.
-    let unbounded = vec![[f64::NEG_INFINITY, f64::INFINITY]; m.n_v_obj];
-    let start_bounds = if s.max_object_travel.is_some() { &unbounded[..] } else { p.object_bounds };
-    if check_start(m, start_bounds, p.start, s.start_penetration, "start").is_err()
-        || planner.add(p.start.to_vec(), None, Edge::Root, 0).is_none()
-    {
-        return Ok(finish(planner, PlanStatus::InvalidStart, 0, 0, observer));
+    let mut planner = Planner::new(p);
+    if !planner.add_root() {
+        return Ok(planner.finish(t0, PlanStatus::InvalidStart, 0, 0, observer));
     }
     observer.started(&planner.nodes);
     let mut best_distance = p.goal.distance(p.start);
     if best_distance <= s.tolerance {
-        return Ok(finish(planner, PlanStatus::Reached, 0, 0, observer));
+        return Ok(planner.finish(t0, PlanStatus::Reached, 0, 0, observer));
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut regrasper = Regrasper::new(m, p.dynamics, p.trajopt, p.sampler, s, planner.objective.clone());
-    let mut regrasps = 0;
-    let mut tried = vec![false; 1];
-    let mut goal_regrasps: Vec<usize> = vec![0; 1];
+    let mut search = Search {
+        rng: ChaCha8Rng::seed_from_u64(seed),
+        regrasper: Regrasper::new(p.model, p.dynamics, p.trajopt, p.sampler, s, planner.objective.clone()),
+        regrasps: 0,
+        tried: vec![false; 1],
+        goal_regrasps: vec![0; 1],
+    };
     for it in 0..s.max_iterations {
-        if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
-            return Ok(finish(planner, PlanStatus::Interrupted, it, regrasps, observer));
-        }
-        if s.time_limit.is_some_and(|t| t0.elapsed().as_secs_f64() >= t) {
-            return Ok(finish(planner, PlanStatus::TimeLimit, it, regrasps, observer));
-        }
-        let towards_goal = rng.random::<f64>() < s.p_goal;
-        let subgoal: Vec<f64> = if towards_goal {
-            p.goal.goal.clone()
+        let stop = if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            Some(PlanStatus::Interrupted)
+        } else if s.time_limit.is_some_and(|t| t0.elapsed().as_secs_f64() >= t) {
+            Some(PlanStatus::TimeLimit)
         } else {
-            let sample: Vec<f64> = p.object_bounds.iter().map(|b| rng.random_range(b[0]..=b[1])).collect();
-            let mut x = vec![0.0; no];
-            p.goal.layout.from_sampling(&sample, &mut x);
-            x
+            None
         };
-        // Goal-directed iterations: a goal-directed extension is deterministic, so each node
-        // makes at most one (`tried`). When the node nearest to the goal has tried, a regrasp
-        // there (at most `goal_regrasps` per node) gives it a new contact to push with; beyond
-        // that the nearest untried node extends.
-        let mut added = Vec::new();
-        let mut failure = None;
-        let nearest;
-        if towards_goal {
-            let (overall, _) =
-                planner.timed_nearest(|index| index.nearest(&subgoal)).expect("the tree has its root");
-            tried.resize(planner.nodes.len(), false);
-            goal_regrasps.resize(planner.nodes.len(), 0);
-            if !tried[overall] {
-                nearest = overall;
-                failure = planner.connect(overall, it + 1, &mut tried, &mut added);
-            } else if s.regrasp != RegraspMode::None && goal_regrasps[overall] < s.goal_regrasps {
-                nearest = overall;
-                goal_regrasps[overall] += 1;
-                match planner.regrasp(&mut regrasper, overall, &subgoal, &mut rng, it + 1) {
-                    Ok(j) => {
-                        regrasps += 1;
-                        added.push(j);
-                        failure = planner.connect(j, it + 1, &mut tried, &mut added);
-                    }
-                    Err(e) => failure = Some(e),
-                }
-            } else {
-                match planner.timed_nearest(|index| index.nearest_where(&subgoal, |i| !tried[i])) {
-                    Some((i, _)) => {
-                        nearest = i;
-                        failure = planner.connect(i, it + 1, &mut tried, &mut added);
-                    }
-                    None => {
-                        nearest = overall;
-                        failure = Some(planner.failures.record(PlanFailure::NoProgress));
-                    }
-                }
-            }
-        } else {
-            let (i, _) =
-                planner.timed_nearest(|index| index.nearest(&subgoal)).expect("the tree has its root");
-            nearest = i;
-            let regrasp = s.regrasp != RegraspMode::None && rng.random::<f64>() < s.p_regrasp;
-            let r = if regrasp {
-                planner.regrasp(&mut regrasper, i, &subgoal, &mut rng, it + 1).inspect(|_| regrasps += 1)
-            } else {
-                planner.extend(i, &subgoal, it + 1)
-            };
-            match r {
-                Ok(j) => added.push(j),
-                Err(e) => failure = Some(e),
-            }
+        if let Some(status) = stop {
+            return Ok(planner.finish(t0, status, it, search.regrasps, observer));
         }
+        let towards_goal = search.rng.random::<f64>() < s.p_goal;
+        let subgoal = planner.subgoal(towards_goal, &mut search.rng);
+        let grown = if towards_goal {
+            planner.towards_goal(&mut search, &subgoal, it + 1)
+        } else {
+            planner.explore(&mut search, &subgoal, it + 1)
+        };
         let mut reached = false;
-        for &j in &added {
+        for &j in &grown.added {
             let d = p.goal.distance(&planner.nodes[j].q);
             best_distance = best_distance.min(d);
             reached |= d <= s.tolerance;
@@ -482,19 +517,21 @@ pub fn plan(
             iteration: it,
             subgoal,
             towards_goal,
-            nearest,
-            added,
-            failure,
+            nearest: grown.nearest,
+            added: grown.added,
+            failure: grown.failure,
             nodes: planner.nodes.len(),
             best_distance,
         };
         observer.iteration(&info, &planner.nodes);
-        if reached {
-            return Ok(finish(planner, PlanStatus::Reached, it + 1, regrasps, observer));
-        }
-        if planner.nodes.len() >= s.max_nodes {
-            return Ok(finish(planner, PlanStatus::NodeLimit, it + 1, regrasps, observer));
-        }
+        let status = if reached {
+            PlanStatus::Reached
+        } else if planner.nodes.len() >= s.max_nodes {
+            PlanStatus::NodeLimit
+        } else {
+            continue;
+        };
+        return Ok(planner.finish(t0, status, it + 1, search.regrasps, observer));
     }
-    Ok(finish(planner, PlanStatus::IterationLimit, s.max_iterations, regrasps, observer))
+    Ok(planner.finish(t0, PlanStatus::IterationLimit, s.max_iterations, search.regrasps, observer))
 }

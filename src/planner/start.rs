@@ -1,9 +1,8 @@
-//! Checks of a planning query before the tree grows: the start configuration (length, object
-//! pose within the object bounds, robot within its joint limits, no penetration) and the
-//! problem's inputs and settings. The planner and the command line use the same checks.
+//! The check of a planning query's start configuration before the tree grows: length, object
+//! pose within the object bounds, robot within its joint limits, no penetration. The planner and
+//! the command line use the same check (the inputs and settings: [`super::PlanProblem::validate`]).
 
-use super::rrt::PlanProblem;
-use crate::model::{FieldError, Model, ObjectBlock, check_bounds, check_vec};
+use crate::model::{FieldError, Model, ObjectBlock, check_vec};
 use crate::sampler::{Admissible, Inadmissible};
 use crate::text::num;
 
@@ -81,35 +80,4 @@ pub fn check_start(
         }
     }
     Ok(())
-}
-
-impl PlanProblem<'_> {
-    /// Checks the inputs' lengths and every setting the planner uses (planner, sampler of the
-    /// regrasps, one-step command), naming the field and value; the start's admissibility is
-    /// [`check_start`]'s (the planner reports an inadmissible start as
-    /// [`super::PlanStatus::InvalidStart`]).
-    pub fn validate(&self) -> Result<(), FieldError> {
-        let m = self.model;
-        check_vec("start", self.start, m.n_q)?;
-        let layout = m.object_layout();
-        layout.check_pose("goal", &self.goal.goal)?;
-        check_vec("goal_weights", &self.goal.weights, m.n_v_obj)?;
-        if self.goal.layout != layout {
-            return Err(FieldError::new(
-                "goal",
-                &self.goal.goal,
-                "the goal cost's object layout is not the model's (make it with Task::goal_cost)",
-            ));
-        }
-        check_bounds(
-            "object_bounds",
-            self.object_bounds,
-            m.n_v_obj,
-            "one per object tangent coordinate; roll, pitch, yaw for a quaternion",
-        )?;
-        self.settings.validate_for(m.n_v_obj)?;
-        self.sampler.validate_for(m)?;
-        self.trajopt.validate()?;
-        Ok(())
-    }
 }
