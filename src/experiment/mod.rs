@@ -77,6 +77,23 @@ pub fn pending(spec: &Spec, shard: Shard, done: &ReadRows) -> Vec<RunKey> {
 pub fn run_experiment(spec: &Spec, o: &Options<'_>) -> Result<Report, String> {
     std::fs::create_dir_all(&o.out).map_err(|e| format!("--out {}: cannot create: {e}", o.out.display()))?;
     let done = results::read_dir(&o.out)?;
+    check_recorded(spec, o, &done)?;
+    let shard_runs = enumerate(spec).into_iter().filter(|k| o.shard.contains(k)).count();
+    let todo = pending(spec, o.shard, &done);
+    let skipped = shard_runs - todo.len();
+    let results_file = o.out.join(o.shard.results_file());
+    let writer = ResultsWriter::open(&results_file)
+        .map_err(|e| format!("{}: cannot write: {e}", results_file.display()))?;
+    let (executed, failed) = run_runs(spec, o, &todo, writer)?;
+    let interrupted = skipped + executed.len() < shard_runs;
+    let (summary, written) = write_summary(&o.out, spec.description.as_deref())?;
+    Ok(Report { shard_runs, skipped, failed, executed, interrupted, results_file, written, summary })
+}
+
+/// Refuses a folder whose rows are of another experiment, or of a run of this one recorded with
+/// other overrides (the spec was edited: the run would be skipped silently and mixed into the
+/// summary).
+fn check_recorded(spec: &Spec, o: &Options<'_>, done: &ReadRows) -> Result<(), String> {
     if let Some(r) = done.rows.iter().find(|r| r.spec != spec.name) {
         return Err(format!(
             "--out {}: holds results of the experiment `{}` ({}), not `{}`; choose another folder",
@@ -106,14 +123,19 @@ pub fn run_experiment(spec: &Spec, o: &Options<'_>) -> Result<Report, String> {
             }
         }
     }
-    let shard_runs = enumerate(spec).into_iter().filter(|k| o.shard.contains(k)).count();
-    let todo = pending(spec, o.shard, &done);
-    let skipped = shard_runs - todo.len();
-    let results_file = o.out.join(o.shard.results_file());
-    let writer = Mutex::new(
-        ResultsWriter::open(&results_file)
-            .map_err(|e| format!("{}: cannot write: {e}", results_file.display()))?,
-    );
+    Ok(())
+}
+
+/// Runs `todo` on `o.threads` workers (one single-threaded rayon pool each), appending each row
+/// to `writer` as it ends, until done, interrupted or a write fails (the error); returns the ids
+/// run, in order of completion, and how many ended in `error`.
+fn run_runs(
+    spec: &Spec,
+    o: &Options<'_>,
+    todo: &[RunKey],
+    writer: ResultsWriter,
+) -> Result<(Vec<String>, usize), String> {
+    let writer = Mutex::new(writer);
     let ctx = RunContext { git: results::git_revision(), machine: results::Machine::current() };
     let next = AtomicUsize::new(0);
     let executed = Mutex::new(Vec::new());
@@ -164,18 +186,7 @@ pub fn run_experiment(spec: &Spec, o: &Options<'_>) -> Result<Report, String> {
         return Err(e);
     }
     let executed = executed.into_inner().unwrap_or_else(|p| p.into_inner());
-    let interrupted = skipped + executed.len() < shard_runs;
-    let (summary, written) = write_summary(&o.out, spec.description.as_deref())?;
-    Ok(Report {
-        shard_runs,
-        skipped,
-        failed: failed.into_inner(),
-        executed,
-        interrupted,
-        results_file,
-        written,
-        summary,
-    })
+    Ok((executed, failed.into_inner()))
 }
 
 /// Writes `path` through a temporary file and a rename (shards may summarize into one folder at

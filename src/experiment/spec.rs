@@ -219,6 +219,263 @@ fn task_source(file: &str, base: &Path, what: &str, task: &str) -> Result<(Strin
     }
 }
 
+/// The string field `k` of the spec's top level, if present.
+fn str_field(file: &str, root: &toml::Table, k: &str) -> Result<Option<String>, SpecError> {
+    match root.get(k) {
+        None => Ok(None),
+        Some(toml::Value::String(s)) => Ok(Some(s.clone())),
+        Some(v) => Err(SpecError { file: file.into(), message: format!("{k} = {v}: expected a string") }),
+    }
+}
+
+/// `name` (default: the file stem of `path`), `description` and `kind`.
+fn parse_header(
+    file: &str,
+    root: &toml::Table,
+    path: &Path,
+) -> Result<(String, Option<String>, Kind), SpecError> {
+    let err = |message: String| SpecError { file: file.into(), message };
+    let name = match str_field(file, root, "name")? {
+        Some(n) => n,
+        None => path.file_stem().and_then(|s| s.to_str()).unwrap_or("experiment").to_string(),
+    };
+    if name.is_empty() || name.contains(['/', '\\']) {
+        return Err(err(format!("name = \"{name}\": must be non-empty, without path separators")));
+    }
+    let description = str_field(file, root, "description")?;
+    let kind = match str_field(file, root, "kind")?.as_deref() {
+        Some("planner") => Kind::Planner,
+        Some("sampler") => Kind::Sampler,
+        Some(k) => return Err(err(format!("kind = \"{k}\": expected \"planner\" or \"sampler\""))),
+        None => return Err(err("missing `kind` (\"planner\" or \"sampler\")".into())),
+    };
+    Ok((name, description, kind))
+}
+
+/// `seeds`: a count `n` (seeds `0..n`) or a list, each seed distinct.
+fn parse_seeds(file: &str, root: &toml::Table) -> Result<Vec<u64>, SpecError> {
+    let err = |message: String| SpecError { file: file.into(), message };
+    let seeds: Vec<u64> = match root.get("seeds") {
+        Some(toml::Value::Integer(n)) if *n >= 1 => (0..*n as u64).collect(),
+        Some(toml::Value::Array(a)) if !a.is_empty() => {
+            let mut s = Vec::new();
+            for (i, v) in a.iter().enumerate() {
+                match v.as_integer() {
+                    Some(x) if x >= 0 => s.push(x as u64),
+                    _ => return Err(err(format!("seeds[{i}] = {v}: expected an integer >= 0"))),
+                }
+            }
+            s
+        }
+        Some(v) => {
+            return Err(err(format!(
+                "seeds = {v}: expected a count >= 1 or a non-empty list of integers >= 0"
+            )));
+        }
+        None => return Err(err("missing `seeds` (a count, or a list of integers)".into())),
+    };
+    let mut sorted = seeds.clone();
+    sorted.sort_unstable();
+    if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+        return Err(err(format!("seeds: {} appears twice", w[0])));
+    }
+    Ok(seeds)
+}
+
+/// The top-level `set` table: overrides of every task.
+fn parse_global(file: &str, root: &toml::Table) -> Result<Vec<Override>, SpecError> {
+    let mut global = Vec::new();
+    if let Some(v) = root.get("set") {
+        let t = v.as_table().ok_or_else(|| SpecError {
+            file: file.into(),
+            message: format!("set = {v}: expected a table of overrides"),
+        })?;
+        for (key, value) in t {
+            check_key(file, "set", key)?;
+            global.push(Override { key: key.clone(), value: value.clone() });
+        }
+    }
+    Ok(global)
+}
+
+/// The entries of the array of tables `k` (`tasks` or `variants`): at least one.
+fn entries(file: &str, root: &toml::Table, k: &str) -> Result<Vec<toml::Table>, SpecError> {
+    let err = |message: String| SpecError { file: file.into(), message };
+    match root.get(k) {
+        Some(toml::Value::Array(a)) if !a.is_empty() => a
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v.as_table().cloned().ok_or_else(|| err(format!("{k}[{i}]: expected a table"))))
+            .collect(),
+        _ => Err(err(format!("missing `[[{k}]]`: at least one entry"))),
+    }
+}
+
+/// `[[tasks]]`: each task (a built-in name or file), its label (empty: named later from the task
+/// file) and its overrides after the `global` ones.
+fn parse_tasks(file: &str, root: &toml::Table, global: &[Override]) -> Result<Vec<TaskEntry>, SpecError> {
+    let err = |message: String| SpecError { file: file.into(), message };
+    let mut tasks = Vec::new();
+    for (i, t) in entries(file, root, "tasks")?.iter().enumerate() {
+        let what = format!("tasks[{i}]");
+        let task = match t.get("task") {
+            Some(toml::Value::String(s)) => s.clone(),
+            Some(v) => return Err(err(format!("{what}.task = {v}: expected a string"))),
+            None => return Err(err(format!("{what}: missing `task` (a built-in task or a task file)"))),
+        };
+        let label = match t.get("name") {
+            Some(toml::Value::String(s)) => s.clone(),
+            Some(v) => return Err(err(format!("{what}.name = {v}: expected a string"))),
+            None => String::new(),
+        };
+        let mut overrides = global.to_vec();
+        overrides.extend(entry_overrides(file, &what, t, &["task", "name"])?);
+        tasks.push(TaskEntry { label, task, overrides });
+    }
+    Ok(tasks)
+}
+
+/// `[[variants]]`: each variant's distinct name, overrides and per-task overrides.
+fn parse_variants(file: &str, root: &toml::Table) -> Result<Vec<VariantEntry>, SpecError> {
+    let err = |message: String| SpecError { file: file.into(), message };
+    let mut variants = Vec::new();
+    for (i, t) in entries(file, root, "variants")?.iter().enumerate() {
+        let what = format!("variants[{i}]");
+        let name = match t.get("name") {
+            Some(toml::Value::String(s)) if !s.is_empty() && !s.contains('/') => s.clone(),
+            Some(v) => {
+                return Err(err(format!("{what}.name = {v}: expected a non-empty string without '/'")));
+            }
+            None => return Err(err(format!("{what}: missing `name`"))),
+        };
+        if variants.iter().any(|v: &VariantEntry| v.name == name) {
+            return Err(err(format!("{what}.name = \"{name}\": two variants have this name")));
+        }
+        let overrides = entry_overrides(file, &what, t, &["name", "description", "per_task"])?;
+        let mut per_task = BTreeMap::new();
+        if let Some(v) = t.get("per_task") {
+            let pt = v.as_table().ok_or_else(|| {
+                err(format!(
+                    "{what}.per_task = {v}: expected a table <task label> = {{ \"key\" = value, ... }}"
+                ))
+            })?;
+            for (label, o) in pt {
+                let o = o.as_table().ok_or_else(|| {
+                    err(format!("{what}.per_task.{label} = {o}: expected a table of overrides"))
+                })?;
+                let mut list = Vec::new();
+                for (key, value) in o {
+                    check_key(file, &format!("{what}.per_task.{label}"), key)?;
+                    list.push(Override { key: key.clone(), value: value.clone() });
+                }
+                per_task.insert(label.clone(), list);
+            }
+        }
+        variants.push(VariantEntry { name, overrides, per_task });
+    }
+    Ok(variants)
+}
+
+/// `cells[t][v]`: each task file with the task's, then the variant's, then its per-task
+/// overrides applied, parsed as a task; names unlabelled tasks after their file's `task.name`.
+fn build_cells(
+    file: &str,
+    base: &Path,
+    tasks: &mut [TaskEntry],
+    variants: &[VariantEntry],
+) -> Result<Vec<Vec<Task>>, SpecError> {
+    let err = |message: String| SpecError { file: file.into(), message };
+    let mut cells = Vec::new();
+    for (ti, t) in tasks.iter_mut().enumerate() {
+        let what = format!("tasks[{ti}]");
+        let (text, origin) = task_source(file, base, &what, &t.task)?;
+        let value: toml::Table = toml::from_str(&text)
+            .map_err(|e| err(format!("{what}.task = \"{}\": {}", t.task, e.to_string().trim_end())))?;
+        if t.label.is_empty() {
+            t.label = value
+                .get("task")
+                .and_then(|x| x.get("name"))
+                .and_then(|x| x.as_str())
+                .unwrap_or(&t.task)
+                .to_string();
+        }
+        let mut row = Vec::new();
+        for v in variants {
+            row.push(cell(file, &what, &value, &origin, t, v)?);
+        }
+        if t.label.contains('/') {
+            return Err(err(format!("{what}.name = \"{}\": must not contain '/'", t.label)));
+        }
+        cells.push(row);
+    }
+    Ok(cells)
+}
+
+/// Task `t` (named `what`, its file's table `value` read from `origin`) with variant `v`.
+fn cell(
+    file: &str,
+    what: &str,
+    value: &toml::Table,
+    origin: &str,
+    t: &TaskEntry,
+    v: &VariantEntry,
+) -> Result<Task, SpecError> {
+    let err = |message: String| SpecError { file: file.into(), message };
+    let mut table = value.clone();
+    let extra = v.per_task.get(&t.label).map_or(&[][..], |x| &x[..]);
+    for (o, source) in t
+        .overrides
+        .iter()
+        .map(|o| (o, what.to_string()))
+        .chain(v.overrides.iter().map(|o| (o, format!("variants `{}`", v.name))))
+        .chain(extra.iter().map(|o| (o, format!("variants `{}` per_task.{}", v.name, t.label))))
+    {
+        apply_override(&mut table, &o.key, &o.value)
+            .map_err(|m| err(format!("{source}: \"{}\" = {}: {m}", o.key, o.value)))?;
+    }
+    let text = toml::to_string(&table).map_err(|e| err(format!("{what} with variant `{}`: {e}", v.name)))?;
+    Task::parse(&text, origin).map_err(|e| {
+        let keys: Vec<String> = t
+            .overrides
+            .iter()
+            .chain(&v.overrides)
+            .chain(extra)
+            .map(|o| format!("\"{}\" = {}", o.key, o.value))
+            .collect();
+        err(format!(
+            "{what} (`{}`) with variant `{}` (overrides: {}): {}",
+            t.task,
+            v.name,
+            if keys.is_empty() { "none".into() } else { keys.join(", ") },
+            e
+        ))
+    })
+}
+
+/// Every `per_task` label names a task, and no two tasks share a label.
+fn check_labels(file: &str, tasks: &[TaskEntry], variants: &[VariantEntry]) -> Result<(), SpecError> {
+    let err = |message: String| SpecError { file: file.into(), message };
+    for v in variants {
+        if let Some(l) = v.per_task.keys().find(|l| !tasks.iter().any(|t| &t.label == *l)) {
+            let labels: Vec<&str> = tasks.iter().map(|t| t.label.as_str()).collect();
+            return Err(err(format!(
+                "variants `{}`: per_task.{l}: no task has this label (tasks: {})",
+                v.name,
+                labels.join(", ")
+            )));
+        }
+    }
+    for (i, t) in tasks.iter().enumerate() {
+        if tasks[..i].iter().any(|u| u.label == t.label) {
+            return Err(err(format!(
+                "tasks[{i}]: label `{}` is used twice; give the entries distinct `name`s",
+                t.label
+            )));
+        }
+    }
+    Ok(())
+}
+
 impl Spec {
     /// Loads and validates a spec file, parsing every task with every variant's overrides.
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
@@ -240,197 +497,14 @@ impl Spec {
         if let Some(k) = root.keys().find(|k| !known.contains(&k.as_str())) {
             return Err(err(format!("unknown key `{k}` (expected one of: {})", known.join(", "))));
         }
-        let str_field = |k: &str| -> Result<Option<String>, SpecError> {
-            match root.get(k) {
-                None => Ok(None),
-                Some(toml::Value::String(s)) => Ok(Some(s.clone())),
-                Some(v) => Err(err(format!("{k} = {v}: expected a string"))),
-            }
-        };
-        let name = match str_field("name")? {
-            Some(n) => n,
-            None => path.file_stem().and_then(|s| s.to_str()).unwrap_or("experiment").to_string(),
-        };
-        if name.is_empty() || name.contains(['/', '\\']) {
-            return Err(err(format!("name = \"{name}\": must be non-empty, without path separators")));
-        }
-        let description = str_field("description")?;
-        let kind = match str_field("kind")?.as_deref() {
-            Some("planner") => Kind::Planner,
-            Some("sampler") => Kind::Sampler,
-            Some(k) => return Err(err(format!("kind = \"{k}\": expected \"planner\" or \"sampler\""))),
-            None => return Err(err("missing `kind` (\"planner\" or \"sampler\")".into())),
-        };
-        let seeds: Vec<u64> = match root.get("seeds") {
-            Some(toml::Value::Integer(n)) if *n >= 1 => (0..*n as u64).collect(),
-            Some(toml::Value::Array(a)) if !a.is_empty() => {
-                let mut s = Vec::new();
-                for (i, v) in a.iter().enumerate() {
-                    match v.as_integer() {
-                        Some(x) if x >= 0 => s.push(x as u64),
-                        _ => return Err(err(format!("seeds[{i}] = {v}: expected an integer >= 0"))),
-                    }
-                }
-                s
-            }
-            Some(v) => {
-                return Err(err(format!(
-                    "seeds = {v}: expected a count >= 1 or a non-empty list of integers >= 0"
-                )));
-            }
-            None => return Err(err("missing `seeds` (a count, or a list of integers)".into())),
-        };
-        {
-            let mut sorted = seeds.clone();
-            sorted.sort_unstable();
-            if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
-                return Err(err(format!("seeds: {} appears twice", w[0])));
-            }
-        }
-        let mut global = Vec::new();
-        if let Some(v) = root.get("set") {
-            let t = v.as_table().ok_or_else(|| err(format!("set = {v}: expected a table of overrides")))?;
-            for (key, value) in t {
-                check_key(&file, "set", key)?;
-                global.push(Override { key: key.clone(), value: value.clone() });
-            }
-        }
-        let entries = |k: &str| -> Result<Vec<toml::Table>, SpecError> {
-            match root.get(k) {
-                Some(toml::Value::Array(a)) if !a.is_empty() => a
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| {
-                        v.as_table().cloned().ok_or_else(|| err(format!("{k}[{i}]: expected a table")))
-                    })
-                    .collect(),
-                _ => Err(err(format!("missing `[[{k}]]`: at least one entry"))),
-            }
-        };
-        let mut tasks = Vec::new();
-        for (i, t) in entries("tasks")?.iter().enumerate() {
-            let what = format!("tasks[{i}]");
-            let task = match t.get("task") {
-                Some(toml::Value::String(s)) => s.clone(),
-                Some(v) => return Err(err(format!("{what}.task = {v}: expected a string"))),
-                None => return Err(err(format!("{what}: missing `task` (a built-in task or a task file)"))),
-            };
-            let label = match t.get("name") {
-                Some(toml::Value::String(s)) => s.clone(),
-                Some(v) => return Err(err(format!("{what}.name = {v}: expected a string"))),
-                None => String::new(),
-            };
-            let mut overrides = global.clone();
-            overrides.extend(entry_overrides(&file, &what, t, &["task", "name"])?);
-            tasks.push(TaskEntry { label, task, overrides });
-        }
-        let mut variants = Vec::new();
-        for (i, t) in entries("variants")?.iter().enumerate() {
-            let what = format!("variants[{i}]");
-            let name = match t.get("name") {
-                Some(toml::Value::String(s)) if !s.is_empty() && !s.contains('/') => s.clone(),
-                Some(v) => {
-                    return Err(err(format!("{what}.name = {v}: expected a non-empty string without '/'")));
-                }
-                None => return Err(err(format!("{what}: missing `name`"))),
-            };
-            if variants.iter().any(|v: &VariantEntry| v.name == name) {
-                return Err(err(format!("{what}.name = \"{name}\": two variants have this name")));
-            }
-            let overrides = entry_overrides(&file, &what, t, &["name", "description", "per_task"])?;
-            let mut per_task = BTreeMap::new();
-            if let Some(v) = t.get("per_task") {
-                let pt = v.as_table().ok_or_else(|| {
-                    err(format!(
-                        "{what}.per_task = {v}: expected a table <task label> = {{ \"key\" = value, ... }}"
-                    ))
-                })?;
-                for (label, o) in pt {
-                    let o = o.as_table().ok_or_else(|| {
-                        err(format!("{what}.per_task.{label} = {o}: expected a table of overrides"))
-                    })?;
-                    let mut list = Vec::new();
-                    for (key, value) in o {
-                        check_key(&file, &format!("{what}.per_task.{label}"), key)?;
-                        list.push(Override { key: key.clone(), value: value.clone() });
-                    }
-                    per_task.insert(label.clone(), list);
-                }
-            }
-            variants.push(VariantEntry { name, overrides, per_task });
-        }
+        let (name, description, kind) = parse_header(&file, &root, path)?;
+        let seeds = parse_seeds(&file, &root)?;
+        let global = parse_global(&file, &root)?;
+        let mut tasks = parse_tasks(&file, &root, &global)?;
+        let variants = parse_variants(&file, &root)?;
         // Every combination, parsed now: a bad override is an error before any run.
-        let mut cells = Vec::new();
-        for (ti, t) in tasks.iter_mut().enumerate() {
-            let what = format!("tasks[{ti}]");
-            let (text, origin) = task_source(&file, &base, &what, &t.task)?;
-            let value: toml::Table = toml::from_str(&text)
-                .map_err(|e| err(format!("{what}.task = \"{}\": {}", t.task, e.to_string().trim_end())))?;
-            if t.label.is_empty() {
-                t.label = value
-                    .get("task")
-                    .and_then(|x| x.get("name"))
-                    .and_then(|x| x.as_str())
-                    .unwrap_or(&t.task)
-                    .to_string();
-            }
-            let mut row = Vec::new();
-            for v in &variants {
-                let mut table = value.clone();
-                let extra = v.per_task.get(&t.label).map_or(&[][..], |x| &x[..]);
-                for (o, source) in t
-                    .overrides
-                    .iter()
-                    .map(|o| (o, what.clone()))
-                    .chain(v.overrides.iter().map(|o| (o, format!("variants `{}`", v.name))))
-                    .chain(extra.iter().map(|o| (o, format!("variants `{}` per_task.{}", v.name, t.label))))
-                {
-                    apply_override(&mut table, &o.key, &o.value)
-                        .map_err(|m| err(format!("{source}: \"{}\" = {}: {m}", o.key, o.value)))?;
-                }
-                let text = toml::to_string(&table)
-                    .map_err(|e| err(format!("{what} with variant `{}`: {e}", v.name)))?;
-                let task = Task::parse(&text, &origin).map_err(|e| {
-                    let keys: Vec<String> = t
-                        .overrides
-                        .iter()
-                        .chain(&v.overrides)
-                        .chain(extra)
-                        .map(|o| format!("\"{}\" = {}", o.key, o.value))
-                        .collect();
-                    err(format!(
-                        "{what} (`{}`) with variant `{}` (overrides: {}): {}",
-                        t.task,
-                        v.name,
-                        if keys.is_empty() { "none".into() } else { keys.join(", ") },
-                        e
-                    ))
-                })?;
-                row.push(task);
-            }
-            if t.label.contains('/') {
-                return Err(err(format!("{what}.name = \"{}\": must not contain '/'", t.label)));
-            }
-            cells.push(row);
-        }
-        for v in &variants {
-            if let Some(l) = v.per_task.keys().find(|l| !tasks.iter().any(|t| &t.label == *l)) {
-                let labels: Vec<&str> = tasks.iter().map(|t| t.label.as_str()).collect();
-                return Err(err(format!(
-                    "variants `{}`: per_task.{l}: no task has this label (tasks: {})",
-                    v.name,
-                    labels.join(", ")
-                )));
-            }
-        }
-        for (i, t) in tasks.iter().enumerate() {
-            if tasks[..i].iter().any(|u| u.label == t.label) {
-                return Err(err(format!(
-                    "tasks[{i}]: label `{}` is used twice; give the entries distinct `name`s",
-                    t.label
-                )));
-            }
-        }
+        let cells = build_cells(&file, &base, &mut tasks, &variants)?;
+        check_labels(&file, &tasks, &variants)?;
         Ok(Spec { path: path.to_path_buf(), name, description, kind, seeds, tasks, variants, cells })
     }
 
