@@ -7,7 +7,7 @@ use contactplan::dynamics::{Simulator, StepRequest};
 use contactplan::math::DenseMat;
 use contactplan::planner::{
     Edge, NearestIndex, NearestMetric, PACKING_RADIUS, PACKING_SAMPLES, PlanProblem, PlanResult, PlanStatus,
-    PlannerSettings, Reachability, RegraspMode, check_start, packing_ratio, plan,
+    PlannerSettings, Reachability, RegraspMode, check_start, packing_metric, packing_ratio, plan,
 };
 use contactplan::task::Task;
 use proptest::prelude::*;
@@ -209,24 +209,41 @@ fn the_euclidean_nearest_metric_plans_and_grows_a_different_tree() {
 }
 
 #[test]
-fn the_packing_ratio_counts_samples_near_nodes_under_the_reachability_metric() {
+fn the_packing_ratio_counts_samples_near_nodes_under_the_box_scaled_reachability_metric() {
     let t = pushing();
     let r = run(&t, &t.planner, &[0.0, -1.0, 0.0], 1, None);
     let layout = t.model.object_layout();
     let b = &t.query.object_bounds;
+    let eps = t.planner.eps;
     let ratio = |nodes: &[contactplan::planner::Node], radius: f64| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        packing_ratio(nodes, &layout, b, PACKING_SAMPLES, radius, &mut rng)
+        packing_ratio(nodes, &layout, b, PACKING_SAMPLES, radius, eps, &mut rng)
     };
     let p = ratio(&r.nodes, PACKING_RADIUS);
     assert!((0.0..=1.0).contains(&p));
-    // Recomputed by hand with the same draws.
+    // Recomputed by hand with the same draws: Sigma = B B' + eps diag(w^2), w the bound widths.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let mut covered = 0;
     for _ in 0..PACKING_SAMPLES {
         use rand::RngExt;
         let x: Vec<f64> = b.iter().map(|c| rng.random_range(c[0]..=c[1])).collect();
-        if r.nodes.iter().any(|n| n.reach.distance(&layout, &x) <= PACKING_RADIUS) {
+        let near = |n: &contactplan::planner::Node| {
+            let m = packing_metric(n, b, eps);
+            let e: Vec<f64> = x.iter().zip(&n.reach.c_u).map(|(a, c)| a - c).collect();
+            let bb = &n.b_tan;
+            let mut sigma = nalgebra::DMatrix::from_fn(3, 3, |i, j| {
+                (0..bb.cols).map(|k| bb.data[i * bb.cols + k] * bb.data[j * bb.cols + k]).sum::<f64>()
+            });
+            for k in 0..3 {
+                sigma[(k, k)] += eps * (b[k][1] - b[k][0]).powi(2);
+            }
+            let ev = nalgebra::DVector::from_column_slice(&e);
+            let d = (ev.transpose() * sigma.try_inverse().unwrap() * &ev)[(0, 0)];
+            let dm = m.distance(&layout, &x);
+            assert!((d - dm).abs() <= 1e-9 * d.abs().max(1.0), "{d} vs {dm}");
+            dm <= PACKING_RADIUS
+        };
+        if r.nodes.iter().any(near) {
             covered += 1;
         }
     }
@@ -236,4 +253,72 @@ fn the_packing_ratio_counts_samples_near_nodes_under_the_reachability_metric() {
     assert_eq!(ratio(&r.nodes, f64::INFINITY), 1.0);
     assert!(ratio(&r.nodes[..1], PACKING_RADIUS) <= p);
     assert!(ratio(&[], PACKING_RADIUS).is_nan());
+}
+
+/// A node of a planar (x, y, theta) object at the prediction `c_u` whose command moves the object
+/// by `b` (3 x 1: one actuated coordinate).
+fn packing_node(c_u: [f64; 3], b: [f64; 3], eps: f64) -> contactplan::planner::Node {
+    let b_tan = DenseMat { rows: 3, cols: 1, data: b.to_vec() };
+    contactplan::planner::Node {
+        q: c_u.to_vec(),
+        parent: None,
+        edge: Edge::Root,
+        c: c_u.to_vec(),
+        b: b_tan.clone(),
+        reach: Reachability::new(&c_u, &b_tan, eps),
+        b_tan,
+        iteration: 0,
+    }
+}
+
+#[test]
+fn the_packing_ratio_of_a_small_tree_on_a_small_task_is_not_1_and_does_not_depend_on_the_scale() {
+    let layout = contactplan::model::ObjectLayout::scalar(3);
+    let eps = 1e-2;
+    // A box 2 cm wide (and 0.1 rad): three nodes in one corner whose commands push along x.
+    let bounds = [[0.0, 0.02], [0.0, 0.02], [0.0, 0.1]];
+    let nodes: Vec<_> = [[0.0, 0.0, 0.0], [0.002, 0.001, 0.005], [0.001, 0.003, 0.01]]
+        .iter()
+        .map(|c| packing_node(*c, [0.004, 0.0, 0.0], eps))
+        .collect();
+    let ratio = |nodes: &[contactplan::planner::Node], bounds: &[[f64; 2]], seed: u64| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        packing_ratio(nodes, &layout, bounds, 2000, PACKING_RADIUS, eps, &mut rng)
+    };
+    let p = ratio(&nodes, &bounds, 3);
+    // The planner's own metric (regularization eps in m^2 and rad^2) puts every sample of the box
+    // within the radius of every node: the fixed radius read 1 here.
+    {
+        use rand::RngExt;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..2000 {
+            let x: Vec<f64> = bounds.iter().map(|c| rng.random_range(c[0]..=c[1])).collect();
+            assert!(nodes.iter().all(|n| n.reach.distance(&layout, &x) <= PACKING_RADIUS));
+        }
+    }
+    assert!(p < 0.3, "a corner of the box covers {p}");
+    assert!(p > 0.0, "the nodes' corner covers {p}");
+    // Scaling each object coordinate (bounds, predictions, rows of B) leaves it unchanged; by
+    // powers of two the draws scale exactly, so the ratio is identical.
+    for s in [[4.0, 4.0, 4.0], [256.0, 0.5, 8.0], [1.0 / 64.0, 2.0, 1.0]] {
+        let scaled_bounds: Vec<[f64; 2]> = bounds.iter().zip(s).map(|(b, k)| [b[0] * k, b[1] * k]).collect();
+        let scaled: Vec<_> = nodes
+            .iter()
+            .map(|n| {
+                let c = [n.reach.c_u[0] * s[0], n.reach.c_u[1] * s[1], n.reach.c_u[2] * s[2]];
+                let b = [n.b_tan.data[0] * s[0], n.b_tan.data[1] * s[1], n.b_tan.data[2] * s[2]];
+                packing_node(c, b, eps)
+            })
+            .collect();
+        assert_eq!(ratio(&scaled, &scaled_bounds, 3), p, "scaled by {s:?}");
+    }
+    // More nodes spread over the box cover more of it.
+    let mut spread = nodes.clone();
+    for i in 0..5 {
+        for j in 0..5 {
+            let c = [0.004 * i as f64 + 0.002, 0.004 * j as f64 + 0.002, 0.05];
+            spread.push(packing_node(c, [0.004, 0.0, 0.0], eps));
+        }
+    }
+    assert!(ratio(&spread, &bounds, 3) > p);
 }

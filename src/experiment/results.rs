@@ -91,8 +91,9 @@ pub struct Row {
     pub regrasps: Option<usize>,
     /// Planner: weighted distance of the closest node to the goal (`null`: none).
     pub final_distance: Option<f64>,
-    /// Planner: the packing ratio of the final tree (`planner::packing_ratio`, 100 samples,
-    /// radius 3).
+    /// Planner: the packing ratio of the final tree, in [0, 1] (`planner::packing_ratio`: the
+    /// fraction of 100 uniform samples of the object bounds within distance 3 of some node under
+    /// its reachability metric, regularized in units of the bounds: `planner::packing_metric`).
     pub packing_ratio: Option<f64>,
     /// Planner: the closest distance to the goal against iteration, as change points
     /// `[iterations done, distance]` (the first at 0: the start); the distance after `k`

@@ -131,6 +131,7 @@ fn planner_run(
         &task.query.object_bounds,
         PACKING_SAMPLES,
         PACKING_RADIUS,
+        task.planner.eps,
         &mut rng,
     );
     row.status = r.status.as_str().into();
