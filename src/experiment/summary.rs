@@ -229,6 +229,16 @@ pub fn summarize(rows: &[Row]) -> Summary {
     }
 }
 
+/// `n` and `word` in the plural unless `n` is 1 (`word` takes an `s`): "1 run", "2 runs".
+fn count(n: usize, word: &str) -> String {
+    if n == 1 { format!("1 {word}") } else { format!("{n} {word}s") }
+}
+
+/// ` (n errors)` after a run count, or nothing.
+fn errors_note(errors: usize) -> String {
+    if errors > 0 { format!(" ({})", count(errors, "error")) } else { String::new() }
+}
+
 fn num(v: Option<f64>) -> String {
     match v {
         Some(x) if x.is_finite() => crate::text::num(x),
@@ -253,9 +263,10 @@ pub fn markdown(s: &Summary, description: Option<&str>, plots: &[String]) -> Str
     }
     let _ = writeln!(
         o,
-        "{} runs; git {}; machines {}. Medians with the interquartile range `[q1, q3]` over seeds.\n",
-        s.runs,
+        "{}; git {}; {} {}. Medians with the interquartile range `[q1, q3]` over seeds.\n",
+        count(s.runs, "run"),
         s.git.join(", "),
+        if s.machines.len() == 1 { "machine" } else { "machines" },
         s.machines.join(", ")
     );
     let tasks: Vec<&String> = {
@@ -277,7 +288,7 @@ pub fn markdown(s: &Summary, description: Option<&str>, plots: &[String]) -> Str
             );
             let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
             for g in gs {
-                let err = if g.errors > 0 { format!(" ({} errors)", g.errors) } else { String::new() };
+                let err = errors_note(g.errors);
                 let _ = writeln!(
                     o,
                     "| {} | {}/{} ({}%){} | {} | {} | {} | {} | {} | {} |",
@@ -301,7 +312,7 @@ pub fn markdown(s: &Summary, description: Option<&str>, plots: &[String]) -> Str
             );
             let _ = writeln!(o, "|---|---|---|---|---|---|");
             for g in gs {
-                let err = if g.errors > 0 { format!(" ({} errors)", g.errors) } else { String::new() };
+                let err = errors_note(g.errors);
                 let _ = writeln!(
                     o,
                     "| {} | {}{} | {} | {} | {} | {} |",
@@ -320,12 +331,12 @@ pub fn markdown(s: &Summary, description: Option<&str>, plots: &[String]) -> Str
     if s.kind == "planner" {
         let _ = writeln!(
             o,
-            "Nodes, iterations and time are over the runs that reached the goal; regrasps, final distance and packing ratio over every run. Packing ratio: the fraction of 100 uniform object samples within reachability-metric distance 3 of some node.\n"
+            "Nodes, iterations and time are over the runs that reached the goal; regrasps, final distance and packing ratio over every run (`-`: no run to take it over, e.g. nodes to goal when no run reached the goal). Packing ratio: the fraction of 100 uniform samples of the object bounds within distance 3 of some node under its reachability metric, with the metric's regularization in units of the bounds (so it does not depend on the task's scale).\n"
         );
     } else {
         let _ = writeln!(
             o,
-            "n-best metric: the mean cost, after the capped one-step command, of the N samples with the lowest smoothed cost (smoothed: the report's definition; exact: the same samples on the exact dynamics). In contact: fraction of the samples whose final configuration is within the sampler's contact distance.\n"
+            "n-best metric: the mean cost, after the capped one-step command, of the N samples with the lowest smoothed cost (smoothed: the report's definition; exact: the same samples on the exact dynamics). In contact: fraction of the samples whose final configuration is within the sampler's contact distance. `-`: no run with a finite value.\n"
         );
     }
     if !plots.is_empty() {
@@ -341,4 +352,63 @@ pub fn markdown(s: &Summary, description: Option<&str>, plots: &[String]) -> Str
         }
     }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stats(v: &[f64]) -> Option<Stats> {
+        Some(Stats::of(v))
+    }
+
+    /// A planner summary of one run on one machine that did not reach the goal and ended in an
+    /// error.
+    fn one_failed_run() -> Summary {
+        let group = Group {
+            task: "t".into(),
+            variant: "v".into(),
+            runs: 1,
+            succeeded: 0,
+            errors: 1,
+            success_rate: 0.0,
+            time_s: Stats::of(&[]),
+            nodes: stats(&[]),
+            iterations: stats(&[]),
+            regrasps: stats(&[]),
+            final_distance: stats(&[]),
+            packing_ratio: stats(&[]),
+            curve: None,
+            metric_smoothed: None,
+            metric_exact: None,
+            contact_fraction: None,
+        };
+        Summary {
+            spec: "s".into(),
+            kind: "planner".into(),
+            runs: 1,
+            git: vec!["abc".into()],
+            machines: vec!["host (2 cores)".into()],
+            groups: vec![group],
+            failures: vec!["t/v/0: boom".into()],
+        }
+    }
+
+    #[test]
+    fn counts_of_one_are_singular_and_a_dash_is_explained() {
+        let md = markdown(&one_failed_run(), None, &[]);
+        assert!(md.contains("1 run; git abc; machine host (2 cores)."), "{md}");
+        assert!(md.contains("0/1 (0%) (1 error) | - |"), "{md}");
+        assert!(!md.contains("1 runs") && !md.contains("1 errors"), "{md}");
+        assert!(md.contains("`-`: no run to take it over"), "{md}");
+        let mut two = one_failed_run();
+        two.runs = 2;
+        two.groups[0].errors = 2;
+        two.machines.push("other (4 cores)".into());
+        let md = markdown(&two, None, &[]);
+        assert!(md.contains("2 runs; git abc; machines host (2 cores), other (4 cores)."), "{md}");
+        assert!(md.contains("(2 errors)"), "{md}");
+        assert_eq!(count(0, "regrasp"), "0 regrasps");
+        assert_eq!(count(1, "regrasp"), "1 regrasp");
+    }
 }
