@@ -366,6 +366,7 @@ pub fn solve(
 
 /// The unconstrained minimizer `Q^-1 tau` into `ws.v` (with `z = 0`, `s = G v + c`); whether it
 /// is feasible (then it is the solution).
+#[inline(always)]
 fn unconstrained_feasible(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
     ws.v.clear();
     ws.v.extend_from_slice(p.tau);
@@ -378,6 +379,7 @@ fn unconstrained_feasible(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
 
 /// Sizes the buffers and sets CVXOPT's start: `v` minimizes `1/2 v'Qv - tau'v + 1/2 |G v + c|^2`;
 /// `s = G v + c`, `z = -s`, each shifted into the cone. `false` when the matrix does not factor.
+#[inline(always)]
 fn cvxopt_start(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
     let (n, m) = (p.n, p.m);
     for t in [&mut ws.rhs, &mut ws.dir, &mut ws.aff, &mut ws.err, &mut ws.corr] {
@@ -413,6 +415,7 @@ fn cvxopt_start(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
 /// The residuals `rd = Q v - tau - G'z`, `rp = G v + c - s` (into `ws.rd`, `ws.rp`) and the gap,
 /// relative to the sizes of their terms (as Clarabel's criteria); `scale_d`, `scale_p` are the
 /// data's scales.
+#[inline(always)]
 fn measure(p: &Problem<'_>, ws: &mut SocpWorkspace, scale_d: f64, scale_p: f64) -> Measures {
     let n = p.n;
     set(&mut ws.rd, n, 0.0);
@@ -437,6 +440,7 @@ fn measure(p: &Problem<'_>, ws: &mut SocpWorkspace, scale_d: f64, scale_p: f64) 
 /// the gap on nearly degenerate contacts). Iterates with the gap only at `tol` (Clarabel's
 /// criterion) or at the `reduced` tolerance are kept, to return when the reduced matrix's
 /// conditioning ends the progress first.
+#[inline(always)]
 fn verdict(
     p: &Problem<'_>,
     ws: &mut SocpWorkspace,
@@ -480,6 +484,7 @@ fn verdict(
 /// The Nesterov-Todd scaling of every cone (and `lambda = W z`) and the reduced matrix
 /// `K = Q + (W^-1 G)'(W^-1 G)`, factored; `false` when an iterate is numerically on a cone's
 /// boundary or `K` does not factor.
+#[inline(always)]
 fn rescale(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
     for k in 0..p.n_cones {
         let b = k * p.dim..(k + 1) * p.dim;
@@ -500,6 +505,7 @@ fn rescale(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
 
 /// The predictor: the affine direction of `lambda o (dz~ + ds~) = -lambda o lambda` (so
 /// `r3 = -lambda`) into `ws.dir`; returns Mehrotra's centering `sigma = (gap_aff / gap)^3`.
+#[inline(always)]
 fn predictor(p: &Problem<'_>, ws: &mut SocpWorkspace, gap: f64) -> f64 {
     for i in 0..p.n {
         ws.rhs.v[i] = -ws.rd[i];
@@ -521,6 +527,7 @@ fn predictor(p: &Problem<'_>, ws: &mut SocpWorkspace, gap: f64) -> f64 {
 /// The corrector direction into `ws.dir` (the affine one moves to `ws.aff`):
 /// `lambda o (dz~ + ds~) = -lambda o lambda - ds~a o dz~a + sigma mu e`, with the scaled affine
 /// directions `ds~a = W^-1 ds_a`, `dz~a = W dz_a`.
+#[inline(always)]
 fn corrector(p: &Problem<'_>, ws: &mut SocpWorkspace, sigma: f64, mu: f64) {
     let dim = p.dim;
     let mut blk = [0.0; MAX_DIM];
@@ -546,6 +553,7 @@ fn corrector(p: &Problem<'_>, ws: &mut SocpWorkspace, sigma: f64, mu: f64) {
 
 /// Steps along `ws.dir` by 0.99 of the largest step inside the cones (at most 1); `false` when no
 /// step keeps `s` and `z` strictly inside.
+#[inline(always)]
 fn take_step(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
     let dim = p.dim;
     let mut alpha = (0.99 * max_step(&ws.s, &ws.dir.s, dim).min(max_step(&ws.z, &ws.dir.z, dim))).min(1.0);
