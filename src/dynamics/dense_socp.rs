@@ -587,6 +587,7 @@ fn take_step(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
 
 /// Verdict when the multipliers grow without bound: `Infeasible` if `y = z / |z|` is an
 /// approximate certificate (`G'y ~ 0`, `c'y < 0`), else `NumericalError`.
+#[inline(never)]
 fn diverged(g: &DenseMat, pattern: &RowPattern, c: &[f64], dim: usize, ws: &mut SocpWorkspace) -> StepStatus {
     let nz = dot(&ws.z, &ws.z).sqrt();
     let y = &mut ws.sc.t;
@@ -608,6 +609,9 @@ fn diverged(g: &DenseMat, pattern: &RowPattern, c: &[f64], dim: usize, ws: &mut 
 ///
 /// The predictor (`refine = false`) is not refined: it only sets the centering and the
 /// second-order term of the corrector.
+// Not inlined: inlined twice into the loop of `solve` it made the exact Allegro step about 10%
+// slower (`contactplan bench`).
+#[inline(never)]
 fn direction(
     cost: &CostMatrix,
     g: &DenseMat,
