@@ -229,14 +229,9 @@ pub fn summarize(rows: &[Row]) -> Summary {
     }
 }
 
-/// `n` and `word` in the plural unless `n` is 1 (`word` takes an `s`): "1 run", "2 runs".
-fn count(n: usize, word: &str) -> String {
-    if n == 1 { format!("1 {word}") } else { format!("{n} {word}s") }
-}
-
 /// ` (n errors)` after a run count, or nothing.
 fn errors_note(errors: usize) -> String {
-    if errors > 0 { format!(" ({})", count(errors, "error")) } else { String::new() }
+    if errors > 0 { format!(" ({})", crate::text::plural(errors, "error")) } else { String::new() }
 }
 
 fn num(v: Option<f64>) -> String {
@@ -264,7 +259,7 @@ pub fn markdown(s: &Summary, description: Option<&str>, plots: &[String]) -> Str
     let _ = writeln!(
         o,
         "{}; git {}; {} {}. Medians with the interquartile range `[q1, q3]` over seeds.\n",
-        count(s.runs, "run"),
+        crate::text::plural(s.runs, "run"),
         s.git.join(", "),
         if s.machines.len() == 1 { "machine" } else { "machines" },
         s.machines.join(", ")
