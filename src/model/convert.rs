@@ -2,7 +2,7 @@
 //! entry's fields, then one body per link (mass properties, collision shapes, joint). See
 //! `model_file` for the rules.
 
-use super::model_file::{KpSpec, ModelFileSpec, WeldSpec};
+use super::model_entry::{KpSpec, ModelFileSpec, WeldSpec};
 use super::raw::{RawCollision, RawGeometry, RawJoint, RawJointKind, RawLink, RawModel, rpy_from_rot};
 use super::{BodySpec, FieldError, InertiaSpec, JointSpec, JointType, Role, ShapeSpec};
 use crate::math::{M3, Pose, V3};

@@ -11,6 +11,7 @@ mod error;
 mod joint;
 mod kinematics;
 mod mass;
+mod model_entry;
 mod model_file;
 mod named;
 mod object_space;
@@ -30,7 +31,8 @@ pub use error::{
 };
 pub use joint::{Joint, JointKind};
 pub use kinematics::Frames;
-pub use model_file::{KpSpec, LoadedModel, ModelFileSpec, WeldSpec, append_model_bodies};
+pub use model_entry::{KpSpec, ModelFileSpec, WeldSpec};
+pub use model_file::{LoadedModel, append_model_bodies};
 pub use named::UnknownName;
 pub(crate) use named::named_enum;
 pub use object_space::{ObjectBlock, ObjectLayout, QUATERNION_NORM_TOLERANCE};

@@ -17,8 +17,9 @@
 //! dynamics' `A` and `B` along the exact rollout (`dx_T/du_k = A_T .. A_{k+1} B_k`; each
 //! smoothed step's Newton starts from its velocity at the previous iteration), so the model is
 //! the smoothed one and every accepted step lowers the exact cost. The optimization's own
-//! rollouts use the fast exact step ([`StepRequest::fast`]: contact subsets, tolerance 1e-9,
-//! several times faster on the planar hand's 51 contacts in range); a candidate that passes the
+//! rollouts use the fast exact step ([`StepRequest::fast`](crate::dynamics::StepRequest::fast):
+//! contact subsets, tolerance 1e-9, several times faster on the planar hand's 51 contacts in
+//! range); a candidate that passes the
 //! checks below is rolled out again under the exact step and checked again, so what is kept
 //! replays bit for bit. Commands are kept within the joint limits and within a cap of the
 //! robot's position at each step (`max_speed h`, or the planner's `u_max`) while rolling out,
@@ -71,8 +72,8 @@ mod segments;
 mod settings;
 mod stall;
 
+pub use optimize::smoothness;
 pub use report::{RefineReport, RefineStatus, SegmentReport};
-pub use segments::smoothness;
 pub use settings::{RefineProblem, RefineSettings};
 
 use super::Trajectory;

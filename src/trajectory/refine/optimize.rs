@@ -3,13 +3,17 @@
 //! low-rank Gauss-Newton system, projected damped steps), its stopping rules, the memo of its
 //! results and its cancellation.
 
-use super::segments::smoothness;
 use super::settings::{RefineProblem, RefineSettings};
 use crate::dynamics::{Gradients, Simulator, StepOutput, StepRequest};
 use crate::goal::GoalCost;
 use crate::math::{Band, solve_band_plus_low_rank};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// Sum of squared changes between consecutive commands.
+pub fn smoothness(commands: &[Vec<f64>]) -> f64 {
+    commands.windows(2).map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (b - a).powi(2)).sum::<f64>()).sum()
+}
 
 /// A rolled-out command sequence: the states (the start first) and the commands applied.
 pub(super) type Rollout = (Vec<Vec<f64>>, Vec<Vec<f64>>);
@@ -162,7 +166,7 @@ pub(super) fn memo_key(scalars: &[f64], target: &GoalCost, start: &[f64], u0: &[
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Cancelled;
 
-/// Whether a job of [`first_taken`](super::search::first_taken) is still wanted: not when a
+/// Whether a job of `first_taken` (stage 3, the candidate search) is still wanted: not when a
 /// job before it has been taken, nor once the refinement is interrupted.
 #[derive(Clone, Copy)]
 pub(super) struct Cancel<'a> {

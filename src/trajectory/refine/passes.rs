@@ -4,7 +4,9 @@
 //! keep the original, and the further passes over its result.
 
 use super::optimize::{Memo, rollout};
-use super::report::{RefineReport, RefineStatus, compose, unchanged, verdict};
+use super::report::{
+    RefineReport, RefineStatus, SegmentReport, command_count, compose, last_state, unchanged,
+};
 use super::search::Search;
 use super::segments::{Originals, Output};
 use super::settings::{RefineProblem, RefineSettings};
@@ -276,4 +278,52 @@ impl Pass<'_, '_, '_> {
             out.reports.push(o.span_report(p, segment, [k, last_k], &r.1, &out.current, refined, 0, 0.0));
         }
     }
+}
+
+/// The verdict on one refinement of `o`'s trajectory whose steps and segment reports are `out`:
+/// the refined trajectory when it is kept (every regrasp state admissible, the final distance
+/// within the limit, some segment refined), else the original, and the report.
+pub(super) fn verdict(
+    o: &Originals<'_>,
+    out: Output,
+    p: &RefineProblem<'_>,
+    adm: &mut Admissible<'_>,
+    clock: Instant,
+) -> (Trajectory, RefineReport) {
+    let (traj, no, limit, final_before) = (o.traj, o.no, o.limit, o.final_before);
+    let Output { mut steps, reports, .. } = out;
+    for (k, st) in steps.iter_mut().enumerate() {
+        st.t = k as f64 * traj.h;
+    }
+    let refined = Trajectory { steps, ..traj.clone() };
+    let final_after = p.goal.distance(&last_state(&refined));
+    let status = if refined.steps.iter().any(|st| st.regrasp && !p.admissible(adm, &st.q, no)) {
+        RefineStatus::RegraspPenetrates
+    } else if final_after > limit + 1e-12 {
+        RefineStatus::WorseFinalDistance
+    } else if !reports.iter().any(|r| r.refined) {
+        RefineStatus::Unchanged
+    } else {
+        RefineStatus::Refined
+    };
+    let smooth_total = |f: &dyn Fn(&SegmentReport) -> f64| reports.iter().map(f).sum::<f64>();
+    let out = if status == RefineStatus::Refined { refined } else { traj.clone() };
+    let report = RefineReport {
+        status,
+        steps_before: command_count(traj),
+        steps_after: command_count(&out),
+        final_distance_before: final_before,
+        final_distance_after: p.goal.distance(&last_state(&out)),
+        smoothness_before: smooth_total(&|r| r.smoothness_before),
+        smoothness_after: if status == RefineStatus::Refined {
+            smooth_total(&|r| r.smoothness_after)
+        } else {
+            smooth_total(&|r| r.smoothness_before)
+        },
+        segments: reports,
+        attempts: 1,
+        passes: 1,
+        time_s: clock.elapsed().as_secs_f64(),
+    };
+    (out, report)
 }

@@ -5,10 +5,11 @@
 //! (the smoothest kept result wins). A segment whose start moved and that found nothing is
 //! repaired: tracked back to its original end.
 
+use super::optimize::smoothness;
 use super::optimize::{
     CONVERGE, Cancel, Cancelled, Memo, Objective, Optimized, Rollout, memo_key, optimize, replayed, span_stop,
 };
-use super::segments::{Originals, smoothness};
+use super::segments::Originals;
 use super::settings::{RefineProblem, RefineSettings};
 use crate::dynamics::Simulator;
 use crate::sampler::Admissible;

@@ -2,7 +2,7 @@
 //! original segment cut where its object has settled, what a refined segment ending with an
 //! original one aims at, and the refined trajectory's steps and reports as they are built.
 
-use super::optimize::{Rollout, rollout};
+use super::optimize::{Rollout, rollout, smoothness};
 use super::report::{SegmentReport, last_state};
 use super::settings::RefineProblem;
 use crate::dynamics::Simulator;
@@ -12,11 +12,6 @@ use crate::trajectory::{Trajectory, TrajectoryStep};
 /// Fraction of the segment tolerance within which an original segment's object has settled at
 /// its end pose (the steps after are cut).
 const SETTLED: f64 = 0.1;
-
-/// Sum of squared changes between consecutive commands.
-pub fn smoothness(commands: &[Vec<f64>]) -> f64 {
-    commands.windows(2).map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (b - a).powi(2)).sum::<f64>()).sum()
-}
 
 /// A contact segment: the state it starts from and its commands.
 pub(super) struct Segment {

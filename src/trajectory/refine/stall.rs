@@ -3,10 +3,11 @@
 //! Optimized chunks in the current contact while they make progress; when one stalls, a
 //! goal-conditioned sampler regrasp, reached by a transition motion, and a chunk from it.
 
+use super::optimize::smoothness;
 use super::optimize::{CONVERGE, Cancel, Objective, optimize, replayed};
 use super::report::SegmentReport;
 use super::search::continued;
-use super::segments::{Output, command_steps, smoothness};
+use super::segments::{Output, command_steps};
 use super::settings::{RefineProblem, RefineSettings};
 use crate::dynamics::Simulator;
 use crate::planner::{PlannerSettings, RegraspMode, Regrasper};
