@@ -86,6 +86,8 @@ fn stopper(sub: &str, flag: &str) -> Vec<&'static str> {
         "inspect" => vec!["/nonexistent/log.mcap"],
         "experiment" if flag != "summarize" => vec!["/nonexistent/spec.toml"],
         "figures" if flag != "out" => vec!["--out", "/nonexistent/figures"],
+        // `--out` is created when missing: an unknown figure stops the command before that.
+        "figures" => vec!["--only", "fig99"],
         _ => vec![],
     };
     if !["plan", "inspect", "experiment", "figures"].contains(&sub) && flag != "task" {

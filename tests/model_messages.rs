@@ -245,11 +245,12 @@ fn a_missing_or_bad_item_field_names_the_item() {
 
 #[test]
 fn a_shape_offset_is_origin_and_position_is_its_other_name() {
-    let hand = contactplan::task::PLANAR_HAND;
-    assert!(hand.contains("position = [-0.1, 0.0]"));
+    // The shipped hand says `origin`; the same file with `position` is the same model.
+    let with_origin_text = contactplan::task::PLANAR_HAND;
+    assert!(with_origin_text.contains("origin = [-0.1, 0.0]"));
+    let hand = &with_origin_text.replace("radius = 0.05, origin = [", "radius = 0.05, position = [");
     let with_position = Task::parse(hand, "hand.toml").unwrap_or_else(|e| panic!("{e}"));
-    let with_origin = Task::parse(&hand.replace("position = [", "origin = ["), "hand.toml")
-        .unwrap_or_else(|e| panic!("{e}"));
+    let with_origin = Task::parse(with_origin_text, "hand.toml").unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(with_origin.model.geometries, with_position.model.geometries);
     assert!(
         with_origin.model.geometries.iter().any(|g| g.local.pos.re() != [0.0; 3]),

@@ -937,6 +937,8 @@ fn a_reader_that_closes_stdout_early_ends_the_command_quietly_not_with_a_panic()
     drop(child.stdout.take()); // the reader goes away before the command writes
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    // The output is dropped, the landscape is still written, and the exit code is the usual one.
+    assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+    assert!(dir.join("land.png").is_file(), "{err}");
 }
