@@ -127,3 +127,31 @@ fn a_dry_run_with_json_prints_the_shards_runs_as_one_object() {
         "{out}"
     );
 }
+
+#[test]
+fn a_folder_of_another_experiment_or_of_an_edited_spec_is_bad_input_before_the_work() {
+    let dir = scratch("recorded");
+    let o = experiment(&dir, &["spec.toml", "--out", "runs", "--threads", "1", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let recorded = std::fs::read_to_string(dir.join("runs/results.jsonl")).unwrap();
+    // Another experiment into the same folder.
+    std::fs::write(dir.join("other.toml"), SPEC.replace("name = \"tiny\"", "name = \"other\"")).unwrap();
+    let o = experiment(&dir, &["other.toml", "--out", "runs", "--threads", "1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(err.contains("--out runs: holds results of the experiment `tiny`"), "{err}");
+    assert!(!err.contains("experiment: started"), "checked before the work: {err}");
+    // The same experiment with edited settings.
+    std::fs::write(dir.join("edited.toml"), SPEC.replace("planner.max_nodes = 5", "planner.max_nodes = 6"))
+        .unwrap();
+    let o = experiment(&dir, &["edited.toml", "--out", "runs", "--threads", "1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(err.contains("is recorded with the overrides") && err.contains("planner.max_nodes = 6"), "{err}");
+    assert!(!err.contains("experiment: started"), "checked before the work: {err}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("runs/results.jsonl")).unwrap(),
+        recorded,
+        "nothing appended"
+    );
+}

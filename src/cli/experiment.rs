@@ -256,6 +256,8 @@ fn dry_run(spec: &Spec, shard: Shard, out: &OutFolder, json: bool) {
 /// Runs the pending runs of the shard with a progress bar (one hint line per run without a
 /// terminal) and Ctrl-C stopping the runs in progress.
 fn execute(spec: &Spec, shard: Shard, out: &OutFolder, threads: usize) -> Result<experiment::Report> {
+    // A folder of another experiment, or of an edited spec, is bad input: refused before the work.
+    experiment::check_out(spec, &out.path).map_err(|e| out.error(e))?;
     let total = experiment::enumerate(spec).into_iter().filter(|k| shard.contains(k)).count();
     let interrupt = Interrupt::install();
     let bar = progress_bar(total as u64, "runs");

@@ -77,7 +77,7 @@ pub fn pending(spec: &Spec, shard: Shard, done: &ReadRows) -> Vec<RunKey> {
 pub fn run_experiment(spec: &Spec, o: &Options<'_>) -> Result<Report, String> {
     std::fs::create_dir_all(&o.out).map_err(|e| format!("--out {}: cannot create: {e}", o.out.display()))?;
     let done = results::read_dir(&o.out)?;
-    check_recorded(spec, o, &done)?;
+    check_recorded(spec, &o.out, &done)?;
     let shard_runs = enumerate(spec).into_iter().filter(|k| o.shard.contains(k)).count();
     let todo = pending(spec, o.shard, &done);
     let skipped = shard_runs - todo.len();
@@ -90,14 +90,24 @@ pub fn run_experiment(spec: &Spec, o: &Options<'_>) -> Result<Report, String> {
     Ok(Report { shard_runs, skipped, failed, executed, interrupted, results_file, written, summary })
 }
 
+/// Checks an output folder before any run (the check [`run_experiment`] makes first): a folder
+/// holding rows of another experiment, or of a run of this one recorded with other overrides,
+/// is refused, as is one whose results cannot be read. A missing folder is fine.
+pub fn check_out(spec: &Spec, out: &Path) -> Result<(), String> {
+    if !out.exists() {
+        return Ok(());
+    }
+    check_recorded(spec, out, &results::read_dir(out)?)
+}
+
 /// Refuses a folder whose rows are of another experiment, or of a run of this one recorded with
 /// other overrides (the spec was edited: the run would be skipped silently and mixed into the
 /// summary).
-fn check_recorded(spec: &Spec, o: &Options<'_>, done: &ReadRows) -> Result<(), String> {
+fn check_recorded(spec: &Spec, out: &Path, done: &ReadRows) -> Result<(), String> {
     if let Some(r) = done.rows.iter().find(|r| r.spec != spec.name) {
         return Err(format!(
             "--out {}: holds results of the experiment `{}` ({}), not `{}`; choose another folder",
-            o.out.display(),
+            out.display(),
             r.spec,
             r.id,
             spec.name
@@ -115,7 +125,7 @@ fn check_recorded(spec: &Spec, o: &Options<'_>, done: &ReadRows) -> Result<(), S
                 };
                 return Err(format!(
                     "--out {}: run {} is recorded with the overrides ({}), the spec now gives ({}); use another folder for the edited spec",
-                    o.out.display(),
+                    out.display(),
                     k.id,
                     text(&r.settings),
                     text(&now)
