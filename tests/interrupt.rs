@@ -195,6 +195,25 @@ fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a
     }
 }
 
+#[test]
+fn plan_refine_stops_its_refinement_on_sigint_and_writes_a_trajectory_that_replays() {
+    let dir = scratch("plan-refine");
+    let task = contactplan::task::Task::builtin("planar_hand").unwrap();
+    let out = dir.join("refined.json");
+    let args =
+        ["plan", "planar_hand", "--refine", "--no-log", "--json", "--trajectory", out.to_str().unwrap()];
+    // The plan reaches in a second or so; the signal arrives right after the refinement starts.
+    let (status, v, err) = interrupted(&args, &dir, "refining: started", "INT");
+    assert_eq!(status.code(), Some(3), "{err}");
+    assert_eq!(v["status"], "reached", "{v}");
+    assert_eq!(v["refine"]["status"], "interrupted", "{v}");
+    assert!(err.contains("refine: interrupted"), "{err}");
+    let refined = contactplan::trajectory::Trajectory::read(&out).unwrap();
+    refined.validate(&task.model).unwrap();
+    let mut sim = contactplan::dynamics::Simulator::new(&task.model, task.dynamics.clone());
+    assert_eq!(refined.replay_error(&mut sim), 0.0, "bit for bit");
+}
+
 /// Two fast pushing runs, then two planar hand runs that each plan for one second (a time
 /// limit, so that the signal finds one of them running however fast the machine is).
 const SPEC: &str = r#"

@@ -310,6 +310,8 @@ impl<'a> Job<'a> {
         let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
             .map_err(|e| anyhow!("the path's trajectory: {e}"))?;
         Ok(if self.a.refine {
+            // The readiness signal of the refinement (the interruption test waits for it).
+            super::common::hint("refining: started (Ctrl-C stops it and writes the best result so far)");
             let (t, report) =
                 super::refine::refine_trajectory_until(task, &t, &self.goal, &self.interrupt.flag);
             (t, Some(report))
