@@ -79,6 +79,12 @@ pub fn plural_noun(n: usize, noun: &str) -> String {
     if n == 1 { noun.to_string() } else { format!("{noun}s") }
 }
 
+/// [`plural`] for a noun whose plural is not `noun + s`: `plural_of(1, "pass", "passes")` is
+/// `1 pass`, `plural_of(3, "pass", "passes")` is `3 passes`.
+pub fn plural_of(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 fn trim_zeros(s: &str) -> String {
     if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s.to_string() }
 }

@@ -6,6 +6,7 @@ use super::format::num;
 use anyhow::{Result, anyhow};
 use contactplan::dynamics::Simulator;
 use contactplan::task::Task;
+use contactplan::text::{plural, plural_of};
 use contactplan::trajectory::refine::{RefineReport, RefineStatus, refine_interruptible};
 use contactplan::trajectory::{Trajectory, TrajectoryStep};
 use std::path::PathBuf;
@@ -87,13 +88,8 @@ fn kept_after_interrupt(passes: usize) -> String {
     if passes == 0 {
         "kept the original (no pass had completed)".to_string()
     } else {
-        format!("kept the last completed pass ({} kept)", plural(passes, "pass", "passes"))
+        format!("kept the last completed pass ({} kept)", plural_of(passes, "pass", "passes"))
     }
-}
-
-/// `n` and the noun, singular for 1: `1 pass`, `3 passes`.
-fn plural(n: usize, one: &str, many: &str) -> String {
-    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 /// Prints the report as text.
@@ -105,7 +101,7 @@ pub fn print_report(r: &RefineReport) {
         let replaces = match s.original_segments {
             Some([a, b]) if a == b => format!("{a}"),
             Some([a, b]) => format!("{a}-{b}"),
-            None => format!("stall ({})", plural(s.transition_steps, "transition step", "transition steps")),
+            None => format!("stall ({})", plural(s.transition_steps, "transition step")),
         };
         outln!(
             "{:>7}  {:>8}  {:>5} -> {:<5}  {:>12} -> {:<12}  {:>12} -> {:<12}  {:<7}  {}",
@@ -136,7 +132,7 @@ pub fn print_report(r: &RefineReport) {
         num(r.final_distance_after),
         num(r.smoothness_before),
         num(r.smoothness_after),
-        plural(r.passes, "pass", "passes"),
+        plural_of(r.passes, "pass", "passes"),
         num(r.time_s)
     );
 }

@@ -261,7 +261,7 @@ pub fn markdown(s: &Summary, description: Option<&str>, plots: &[String]) -> Str
         "{}; git {}; {} {}. Medians with the interquartile range `[q1, q3]` over seeds.\n",
         crate::text::plural(s.runs, "run"),
         s.git.join(", "),
-        if s.machines.len() == 1 { "machine" } else { "machines" },
+        crate::text::plural_noun(s.machines.len(), "machine"),
         s.machines.join(", ")
     );
     let tasks: Vec<&String> = {

@@ -191,16 +191,9 @@ pub(super) fn build(spec: &ModelSpec, body: &dyn Fn(usize) -> String) -> Result<
     Ok(model)
 }
 
-/// `task.name`: non-empty ASCII letters, digits, `_` or `-` (it names log files).
+/// `task.name`: an identifier (it names log files).
 fn check_task_name(name: &str) -> Result<(), FieldError> {
-    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-        return Err(FieldError::new(
-            "task.name",
-            name,
-            "must be non-empty ASCII letters, digits, `_` or `-`",
-        ));
-    }
-    Ok(())
+    super::check_identifier("task.name", name)
 }
 
 /// The index of each body by name (names unique, not empty, not `world`).

@@ -42,11 +42,19 @@ pub fn check_nonnegative(field: &str, v: f64) -> Result<(), FieldError> {
     if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(FieldError::new(field, v, "must be finite and >= 0")) }
 }
 
+/// Checks a name used in file names and prefixes: non-empty ASCII letters, digits, `_` or `-`.
+pub fn check_identifier(field: &str, name: &str) -> Result<(), FieldError> {
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        return Err(FieldError::new(field, name, "must be non-empty ASCII letters, digits, `_` or `-`"));
+    }
+    Ok(())
+}
+
 /// Checks a vector's length and finiteness.
 pub fn check_vec(field: &str, v: &[f64], len: usize) -> Result<(), FieldError> {
     if v.len() != len {
-        let values = if len == 1 { "value" } else { "values" };
-        return Err(FieldError::new(field, v, format!("expected {len} {values}, got {}", v.len())));
+        let expected = crate::text::plural(len, "value");
+        return Err(FieldError::new(field, v, format!("expected {expected}, got {}", v.len())));
     }
     check_finite(field, v)
 }

@@ -27,7 +27,8 @@ mod urdf;
 use crate::math::{Real, quat_integrate};
 pub use body::{Body, Role};
 pub use error::{
-    FieldError, MAX_MAGNITUDE, check_bounds, check_finite, check_nonnegative, check_positive, check_vec,
+    FieldError, MAX_MAGNITUDE, check_bounds, check_finite, check_identifier, check_nonnegative,
+    check_positive, check_vec,
 };
 pub use joint::{Joint, JointKind};
 pub use kinematics::Frames;

@@ -92,14 +92,7 @@ impl ModelFileSpec {
         let prefix = match &self.prefix {
             None => "",
             Some(prefix) => {
-                let ok = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
-                if prefix.is_empty() || !prefix.chars().all(ok) {
-                    return Err(FieldError::new(
-                        format!("models[{index}].prefix"),
-                        prefix,
-                        "must be non-empty ASCII letters, digits, `_` or `-`",
-                    ));
-                }
+                super::check_identifier(&format!("models[{index}].prefix"), prefix)?;
                 prefix.as_str()
             }
         };

@@ -172,7 +172,7 @@ pub(super) fn check_supported(model: &Model, body: &dyn Fn(usize) -> String) -> 
     let n = unsupported.len();
     Err(FieldError::new(
         "contacts",
-        format!("{n} unsupported shape {}", if n == 1 { "pair" } else { "pairs" }),
+        crate::text::plural(n, "unsupported shape pair"),
         format!(
             "no signed-distance routine for {}:{lines}\nsupported pairs: {SUPPORTED_PAIRS}.\nfix: leave {} out in [contacts] with exclude = [{}] (geometry or body names), or replace one shape of each pair by spheres",
             if n == 1 { "this shape pair" } else { "these shape pairs" },

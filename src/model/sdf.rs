@@ -37,8 +37,8 @@ impl<'a> Reader<'a> {
         let at = format!("line {}: {what}", self.line(n));
         let v = parsed.map_err(|_| format!("{at} = \"{}\": not a list of numbers", text.trim()))?;
         if v.len() != count {
-            let numbers = if count == 1 { "number" } else { "numbers" };
-            return Err(format!("{at} = \"{}\": expected {count} {numbers}, got {}", text.trim(), v.len()));
+            let expected = crate::text::plural(count, "number");
+            return Err(format!("{at} = \"{}\": expected {expected}, got {}", text.trim(), v.len()));
         }
         if !v.iter().all(|x| x.is_finite()) {
             return Err(format!("{at} = \"{}\": every value must be finite (no NaN or inf)", text.trim()));

@@ -50,8 +50,8 @@ fn check_elements(doc: &roxmltree::Document) -> Result<(), String> {
             if let Some(v) = n.attribute(*attr) {
                 let parsed: Result<Vec<f64>, _> = v.split_whitespace().map(str::parse::<f64>).collect();
                 if !parsed.is_ok_and(|p| p.len() == *count) {
-                    let numbers = if *count == 1 { "number" } else { "numbers" };
-                    return Err(format!("line {line}: <{tag}> {attr} = \"{v}\": expected {count} {numbers}"));
+                    let expected = crate::text::plural(*count, "number");
+                    return Err(format!("line {line}: <{tag}> {attr} = \"{v}\": expected {expected}"));
                 }
             }
         }
