@@ -31,17 +31,14 @@ fn find_and_load(task: Option<&Path>) -> Result<Task> {
                 }
                 let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
                 let list = Task::BUILTIN_NAMES.join(", ");
-                if let Some(near) = super::suggest::closest(stem, &Task::BUILTIN_NAMES) {
+                let near =
+                    super::suggest::closest(stem, &Task::BUILTIN_NAMES).map(str::to_string).or_else(|| {
+                        super::suggest::task_file(stem).filter(|f| f != p).map(|f| f.display().to_string())
+                    });
+                if let Some(near) = near {
                     bail!(
                         "task `{}`: no such file or built-in task; did you mean {near}? (built-in tasks: {list})",
                         p.display()
-                    );
-                }
-                if let Some(file) = super::suggest::task_file(stem).filter(|f| f != p) {
-                    bail!(
-                        "task `{}`: no such file or built-in task; did you mean {}? (built-in tasks: {list})",
-                        p.display(),
-                        file.display()
                     );
                 }
                 if p.extension().is_none() && p.components().count() == 1 {
@@ -61,14 +58,11 @@ static SKIPPED_GEOMETRY: std::sync::Mutex<Option<Vec<String>>> = std::sync::Mute
 /// geometry that `skip_unsupported_geometry` left out of the task's model files, and keeps them
 /// for the command's `--json`.
 fn warn_skipped_geometry(task: &Task) {
-    use std::io::Write;
     if let Ok(mut kept) = SKIPPED_GEOMETRY.lock() {
         kept.get_or_insert_with(Vec::new).extend(task.skipped_geometry().iter().cloned());
     }
-    let mut err = std::io::stderr().lock();
     for line in task.skipped_geometry() {
-        // A closed stderr is no reason to fail.
-        let _ = writeln!(err, "warning: skipped unsupported geometry: {line}");
+        errln!("warning: skipped unsupported geometry: {line}");
     }
 }
 

@@ -146,11 +146,8 @@ pub fn run() -> i32 {
     output::report_written(started);
     match result {
         Ok(()) => exit::OK,
-        Err(e) if e.downcast_ref::<common::NotReached>().is_some() => {
-            errln!("{e}");
-            exit::NOT_REACHED
-        }
-        Err(e) if e.downcast_ref::<refine::Interrupted>().is_some() => {
+        // Not reached, or a refinement interrupted: not errors, exit code 3.
+        Err(e) if e.is::<common::NotReached>() || e.is::<refine::Interrupted>() => {
             errln!("{e}");
             exit::NOT_REACHED
         }

@@ -1,5 +1,5 @@
-//! The printing macros of every command: `outln!`/`out!` (stdout) and `errln!`/`err!` (stderr),
-//! drop-in replacements for `println!`/`print!`/`eprintln!`/`eprint!` that ignore write errors.
+//! The printing macros of every command: `outln!`/`out!` (stdout) and `errln!` (stderr), drop-in
+//! replacements for `println!`/`print!`/`eprintln!` that ignore write errors.
 //!
 //! The standard macros panic when the stream is closed (`contactplan plan ... 2>&1 | head -4`:
 //! "failed printing to stdout: Broken pipe"; Rust ignores SIGPIPE, so the write fails instead of
@@ -21,7 +21,6 @@ macro_rules! outln {
 }
 
 /// `print!` that ignores write errors (a closed stdout).
-#[allow(unused_macros)]
 macro_rules! out {
     ($($arg:tt)*) => { write_ignoring_errors!(::std::io::stdout(), write, $($arg)*) };
 }
@@ -29,10 +28,4 @@ macro_rules! out {
 /// `eprintln!` that ignores write errors (a closed stderr).
 macro_rules! errln {
     ($($arg:tt)*) => { write_ignoring_errors!(::std::io::stderr(), writeln, $($arg)*) };
-}
-
-/// `eprint!` that ignores write errors (a closed stderr).
-#[allow(unused_macros)]
-macro_rules! err {
-    ($($arg:tt)*) => { write_ignoring_errors!(::std::io::stderr(), write, $($arg)*) };
 }

@@ -172,7 +172,7 @@ pub fn run(a: SampleArgs) -> Result<()> {
     let q = Query { task: &task, x, goal_pose, goal, settings };
     // The sinks (file and/or live view); the descent is logged after the run.
     let interrupt = Interrupt::install();
-    let mut rec = a.live.recorder(if a.no_log { None } else { a.log.as_deref() })?;
+    let mut rec = a.live.recorder(a.log.as_deref())?;
     let log = match rec.as_mut() {
         Some(r) => {
             super::sample_output::metadata(r, &task, &q.x, &q.goal_pose, &q.settings, a.seed)?;
