@@ -545,7 +545,10 @@ fn descents(
     let mut records = Vec::new();
     for (d, title) in runs.iter().zip(titles) {
         let best = d.run.best(d.settings.best).to_vec();
-        let mut fig = super::sample_output::figure(task, &x, d.goal, &d.settings, &d.run, &best);
+        // Highlighted as in `sample --plot` (and as the title says): the N best by the n-best
+        // metric's cost; `best` (by the sampler's cost) stays what the JSON reports.
+        let highlighted = n_best(&d.last, d.settings.best).indices;
+        let mut fig = super::sample_output::figure(task, &x, d.goal, &d.settings, &d.run, &highlighted);
         let in_contact = d.run.samples.iter().filter(|s| s.in_contact).count();
         fig.title = format!("{title}; in contact at the end: {in_contact} of {}", d.run.samples.len());
         if compare {

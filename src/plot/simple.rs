@@ -185,7 +185,7 @@ impl Chart {
         }
         for s in &self.spans {
             if !s.label.is_empty() && !legend.iter().any(|e| e.label == s.label) {
-                legend.push(LegendEntry { label: s.label.clone(), mark: Mark::Patch(s.fill()) });
+                legend.push(LegendEntry { label: s.label.clone(), mark: Mark::Cell(s.fill()) });
             }
         }
         for p in &self.points {
