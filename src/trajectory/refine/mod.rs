@@ -135,6 +135,10 @@ pub fn refine_interruptible(
     }
     let (t, mut r, interrupted) = best.expect("one variant");
     if interrupted {
+        // A variant whose verdict kept the original counts no pass kept (its report says 1).
+        if r.status != RefineStatus::Refined {
+            r.passes = 0;
+        }
         r.status = RefineStatus::Interrupted;
     }
     r.time_s = clock.elapsed().as_secs_f64();

@@ -305,8 +305,10 @@ impl Search<'_, '_, '_> {
     /// that the next regrasp stays admissible; the rollout when it reaches, and the iterations.
     pub fn repair(&self, sim: &mut Simulator<'_>, adm: &mut Admissible<'_>) -> (Best, usize) {
         let (target, accept) = self.o.aim(self.p, self.i);
-        let tracking = RefineSettings { smoothness_weight: 0.0, ..self.s.clone() };
-        let objective = Objective::new(self.p, &tracking, self.kappa, &target, RADIUS * accept, CONVERGE);
+        let objective = Objective {
+            lambda: 0.0,
+            ..Objective::new(self.p, self.s, self.kappa, &target, RADIUS * accept, CONVERGE)
+        };
         let cancel = Cancel::on_interrupt(self.interrupt);
         let out = optimize(sim, &objective, self.start, self.commands(), cancel).ok().flatten();
         let iterations = out.as_ref().map_or(0, |(_, _, it)| *it);
