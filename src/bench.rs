@@ -51,7 +51,7 @@ pub fn has_reference_states(task: &Task) -> bool {
     match m.name.as_str() {
         "planar_pushing" => shape == (5, 3, 2),
         "planar_hand" => shape == (7, 3, 4),
-        "allegro_hand_ball" => shape == (23, 7, 16) && task.query.start.len() == m.n_q,
+        "allegro_hand_ball" => shape == (23, 7, 16),
         _ => false,
     }
 }
@@ -65,14 +65,7 @@ pub fn has_reference_states(task: &Task) -> bool {
 /// no state is found.
 pub fn drawn_states(task: &Task, seed: u64) -> Result<(Vec<BenchState>, usize), String> {
     let m = &task.model;
-    if task.query.start.len() != m.n_q {
-        return Err(format!(
-            "{}: query.start has {} values, expected {}",
-            task.origin,
-            task.query.start.len(),
-            m.n_q
-        ));
-    }
+    // `Task::parse` checked `query.start` (n_q values, a valid object pose).
     let mut x = task.query.start[..m.n_u_obj].to_vec();
     m.object_layout().normalize(&mut x);
     let bounds = task.sampler.bounds(m, &x);

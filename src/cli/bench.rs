@@ -180,7 +180,7 @@ fn print_json_report(tasks: &[Prepared], results: &[Measurement], rounds: usize)
             json!({"task": p.task.model.name, "file": p.task.origin, "states": p.states.len(), "source": source, "seed": seed, "in_contact": in_contact, "kappa": p.kappa})
         })
         .collect();
-    print_json(&json!({ "results": rows, "tasks": states, "threads": 1, "rounds": rounds }));
+    print_json(json!({ "results": rows, "tasks": states, "threads": 1, "rounds": rounds }));
 }
 
 /// The table: the task column as wide as the longest task name, so every row's columns start at

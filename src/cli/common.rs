@@ -189,17 +189,13 @@ pub fn finite_or_null(v: f64) -> serde_json::Value {
 /// Prints a JSON value on stdout. An object printed by a command that loaded a task gets the
 /// field `skipped_geometry`: the collision geometry `skip_unsupported_geometry` left out (one
 /// line each; empty when none was).
-pub fn print_json(v: &serde_json::Value) {
-    let skipped = SKIPPED_GEOMETRY.lock().ok().and_then(|k| k.clone());
-    let text = match (v, skipped) {
-        (serde_json::Value::Object(fields), Some(skipped)) if !fields.contains_key("skipped_geometry") => {
-            let mut fields = fields.clone();
-            fields.insert("skipped_geometry".into(), serde_json::json!(skipped));
-            serde_json::to_string_pretty(&fields)
-        }
-        _ => serde_json::to_string_pretty(v),
-    };
-    outln!("{}", text.expect("JSON values serialize"));
+pub fn print_json(mut v: serde_json::Value) {
+    if let (serde_json::Value::Object(fields), Ok(kept)) = (&mut v, SKIPPED_GEOMETRY.lock())
+        && let Some(skipped) = kept.as_ref()
+    {
+        fields.entry("skipped_geometry").or_insert_with(|| serde_json::json!(skipped));
+    }
+    outln!("{}", serde_json::to_string_pretty(&v).expect("JSON values serialize"));
 }
 
 /// The template of the progress line: labelled fields around a bar that takes the rest of the

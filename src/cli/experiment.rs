@@ -51,7 +51,7 @@ fn say_written(files: &[PathBuf]) {
 
 fn print_summary(s: &experiment::Summary, json: bool, md: &str) {
     if json {
-        print_json(&serde_json::to_value(s).unwrap_or(serde_json::Value::Null));
+        print_json(serde_json::to_value(s).unwrap_or(serde_json::Value::Null));
     } else {
         out!("{md}");
     }
@@ -213,7 +213,7 @@ fn dry_run(spec: &Spec, shard: Shard, out: &OutFolder, json: bool) {
     let recorded: Vec<&str> =
         shard_runs.iter().map(String::as_str).filter(|id| !is_pending.contains(id)).collect();
     if json {
-        print_json(&json!({
+        print_json(json!({
             "experiment": spec.name,
             "kind": spec.kind.as_str(),
             "spec": spec.path.display().to_string(),

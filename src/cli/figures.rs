@@ -133,7 +133,7 @@ fn list(figs: &[FigureSpec], as_json: bool) {
                 })
             })
             .collect();
-        print_json(&json!({ "figures": rows }));
+        print_json(json!({ "figures": rows }));
         return;
     }
     for f in figs {
@@ -170,7 +170,7 @@ pub fn run(a: FiguresArgs) -> Result<()> {
     pb.finish_and_clear();
     let time_s = t0.elapsed().as_secs_f64();
     if a.json {
-        print_json(&json!({
+        print_json(json!({
             "figures": results,
             "time_s": time_s,
             "scale": a.scale.as_str(),

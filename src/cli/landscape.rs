@@ -320,7 +320,7 @@ fn print_landscape_json(a: &LandscapeArgs, land: &Landscape, d: &Done) {
         (0..n).map(|iy| (0..n).map(|ix| finite_or_null(land.values[iy * n + ix])).collect()).collect();
     let cells: Vec<Vec<&str>> =
         (0..n).map(|iy| (0..n).map(|ix| cell_name(land.cells[iy * n + ix])).collect()).collect();
-    print_json(&json!({
+    print_json(json!({
         "axes": [xn, yn],
         "layout": format!(
             "values[i][j] is the cost at {yn} = ys[i], {xn} = xs[j]: one row per ys value (bottom to top), \

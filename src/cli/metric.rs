@@ -292,7 +292,7 @@ fn print_metric_json(e: &Evaluated, n: usize, goal_pose: &[f64], settings: &Traj
                 })
             })
             .collect();
-    print_json(&json!({
+    print_json(json!({
         "configs": rows,
         "metric": {"smoothed": finite_or_null(nb.smoothed), "exact": finite_or_null(nb.exact), "n": nb.indices.len()},
         "metric_definition": super::sample::METRIC_DEFINITION,

@@ -356,7 +356,7 @@ fn print_plan_json(job: &Job, run: &Run, trajectory: Option<&(String, usize)>) {
             }
         })
         .collect();
-    print_json(&json!({
+    print_json(json!({
         "status": result.status.as_str(),
         "nodes": result.nodes.len(),
         "iterations": result.iterations,
@@ -522,7 +522,7 @@ fn seeds_summary(
                 })
             })
             .collect();
-        print_json(&json!({ "runs": rows, "summary": summary.json() }));
+        print_json(json!({ "runs": rows, "summary": summary.json() }));
     } else {
         outln!("{}", summary.text());
     }

@@ -183,7 +183,7 @@ pub fn run(a: RefineArgs) -> Result<()> {
         write_replay_log(path, &task, &goal, &traj, &refined)?;
     }
     if a.json {
-        print_json(&serde_json::to_value(&report)?);
+        print_json(serde_json::to_value(&report)?);
     } else {
         print_report(&report);
     }

@@ -317,7 +317,7 @@ fn print_sample_json(a: &SampleArgs, q: &Query, s: &Sampled, log_path: Option<Pa
             })
         })
         .collect();
-    print_json(&json!({
+    print_json(json!({
         "best": best,
         "metric": metric_json(&s.fm),
         "initial_metric": metric_json(&s.im),

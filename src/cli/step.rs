@@ -137,7 +137,7 @@ fn print_step_json(m: &Model, out: &StepOutput) {
         obj["A"] = json!(rows(am));
         obj["B"] = json!(rows(bm));
     }
-    print_json(&obj);
+    print_json(obj);
 }
 
 /// The step as text: mode, status, q and q_next, the contacts (and A, B).
