@@ -7,7 +7,8 @@
 //! Layers, each importing only those below it: [`math`] -> [`model`] (bodies, joints, shapes) ->
 //! [`geometry`] (signed distances) -> [`dynamics`] (steps, gradients) -> [`sampler`] (contact
 //! sampling) and [`trajopt`] (the one-step capped command, the n-best metric) -> [`planner`]
-//! (the RRT) -> [`trajectory`] (robot-ready export of paths) -> [`task`] (task files) -> CLI. [`log`] (MCAP for Foxglove) and [`plot`] (PNG pictures) are sinks the upper
+//! (the RRT) -> [`trajectory`] (robot-ready export of paths) -> [`task`] (task files) -> [`execute`] (plans run in
+//! second-order dynamics) -> CLI. [`log`] (MCAP for Foxglove) and [`plot`] (PNG pictures) are sinks the upper
 //! layers feed; the math never depends on them.
 
 #![warn(missing_docs)]
@@ -16,6 +17,7 @@
 
 pub mod bench;
 pub mod dynamics;
+pub mod execute;
 pub mod experiment;
 pub mod figures;
 pub mod geometry;

@@ -220,6 +220,7 @@ impl Task {
             .map_err(|e| field(sources.name_body(&spec.bodies, e)))?;
         let planar = model.plane.normal().is_some();
         file.dynamics.validate(planar).map_err(field)?;
+        file.dynamics.second_order.validate(file.dynamics.h, &model).map_err(field)?;
         if crate::dynamics::CostMatrix::try_new(&model, file.dynamics.h).is_none() {
             return Err(field(FieldError::new(
                 "dynamics.h",

@@ -4,6 +4,7 @@
 use anyhow::{Result, anyhow, bail};
 use contactplan::log::{Recorder, Wakeup};
 use contactplan::task::Task;
+use contactplan::trajectory::Trajectory;
 use std::net::{SocketAddr, ToSocketAddrs};
 use std::path::Path;
 use std::sync::Arc;
@@ -48,6 +49,28 @@ fn find_and_load(task: Option<&Path>) -> Result<Task> {
             Ok(Task::load(p)?)
         }
     }
+}
+
+/// Reads a trajectory file (`plan --trajectory`, JSON or CSV) and its task (`task`, or the
+/// built-in task the trajectory names), and checks the one against the other: coordinates,
+/// commands and the time step.
+pub fn load_trajectory(path: &Path, task: Option<&Path>) -> Result<(Trajectory, Task)> {
+    let traj = Trajectory::read(path).map_err(|e| anyhow!("{e}"))?;
+    let task = match task {
+        Some(t) => load_task(Some(t))?,
+        None => Task::builtin(&traj.task).ok_or_else(|| {
+            anyhow!(
+                "{}: task \"{}\" is not a built-in task; give its task file with --task",
+                path.display(),
+                traj.task
+            )
+        })?,
+    };
+    traj.validate(&task.model).map_err(|e| anyhow!("{}: {e} (task {})", path.display(), task.origin))?;
+    if traj.h != task.dynamics.h {
+        bail!("{}: h = {}: the task's time step is {}", path.display(), traj.h, task.dynamics.h);
+    }
+    Ok((traj, task))
 }
 
 /// The collision geometry that `skip_unsupported_geometry` left out of the tasks this command

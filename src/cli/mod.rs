@@ -8,6 +8,7 @@ mod bench;
 mod common;
 #[cfg(test)]
 mod docs_check;
+mod execute;
 mod experiment;
 mod figures;
 mod inspect;
@@ -64,6 +65,9 @@ enum Command {
     /// Plans from a start to a goal pose with the RRT (default: built-in planar pushing) and logs
     /// the run to MCAP for Foxglove.
     Plan(plan::PlanArgs),
+    /// Runs a trajectory (`plan --trajectory`, `refine --trajectory`) in second-order dynamics
+    /// and reports how far the object ends from the plan and from the goal.
+    Execute(execute::ExecuteArgs),
     /// Refines a planned trajectory (`plan --trajectory`) by trajectory optimization on the
     /// smoothed dynamics, segment by segment, and reports steps, distances and smoothness.
     Refine(refine::RefineArgs),
@@ -134,6 +138,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Plan(a) => plan::run(a),
         Command::Refine(a) => refine::run(a),
+        Command::Execute(a) => execute::run(a),
         Command::Sample(a) => sample::run(a),
         Command::Metric(a) => metric::run(a),
         Command::Landscape(a) => landscape::run(a),

@@ -1,7 +1,7 @@
 //! `contactplan refine`: trajectory optimization of a planned trajectory (`plan --trajectory`),
 //! segment by segment, and its report; `plan --refine` runs the same after planning.
 
-use super::common::{goal_pose, load_task, print_json};
+use super::common::{goal_pose, print_json};
 use super::format::num;
 use anyhow::{Result, anyhow};
 use contactplan::dynamics::Simulator;
@@ -143,27 +143,7 @@ pub fn run(a: RefineArgs) -> Result<()> {
     super::output::check_optional("--trajectory", a.out.as_deref())?;
     super::output::check_optional("--plot", a.plot.as_deref())?;
     super::output::check_optional("--log", a.log.as_deref())?;
-    let traj = Trajectory::read(&a.trajectory).map_err(|e| anyhow!("{e}"))?;
-    let task = match &a.task {
-        Some(t) => load_task(Some(t))?,
-        None => Task::builtin(&traj.task).ok_or_else(|| {
-            anyhow!(
-                "{}: task \"{}\" is not a built-in task; give its task file with --task",
-                a.trajectory.display(),
-                traj.task
-            )
-        })?,
-    };
-    traj.validate(&task.model)
-        .map_err(|e| anyhow!("{}: {e} (task {})", a.trajectory.display(), task.origin))?;
-    if traj.h != task.dynamics.h {
-        return Err(anyhow!(
-            "{}: h = {}: the task's time step is {}",
-            a.trajectory.display(),
-            traj.h,
-            task.dynamics.h
-        ));
-    }
+    let (traj, task) = super::common::load_trajectory(&a.trajectory, a.task.as_deref())?;
     let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     // Ctrl-C and SIGTERM stop the refinement at its next safe point; the best result so far
     // (the last completed pass, or the original) is written whole, with the figure and the log.

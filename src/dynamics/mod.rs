@@ -1,6 +1,7 @@
 //! Quasi-dynamic contact dynamics (CQDC, Anitescu relaxation): the exact step (a QP or SOCP), the
 //! log-barrier smoothed step (damped Newton), contact forces, and the gradients `A = dq+/dq`,
-//! `B = dq+/du` by the implicit function theorem; rollouts and batched evaluation.
+//! `B = dq+/du` by the implicit function theorem; rollouts and batched evaluation; and the
+//! second-order simulator that executes plans ([`second_order`]).
 
 mod batch;
 mod constraints;
@@ -11,6 +12,7 @@ pub mod friction;
 mod gradient_a;
 mod problem;
 mod rollout;
+pub mod second_order;
 mod settings;
 mod smoothed;
 mod status;
@@ -21,6 +23,7 @@ pub use constraints::{Constraints, Contact};
 pub use friction::{Cone, Friction};
 pub use problem::CostMatrix;
 pub use rollout::{RolloutOutcome, rollout};
+pub use second_order::{SecondOrder, SecondOrderOutput, SecondOrderSettings};
 pub use settings::{DynamicsSettings, ExactSolver, FrictionCone};
 pub use status::StepStatus;
 pub use step::{

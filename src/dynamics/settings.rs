@@ -55,6 +55,9 @@ pub struct DynamicsSettings {
     pub exact_tol: f64,
     /// Iteration limit of the exact-step solvers, >= 1.
     pub exact_max_iterations: usize,
+    /// `[dynamics.second_order]`: the second-order simulator that executes plans
+    /// (`contactplan execute`); the planner and the sampler use the quasi-dynamic step.
+    pub second_order: super::SecondOrderSettings,
 }
 
 impl Default for DynamicsSettings {
@@ -72,6 +75,7 @@ impl Default for DynamicsSettings {
             exact_solver: ExactSolver::Dense,
             exact_tol: 1e-12,
             exact_max_iterations: 100,
+            second_order: super::SecondOrderSettings::default(),
         }
     }
 }

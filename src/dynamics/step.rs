@@ -313,20 +313,8 @@ impl<'m> Simulator<'m> {
             self.model.object_mass_matrix_at(q, &mut self.mass_frames, &mut self.mass);
             self.cost.set_mass(self.model, &self.mass, self.settings.h);
         }
-        let s = &self.settings;
-        fill_tau(self.model, s.h, q, u, &mut self.tau);
-        self.cons.build(self.model, s.friction_cone, s.n_d, s.h, q);
-        self.bar.g.reset(0, self.model.n_v);
-        self.bar.g.data.extend_from_slice(&self.cons.rows);
-        self.bar.g.rows = self.cons.n_rows();
-        self.bar.c.clear();
-        self.bar.c.extend_from_slice(&self.cons.offsets);
-        self.bar.cone = self.cons.friction.constraint_cone();
-        let model = self.model;
-        self.bar.pattern.rebuild(
-            self.cons.contacts.iter().map(|c| model.pair_columns(c.pair)),
-            self.cons.rows_per_contact(),
-        );
+        fill_tau(self.model, self.settings.h, q, u, &mut self.tau);
+        self.build_rows(q);
         out.a = None;
         out.b = None;
         out.contacts.clear();
@@ -370,6 +358,63 @@ impl<'m> Simulator<'m> {
             self.report_contacts(out);
         }
         Ok(())
+    }
+
+    /// The contact constraints at `q` for the time step `settings.h`, as the solvers' rows.
+    fn build_rows(&mut self, q: &[f64]) {
+        let s = &self.settings;
+        self.cons.build(self.model, s.friction_cone, s.n_d, s.h, q);
+        self.bar.g.reset(0, self.model.n_v);
+        self.bar.g.data.extend_from_slice(&self.cons.rows);
+        self.bar.g.rows = self.cons.n_rows();
+        self.bar.c.clear();
+        self.bar.c.extend_from_slice(&self.cons.offsets);
+        self.bar.cone = self.cons.friction.constraint_cone();
+        let model = self.model;
+        self.bar.pattern.rebuild(
+            self.cons.contacts.iter().map(|c| model.pair_columns(c.pair)),
+            self.cons.rows_per_contact(),
+        );
+    }
+
+    /// The exact contact step of a caller's cost: `min 1/2 v'Qv - tau'v` with `cost` (`Q` and its
+    /// factor) and `tau` given, under the contact constraints at `q` for the time step
+    /// `settings.h` (the second-order simulator's `dt`). Fills `out.v`, `out.status`,
+    /// `out.iterations` and, with `contacts`, `out.contacts` (forces = impulses / `settings.h`);
+    /// `out.q_next` and the gradients are left to the caller. `cost` is borrowed for the solve
+    /// and handed back unchanged. The offsets of penetrating contacts are scaled by `recovery`
+    /// (in (0, 1]: 1 pushes a penetration out within one step).
+    pub(crate) fn exact_with_cost(
+        &mut self,
+        q: &[f64],
+        cost: &mut CostMatrix,
+        tau: &[f64],
+        contacts: bool,
+        recovery: f64,
+        out: &mut StepOutput,
+    ) {
+        self.build_rows(q);
+        let per = self.cons.rows_per_contact();
+        for (k, c) in self.cons.contacts.iter().enumerate() {
+            if c.phi < 0.0 {
+                self.bar.c[k * per..(k + 1) * per].iter_mut().for_each(|x| *x *= recovery);
+            }
+        }
+        std::mem::swap(&mut self.cost, cost);
+        self.tau.clear();
+        self.tau.extend_from_slice(tau);
+        let (status, iterations) = self.exact(false);
+        std::mem::swap(&mut self.cost, cost);
+        out.status = Some(status);
+        out.iterations = iterations;
+        out.v.clear();
+        out.v.extend_from_slice(&self.qp.v);
+        out.a = None;
+        out.b = None;
+        out.contacts.clear();
+        if contacts {
+            self.report_contacts(out);
+        }
     }
 
     fn exact(&mut self, fast: bool) -> (StepStatus, usize) {

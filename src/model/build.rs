@@ -14,7 +14,8 @@ struct Ctx {
 }
 
 /// An elementary joint as written: name, kind, limits, stiffness.
-type ElementarySpec = (String, JointKind, Option<[f64; 2]>, Option<f64>);
+/// An elementary joint as specified: name, kind, limits, kp, effort limit.
+type ElementarySpec = (String, JointKind, Option<[f64; 2]>, Option<f64>, Option<f64>);
 
 impl Ctx {
     fn point(&self, field: &str, v: &Option<Vec<f64>>) -> Result<[f64; 3], FieldError> {
@@ -321,7 +322,7 @@ impl Parts {
     /// Adds an elementary joint of body `k` (field `jf`): its name unique, limits (required
     /// for robots) and stiffness (robots only, required there).
     fn add_joint(&mut self, jf: &str, role: Role, k: usize, spec: ElementarySpec) -> Result<(), FieldError> {
-        let (name, kind, limits, kp) = spec;
+        let (name, kind, limits, kp, effort) = spec;
         if let Some(prev) = self.joint_names.insert(name.clone(), jf.to_string()) {
             return Err(FieldError::new(
                 format!("{jf}.name"),
@@ -363,8 +364,19 @@ impl Parts {
             }
             (Role::Object, None) => 0.0,
         };
+        match (role, effort) {
+            (Role::Robot, Some(e)) => check_positive(&format!("{jf}.effort"), e)?,
+            (Role::Object, Some(e)) => {
+                return Err(FieldError::new(
+                    format!("{jf}.effort"),
+                    e,
+                    "objects are unactuated; effort limits are for robot joints",
+                ));
+            }
+            (_, None) => {}
+        }
         let (q_index, v_index) = (self.n_q, self.n_v);
-        self.joints.push(Joint { name, kind, body: k, q_index, v_index, limits, kp });
+        self.joints.push(Joint { name, kind, body: k, q_index, v_index, limits, kp, effort });
         self.n_q += kind.nq();
         self.n_v += kind.nv();
         Ok(())
@@ -428,7 +440,7 @@ fn elementary_joints(
                 return Err(FieldError::missing(format!("{jf}.axis"), "revolute joints in 3D need an axis"));
             }
         };
-        specs.push((js.name.clone(), kind, js.limits, js.kp));
+        specs.push((js.name.clone(), kind, js.limits, js.kp, js.effort));
     }
     Ok((specs, None))
 }
@@ -446,9 +458,21 @@ fn shorthand_joints(
     match (sh, ctx.plane.axes(), ctx.plane.normal()) {
         ("planar", Some((e1, e2)), Some(n)) => Ok((
             vec![
-                (format!("{}_{}", b.name, axis_names[0]), JointKind::Prismatic { axis: e1 }, None, None),
-                (format!("{}_{}", b.name, axis_names[1]), JointKind::Prismatic { axis: e2 }, None, None),
-                (format!("{}_theta", b.name), JointKind::Revolute { axis: n }, None, None),
+                (
+                    format!("{}_{}", b.name, axis_names[0]),
+                    JointKind::Prismatic { axis: e1 },
+                    None,
+                    None,
+                    None,
+                ),
+                (
+                    format!("{}_{}", b.name, axis_names[1]),
+                    JointKind::Prismatic { axis: e2 },
+                    None,
+                    None,
+                    None,
+                ),
+                (format!("{}_theta", b.name), JointKind::Revolute { axis: n }, None, None, None),
             ],
             None,
         )),
@@ -456,11 +480,11 @@ fn shorthand_joints(
             if b.role != Role::Object {
                 return err("free joints are for objects (robots are position-controlled joint by joint)");
             }
-            let mut specs = vec![(format!("{}_q", b.name), JointKind::Ball, None, None)];
+            let mut specs = vec![(format!("{}_q", b.name), JointKind::Ball, None, None, None)];
             for (k, a) in ["x", "y", "z"].iter().enumerate() {
                 let mut axis = [0.0; 3];
                 axis[k] = 1.0;
-                specs.push((format!("{}_{a}", b.name), JointKind::Prismatic { axis }, None, None));
+                specs.push((format!("{}_{a}", b.name), JointKind::Prismatic { axis }, None, None, None));
             }
             Ok((specs, Some(vec![1, 2, 3, 0])))
         }

@@ -507,6 +507,7 @@ fn joint_spec(entry: &Entry, joint: &RawJoint, kind: JointType) -> Result<JointS
             Some(KpSpec::PerJoint(map)) => map.get(&joint.name).copied(),
             None => None,
         },
+        effort: joint.effort,
     })
 }
 

@@ -56,6 +56,9 @@ pub struct Joint {
     pub limits: [f64; 2],
     /// Stiffness of the position controller (N/m or N m/rad), robots only; `0` for objects.
     pub kp: f64,
+    /// Effort limit of the actuator (N or N m), robots only, when the task or model file gives
+    /// one; used by the second-order simulator only.
+    pub effort: Option<f64>,
 }
 
 impl Joint {

@@ -100,6 +100,9 @@ pub(super) struct RawJoint {
     pub axis: [f64; 3],
     /// Limits `[lower, upper]` if the file gives them.
     pub limits: Option<[f64; 2]>,
+    /// Effort limit (N m or N) if the file gives a positive one (SDF `<limit><effort>`, URDF
+    /// `<limit effort>`; SDF's -1 and URDF's 0 mean none).
+    pub effort: Option<f64>,
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -267,6 +267,7 @@ fn joint(r: &Reader, n: Node, link_pose: &HashMap<String, Pose<f64>>) -> Result<
             parent_to_child: Pose::identity(),
             axis: [0.0, 0.0, 1.0],
             limits: None,
+            effort: None,
         });
     }
     let find = |l: &str, role: &str| {
@@ -285,6 +286,7 @@ fn joint(r: &Reader, n: Node, link_pose: &HashMap<String, Pose<f64>>) -> Result<
     let x_pc = pose_inverse(&x_mp).compose(&x_mc);
     let mut axis = [0.0, 0.0, 1.0];
     let mut limits = None;
+    let mut effort = None;
     if let Some(a) = r.child(n, "axis") {
         let aw = format!("{what} axis");
         if let Some(x) = r.child(a, "xyz") {
@@ -312,6 +314,7 @@ fn joint(r: &Reader, n: Node, link_pose: &HashMap<String, Pose<f64>>) -> Result<
             let lw = format!("{aw} limit");
             let lo = r.child_number(l, "lower", &lw)?;
             let hi = r.child_number(l, "upper", &lw)?;
+            effort = r.child_number(l, "effort", &lw)?.filter(|e| *e > 0.0);
             match (lo, hi) {
                 (Some(lo), Some(hi)) => limits = Some([lo, hi]),
                 (None, None) => {}
@@ -321,5 +324,5 @@ fn joint(r: &Reader, n: Node, link_pose: &HashMap<String, Pose<f64>>) -> Result<
             }
         }
     }
-    Ok(RawJoint { name, at, kind, parent, child, parent_to_child: x_pc, axis, limits })
+    Ok(RawJoint { name, at, kind, parent, child, parent_to_child: x_pc, axis, limits, effort })
 }

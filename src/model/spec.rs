@@ -112,6 +112,11 @@ pub struct JointSpec {
     /// Position-controller stiffness (N/m or N m/rad), > 0; robots only, required there.
     #[serde(default)]
     pub kp: Option<f64>,
+    /// Effort limit of the joint's actuator (N for prismatic, N m for revolute joints), > 0;
+    /// robots only, optional (none: unlimited). The second-order simulator clamps the joint's
+    /// torque to it (`dynamics.second_order.effort_limits`).
+    #[serde(default)]
+    pub effort: Option<f64>,
 }
 
 /// Elementary joint types.

@@ -227,5 +227,6 @@ fn joint(lines: &Lines, j: &urdf_rs::Joint) -> RawJoint {
         parent_to_child: pose(&j.origin),
         axis: j.axis.xyz.0,
         limits,
+        effort: (l.effort > 0.0).then_some(l.effort),
     }
 }
