@@ -60,6 +60,9 @@ pub struct ExecuteArgs {
     /// folder must exist [default: no log].
     #[arg(long)]
     log: Option<PathBuf>,
+    /// Write no log (the default: `execute` logs only with `--log`).
+    #[arg(long, conflicts_with = "log")]
+    no_log: bool,
     /// Write the executed trajectory (the simulated state at every step, with the plan's times,
     /// commands and segments), JSON (`.json`) or CSV (other extensions); its folder must exist
     /// [default: none].

@@ -39,7 +39,8 @@ pub mod exit {
     pub const BAD_INPUT: i32 = 2;
     /// `plan` finished without reaching the goal (node, iteration or time limit, or Ctrl-C):
     /// its results are printed and its log is written. With `--seeds`: some run did not reach.
-    /// `refine` was interrupted (Ctrl-C or SIGTERM): the best result so far is written whole.
+    /// `refine` was interrupted (Ctrl-C or SIGTERM): the best result so far is written whole;
+    /// `execute` was interrupted: the steps done are reported and written.
     pub const NOT_REACHED: i32 = 3;
 }
 
@@ -48,8 +49,8 @@ Exit codes:
   0  success (plan: the goal was reached)
   1  the work failed after it started (solver or I/O failure; inspect: the log is invalid)
   2  bad input: command line, flag value, task or input file, output path; nothing was written
-  3  plan ended without reaching the goal (a limit or Ctrl-C), or refine was interrupted;
-     results and log are complete
+  3  plan ended without reaching the goal (a limit or Ctrl-C), or refine or execute
+     was interrupted; results and log are complete
 ";
 
 /// Planning contact-rich robot manipulation.

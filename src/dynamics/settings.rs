@@ -58,6 +58,10 @@ pub struct DynamicsSettings {
     /// `[dynamics.second_order]`: the second-order simulator that executes plans
     /// (`contactplan execute`); the planner and the sampler use the quasi-dynamic step.
     pub second_order: super::SecondOrderSettings,
+    /// `[dynamics.gap_rule]`: when given, the planner's extensions, the sampler's admissibility
+    /// and the refinement reject exact steps in which a contact pushes across a gap at the next
+    /// state (see [`super::GapRule`]); default none (off).
+    pub gap_rule: Option<super::GapRule>,
 }
 
 impl Default for DynamicsSettings {
@@ -76,6 +80,7 @@ impl Default for DynamicsSettings {
             exact_tol: 1e-12,
             exact_max_iterations: 100,
             second_order: super::SecondOrderSettings::default(),
+            gap_rule: None,
         }
     }
 }
@@ -108,6 +113,9 @@ impl DynamicsSettings {
         }
         if !(self.backtrack > 0.0 && self.backtrack < 1.0) {
             return Err(FieldError::new("dynamics.backtrack", self.backtrack, "must be in (0, 1)"));
+        }
+        if let Some(r) = &self.gap_rule {
+            r.validate("dynamics.gap_rule")?;
         }
         if !(self.exact_tol > 0.0 && self.exact_tol <= 1e-4) {
             return Err(FieldError::new("dynamics.exact_tol", self.exact_tol, "must be in (0, 1e-4]"));

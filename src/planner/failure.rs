@@ -19,6 +19,8 @@ named_enum! {
         /// The object left the object bounds, or the robot was pushed past its joint limits (not
         /// added).
         OutOfBounds = "out_of_bounds",
+        /// Every rollout of the command pushed across a gap (`dynamics.gap_rule`; not added).
+        Gap = "gap",
     }
 }
 
@@ -38,6 +40,8 @@ pub struct PlanFailures {
     /// Extensions whose object left the object bounds, or whose robot was pushed past its joint
     /// limits (not added).
     pub out_of_bounds: usize,
+    /// Extensions whose every rollout pushed across a gap (`dynamics.gap_rule`; not added).
+    pub gap: usize,
 }
 
 impl PlanFailures {
@@ -50,6 +54,7 @@ impl PlanFailures {
             PlanFailure::Regrasp => &mut self.regrasp,
             PlanFailure::NoProgress => &mut self.no_progress,
             PlanFailure::OutOfBounds => &mut self.out_of_bounds,
+            PlanFailure::Gap => &mut self.gap,
         }
     }
 
@@ -68,6 +73,7 @@ impl PlanFailures {
             PlanFailure::Regrasp => self.regrasp,
             PlanFailure::NoProgress => self.no_progress,
             PlanFailure::OutOfBounds => self.out_of_bounds,
+            PlanFailure::Gap => self.gap,
         }
     }
 }

@@ -112,6 +112,8 @@ struct Planner<'a> {
     p: PlanProblem<'a>,
     sim: Simulator<'a>,
     out: StepOutput,
+    /// Kinematics buffer of the gap rule.
+    frames: crate::model::Frames<f64>,
     nodes: Vec<Node>,
     index: NearestIndex,
     failures: PlanFailures,
@@ -191,13 +193,22 @@ impl<'a> Planner<'a> {
             RolloutMode::Smoothed => Mode::Smoothed { kappa: self.p.trajopt.kappa },
         };
         let q = node.q.clone();
-        let req = StepRequest { mode, ..StepRequest::exact() };
+        let gap_rule = self.p.dynamics.gap_rule;
+        let req = StepRequest { mode, contacts: gap_rule.is_some(), ..StepRequest::exact() };
         // Roll out the command scaled by each of `command_scales` and keep the outcome closest to
-        // the subgoal (the linearization is only trusted locally).
+        // the subgoal (the linearization is only trusted locally); with the gap rule, only
+        // outcomes in which no contact pushes across a gap.
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
+        let mut gaps = 0;
         for &scale in &self.p.settings.command_scales {
             let u: Vec<f64> = q[no..].iter().zip(&cmd.u_r).map(|(a, b)| a + scale * b).collect();
             if self.sim.step_into(&q, &u, &req, &mut self.out).is_err() || !self.out.status().is_ok() {
+                continue;
+            }
+            if let Some(rule) = &gap_rule
+                && crate::dynamics::gap_violation(m, &self.out, rule, &mut self.frames).is_some()
+            {
+                gaps += 1;
                 continue;
             }
             let d = goal.cost(&self.out.q_next);
@@ -206,7 +217,8 @@ impl<'a> Planner<'a> {
             }
         }
         let Some((_, u, next)) = best else {
-            return Err(self.failures.record(PlanFailure::Rollout));
+            let failure = if gaps > 0 { PlanFailure::Gap } else { PlanFailure::Rollout };
+            return Err(self.failures.record(failure));
         };
         // States whose object leaves the planning bounds (or, with `max_object_travel`, whose
         // object origin moved too far from its start), or whose robot is pushed past its joint
@@ -315,6 +327,7 @@ impl<'a> Planner<'a> {
             p: *p,
             sim: Simulator::new(m, p.dynamics.clone()),
             out: StepOutput::default(),
+            frames: Default::default(),
             nodes: Vec::new(),
             index: NearestIndex::new(p.goal.layout.clone()),
             failures: PlanFailures::default(),

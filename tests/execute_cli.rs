@@ -1,0 +1,100 @@
+//! `contactplan execute`: a planned trajectory run in second-order dynamics, its report, its
+//! executed states, determinism and bad input.
+
+use std::path::PathBuf;
+use std::process::Output;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("contactplan-execute-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> Output {
+    assert_cmd::Command::cargo_bin("contactplan").unwrap().args(args).output().unwrap()
+}
+
+/// Plans planar pushing (seed 0) and writes its trajectory into `dir`.
+fn planned(dir: &std::path::Path) -> String {
+    let t = dir.join("plan.json").display().to_string();
+    let o = run(&["plan", "--seed", "0", "--no-log", "--trajectory", &t, "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    t
+}
+
+fn report(o: &Output) -> serde_json::Value {
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn execute_reports_every_segment_and_writes_the_executed_states() {
+    let dir = scratch("report");
+    let t = planned(&dir);
+    let states = dir.join("executed.csv").display().to_string();
+    let r = report(&run(&["execute", &t, "--json", "-q", "--states", &states]));
+    let traj: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&t).unwrap()).unwrap();
+    let steps = traj["steps"].as_array().unwrap();
+    assert_eq!(r["status"], "completed");
+    assert_eq!(r["steps"].as_u64().unwrap() as usize, steps.len() - 1);
+    let segments = r["segments"].as_array().unwrap();
+    let planned_segments: std::collections::BTreeSet<u64> =
+        steps.iter().filter(|s| s.get("u").is_some()).map(|s| s["segment"].as_u64().unwrap()).collect();
+    assert_eq!(segments.len(), planned_segments.len());
+    for s in segments {
+        assert!(
+            s["rotation_error"].as_f64().unwrap().is_finite() && s["peak_torque"].as_f64().unwrap() > 0.0
+        );
+    }
+    assert_eq!(r["q_final"].as_array().unwrap().len(), 5);
+    // The executed states: the plan's times, commands and segments; the first state the plan's,
+    // the last the report's final state.
+    let text = std::fs::read_to_string(&states).unwrap();
+    assert_eq!(text.lines().count(), 2 + steps.len());
+    let last: Vec<f64> =
+        text.lines().last().unwrap().split(',').skip(4).take(5).map(|x| x.parse().unwrap()).collect();
+    let q_final: Vec<f64> = r["q_final"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert_eq!(last, q_final);
+    // Deterministic: a second run gives the same numbers.
+    let again = report(&run(&["execute", &t, "--json", "-q"]));
+    assert_eq!(again["q_final"], r["q_final"]);
+    assert_eq!(again["segments"], r["segments"]);
+}
+
+#[test]
+fn resetting_segments_measures_each_against_the_plan() {
+    let dir = scratch("reset");
+    let t = planned(&dir);
+    let chained = report(&run(&["execute", &t, "--json", "-q"]));
+    let reset = report(&run(&["execute", &t, "--json", "-q", "--reset", "segments"]));
+    assert_eq!(reset["reset"], "segments");
+    let segs = reset["segments"].as_array().unwrap();
+    // The first segment starts from the plan's first state either way.
+    assert_eq!(segs[0], chained["segments"][0]);
+    // A finer time step changes the numbers a little, not the structure.
+    let fine = report(&run(&["execute", &t, "--json", "-q", "--reset", "segments", "--dt", "0.0005"]));
+    assert_eq!(fine["segments"].as_array().unwrap().len(), segs.len());
+    assert_eq!(fine["dt"].as_f64(), Some(0.0005));
+}
+
+#[test]
+fn bad_execute_input_names_the_flag_or_the_file() {
+    let dir = scratch("bad");
+    let t = planned(&dir);
+    let cases: [(&[&str], &str); 4] = [
+        (&["--dt", "0.03"], "--dt"),
+        (&["--dt", "-1"], "--dt"),
+        (&["--damping-ratio", "nan"], "--damping-ratio"),
+        (&["--task", "planar_hand"], "plan.json"),
+    ];
+    for (extra, named) in cases {
+        let mut args = vec!["execute", &t];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(err.contains(named), "{extra:?}: {err}");
+    }
+    let o = run(&["execute", "/nonexistent/plan.json"]);
+    assert_eq!(o.status.code(), Some(2));
+}
