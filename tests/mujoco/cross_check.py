@@ -552,6 +552,9 @@ def compare_traj(args, label, traj, traj_path, task, task_path, thresholds, fail
     mj, mj_pen = run_mujoco(plant, traj)
     if cp.shape != mj.shape:
         die(f"{label}: state shapes differ {cp.shape} vs {mj.shape}")
+    bad = int(plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+    if bad:
+        failures.append(f"{label}: MuJoCo reported {bad} unstable steps (bad qacc)")
     kinds = obj_kinds(plant)
     n_obj = len(cp[0]) - plant.n_robot
     joint_err = np.abs(cp[:, n_obj:] - mj[:, n_obj:]).max()
