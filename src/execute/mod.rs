@@ -116,9 +116,12 @@ impl<'a> Run<'a> {
             self.close_segment(traj);
             self.current = SegmentReport::new(planned.segment, k);
             if reset == Reset::Segments {
-                self.q.clone_from(&planned.q);
+                // A segment that starts with a command (a transition motion) starts from the
+                // state before it; one that starts with a regrasp, at the regrasp's state.
+                let start = if planned.u.is_some() { &traj.steps[k - 1].q } else { &planned.q };
+                self.q.clone_from(start);
                 self.v.iter_mut().for_each(|x| *x = 0.0);
-                self.r.copy_from_slice(&planned.q[no..]);
+                self.r.copy_from_slice(&start[no..]);
             }
         }
         let Some(u) = &planned.u else {
