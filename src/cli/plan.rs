@@ -413,14 +413,15 @@ fn print_plan_text(job: &Job, run: &Run, trajectory: Option<&(String, usize)>) {
     outln!("path: {} ({}{note})", plural(steps, "step"), plural(regrasps, "regrasp"));
     let f = &result.failures;
     outln!(
-        "failures: {}, {}, {}, {}, {} without progress, {} out of bounds, {} across a gap",
+        "failures: {}, {}, {}, {}, {} without progress, {} out of bounds, {} across a gap, {} beyond effort limits",
         plural(f.command, "command"),
         plural(f.rollout, "rollout"),
         plural(f.linearization, "linearization"),
         plural(f.regrasp, "regrasp"),
         f.no_progress,
         f.out_of_bounds,
-        f.gap
+        f.gap,
+        f.effort
     );
     if let Some((_, Some(r))) = &run.exported {
         super::refine::print_report(r);

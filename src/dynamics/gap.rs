@@ -76,3 +76,20 @@ pub fn gap_violation(
     }
     worst
 }
+
+/// The robot joint that squeezes hardest beyond its effort limit at the step's next state: the
+/// position controller's torque `Kp_j |u_j - q_a+,j|` once the step has settled (the force the
+/// quasi-dynamic step balances the contacts with) above the joint's `effort`; `None` when every
+/// joint with a limit is within it (joints without one are not checked).
+pub fn effort_violation(model: &Model, u: &[f64], q_next: &[f64]) -> Option<(usize, f64)> {
+    let no = model.n_u_obj;
+    let mut worst: Option<(usize, f64)> = None;
+    for (k, j) in model.robot_joints().iter().enumerate() {
+        let Some(limit) = j.effort else { continue };
+        let tau = model.kp[k] * (u[k] - q_next[no + k]).abs();
+        if tau > limit * (1.0 + 1e-9) && worst.is_none_or(|(_, w)| tau / limit > w) {
+            worst = Some((k, tau / limit));
+        }
+    }
+    worst.map(|(k, ratio)| (k, ratio * model.robot_joints()[k].effort.unwrap_or(0.0)))
+}

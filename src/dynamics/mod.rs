@@ -22,7 +22,7 @@ mod step;
 pub use batch::batch_steps;
 pub use constraints::{Constraints, Contact};
 pub use friction::{Cone, Friction};
-pub use gap::{GapRule, GapViolation, gap_violation};
+pub use gap::{GapRule, GapViolation, effort_violation, gap_violation};
 pub use problem::CostMatrix;
 pub use rollout::{RolloutOutcome, rollout};
 pub use second_order::{SecondOrder, SecondOrderOutput, SecondOrderSettings};

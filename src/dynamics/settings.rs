@@ -62,6 +62,10 @@ pub struct DynamicsSettings {
     /// and the refinement reject exact steps in which a contact pushes across a gap at the next
     /// state (see [`super::GapRule`]); default none (off).
     pub gap_rule: Option<super::GapRule>,
+    /// Whether the planner's extensions keep every robot joint's settled torque
+    /// `Kp |u - q_a+|` within its effort limit (joints with an `effort`, from the model files or
+    /// the TOML joints; see [`super::effort_violation`]). Default false.
+    pub effort_rule: bool,
 }
 
 impl Default for DynamicsSettings {
@@ -81,6 +85,7 @@ impl Default for DynamicsSettings {
             exact_max_iterations: 100,
             second_order: super::SecondOrderSettings::default(),
             gap_rule: None,
+            effort_rule: false,
         }
     }
 }

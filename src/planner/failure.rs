@@ -21,6 +21,9 @@ named_enum! {
         OutOfBounds = "out_of_bounds",
         /// Every rollout of the command pushed across a gap (`dynamics.gap_rule`; not added).
         Gap = "gap",
+        /// Every rollout of the command squeezed a joint beyond its effort limit
+        /// (`dynamics.effort_rule`; not added).
+        Effort = "effort",
     }
 }
 
@@ -42,6 +45,9 @@ pub struct PlanFailures {
     pub out_of_bounds: usize,
     /// Extensions whose every rollout pushed across a gap (`dynamics.gap_rule`; not added).
     pub gap: usize,
+    /// Extensions whose every rollout squeezed a joint beyond its effort limit
+    /// (`dynamics.effort_rule`; not added).
+    pub effort: usize,
 }
 
 impl PlanFailures {
@@ -55,6 +61,7 @@ impl PlanFailures {
             PlanFailure::NoProgress => &mut self.no_progress,
             PlanFailure::OutOfBounds => &mut self.out_of_bounds,
             PlanFailure::Gap => &mut self.gap,
+            PlanFailure::Effort => &mut self.effort,
         }
     }
 
@@ -74,6 +81,7 @@ impl PlanFailures {
             PlanFailure::NoProgress => self.no_progress,
             PlanFailure::OutOfBounds => self.out_of_bounds,
             PlanFailure::Gap => self.gap,
+            PlanFailure::Effort => self.effort,
         }
     }
 }

@@ -199,7 +199,7 @@ impl<'a> Planner<'a> {
         // the subgoal (the linearization is only trusted locally); with the gap rule, only
         // outcomes in which no contact pushes across a gap.
         let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
-        let mut gaps = 0;
+        let (mut gaps, mut efforts) = (0, 0);
         for &scale in &self.p.settings.command_scales {
             let u: Vec<f64> = q[no..].iter().zip(&cmd.u_r).map(|(a, b)| a + scale * b).collect();
             if self.sim.step_into(&q, &u, &req, &mut self.out).is_err() || !self.out.status().is_ok() {
@@ -211,13 +211,23 @@ impl<'a> Planner<'a> {
                 gaps += 1;
                 continue;
             }
+            if self.p.dynamics.effort_rule
+                && crate::dynamics::effort_violation(m, &u, &self.out.q_next).is_some()
+            {
+                efforts += 1;
+                continue;
+            }
             let d = goal.cost(&self.out.q_next);
             if best.as_ref().is_none_or(|(bd, _, _)| d < *bd) {
                 best = Some((d, u, self.out.q_next.clone()));
             }
         }
         let Some((_, u, next)) = best else {
-            let failure = if gaps > 0 { PlanFailure::Gap } else { PlanFailure::Rollout };
+            let failure = match (gaps, efforts) {
+                (0, 0) => PlanFailure::Rollout,
+                (_, 0) => PlanFailure::Gap,
+                _ => PlanFailure::Effort,
+            };
             return Err(self.failures.record(failure));
         };
         // States whose object leaves the planning bounds (or, with `max_object_travel`, whose
