@@ -98,3 +98,16 @@ fn bad_execute_input_names_the_flag_or_the_file() {
     let o = run(&["execute", "/nonexistent/plan.json"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn the_execution_log_is_a_valid_mcap_with_both_trajectories() {
+    let dir = scratch("log");
+    let t = planned(&dir);
+    let log = dir.join("executed.mcap").display().to_string();
+    report(&run(&["execute", &t, "--json", "-q", "--log", &log]));
+    let inspected = report(&run(&["inspect", &log, "--json"]));
+    let text = inspected.to_string();
+    assert!(text.contains("/scene") && text.contains("/tree"), "{text}");
+    let o = run(&["execute", &t, "--log", &log, "--no-log"]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -211,13 +211,18 @@ impl<'m> PlanLog<'m> {
     }
 
     fn state_entities(&self, q: &[f64], t: u64) -> Vec<SceneEntity> {
+        self.state_entities_as(q, t, "", &Palette::default())
+    }
+
+    /// [`Self::state_entities`] with entity ids `<prefix>object`, `<prefix>robot` and colours.
+    fn state_entities_as(&self, q: &[f64], t: u64, prefix: &str, palette: &Palette) -> Vec<SceneEntity> {
         let mut frames = Frames::default();
         self.model.frames_into(q, &mut frames);
         [("object", Role::Object), ("robot", Role::Robot)]
             .into_iter()
             .map(|(id, role)| {
-                let mut e = entity(id, t);
-                add_shapes_at(self.model, &frames, Some(role), &Palette::default(), &mut e);
+                let mut e = entity(format!("{prefix}{id}"), t);
+                add_shapes_at(self.model, &frames, Some(role), palette, &mut e);
                 e
             })
             .collect()
@@ -359,6 +364,43 @@ impl PlanLog<'_> {
         for q in states {
             t += REPLAY_TICK_NS;
             let ents = self.state_entities(q, t);
+            self.put(Topic::Scene, t, ents);
+        }
+        self.last_time = t;
+    }
+
+    /// Replays two trajectories of the same steps at once (a plan and its execution): the
+    /// executed states as `object`/`robot` in their colours and the planned ones as translucent
+    /// `planned/object`/`planned/robot` ghosts, one tick per step, and both object-space lines on
+    /// `/tree`. The shorter one holds its last state.
+    pub fn side_by_side_replay(&mut self, planned: &[Vec<f64>], executed: &[Vec<f64>]) {
+        let mut t = self.last_time + REPLAY_TICK_NS;
+        let no = self.model.n_u_obj;
+        for (name, states, colour) in [("planned", planned, PATH), ("executed", executed, REGRASP)] {
+            let pts: Vec<Point3> = states.iter().map(|q| self.space.point(self.model, &q[..no])).collect();
+            let mut path = entity(format!("{name}_path"), t);
+            path.lines.push(line(line_primitive::Type::LineStrip, pts, 0.012, colour));
+            self.put(Topic::Tree, t, vec![path]);
+        }
+        self.event(
+            t,
+            Level::Info,
+            format!(
+                "plan ({} states, translucent) and execution ({} states) replayed together on /scene from here",
+                planned.len(),
+                executed.len()
+            ),
+        );
+        let ghost = Palette { object: rgba(0.85, 0.6, 0.2, 0.3), robot: rgba(0.25, 0.45, 0.9, 0.3), ..Palette::default() };
+        for k in 0..planned.len().max(executed.len()) {
+            t += REPLAY_TICK_NS;
+            let mut ents = Vec::new();
+            if let Some(q) = executed.get(k).or(executed.last()) {
+                ents.extend(self.state_entities(q, t));
+            }
+            if let Some(q) = planned.get(k).or(planned.last()) {
+                ents.extend(self.state_entities_as(q, t, "planned/", &ghost));
+            }
             self.put(Topic::Scene, t, ents);
         }
         self.last_time = t;
