@@ -4,7 +4,9 @@
 use super::common::{Interrupt, goal_pose, load_trajectory, print_json, progress_bar};
 use super::format::{fixed, num, plural};
 use anyhow::{Result, anyhow};
-use contactplan::execute::{ExecuteOptions, ExecutionReport, ExecutionStatus, Reset, execute};
+use contactplan::execute::{
+    Controller, ExecuteOptions, ExecutionReport, ExecutionStatus, MpcSettings, Reset, execute,
+};
 use contactplan::task::Task;
 use contactplan::trajectory::Trajectory;
 use std::path::{Path, PathBuf};
@@ -14,6 +16,10 @@ use std::path::{Path, PathBuf};
 pub enum ControllerArg {
     /// Open loop: each joint's PD tracks the first-order hold of the planned commands.
     Open,
+    /// Model-predictive control: every step, a short-horizon Levenberg-Marquardt optimization of
+    /// the commands on the quasi-dynamic model from the measured state tracks the planned object
+    /// trajectory; its first command is tracked as in open loop (transition steps run open loop).
+    Mpc,
 }
 
 /// Where each contact segment starts.
@@ -39,6 +45,29 @@ pub struct ExecuteArgs {
     /// Where segments start.
     #[arg(long, value_enum, default_value = "never")]
     reset: ResetArg,
+    /// MPC: trajectory steps optimized at every step, >= 1 (clipped at the segment's end)
+    /// [default: 5].
+    #[arg(long, allow_hyphen_values = true)]
+    horizon: Option<usize>,
+    /// MPC: Levenberg-Marquardt iterations per step at most, >= 1 [default: 5].
+    #[arg(long, allow_hyphen_values = true)]
+    mpc_iterations: Option<usize>,
+    /// MPC: weight of the squared deviation of the commands from the plan's (per squared m or
+    /// rad, against 1 per unit of the goal-weighted squared object error), >= 0 [default: 1e-3].
+    #[arg(long, allow_hyphen_values = true)]
+    command_weight: Option<f64>,
+    /// MPC: fraction of the last step's prediction error (measured minus predicted object pose)
+    /// assumed to recur at every step of the horizon, in [0, 1] [default: 0].
+    #[arg(long, allow_hyphen_values = true)]
+    disturbance_gain: Option<f64>,
+    /// MPC: barrier weight of the smoothed dynamics whose gradients are used, > 0 [default: the
+    /// task's refine.kappa, else trajopt.kappa].
+    #[arg(long, allow_hyphen_values = true)]
+    kappa: Option<f64>,
+    /// MPC: cap on |u - q_a| per step, as a speed (m/s or rad/s), > 0 [default: the
+    /// refinement's, refine.max_speed or trajopt.u_max per step].
+    #[arg(long, allow_hyphen_values = true)]
+    max_speed: Option<f64>,
     /// Second-order time step (s), > 0, dividing the trajectory's h [default: the task's
     /// dynamics.second_order.dt, 1e-3].
     #[arg(long, allow_hyphen_values = true)]
@@ -134,16 +163,60 @@ fn options(a: &ExecuteArgs, task: &Task, traj: &Trajectory, goal: Vec<f64>) -> R
         ResetArg::Never => Reset::Never,
         ResetArg::Segments => Reset::Segments,
     };
-    let ControllerArg::Open = a.controller;
-    Ok(ExecuteOptions { settings, reset, goal })
+    let controller = match a.controller {
+        ControllerArg::Open => {
+            let mpc_flags = [
+                ("--horizon", a.horizon.is_some()),
+                ("--mpc-iterations", a.mpc_iterations.is_some()),
+                ("--command-weight", a.command_weight.is_some()),
+                ("--kappa", a.kappa.is_some()),
+                ("--max-speed", a.max_speed.is_some()),
+                ("--disturbance-gain", a.disturbance_gain.is_some()),
+            ];
+            if let Some((flag, _)) = mpc_flags.iter().find(|f| f.1) {
+                return Err(anyhow!("{flag} needs --controller mpc"));
+            }
+            Controller::Open
+        }
+        ControllerArg::Mpc => Controller::Mpc(mpc_settings(a)?),
+    };
+    Ok(ExecuteOptions { settings, reset, goal, controller })
+}
+
+/// The MPC settings: the defaults with the flags applied, checked.
+fn mpc_settings(a: &ExecuteArgs) -> Result<MpcSettings> {
+    let mut s = MpcSettings::default();
+    if let Some(h) = a.horizon {
+        s.horizon = h;
+    }
+    if let Some(n) = a.mpc_iterations {
+        s.iterations = n;
+    }
+    if let Some(w) = a.command_weight {
+        s.command_weight = w;
+    }
+    if let Some(g) = a.disturbance_gain {
+        s.disturbance_gain = g;
+    }
+    s.kappa = a.kappa.or(s.kappa);
+    s.max_speed = a.max_speed.or(s.max_speed);
+    s.validate().map_err(|e| {
+        let flag = match e.field.as_str() {
+            "mpc.iterations" => "--mpc-iterations".to_string(),
+            f => f.replace("mpc.", "--").replace('_', "-"),
+        };
+        anyhow!("{flag} = {}: {}", e.value, e.reason)
+    })?;
+    Ok(s)
 }
 
 fn print_report(r: &ExecutionReport) {
     outln!(
-        "executed {} of {} in second-order dynamics (dt {} s, open loop, reset {}): {}",
+        "executed {} of {} in second-order dynamics (dt {} s, {}, reset {}): {}",
         r.steps,
         plural(r.steps, "step"),
         num(r.dt),
+        if r.controller == "mpc" { "MPC" } else { "open loop" },
         match r.reset {
             Reset::Never => "never",
             Reset::Segments => "at every segment",
@@ -189,6 +262,18 @@ fn print_report(r: &ExecutionReport) {
         r.teleports,
         fixed(r.time_s, 2)
     );
+    if let Some(m) = &r.mpc {
+        outln!(
+            "MPC: {} solves, {} iterations, {} fell back to the plan's command; tracking cost {} -> {} on average; {} ms per solve (longest {} ms)",
+            m.solves,
+            m.iterations,
+            m.fallbacks,
+            num(m.mean_initial_cost),
+            num(m.mean_final_cost),
+            fixed(1e3 * m.mean_solve_s, 1),
+            fixed(1e3 * m.max_solve_s, 1)
+        );
+    }
 }
 
 /// The log of `execute --log`: the planned trajectory, then the executed states, one after the

@@ -8,9 +8,15 @@
 //! position at a segment's first step) to `u_k`, reaching it at the step's end; its slope is the
 //! velocity reference. A regrasp step without transition motion (a teleport) places the robot at
 //! the step's configuration at rest, the object where the execution left it.
+//!
+//! With [`Controller::Mpc`] the command of every contact step (not of transition steps, which
+//! run open loop) comes from a short-horizon optimization from the measured state ([`mpc`]), and
+//! is tracked the same way.
 
+mod mpc;
 mod report;
 
+pub use mpc::{MpcSettings, MpcStats};
 pub use report::{ExecutionReport, ExecutionStatus, SegmentReport};
 
 use crate::dynamics::{SecondOrder, SecondOrderOutput, SecondOrderSettings};
@@ -30,6 +36,25 @@ pub enum Reset {
     Segments,
 }
 
+/// Where the commands come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Controller {
+    /// The plan's commands (open loop).
+    Open,
+    /// Model-predictive control on the smoothed quasi-dynamic model ([`MpcSettings`]).
+    Mpc(MpcSettings),
+}
+
+impl Controller {
+    /// `open` or `mpc`, as reported.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Controller::Open => "open",
+            Controller::Mpc(_) => "mpc",
+        }
+    }
+}
+
 /// How to execute.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExecuteOptions {
@@ -39,6 +64,8 @@ pub struct ExecuteOptions {
     pub reset: Reset,
     /// The goal object pose (`n_u_obj` values) the final state is measured against.
     pub goal: Vec<f64>,
+    /// Where the commands come from.
+    pub controller: Controller,
 }
 
 /// One executed state, for logs: the trajectory step index and the simulated configuration at
@@ -66,6 +93,18 @@ pub fn execute(
     let started = std::time::Instant::now();
     let mut sim = SecondOrder::new(model, &task.dynamics, opts.settings.clone());
     let mut run = Run::new(model, traj, substeps);
+    let weights = task.goal_cost(&opts.goal);
+    let mut problem = task.refine_problem(&weights);
+    if let Controller::Mpc(MpcSettings { max_speed: Some(v), .. }) = &opts.controller {
+        problem.u_max = v * task.dynamics.h;
+    }
+    let mut mpc = match &opts.controller {
+        Controller::Open => None,
+        Controller::Mpc(s) => {
+            s.validate().map_err(|e| e.to_string())?;
+            Some(mpc::Mpc::new(task, traj, &problem, &weights, s)?)
+        }
+    };
     let mut status = ExecutionStatus::Completed;
     on_state(ExecutedState { step: 0, q: &run.q });
     for k in 1..traj.steps.len() {
@@ -73,11 +112,15 @@ pub fn execute(
             status = ExecutionStatus::Interrupted;
             break;
         }
-        run.step(&mut sim, traj, k, opts.reset);
+        run.step(&mut sim, traj, k, opts.reset, mpc.as_mut());
         on_state(ExecutedState { step: k, q: &run.q });
     }
     run.close_segment(traj);
-    Ok(report::build(model, traj, opts, run.segments, &run.q, status, started.elapsed().as_secs_f64()))
+    let mut r =
+        report::build(model, traj, opts, run.segments, &run.q, status, started.elapsed().as_secs_f64());
+    r.mpc = mpc.map(|m| m.stats());
+    r.goal_distance = weights.distance(&run.q);
+    Ok(r)
 }
 
 /// The state of an execution.
@@ -109,7 +152,14 @@ impl<'a> Run<'a> {
     }
 
     /// Trajectory step `k`: a new segment (reset or teleport), then its command if it has one.
-    fn step(&mut self, sim: &mut SecondOrder, traj: &Trajectory, k: usize, reset: Reset) {
+    fn step(
+        &mut self,
+        sim: &mut SecondOrder,
+        traj: &Trajectory,
+        k: usize,
+        reset: Reset,
+        mpc: Option<&mut mpc::Mpc>,
+    ) {
         let planned = &traj.steps[k];
         let no = self.model.n_u_obj;
         if planned.segment != self.current.segment {
@@ -129,7 +179,13 @@ impl<'a> Run<'a> {
             self.current.teleports += 1;
             return;
         };
-        self.track(sim, u, traj.h);
+        match mpc {
+            Some(m) if !planned.transition => {
+                let u = m.command(traj, k, &self.q);
+                self.track(sim, &u, traj.h);
+            }
+            _ => self.track(sim, u, traj.h),
+        }
         self.current.end = k;
     }
 

@@ -1,6 +1,6 @@
 //! What an execution reports: per contact segment and in total.
 
-use super::{ExecuteOptions, Reset, object_errors};
+use super::{ExecuteOptions, MpcStats, Reset, object_errors};
 use crate::dynamics::SecondOrderOutput;
 use crate::model::Model;
 use crate::trajectory::Trajectory;
@@ -97,8 +97,12 @@ impl Spread {
 pub struct ExecutionReport {
     /// Completed or interrupted.
     pub status: ExecutionStatus,
-    /// The controller (`open`: the first-order hold of the plan's commands).
+    /// The controller (`open`: the first-order hold of the plan's commands; `mpc`: of the
+    /// commands of model-predictive control).
     pub controller: String,
+    /// What the MPC controller did (`mpc` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mpc: Option<MpcStats>,
     /// Where segments started.
     pub reset: Reset,
     /// The second-order time step (s).
@@ -113,6 +117,9 @@ pub struct ExecutionReport {
     pub position_error: Spread,
     /// Segments ending within 0.1 rad and 10 mm of the plan.
     pub segments_within: usize,
+    /// The final object pose's distance to the goal weighted by the task's goal weights (the
+    /// units of the planner's tolerance).
+    pub goal_distance: f64,
     /// The final object pose's rotation error against the goal (rad).
     pub goal_rotation_error: f64,
     /// The final object pose's position error against the goal (m).
@@ -153,7 +160,8 @@ pub(super) fn build(
     let steps = segments.iter().map(|s| s.end).max().unwrap_or(0);
     ExecutionReport {
         status,
-        controller: "open".into(),
+        controller: opts.controller.name().into(),
+        mpc: None,
         reset: opts.reset,
         dt: opts.settings.dt,
         steps,
@@ -163,6 +171,7 @@ pub(super) fn build(
             .iter()
             .filter(|s| s.rotation_error <= 0.1 && s.position_error <= 0.01)
             .count(),
+        goal_distance: 0.0,
         goal_rotation_error: goal_rot,
         goal_position_error: goal_pos,
         final_rotation_error: final_rot,

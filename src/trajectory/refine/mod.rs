@@ -73,6 +73,8 @@ mod settings;
 mod stall;
 
 pub use optimize::smoothness;
+/// The MPC controller ([`crate::execute`]) rolls out and linearizes as the refinement does.
+pub(crate) use optimize::{error_jacobian, rollout};
 pub use report::{RefineReport, RefineStatus, SegmentReport};
 pub use settings::{RefineProblem, RefineSettings};
 

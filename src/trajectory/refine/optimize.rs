@@ -16,7 +16,7 @@ pub fn smoothness(commands: &[Vec<f64>]) -> f64 {
 }
 
 /// A rolled-out command sequence: the states (the start first) and the commands applied.
-pub(super) type Rollout = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+pub(crate) type Rollout = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 
 /// What [`optimize`] found: the rollout, its cost and the iterations used.
 pub(super) type Optimized = Option<(Rollout, f64, usize)>;
@@ -27,7 +27,7 @@ pub(super) type Optimized = Option<(Rollout, f64, usize)>;
 /// ([`StepRequest::fast`]), the optimization's own rollouts. Those agree with the exact step's to
 /// about the solver tolerance, not bit for bit, so what is kept is rolled out again without it
 /// ([`replayed`]).
-pub(super) fn rollout(
+pub(crate) fn rollout(
     sim: &mut Simulator<'_>,
     p: &RefineProblem<'_>,
     start: &[f64],
@@ -71,7 +71,7 @@ pub(super) fn replayed(
 /// `d e / d x_obj` (`n_v x n_u`) of the object error at `x`, by central differences with the
 /// quaternion blocks renormalized (for planar objects it is `-I`; the 7 or fewer columns cost
 /// nothing beside the dynamics).
-fn error_jacobian(sim: &Simulator<'_>, target: &GoalCost, x: &[f64]) -> Vec<Vec<f64>> {
+pub(crate) fn error_jacobian(sim: &Simulator<'_>, target: &GoalCost, x: &[f64]) -> Vec<Vec<f64>> {
     let model = sim.model();
     let (nu, nv) = (model.n_u_obj, target.weights.len());
     let h = 1e-7;

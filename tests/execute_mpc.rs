@@ -1,0 +1,109 @@
+//! `contactplan execute --controller mpc`: model-predictive control against open loop on planar
+//! pushing, its determinism, its statistics and its flags.
+
+use std::path::PathBuf;
+use std::process::Output;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("contactplan-mpc-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> Output {
+    assert_cmd::Command::cargo_bin("contactplan").unwrap().args(args).output().unwrap()
+}
+
+/// Plans planar pushing (seed 0) and writes its trajectory into `dir`.
+fn planned(dir: &std::path::Path) -> String {
+    let t = dir.join("plan.json").display().to_string();
+    let o = run(&["plan", "--seed", "0", "--no-log", "--trajectory", &t, "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    t
+}
+
+fn report(o: &Output) -> serde_json::Value {
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn f(v: &serde_json::Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("{key}: {v}"))
+}
+
+/// The report without its wall-clock times.
+fn timeless(mut r: serde_json::Value) -> serde_json::Value {
+    r.as_object_mut().unwrap().remove("time_s");
+    let m = r["mpc"].as_object_mut().unwrap();
+    m.remove("mean_solve_s");
+    m.remove("max_solve_s");
+    r
+}
+
+#[test]
+fn mpc_ends_nearer_the_plan_than_open_loop_and_is_deterministic() {
+    let dir = scratch("compare");
+    let t = planned(&dir);
+    let open = report(&run(&["execute", &t, "--json", "-q"]));
+    let mpc = report(&run(&["execute", &t, "--controller", "mpc", "--json", "-q"]));
+    assert_eq!(open["controller"], "open");
+    assert!(open.get("mpc").is_none());
+    assert_eq!(mpc["controller"], "mpc");
+    // One solve per commanded step (planar pushing has no transition steps), every one from a
+    // rollout that succeeded, each at least one iteration, and no worse than its initial guess.
+    let commanded: u64 =
+        mpc["segments"].as_array().unwrap().iter().map(|s| s["commanded_steps"].as_u64().unwrap()).sum();
+    let stats = &mpc["mpc"];
+    assert_eq!(stats["solves"].as_u64(), Some(commanded));
+    assert_eq!(stats["fallbacks"].as_u64(), Some(0));
+    assert!(stats["iterations"].as_u64().unwrap() >= commanded);
+    assert!(f(stats, "mean_final_cost") <= f(stats, "mean_initial_cost"));
+    // In second-order dynamics the pushed box keeps its momentum (the quasi-dynamic plan's box
+    // stops), so both drift far from the plan; measured at seed 0 with the defaults: open loop
+    // ends 0.61 rad and 1.86 m from the plan's end, MPC 0.16 rad and 1.44 m (0.26 and 0.78
+    // times). The margins leave room for other plans: MPC at most 0.95 times open loop's
+    // position error and half its rotation error.
+    let (o_rot, o_pos) = (f(&open, "final_rotation_error"), f(&open, "final_position_error"));
+    let (m_rot, m_pos) = (f(&mpc, "final_rotation_error"), f(&mpc, "final_position_error"));
+    assert!(m_pos <= 0.95 * o_pos, "MPC {m_pos} m against open loop {o_pos} m");
+    assert!(m_rot <= 0.5 * o_rot, "MPC {m_rot} rad against open loop {o_rot} rad");
+    assert!(f(&mpc, "goal_distance") < f(&open, "goal_distance"));
+    // Deterministic: a second run gives the same report, but for its times.
+    let again = report(&run(&["execute", &t, "--controller", "mpc", "--json", "-q"]));
+    assert_eq!(timeless(again), timeless(mpc.clone()));
+    // The horizon matters: one step of look-ahead gives other commands.
+    let short = report(&run(&["execute", &t, "--controller", "mpc", "--horizon", "1", "--json", "-q"]));
+    assert_ne!(short["q_final"], mpc["q_final"]);
+}
+
+#[test]
+fn mpc_text_report_names_the_controller() {
+    let dir = scratch("text");
+    let t = planned(&dir);
+    let o = run(&["execute", &t, "--controller", "mpc", "--reset", "segments", "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("MPC, reset at every segment"), "{text}");
+    assert!(text.contains("solves"), "{text}");
+}
+
+#[test]
+fn bad_mpc_flags_exit_2_naming_the_flag() {
+    let dir = scratch("flags");
+    let t = planned(&dir);
+    for (extra, flag) in [
+        (&["--controller", "mpc", "--horizon", "0"][..], "--horizon"),
+        (&["--controller", "mpc", "--mpc-iterations", "0"][..], "--mpc-iterations"),
+        (&["--controller", "mpc", "--command-weight", "-1"][..], "--command-weight"),
+        (&["--controller", "mpc", "--kappa", "0"][..], "--kappa"),
+        (&["--controller", "mpc", "--max-speed", "nan"][..], "--max-speed"),
+        (&["--horizon", "3"][..], "--horizon"),
+    ] {
+        let mut args = vec!["execute", t.as_str(), "-q"];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(err.contains(flag), "{extra:?}: {err}");
+    }
+}
