@@ -85,8 +85,9 @@ pub struct ExecuteArgs {
     /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad).
     #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
     goal_rpy: Option<String>,
-    /// Write an MCAP log replaying the planned and then the executed trajectory on `/scene`; its
-    /// folder must exist [default: no log].
+    /// Write an MCAP log replaying the executed trajectory and, translucent beside it, the planned
+    /// one on `/scene` (their object-space lines on `/tree`); its folder must exist [default: no
+    /// log].
     #[arg(long)]
     log: Option<PathBuf>,
     /// Write no log (the default: `execute` logs only with `--log`).
@@ -123,7 +124,7 @@ pub fn run(a: ExecuteArgs) -> Result<()> {
     .map_err(|e| anyhow!("{}: {e}", a.trajectory.display()))?;
     bar.finish_and_clear();
     if let Some(path) = &a.log {
-        write_log(path, &task, &opts.goal, &traj, &states)?;
+        write_log(path, &task, &opts, &traj, &states)?;
     }
     if let Some(path) = &a.states {
         let mut executed = traj.clone();
@@ -278,19 +279,26 @@ fn print_report(r: &ExecutionReport) {
 
 /// The log of `execute --log`: the planned trajectory, then the executed states, one after the
 /// other on `/scene`.
-fn write_log(path: &Path, task: &Task, goal: &[f64], traj: &Trajectory, executed: &[Vec<f64>]) -> Result<()> {
+fn write_log(
+    path: &Path,
+    task: &Task,
+    opts: &ExecuteOptions,
+    traj: &Trajectory,
+    executed: &[Vec<f64>],
+) -> Result<()> {
     use contactplan::log::Recorder;
     use contactplan::viz::RunInfo;
     use contactplan::viz::plan_log::PlanLog;
     let mut rec = Recorder::new().write_to(path)?;
     let mut parameters = std::collections::BTreeMap::new();
-    parameters.insert("second_order".to_string(), serde_json::to_string(&task.dynamics.second_order)?);
-    parameters.insert("goal".to_string(), serde_json::to_string(goal)?);
+    parameters.insert("second_order".to_string(), serde_json::to_string(&opts.settings)?);
+    parameters.insert("controller".to_string(), format!("{:?}", opts.controller));
+    parameters.insert("reset".to_string(), serde_json::to_string(&opts.reset)?);
+    parameters.insert("goal".to_string(), serde_json::to_string(&opts.goal)?);
     RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(&rec)?;
-    let mut log = PlanLog::new(&rec, &task.model, goal);
+    let mut log = PlanLog::new(&rec, &task.model, &opts.goal);
     let planned: Vec<Vec<f64>> = traj.steps.iter().map(|s| s.q.clone()).collect();
-    log.trajectory_replay("planned", &planned);
-    log.trajectory_replay("executed", executed);
+    log.side_by_side_replay(&planned, executed);
     drop(log);
     rec.finish_file()?;
     Ok(())

@@ -391,7 +391,11 @@ impl PlanLog<'_> {
                 executed.len()
             ),
         );
-        let ghost = Palette { object: rgba(0.85, 0.6, 0.2, 0.3), robot: rgba(0.25, 0.45, 0.9, 0.3), ..Palette::default() };
+        let ghost = Palette {
+            object: rgba(0.85, 0.6, 0.2, 0.3),
+            robot: rgba(0.25, 0.45, 0.9, 0.3),
+            ..Palette::default()
+        };
         for k in 0..planned.len().max(executed.len()) {
             t += REPLAY_TICK_NS;
             let mut ents = Vec::new();
