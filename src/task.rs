@@ -426,7 +426,8 @@ impl Task {
     }
 
     /// The planning problem of the task's query (its start, object bounds and settings) towards
-    /// `goal`; override fields with struct update syntax (`PlanProblem { settings: &s, ..p }`).
+    /// `goal`, every regrasp checked for a transition motion (with `[planner]
+    /// check_transitions`) with the settings of the refinement's stall regrasps ([`crate::trajectory::TransitionSettings::of_task`]); override fields with struct update syntax (`PlanProblem { settings: &s, ..p }`).
     pub fn plan_problem<'a>(&'a self, goal: &'a crate::goal::GoalCost) -> crate::planner::PlanProblem<'a> {
         crate::planner::PlanProblem {
             model: &self.model,
@@ -437,6 +438,10 @@ impl Task {
             start: &self.query.start,
             goal,
             object_bounds: &self.query.object_bounds,
+            transition: self
+                .planner
+                .check_transitions
+                .then(|| crate::trajectory::TransitionSettings::of_task(self)),
         }
     }
 

@@ -10,8 +10,8 @@ use contactplan::planner::{
     Edge, Iteration, Node, PlanObserver, PlanProblem, PlanResult, PlannerSettings, RegraspMode, RolloutMode,
     check_start, collapse_regrasps, plan,
 };
-use contactplan::trajectory::Trajectory;
 use contactplan::trajectory::refine::RefineReport;
+use contactplan::trajectory::{Trajectory, TransitionCounts};
 use contactplan::viz::RunInfo;
 use contactplan::viz::plan_log::PlanLog;
 use serde_json::{Value, json};
@@ -69,6 +69,11 @@ pub struct PlanArgs {
     /// refined trajectory.
     #[arg(long, conflicts_with = "seeds")]
     refine: bool,
+    /// Export the regrasps as teleports (the robot placed at the new grasp, no command), the raw
+    /// export [default: every regrasp of `--trajectory` becomes a transition motion: lift off,
+    /// collision-free move, close, every step an exact step].
+    #[arg(long, conflicts_with = "seeds")]
+    teleports: bool,
     #[command(flatten)]
     live: LiveArgs,
     /// Worker threads of the regrasp sampler, >= 1 [default: all cores].
@@ -168,7 +173,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
     }
     not_reached(&[run.result.status])?;
     // A plan that reached, whose `--refine` was interrupted: exit code 3 as `refine`'s.
-    match run.exported.as_ref().and_then(|(_, report)| report.as_ref()) {
+    match run.exported.as_ref().and_then(|(_, report, _)| report.as_ref()) {
         Some(r) if r.status == contactplan::trajectory::refine::RefineStatus::Interrupted => {
             Err(super::refine::Interrupted { passes: r.passes }.into())
         }
@@ -269,10 +274,11 @@ impl<'a> Job<'a> {
             with_threads(a.threads, || plan(&problem, seed, flag, &mut obs))?.map_err(|e| anyhow!("{e}"))?
         };
         bar.finish_and_clear();
-        let exported = if a.trajectory.is_some() || a.refine { Some(self.export(&result)?) } else { None };
+        let exported =
+            if a.trajectory.is_some() || a.refine { Some(self.export(&result, seed)?) } else { None };
         // The refined trajectory is replayed in the same log after the path.
         if a.refine
-            && let (Some(log), Some((t, _))) = (log.as_mut(), &exported)
+            && let (Some(log), Some((t, _, _))) = (log.as_mut(), &exported)
         {
             log.trajectory_replay("refined", &t.steps.iter().map(|s| s.q.clone()).collect::<Vec<_>>());
         }
@@ -303,13 +309,14 @@ impl<'a> Job<'a> {
         Ok(log)
     }
 
-    /// The path as a trajectory, refined with `--refine` (and its report).
-    fn export(&self, result: &PlanResult) -> Result<Exported> {
+    /// The path as a trajectory, refined with `--refine` (and its report), its regrasps made
+    /// transition motions (drawn from `seed`) unless `--teleports`.
+    fn export(&self, result: &PlanResult, seed: u64) -> Result<Exported> {
         let task = self.task;
         let mut sim = contactplan::dynamics::Simulator::new(&task.model, task.dynamics.clone());
         let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
             .map_err(|e| anyhow!("the path's trajectory: {e}"))?;
-        Ok(if self.a.refine {
+        let (t, report) = if self.a.refine {
             // The readiness signal of the refinement (the interruption test waits for it).
             super::common::hint("refining: started (Ctrl-C stops it and writes the best result so far)");
             let (t, report) =
@@ -317,7 +324,12 @@ impl<'a> Job<'a> {
             (t, Some(report))
         } else {
             (t, None)
-        })
+        };
+        if self.a.teleports {
+            return Ok((t, report, None));
+        }
+        let (t, counts) = super::refine::with_transitions(task, &t, seed)?;
+        Ok((t, report, Some(counts)))
     }
 }
 
@@ -327,7 +339,7 @@ fn write_trajectory(
     exported: Option<&Exported>,
 ) -> Result<Option<(String, usize)>> {
     match (file, exported) {
-        (Some(file), Some((t, _))) => {
+        (Some(file), Some((t, _, _))) => {
             t.write(file).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", file.display()))?;
             Ok(Some((file.display().to_string(), t.steps.len())))
         }
@@ -367,7 +379,8 @@ fn print_plan_json(job: &Job, run: &Run, trajectory: Option<&(String, usize)>) {
         "collapsed_regrasps": result.path.len() - reported.len(),
         "log": run.log.as_ref().map(|p| p.display().to_string()),
         "trajectory": trajectory.map(|(p, _)| p),
-        "refine": run.exported.as_ref().and_then(|(_, r)| r.as_ref()),
+        "refine": run.exported.as_ref().and_then(|(_, r, _)| r.as_ref()),
+        "transitions": run.exported.as_ref().and_then(|(_, _, c)| c.as_ref()),
         "task": job.task.model.name,
         "seed": job.a.seed,
         "goal": job.goal,
@@ -413,20 +426,25 @@ fn print_plan_text(job: &Job, run: &Run, trajectory: Option<&(String, usize)>) {
     outln!("path: {} ({}{note})", plural(steps, "step"), plural(regrasps, "regrasp"));
     let f = &result.failures;
     outln!(
-        "failures: {}, {}, {}, {}, {} without progress, {} out of bounds, {} across a gap",
+        "failures: {}, {}, {}, {}, {} without progress, {} out of bounds, {} across a gap, {} without a transition",
         plural(f.command, "command"),
         plural(f.rollout, "rollout"),
         plural(f.linearization, "linearization"),
         plural(f.regrasp, "regrasp"),
         f.no_progress,
         f.out_of_bounds,
-        f.gap
+        f.gap,
+        f.transition
     );
-    if let Some((_, Some(r))) = &run.exported {
+    if let Some((_, Some(r), _)) = &run.exported {
         super::refine::print_report(r);
     }
     if let Some((p, n)) = trajectory {
-        outln!("trajectory: {p} ({} of {} s)", plural(*n, "step"), num(task.dynamics.h));
+        let regrasps = match run.exported.as_ref().and_then(|(_, _, c)| c.as_ref()) {
+            Some(c) => super::refine::transitions_text(c),
+            None => "regrasps as teleports".to_string(),
+        };
+        outln!("trajectory: {p} ({} of {} s; {regrasps})", plural(*n, "step"), num(task.dynamics.h));
     }
     if let Some(p) = &run.log {
         outln!("log: {}", p.display());
@@ -437,8 +455,9 @@ fn print_plan_text(job: &Job, run: &Run, trajectory: Option<&(String, usize)>) {
     }
 }
 
-/// A run's path as a trajectory (refined with `--refine`) and the refinement's report.
-type Exported = (Trajectory, Option<RefineReport>);
+/// A run's path as a trajectory (refined with `--refine`), the refinement's report, and the
+/// transition motions inserted (none with `--teleports`).
+type Exported = (Trajectory, Option<RefineReport>, Option<TransitionCounts>);
 
 /// The peak resident set size of this process so far (bytes): `VmHWM` of `/proc/self/status` on
 /// Linux, `None` elsewhere or when it cannot be read.

@@ -8,7 +8,7 @@ use contactplan::dynamics::Simulator;
 use contactplan::task::Task;
 use contactplan::text::{plural, plural_of};
 use contactplan::trajectory::refine::{RefineReport, RefineStatus, refine_interruptible};
-use contactplan::trajectory::{Trajectory, TrajectoryStep};
+use contactplan::trajectory::{Trajectory, TrajectoryStep, TransitionCounts, TransitionSettings};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -44,6 +44,11 @@ pub struct RefineArgs {
     /// explicit (every command that can log takes `--log` and `--no-log`).
     #[arg(long, conflicts_with = "log")]
     no_log: bool,
+    /// Write `--trajectory` with its regrasps as teleports (the robot placed at the new grasp, no
+    /// command), as before transition motions were inserted [default: every regrasp becomes a
+    /// transition motion: lift off, collision-free move, close].
+    #[arg(long)]
+    teleports: bool,
     /// Print one JSON object (the report).
     #[arg(long)]
     json: bool,
@@ -65,6 +70,27 @@ pub fn refine_trajectory_until(
     let problem = task.refine_problem(&goal_cost);
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     refine_interruptible(&mut sim, traj, &problem, &task.refine, interrupt)
+}
+
+/// `traj` made executable: every regrasp replaced by a transition motion with the settings of
+/// `task`'s stall regrasps, its intermediate configurations drawn from `seed`
+/// ([`Trajectory::with_transitions`]); the trajectory and the counts.
+pub fn with_transitions(task: &Task, traj: &Trajectory, seed: u64) -> Result<(Trajectory, TransitionCounts)> {
+    use rand::SeedableRng;
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    traj.with_transitions(&mut sim, &TransitionSettings::of_task(task), &mut rng)
+        .map_err(|e| anyhow!("the trajectory's transition motions: {e}"))
+}
+
+/// The transition counts as text: `2 transition motions (31 steps)`, and the regrasps kept as
+/// teleports when there are any.
+pub fn transitions_text(c: &TransitionCounts) -> String {
+    let mut t = format!("{} ({})", plural(c.inserted, "transition motion"), plural(c.steps, "step"));
+    if c.teleports > 0 {
+        t += &format!(", {} without a transition kept as teleports", plural(c.teleports, "regrasp"));
+    }
+    t
 }
 
 /// `refine` was interrupted (Ctrl-C or SIGTERM): not an error, exit code 3 (see `cli::exit`);
@@ -153,8 +179,16 @@ pub fn run(a: RefineArgs) -> Result<()> {
         "refining: started (Ctrl-C stops it and writes the best result so far, with the figure and the log)",
     );
     let (refined, report) = refine_trajectory_until(&task, &traj, &goal, &interrupt.flag);
+    let mut transitions = None;
     if let Some(out) = &a.out {
-        refined.write(out).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", out.display()))?;
+        let written = if a.teleports {
+            refined.clone()
+        } else {
+            let (t, counts) = with_transitions(&task, &refined, task.refine.seed)?;
+            transitions = Some(counts);
+            t
+        };
+        written.write(out).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", out.display()))?;
     }
     if let Some(plot) = &a.plot {
         plot_before_after(plot, &task, &goal, &traj, &refined).map_err(|e| anyhow!("--plot {e}"))?;
@@ -163,9 +197,14 @@ pub fn run(a: RefineArgs) -> Result<()> {
         write_replay_log(path, &task, &goal, &traj, &refined)?;
     }
     if a.json {
-        print_json(serde_json::to_value(&report)?);
+        let mut v = serde_json::to_value(&report)?;
+        v["transitions"] = serde_json::to_value(transitions)?;
+        print_json(v);
     } else {
         print_report(&report);
+        if let (Some(out), Some(c)) = (&a.out, &transitions) {
+            outln!("trajectory: {} ({})", out.display(), transitions_text(c));
+        }
     }
     if report.status == RefineStatus::Interrupted {
         return Err(Interrupted { passes: report.passes }.into());

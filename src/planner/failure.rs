@@ -21,6 +21,9 @@ named_enum! {
         OutOfBounds = "out_of_bounds",
         /// Every rollout of the command pushed across a gap (`dynamics.gap_rule`; not added).
         Gap = "gap",
+        /// The regrasp found a configuration, but no transition motion reaches it (lift off,
+        /// collision-free move, close; not added).
+        Transition = "transition",
     }
 }
 
@@ -42,6 +45,8 @@ pub struct PlanFailures {
     pub out_of_bounds: usize,
     /// Extensions whose every rollout pushed across a gap (`dynamics.gap_rule`; not added).
     pub gap: usize,
+    /// Regrasps whose configuration no transition motion reaches (not added).
+    pub transition: usize,
 }
 
 impl PlanFailures {
@@ -55,6 +60,7 @@ impl PlanFailures {
             PlanFailure::NoProgress => &mut self.no_progress,
             PlanFailure::OutOfBounds => &mut self.out_of_bounds,
             PlanFailure::Gap => &mut self.gap,
+            PlanFailure::Transition => &mut self.transition,
         }
     }
 
@@ -74,6 +80,7 @@ impl PlanFailures {
             PlanFailure::NoProgress => self.no_progress,
             PlanFailure::OutOfBounds => self.out_of_bounds,
             PlanFailure::Gap => self.gap,
+            PlanFailure::Transition => self.transition,
         }
     }
 }

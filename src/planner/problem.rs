@@ -5,6 +5,7 @@ use crate::dynamics::DynamicsSettings;
 use crate::goal::GoalCost;
 use crate::model::{FieldError, Model, check_bounds, check_vec};
 use crate::sampler::SamplerSettings;
+use crate::trajectory::TransitionSettings;
 use crate::trajopt::TrajoptSettings;
 
 use super::settings::PlannerSettings;
@@ -29,6 +30,10 @@ pub struct PlanProblem<'a> {
     /// Bounds of the object sampling coordinates for subgoals, one per object tangent
     /// coordinate (roll, pitch, yaw for a quaternion block; see [`crate::task::QuerySpec`]).
     pub object_bounds: &'a [[f64; 2]],
+    /// The transition motion every regrasp must have (from the parent state to the new robot
+    /// configuration; a regrasp without one is not added and counts as a
+    /// [`super::PlanFailure::Transition`]); `None`: regrasps are not checked.
+    pub transition: Option<TransitionSettings>,
 }
 
 impl PlanProblem<'_> {
@@ -58,6 +63,14 @@ impl PlanProblem<'_> {
         self.settings.validate_for(m.n_v_obj)?;
         self.sampler.validate_for(m)?;
         self.trajopt.validate()?;
+        if let Some(t) = &self.transition {
+            crate::model::check_positive("transition.u_max", t.u_max)?;
+            crate::model::check_positive("transition.clearance", t.clearance)?;
+            crate::model::check_nonnegative("transition.penetration", t.penetration)?;
+            if t.attempts == 0 {
+                return Err(FieldError::new("transition.attempts", t.attempts, "must be >= 1"));
+            }
+        }
         Ok(())
     }
 }

@@ -266,6 +266,19 @@ impl<'a> Planner<'a> {
         let Some(qa) = regrasper.regrasp(&x, subgoal, rng) else {
             return Err(self.failures.record(PlanFailure::Regrasp));
         };
+        // The regrasp must be executable: a transition motion reaches it (drawn with the run's
+        // RNG, so the tree depends on the seed only; the motion itself is made again at export)
+        // from the state before the run of regrasps it ends, which the exported path collapses
+        // into it.
+        let mut from = i;
+        while let (Edge::Regrasp, Some(parent)) = (&self.nodes[from].edge, self.nodes[from].parent) {
+            from = parent;
+        }
+        if let Some(t) = &self.p.transition
+            && t.transition(&mut self.sim, &self.limits, &self.nodes[from].q, &qa, rng).is_none()
+        {
+            return Err(self.failures.record(PlanFailure::Transition));
+        }
         let q: Vec<f64> = x.iter().chain(&qa).copied().collect();
         self.add(q, Some(i), Edge::Regrasp, iteration).ok_or(PlanFailure::Linearization)
     }

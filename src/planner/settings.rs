@@ -99,6 +99,11 @@ pub struct PlannerSettings {
     /// overlap by up to this much (the steps resolve it: their phase 1 finds a separating
     /// velocity); 0 rejects any penetration.
     pub start_penetration: f64,
+    /// Add a regrasp only when a transition motion reaches it from the parent state (lift off,
+    /// collision-free move, close, with the refinement's stall-regrasp settings; a regrasp
+    /// without one counts as a `transition` failure). Off: regrasps are not checked, and the
+    /// export keeps the ones it finds no motion for as teleports.
+    pub check_transitions: bool,
 }
 
 impl Default for PlannerSettings {
@@ -124,6 +129,7 @@ impl Default for PlannerSettings {
             extend_weights: None,
             max_object_travel: None,
             start_penetration: 0.0,
+            check_transitions: true,
         }
     }
 }

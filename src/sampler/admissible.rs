@@ -64,13 +64,19 @@ impl<'m> Admissible<'m> {
     /// object at `x` and the robot at `q_a`: how far the robot is from touching the object
     /// (`inf` when no such pair is within the contact detection distance).
     pub fn object_phi(&mut self, x: &[f64], q_a: &[f64]) -> f64 {
+        self.object_phis(x, q_a).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The signed distances (m) of the robot-object contacts within the contact detection
+    /// distance, with the object at `x` and the robot at `q_a` (in the contacts' order).
+    pub fn object_phis(&mut self, x: &[f64], q_a: &[f64]) -> impl Iterator<Item = f64> + '_ {
         self.min_phi(x, q_a);
         let m = self.model;
         let role = |g: usize| m.geometries[g].body.map(|b| m.bodies[b].role);
         self.cons
             .contacts
             .iter()
-            .filter(|c| {
+            .filter(move |c| {
                 let (a, b) = (role(m.pairs[c.pair].a), role(m.pairs[c.pair].b));
                 matches!(
                     (a, b),
@@ -78,7 +84,6 @@ impl<'m> Admissible<'m> {
                 )
             })
             .map(|c| c.phi)
-            .fold(f64::INFINITY, f64::min)
     }
 
     /// Checks that `q_a` is admissible with the object at `x`: every coordinate within the

@@ -9,6 +9,9 @@
 //! marks steps of a collision-free regrasp motion (lift off, move, close) between two segments.
 //! The exact-step property holds bit for bit: [`Trajectory::from_path`] re-simulates every
 //! command with the exact step, and [`Trajectory::replay_error`] checks it.
+//! [`Trajectory::with_transitions`] (the default export of `plan` and `refine`) replaces every
+//! regrasp by a transition motion whose steps all have commands; [`Trajectory::with_teleports`]
+//! goes back.
 //!
 //! JSON: `{"task", "h", "coordinates", "commands", "steps": [{"t", "q", "u", "segment",
 //! "regrasp", "transition"}]}` (`coordinates`/`commands`: the names of `q` and `u`). CSV: a first
@@ -17,8 +20,12 @@
 //! command. Numbers are written in Rust's shortest round-trip form, so both files read back to the
 //! same bits.
 
+pub mod executable;
 pub mod refine;
 pub mod transition;
+
+pub use executable::TransitionCounts;
+pub use transition::TransitionSettings;
 
 use crate::dynamics::{Simulator, StepRequest};
 use crate::model::Model;

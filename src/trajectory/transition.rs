@@ -2,8 +2,9 @@
 //! the new configuration's pre-grasp, and closes, every waypoint checked with the signed
 //! distances and every step an exact step (so the motion replays bit for bit).
 //!
-//! Lift-off and pre-grasp follow the robot-object signed distance uphill (its gradient over the
-//! robot coordinates, by central differences of the model's own signed distances) in steps of at
+//! Lift-off and pre-grasp follow the robot-object signed distances uphill (the gradient over the
+//! robot coordinates of their sum capped at `clearance` each, by central differences of the
+//! model's own signed distances, so that every finger of a grasp lifts at once) in steps of at
 //! most `u_max` per coordinate until the robot is `clearance` from the object; the move between
 //! them is a straight line in joint space, in steps of at most `u_max`, or two such lines through
 //! an intermediate configuration drawn within the joint limits when the straight one would touch
@@ -15,13 +16,59 @@ use crate::dynamics::{Simulator, StepRequest};
 use crate::sampler::Admissible;
 use rand::{Rng, RngExt};
 
+/// The caps and tolerances of a transition motion: those of the refinement's stall regrasps
+/// ([`TransitionSettings::of_task`]), which the planner's regrasp check and the executable export
+/// share.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TransitionSettings {
+    /// Cap on `|u - q_a|` per robot coordinate and step (m or rad per step of length `h`), > 0.
+    pub u_max: f64,
+    /// Distance (m) the robot keeps from the object from lift-off to closing, > 0.
+    pub clearance: f64,
+    /// Penetration (m, >= 0) allowed at any waypoint of the motion.
+    pub penetration: f64,
+    /// Motions tried, each with new intermediate configurations, before there is none, >= 1 (one
+    /// try's [`MAX_VIA_DRAWS`] draws find a way around the box of planar pushing about 60% of
+    /// the times there is one).
+    pub attempts: usize,
+}
+
+impl TransitionSettings {
+    /// The settings of `task`'s stall regrasps: the refinement's command cap (`[refine]
+    /// max_speed h`, else `[trajopt] u_max`), `[refine] clearance` and `[planner]
+    /// start_penetration`.
+    pub fn of_task(task: &crate::task::Task) -> Self {
+        TransitionSettings {
+            u_max: task.refine.max_speed.map_or(task.trajopt.u_max, |v| v * task.dynamics.h),
+            clearance: task.refine.clearance,
+            penetration: task.planner.start_penetration,
+            attempts: TRANSITION_ATTEMPTS,
+        }
+    }
+
+    /// [`transition`] with these settings, tried up to `attempts` times.
+    pub fn transition(
+        &self,
+        sim: &mut Simulator<'_>,
+        limits: &[[f64; 2]],
+        from: &[f64],
+        qa_new: &[f64],
+        rng: &mut impl Rng,
+    ) -> Option<Vec<(Vec<f64>, Vec<f64>)>> {
+        let (u, c, p) = (self.u_max, self.clearance, self.penetration);
+        (0..self.attempts.max(1)).find_map(|_| transition(sim, limits, u, c, p, from, qa_new, rng))
+    }
+}
+
+/// Transition motions tried by [`TransitionSettings::of_task`]'s settings.
+pub const TRANSITION_ATTEMPTS: usize = 8;
 /// Longest lift-off or pre-grasp, in steps.
 const MAX_RETREAT_STEPS: usize = 30;
 /// Times a step that moves the object before the closing step is halved before the transition
 /// gives up.
 const MAX_SPLITS: usize = 3;
 /// Intermediate configurations drawn before a transition gives up.
-const MAX_VIA_DRAWS: usize = 200;
+pub const MAX_VIA_DRAWS: usize = 200;
 
 /// Waypoints from `qa` (excluded) uphill in the robot-object distance until it is at least
 /// `clearance`; `None` when it does not get there.
@@ -41,12 +88,16 @@ fn retreat(
         if phi >= clearance {
             return Some(out);
         }
+        // Uphill in the sum of the robot-object distances capped at `clearance`: every robot
+        // geometry closer than that moves away at once (the smallest distance alone would move
+        // one finger of a grasp per step, the others still touching).
+        let mut capped = |q: &[f64]| adm.object_phis(x, q).map(|p| p.min(clearance)).sum::<f64>();
         let mut g = vec![0.0; q.len()];
         for j in 0..q.len() {
             let (mut qp, mut qm) = (q.clone(), q.clone());
             qp[j] += h;
             qm[j] -= h;
-            let (fp, fm) = (adm.object_phi(x, &qp), adm.object_phi(x, &qm));
+            let (fp, fm) = (capped(&qp), capped(&qm));
             g[j] = if fp.is_finite() && fm.is_finite() { (fp - fm) / (2.0 * h) } else { 0.0 };
         }
         let gmax = g.iter().fold(0.0_f64, |m, v| m.max(v.abs()));

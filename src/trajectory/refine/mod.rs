@@ -103,7 +103,8 @@ pub fn refine(
 /// candidates and passes; an optimization in progress is cancelled): the best result completed
 /// before is returned (the last pass kept of the best variant, or `traj` itself when no pass
 /// had completed), with the status [`RefineStatus::Interrupted`]. It replays exactly like any
-/// refined trajectory. Never set: the same as [`refine`], bit for bit.
+/// refined trajectory. Never set: the same as [`refine`], bit for bit. A `traj` with transition
+/// motions is refined as [`Trajectory::with_teleports`] of it (and that is the original returned).
 pub fn refine_interruptible(
     sim: &mut Simulator<'_>,
     traj: &Trajectory,
@@ -112,6 +113,10 @@ pub fn refine_interruptible(
     interrupt: &AtomicBool,
 ) -> (Trajectory, RefineReport) {
     let clock = Instant::now();
+    // Transition motions (an executable export) are split back into teleport regrasps: the
+    // refinement works on contact segments between regrasps.
+    let teleported = traj.steps.iter().any(|s| s.transition).then(|| traj.with_teleports(sim).ok()).flatten();
+    let traj = teleported.as_ref().unwrap_or(traj);
     let memo = Memo::default();
     let c = Context { p, memo: &memo, interrupt };
     // Refined first, then the lower steps times smoothness, then fewer steps.

@@ -1,0 +1,186 @@
+//! Executable trajectories: every regrasp of a trajectory (a teleport: the robot placed at a new
+//! grasp with the object still) replaced by a transition motion ([`super::transition`]: lift off,
+//! collision-free move, close), every step an exact step within the command cap, and back.
+//!
+//! A transition's closing step may nudge the object, so the contact commands after it are
+//! re-simulated with the exact step from where the transition left the state: the result replays
+//! bit for bit. A regrasp with no such motion (or whose contact commands then fail to step) stays
+//! a teleport, with the object where the re-simulated state has it, and is counted.
+
+use super::transition::TransitionSettings;
+use super::{Trajectory, TrajectoryError, TrajectoryStep};
+use crate::dynamics::{Simulator, StepRequest};
+use rand::Rng;
+
+/// What [`Trajectory::with_transitions`] did with the regrasps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct TransitionCounts {
+    /// Regrasps replaced by a transition motion.
+    pub inserted: usize,
+    /// Regrasps kept as teleports: no transition motion was found from the state reached, or the
+    /// contact commands after it failed to step from where it ended.
+    pub teleports: usize,
+    /// Steps of the inserted transition motions.
+    pub steps: usize,
+}
+
+/// Whether step `s` is a teleport (a regrasp without a command).
+fn teleport(s: &TrajectoryStep) -> bool {
+    s.regrasp && s.u.is_none()
+}
+
+/// The commands of `run` (steps of the input from index `first`) re-simulated with the exact step
+/// from `from`, each step keeping its flags.
+fn resimulate(
+    sim: &mut Simulator<'_>,
+    from: &[f64],
+    run: &[TrajectoryStep],
+    first: usize,
+) -> Result<Vec<TrajectoryStep>, TrajectoryError> {
+    let mut q = from.to_vec();
+    let mut out = Vec::with_capacity(run.len());
+    for (k, s) in run.iter().enumerate() {
+        let fail = |reason: String| TrajectoryError::Step { step: first + k, reason };
+        let u = s.u.as_ref().ok_or_else(|| fail("no command on a step that is not a regrasp".into()))?;
+        let step = sim.step(&q, u, &StepRequest::exact()).map_err(|e| fail(e.to_string()))?;
+        if !step.status().is_ok() {
+            return Err(fail(step.status().to_string()));
+        }
+        q = step.q_next;
+        out.push(TrajectoryStep { q: q.clone(), ..s.clone() });
+    }
+    Ok(out)
+}
+
+/// Times `k h` and segment numbers by [`Trajectory::validate`]'s rule: + 1 at every regrasp and at
+/// the first step of every transition motion.
+fn renumber(steps: &mut [TrajectoryStep], h: f64) {
+    let mut segment = 0;
+    let mut prev_transition = false;
+    for (k, s) in steps.iter_mut().enumerate() {
+        if k > 0 && (s.regrasp || (s.transition && !prev_transition)) {
+            segment += 1;
+        }
+        s.t = k as f64 * h;
+        s.segment = segment;
+        prev_transition = s.transition;
+    }
+}
+
+impl Trajectory {
+    /// This trajectory with every teleport regrasp replaced by a transition motion from the state
+    /// reached to the regrasp's robot configuration (`s`; `rng` draws its intermediate
+    /// configurations), its steps flagged `transition` and starting a new segment; the contact
+    /// commands after each are re-simulated from where it ended. A regrasp without a transition is
+    /// kept as a teleport (see the module documentation) and counted. Steps already flagged
+    /// `transition` (the refinement's stall regrasps) are re-simulated like contact steps.
+    /// Errors: a command that fails to step even after a teleport (`step`: the input's index).
+    pub fn with_transitions(
+        &self,
+        sim: &mut Simulator<'_>,
+        s: &TransitionSettings,
+        rng: &mut impl Rng,
+    ) -> Result<(Trajectory, TransitionCounts), TrajectoryError> {
+        let no = sim.model().n_u_obj;
+        let limits = sim.model().robot_limits();
+        let n = self.steps.len();
+        let Some(first) = self.steps.first() else { return Err(TrajectoryError::BadPath) };
+        let mut steps = vec![first.clone()];
+        let mut counts = TransitionCounts::default();
+        let mut k = 1;
+        while k < n {
+            // A run: an optional teleport at `k`, then the command steps up to the next teleport.
+            let regrasp = teleport(&self.steps[k]);
+            let start = k + usize::from(regrasp);
+            let end = (start..n).find(|&j| teleport(&self.steps[j])).unwrap_or(n);
+            let run = &self.steps[start..end];
+            let current = steps.last().expect("the first step").q.clone();
+            if !regrasp {
+                steps.extend(resimulate(sim, &current, run, start)?);
+                k = end;
+                continue;
+            }
+            let qa = &self.steps[k].q[no..];
+            let moved = s.transition(sim, &limits, &current, qa, rng).and_then(|moves| {
+                let reached = &moves.last()?.0;
+                let rest = resimulate(sim, reached, run, start).ok()?;
+                Some((moves, rest))
+            });
+            match moved {
+                Some((moves, rest)) => {
+                    counts.inserted += 1;
+                    counts.steps += moves.len();
+                    steps.extend(moves.into_iter().map(|(q, u)| TrajectoryStep {
+                        t: 0.0,
+                        q,
+                        u: Some(u),
+                        segment: 0,
+                        regrasp: false,
+                        transition: true,
+                    }));
+                    steps.extend(rest);
+                }
+                None => {
+                    counts.teleports += 1;
+                    let mut q = self.steps[k].q.clone();
+                    q[..no].copy_from_slice(&current[..no]);
+                    steps.push(TrajectoryStep { q: q.clone(), ..self.steps[k].clone() });
+                    steps.extend(resimulate(sim, &q, run, start)?);
+                }
+            }
+            k = end;
+        }
+        renumber(&mut steps, self.h);
+        Ok((Trajectory { steps, ..self.clone_header() }, counts))
+    }
+
+    /// This trajectory with every transition motion replaced by a teleport regrasp to the robot
+    /// configuration it ends at, the object where it was before the motion, and the commands after
+    /// it re-simulated with the exact step (the raw export of a trajectory with transitions, what
+    /// the refinement splits into contact segments). Errors: a command that fails to step (`step`:
+    /// the input's index).
+    pub fn with_teleports(&self, sim: &mut Simulator<'_>) -> Result<Trajectory, TrajectoryError> {
+        let no = sim.model().n_u_obj;
+        let Some(first) = self.steps.first() else { return Err(TrajectoryError::BadPath) };
+        let mut steps = vec![first.clone()];
+        for (k, s) in self.steps.iter().enumerate().skip(1) {
+            let current = steps.last().expect("the first step").q.clone();
+            let ends_motion = s.transition && self.steps.get(k + 1).is_none_or(|next| !next.transition);
+            if s.transition && !ends_motion {
+                continue;
+            }
+            if s.transition || teleport(s) {
+                let mut q = s.q.clone();
+                q[..no].copy_from_slice(&current[..no]);
+                steps.push(TrajectoryStep {
+                    t: 0.0,
+                    q,
+                    u: None,
+                    segment: 0,
+                    regrasp: true,
+                    transition: false,
+                });
+            } else {
+                steps.extend(resimulate(sim, &current, std::slice::from_ref(s), k)?);
+            }
+        }
+        renumber(&mut steps, self.h);
+        Ok(Trajectory { steps, ..self.clone_header() })
+    }
+
+    /// Whether the trajectory has a teleport regrasp (a regrasp step without a command).
+    pub fn has_teleports(&self) -> bool {
+        self.steps.iter().any(teleport)
+    }
+
+    /// The task, time step and names, without steps.
+    fn clone_header(&self) -> Trajectory {
+        Trajectory {
+            task: self.task.clone(),
+            h: self.h,
+            coordinates: self.coordinates.clone(),
+            commands: self.commands.clone(),
+            steps: Vec::new(),
+        }
+    }
+}
