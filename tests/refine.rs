@@ -236,13 +236,27 @@ fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
     let dir = std::env::temp_dir().join(format!("contactplan-refine-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (planned_file, out) = (dir.join("planned.csv"), dir.join("refined.json"));
-    contactplan_ok(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", path(&planned_file)]);
+    // The raw export (regrasps as teleports): what `plan --refine` refines.
+    contactplan_ok(&[
+        "plan",
+        "planar_hand",
+        "--no-log",
+        "-q",
+        "--teleports",
+        "--trajectory",
+        path(&planned_file),
+    ]);
     // The built-in task comes from the trajectory's task name.
     let o = contactplan_ok(&["refine", path(&planned_file), "--json", "--trajectory", path(&out)]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let r = Trajectory::read(&out).unwrap();
     let task = common::hand();
-    assert_eq!(v["steps_after"].as_u64().unwrap() as usize, r.steps.iter().filter(|s| s.u.is_some()).count());
+    // The file's commands: the refined ones and the transition motions that replace its regrasps.
+    let transition_steps = v["transitions"]["steps"].as_u64().unwrap() as usize;
+    assert_eq!(
+        v["steps_after"].as_u64().unwrap() as usize + transition_steps,
+        r.steps.iter().filter(|s| s.u.is_some()).count()
+    );
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     assert_eq!(r.replay_error(&mut sim), 0.0);
     // --plot draws the before/after figure; --no-log is accepted (the default made explicit).
@@ -294,7 +308,7 @@ fn plan_refine_replays_the_refined_trajectory_in_the_log_after_the_path() {
     // `refine --log` on the planned trajectory: the planned then the refined states, on a
     // finished log.
     let planned = dir.join("planned.json");
-    contactplan_ok(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", path(&planned)]);
+    contactplan_ok(&["plan", "planar_hand", "--no-log", "-q", "--teleports", "--trajectory", path(&planned)]);
     let (log2, out2) = (dir.join("refine.mcap"), dir.join("refined2.json"));
     contactplan_ok(&["refine", path(&planned), "--log", path(&log2), "--trajectory", path(&out2), "-q"]);
     let count = message_counts(&log2);

@@ -310,7 +310,7 @@ impl<'a> Job<'a> {
     }
 
     /// The path as a trajectory, refined with `--refine` (and its report), its regrasps made
-    /// transition motions (drawn from `seed`) unless `--teleports`.
+    /// transition motions (drawn from `seed`, refined: from `[refine] seed`) unless `--teleports`.
     fn export(&self, result: &PlanResult, seed: u64) -> Result<Exported> {
         let task = self.task;
         let mut sim = contactplan::dynamics::Simulator::new(&task.model, task.dynamics.clone());
@@ -328,6 +328,8 @@ impl<'a> Job<'a> {
         if self.a.teleports {
             return Ok((t, report, None));
         }
+        // Refined: the draws of `refine --trajectory`, so that both write the same file.
+        let seed = if self.a.refine { task.refine.seed } else { seed };
         let (t, counts) = super::refine::with_transitions(task, &t, seed)?;
         Ok((t, report, Some(counts)))
     }

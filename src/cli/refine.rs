@@ -179,16 +179,15 @@ pub fn run(a: RefineArgs) -> Result<()> {
         "refining: started (Ctrl-C stops it and writes the best result so far, with the figure and the log)",
     );
     let (refined, report) = refine_trajectory_until(&task, &traj, &goal, &interrupt.flag);
-    let mut transitions = None;
+    // What is written is also what the figure and the log show.
+    let (refined, transitions) = if a.out.is_none() || a.teleports {
+        (refined, None)
+    } else {
+        let (t, counts) = with_transitions(&task, &refined, task.refine.seed)?;
+        (t, Some(counts))
+    };
     if let Some(out) = &a.out {
-        let written = if a.teleports {
-            refined.clone()
-        } else {
-            let (t, counts) = with_transitions(&task, &refined, task.refine.seed)?;
-            transitions = Some(counts);
-            t
-        };
-        written.write(out).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", out.display()))?;
+        refined.write(out).map_err(|e| anyhow!("--trajectory {}: cannot write: {e}", out.display()))?;
     }
     if let Some(plot) = &a.plot {
         plot_before_after(plot, &task, &goal, &traj, &refined).map_err(|e| anyhow!("--plot {e}"))?;
