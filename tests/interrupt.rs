@@ -158,8 +158,10 @@ fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a
     let planned = dir.join("planned.json");
     // A planar hand path: its refinement takes seconds (eight passes), the signal arrives in the
     // first milliseconds after the readiness line.
-    let (child, stderr) =
-        spawn(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", planned.to_str().unwrap()], &dir);
+    let (child, stderr) = spawn(
+        &["plan", "planar_hand", "--no-log", "-q", "--teleports", "--trajectory", planned.to_str().unwrap()],
+        &dir,
+    );
     let (status, _, rest) = finish(child, stderr);
     assert!(status.success(), "{rest}");
     let task = contactplan::task::Task::builtin("planar_hand").unwrap();
@@ -178,7 +180,13 @@ fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a
         refined.validate(&task.model).unwrap();
         let count =
             |t: &contactplan::trajectory::Trajectory| t.steps.iter().filter(|s| s.u.is_some()).count();
-        assert_eq!(v["steps_after"].as_u64().unwrap() as usize, count(&refined), "SIG{sig}");
+        // Its commands: the refined ones and the transition motions that replace its regrasps.
+        let transition_steps = v["transitions"]["steps"].as_u64().unwrap() as usize;
+        assert_eq!(
+            v["steps_after"].as_u64().unwrap() as usize + transition_steps,
+            count(&refined),
+            "SIG{sig}"
+        );
         // The trajectory written is one that completed (a pass, or the original): it replays
         // bit for bit under the exact step and ends no farther from the goal.
         let mut sim = contactplan::dynamics::Simulator::new(&task.model, task.dynamics.clone());
@@ -188,7 +196,12 @@ fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a
             "SIG{sig}: {v}"
         );
         if v["passes"] == 0 {
-            assert_eq!(count(&refined), count(&original), "SIG{sig}: no pass completed: the original");
+            // (written with transition motions in place of its regrasps)
+            assert_eq!(
+                count(&refined),
+                count(&original) + transition_steps,
+                "SIG{sig}: no pass completed: the original"
+            );
         }
         let r = check_finished_log(Path::new(log), &["/scene", "/tree", "/log"]);
         assert!(r.metadata.contains(&"parameters".to_string()), "SIG{sig}: {:?}", r.metadata);
