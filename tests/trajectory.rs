@@ -28,9 +28,7 @@ fn planned(task: &Task, seed: u64, rollout: RolloutMode) -> (contactplan::planne
 fn exported_paths_replay_bit_for_bit_and_round_trip_through_json_and_csv() {
     let bimanual =
         Task::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("planners/planar_bimanual.toml")).unwrap();
-    // Bimanual seed 3: seed 1 no longer reaches within the node limit once regrasps are checked
-    // for a transition motion (`planner.check_transitions`).
-    for (task, seed) in [(common::pushing(), 0), (common::hand(), 2), (bimanual, 3)] {
+    for (task, seed) in [(common::pushing(), 0), (common::hand(), 2), (bimanual, 1)] {
         let (r, t) = planned(&task, seed, RolloutMode::Exact);
         assert_eq!(r.status, PlanStatus::Reached, "{}", task.model.name);
         t.validate(&task.model).unwrap();
