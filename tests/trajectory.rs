@@ -159,7 +159,7 @@ fn plan_writes_the_trajectory_it_reports() {
     let file = scratch("cli.json");
     let out = assert_cmd::Command::cargo_bin("contactplan")
         .unwrap()
-        .args(["plan", "--no-log", "--json", "--trajectory"])
+        .args(["plan", "--no-log", "--json", "--teleports", "--trajectory"])
         .arg(&file)
         .output()
         .unwrap();

@@ -24,6 +24,9 @@ named_enum! {
         /// Every rollout of the command squeezed a joint beyond its effort limit
         /// (`dynamics.effort_rule`; not added).
         Effort = "effort",
+        /// The regrasp found a configuration, but no transition motion reaches it (lift off,
+        /// collision-free move, close; not added).
+        Transition = "transition",
     }
 }
 
@@ -48,6 +51,8 @@ pub struct PlanFailures {
     /// Extensions whose every rollout squeezed a joint beyond its effort limit
     /// (`dynamics.effort_rule`; not added).
     pub effort: usize,
+    /// Regrasps whose configuration no transition motion reaches (not added).
+    pub transition: usize,
 }
 
 impl PlanFailures {
@@ -62,6 +67,7 @@ impl PlanFailures {
             PlanFailure::OutOfBounds => &mut self.out_of_bounds,
             PlanFailure::Gap => &mut self.gap,
             PlanFailure::Effort => &mut self.effort,
+            PlanFailure::Transition => &mut self.transition,
         }
     }
 
@@ -82,6 +88,7 @@ impl PlanFailures {
             PlanFailure::OutOfBounds => self.out_of_bounds,
             PlanFailure::Gap => self.gap,
             PlanFailure::Effort => self.effort,
+            PlanFailure::Transition => self.transition,
         }
     }
 }
