@@ -38,14 +38,30 @@ fn execute_reports_every_segment_and_writes_the_executed_states() {
     assert_eq!(r["status"], "completed");
     assert_eq!(r["steps"].as_u64().unwrap() as usize, steps.len() - 1);
     let segments = r["segments"].as_array().unwrap();
-    let planned_segments: std::collections::BTreeSet<u64> =
-        steps.iter().filter(|s| s.get("u").is_some()).map(|s| s["segment"].as_u64().unwrap()).collect();
-    assert_eq!(segments.len(), planned_segments.len());
+    // One part per trajectory segment and kind of step (a transition motion and the contact
+    // steps after it share a segment index) that has a command.
+    let planned_parts: std::collections::BTreeSet<(u64, bool)> = steps
+        .iter()
+        .filter(|s| s.get("u").is_some())
+        .map(|s| (s["segment"].as_u64().unwrap(), s["transition"] == true))
+        .collect();
+    assert_eq!(segments.len(), planned_parts.len());
     for s in segments {
         assert!(
             s["rotation_error"].as_f64().unwrap().is_finite() && s["peak_torque"].as_f64().unwrap() > 0.0
         );
     }
+    // The export's transition motions are segments of their own, marked, and left out of the
+    // contact segments' statistics.
+    let transitions = segments.iter().filter(|s| s["transition"] == true).count();
+    assert!(transitions > 0);
+    assert_eq!(r["transition_segments"].as_u64(), Some(transitions as u64));
+    let contact_max = segments
+        .iter()
+        .filter(|s| s["transition"] == false)
+        .map(|s| s["rotation_error"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert_eq!(r["rotation_error"]["max"].as_f64(), Some(contact_max));
     assert_eq!(r["q_final"].as_array().unwrap().len(), 5);
     // The executed states: the plan's times, commands and segments; the first state the plan's,
     // the last the report's final state.

@@ -229,9 +229,10 @@ fn print_report(r: &ExecutionReport) {
     );
     outln!("segment  steps  rotation error (rad)  position error (mm)  penetration (mm)  peak torque");
     for s in &r.segments {
+        let name = if s.transition { format!("{} (transition)", s.segment) } else { s.segment.to_string() };
         outln!(
             "{:>7}  {:>5}  {:>20}  {:>19}  {:>16}  {:>11}",
-            s.segment,
+            name,
             s.commanded_steps,
             fixed(s.rotation_error, 3),
             fixed(1e3 * s.position_error, 1),
@@ -240,13 +241,20 @@ fn print_report(r: &ExecutionReport) {
         );
     }
     outln!(
-        "segment ends against the plan: rotation median {} rad (90th percentile {}), position median {} mm; {} of {} within 0.1 rad and 10 mm",
+        "contact segment ends against the plan: rotation median {} rad (90th percentile {}), position median {} mm; {} of {} within 0.1 rad and 10 mm",
         fixed(r.rotation_error.median, 3),
         fixed(r.rotation_error.p90, 3),
         fixed(1e3 * r.position_error.median, 1),
         r.segments_within,
-        r.segments.len()
+        r.segments.len() - r.transition_segments
     );
+    if r.transition_segments > 0 {
+        outln!(
+            "{}: the object ends at most {} rad from the plan",
+            plural(r.transition_segments, "transition motion"),
+            fixed(r.transition_rotation_error, 3)
+        );
+    }
     outln!(
         "final object pose: {} rad and {} mm from the goal, {} rad and {} mm from the plan's end",
         fixed(r.goal_rotation_error, 3),

@@ -162,9 +162,12 @@ impl<'a> Run<'a> {
     ) {
         let planned = &traj.steps[k];
         let no = self.model.n_u_obj;
-        if planned.segment != self.current.segment {
+        // A new part: a new trajectory segment, or the contact steps after a transition motion
+        // (they share its segment index).
+        if planned.segment != self.current.segment || planned.transition != self.current.transition {
             self.close_segment(traj);
             self.current = SegmentReport::new(planned.segment, k);
+            self.current.transition = planned.transition;
             if reset == Reset::Segments {
                 // A segment that starts with a command (a transition motion) starts from the
                 // state before it; one that starts with a regrasp, at the regrasp's state.

@@ -19,12 +19,16 @@ pub enum ExecutionStatus {
 /// One contact segment of an execution.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SegmentReport {
-    /// The trajectory's segment index.
+    /// The trajectory's segment index (a transition motion and the contact steps after it share
+    /// one; they are reported apart).
     pub segment: usize,
     /// Its first trajectory step.
     pub start: usize,
     /// Its last commanded trajectory step (where the errors are measured).
     pub end: usize,
+    /// A transition motion (the robot moving to a new grasp, the object meant to stay still)
+    /// rather than a contact segment.
+    pub transition: bool,
     /// Steps with a command (each `h` long).
     pub commanded_steps: usize,
     /// Regrasp steps without transition motion (the robot placed at a new grasp).
@@ -49,6 +53,7 @@ impl SegmentReport {
             segment,
             start,
             end: start,
+            transition: false,
             commanded_steps: 0,
             teleports: 0,
             rotation_error: 0.0,
@@ -109,14 +114,19 @@ pub struct ExecutionReport {
     pub dt: f64,
     /// Trajectory steps executed (of the trajectory's `steps.len() - 1`).
     pub steps: usize,
-    /// Per contact segment with at least one command.
+    /// Per segment with at least one command: contact segments and transition motions.
     pub segments: Vec<SegmentReport>,
-    /// Segment-end rotation errors against the plan (rad).
+    /// Contact-segment-end rotation errors against the plan (rad; transition motions left out).
     pub rotation_error: Spread,
-    /// Segment-end position errors against the plan (m).
+    /// Contact-segment-end position errors against the plan (m).
     pub position_error: Spread,
-    /// Segments ending within 0.1 rad and 10 mm of the plan.
+    /// Contact segments ending within 0.1 rad and 10 mm of the plan.
     pub segments_within: usize,
+    /// Transition motions executed (segments with `transition`).
+    pub transition_segments: usize,
+    /// The largest object rotation error against the plan at a transition motion's end (rad):
+    /// how far a regrasp motion disturbed the object.
+    pub transition_rotation_error: f64,
     /// The final object pose's distance to the goal weighted by the task's goal weights (the
     /// units of the planner's tolerance).
     pub goal_distance: f64,
@@ -158,6 +168,7 @@ pub(super) fn build(
     let last = &traj.steps[traj.steps.len() - 1].q;
     let (final_rot, final_pos) = object_errors(model, &last[..no], &q[..no]);
     let steps = segments.iter().map(|s| s.end).max().unwrap_or(0);
+    let contact = || segments.iter().filter(|s| !s.transition);
     ExecutionReport {
         status,
         controller: opts.controller.name().into(),
@@ -165,12 +176,15 @@ pub(super) fn build(
         reset: opts.reset,
         dt: opts.settings.dt,
         steps,
-        rotation_error: Spread::of(segments.iter().map(|s| s.rotation_error).collect()),
-        position_error: Spread::of(segments.iter().map(|s| s.position_error).collect()),
-        segments_within: segments
+        rotation_error: Spread::of(contact().map(|s| s.rotation_error).collect()),
+        position_error: Spread::of(contact().map(|s| s.position_error).collect()),
+        segments_within: contact().filter(|s| s.rotation_error <= 0.1 && s.position_error <= 0.01).count(),
+        transition_segments: segments.iter().filter(|s| s.transition).count(),
+        transition_rotation_error: segments
             .iter()
-            .filter(|s| s.rotation_error <= 0.1 && s.position_error <= 0.01)
-            .count(),
+            .filter(|s| s.transition)
+            .map(|s| s.rotation_error)
+            .fold(0.0, f64::max),
         goal_distance: 0.0,
         goal_rotation_error: goal_rot,
         goal_position_error: goal_pos,
