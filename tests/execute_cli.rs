@@ -1,30 +1,17 @@
 //! `contactplan execute`: a planned trajectory run in second-order dynamics, its report, its
 //! executed states, determinism and bad input.
 
-use std::path::PathBuf;
-use std::process::Output;
+mod common;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("contactplan-execute-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::{contactplan as run, json_report as report};
 
-fn run(args: &[&str]) -> Output {
-    assert_cmd::Command::cargo_bin("contactplan").unwrap().args(args).output().unwrap()
+fn scratch(name: &str) -> std::path::PathBuf {
+    common::scratch_dir("execute", name)
 }
 
 /// Plans planar pushing (seed 0) and writes its trajectory into `dir`.
 fn planned(dir: &std::path::Path) -> String {
-    let t = dir.join("plan.json").display().to_string();
-    let o = run(&["plan", "--seed", "0", "--no-log", "--trajectory", &t, "-q"]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    t
-}
-
-fn report(o: &Output) -> serde_json::Value {
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_slice(&o.stdout).unwrap()
+    common::planned_pushing(dir, &[])
 }
 
 #[test]

@@ -174,3 +174,31 @@ pub fn spawn_contactplan<S: AsRef<std::ffi::OsStr>>(
         .spawn()
         .unwrap()
 }
+
+/// A fresh folder for a CLI test's files: `<tmp>/contactplan-<suite>-<pid>-<name>`.
+pub fn scratch_dir(suite: &str, name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("contactplan-{suite}-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs the `contactplan` binary with `args`.
+pub fn contactplan(args: &[&str]) -> std::process::Output {
+    assert_cmd::Command::cargo_bin("contactplan").unwrap().args(args).output().unwrap()
+}
+
+/// Plans planar pushing (seed 0, with the `extra` flags) into `dir/plan.json`; its path.
+pub fn planned_pushing(dir: &std::path::Path, extra: &[&str]) -> String {
+    let t = dir.join("plan.json").display().to_string();
+    let mut args = vec!["plan", "--seed", "0", "--no-log", "--trajectory", &t, "-q"];
+    args.extend_from_slice(extra);
+    let o = contactplan(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    t
+}
+
+/// The JSON object a successful command printed.
+pub fn json_report(o: &std::process::Output) -> serde_json::Value {
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
