@@ -1,6 +1,7 @@
 //! Ctrl-C (SIGINT) and SIGTERM in the middle of `sample --log`, `plan --live --log`,
-//! `refine --log` and `experiment`: every MCAP log is finished (summary and footer written) and
-//! valid, an interrupted refinement writes a trajectory that replays, and an interrupted
+//! `refine --log`, `execute --log` and `experiment`: every MCAP log is finished (summary and
+//! footer written) and valid, an interrupted refinement writes a trajectory that replays, an
+//! interrupted execution reports and writes the steps it did, and an interrupted
 //! experiment keeps only complete result lines and resumes with the missing runs.
 //! (`plan` itself and `plan --live --no-log` are covered in tests/plan_cli.rs and tests/live.rs.)
 //! Every test waits for the command's readiness line on stderr (the handler is installed before
@@ -203,6 +204,37 @@ fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a
                 "SIG{sig}: no pass completed: the original"
             );
         }
+        let r = check_finished_log(Path::new(log), &["/scene", "/tree", "/log"]);
+        assert!(r.metadata.contains(&"parameters".to_string()), "SIG{sig}: {:?}", r.metadata);
+    }
+}
+
+#[test]
+fn execute_stops_on_sigint_and_sigterm_with_its_report_states_and_a_finished_log() {
+    let dir = scratch("execute");
+    let planned = dir.join("planned.json");
+    let (child, stderr) =
+        spawn(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", planned.to_str().unwrap()], &dir);
+    let (status, _, rest) = finish(child, stderr);
+    assert!(status.success(), "{rest}");
+    let task = contactplan::task::Task::builtin("planar_hand").unwrap();
+    let total = contactplan::trajectory::Trajectory::read(&planned).unwrap().steps.len();
+    for sig in SIGNALS {
+        let (log, states) =
+            (dir.join(format!("execute-{sig}.mcap")), dir.join(format!("executed-{sig}.csv")));
+        let (planned, log, states) =
+            (planned.to_str().unwrap(), log.to_str().unwrap(), states.to_str().unwrap());
+        // 10^4 second-order steps per trajectory step: seconds for the whole trajectory, the
+        // signal arrives in the first milliseconds after the readiness line.
+        let args = ["execute", planned, "--json", "--dt", "0.00001", "--log", log, "--states", states];
+        let (status, v, err) = interrupted(&args, &dir, "executing: started", sig);
+        assert_eq!(status.code(), Some(3), "SIG{sig}: {err}");
+        assert_eq!(v["status"], "interrupted", "SIG{sig}: {v}");
+        assert!(err.contains("execute: interrupted"), "SIG{sig}: {err}");
+        // The executed states written: the first ones of the trajectory, a valid trajectory.
+        let executed = contactplan::trajectory::Trajectory::read(Path::new(states)).unwrap();
+        executed.validate(&task.model).unwrap();
+        assert!(executed.steps.len() < total, "SIG{sig}: {} of {total} steps", executed.steps.len());
         let r = check_finished_log(Path::new(log), &["/scene", "/tree", "/log"]);
         assert!(r.metadata.contains(&"parameters".to_string()), "SIG{sig}: {:?}", r.metadata);
     }

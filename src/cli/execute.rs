@@ -140,10 +140,33 @@ pub fn run(a: ExecuteArgs) -> Result<()> {
         print_report(&report);
     }
     if report.status == ExecutionStatus::Interrupted {
-        return Err(super::refine::Interrupted { passes: 0 }.into());
+        return Err(Interrupted { steps: report.steps, total: traj.steps.len() - 1 }.into());
     }
     Ok(())
 }
+
+/// `execute` was interrupted (Ctrl-C or SIGTERM): not an error, exit code 3 (see `cli::exit`);
+/// its report, log and executed states cover the steps done.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// Trajectory steps executed.
+    pub steps: usize,
+    /// Trajectory steps with a state after the first.
+    pub total: usize,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "execute: interrupted after {} of {} (reported and written); exit code 3",
+            self.steps,
+            plural(self.total, "step")
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// The task's second-order settings with the flags applied, checked.
 fn options(a: &ExecuteArgs, task: &Task, traj: &Trajectory, goal: Vec<f64>) -> Result<ExecuteOptions> {

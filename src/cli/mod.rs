@@ -152,8 +152,12 @@ pub fn run() -> i32 {
     output::report_written(started);
     match result {
         Ok(()) => exit::OK,
-        // Not reached, or a refinement interrupted: not errors, exit code 3.
-        Err(e) if e.is::<common::NotReached>() || e.is::<refine::Interrupted>() => {
+        // Not reached, or a refinement or an execution interrupted: not errors, exit code 3.
+        Err(e)
+            if e.is::<common::NotReached>()
+                || e.is::<refine::Interrupted>()
+                || e.is::<execute::Interrupted>() =>
+        {
             errln!("{e}");
             exit::NOT_REACHED
         }
