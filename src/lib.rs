@@ -7,9 +7,9 @@
 //! Layers, each importing only those below it: [`math`] -> [`model`] (bodies, joints, shapes) ->
 //! [`geometry`] (signed distances) -> [`dynamics`] (steps, gradients) -> [`sampler`] (contact
 //! sampling) and [`trajopt`] (the one-step capped command, the n-best metric) -> [`planner`]
-//! (the RRT) -> [`trajectory`] (robot-ready export of paths) -> [`task`] (task files) -> [`execute`] (plans run in
-//! second-order dynamics) -> CLI. [`log`] (MCAP for Foxglove) and [`plot`] (PNG pictures) are sinks the upper
-//! layers feed; the math never depends on them.
+//! (the RRT) -> [`trajectory`] (robot-ready export of paths) -> [`task`] (task files) ->
+//! [`execute`] (plans run in second-order dynamics) -> CLI. [`log`] (MCAP for Foxglove) and
+//! [`plot`] (PNG pictures) are sinks the upper layers feed; the math never depends on them.
 
 #![warn(missing_docs)]
 // Index loops read like the formulas they implement in the numerical kernels.

@@ -427,7 +427,9 @@ impl Task {
 
     /// The planning problem of the task's query (its start, object bounds and settings) towards
     /// `goal`, every regrasp checked for a transition motion (with `[planner]
-    /// check_transitions`) with the settings of the refinement's stall regrasps ([`crate::trajectory::TransitionSettings::of_task`]); override fields with struct update syntax (`PlanProblem { settings: &s, ..p }`).
+    /// check_transitions`) with the settings of the refinement's stall regrasps
+    /// ([`crate::trajectory::TransitionSettings::of_task`]); override fields with struct update
+    /// syntax (`PlanProblem { settings: &s, ..p }`).
     pub fn plan_problem<'a>(&'a self, goal: &'a crate::goal::GoalCost) -> crate::planner::PlanProblem<'a> {
         crate::planner::PlanProblem {
             model: &self.model,

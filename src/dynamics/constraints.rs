@@ -48,6 +48,12 @@ pub struct Constraints<T> {
     cols: Vec<V3<T>>,
 }
 
+/// The normal a pair takes when its signed distance gives none (coincident centres): the
+/// plane's first axis in planar tasks, `z` in 3D.
+pub(super) fn fallback_normal(model: &Model) -> [f64; 3] {
+    model.plane.axes().map(|(a, _)| a).unwrap_or([0.0, 0.0, 1.0])
+}
+
 impl<T: Real> Constraints<T> {
     /// Number of rows.
     pub fn n_rows(&self) -> usize {
@@ -73,7 +79,7 @@ impl<T: Real> Constraints<T> {
         // Zero once; after each contact only the columns its Jacobian can touch are reset.
         self.cols.clear();
         self.cols.resize(n_v, V3::zero());
-        let fallback = model.plane.axes().map(|(a, _)| a).unwrap_or([0.0, 0.0, 1.0]);
+        let fallback = fallback_normal(model);
         self.poses.clear();
         self.poses.extend((0..model.geometries.len()).map(|g| model.geometry_pose(&self.frames, g)));
         for (ip, pair) in model.pairs.iter().enumerate() {

@@ -4,6 +4,7 @@
 //! the smoothed step acts at a distance by design; executed in second-order dynamics, such a push
 //! does not happen and the object falls behind the plan (docs/execution.md).
 
+use super::constraints::fallback_normal;
 use super::step::StepOutput;
 use crate::geometry::signed_distance;
 use crate::model::{FieldError, Frames, Model, check_positive};
@@ -45,6 +46,11 @@ pub struct GapViolation {
     pub gap: f64,
 }
 
+/// The normal force of a reported contact (N): its force along its normal.
+fn normal_force(c: &super::ContactReport) -> f64 {
+    (0..3).map(|i| c.force[i] * c.normal[i]).sum()
+}
+
 /// The contact of step `out` (with its contact report) that pushes hardest across a gap wider
 /// than the rule's at `out.q_next`, if any; `frames` is a buffer.
 pub fn gap_violation(
@@ -53,14 +59,13 @@ pub fn gap_violation(
     rule: &GapRule,
     frames: &mut Frames<f64>,
 ) -> Option<GapViolation> {
-    let pushing = |c: &&super::ContactReport| {
-        let f: f64 = (0..3).map(|i| c.force[i] * c.normal[i]).sum();
-        f > rule.force
-    };
     let mut worst: Option<GapViolation> = None;
     let mut posed = false;
-    let fallback = model.plane.axes().map(|(a, _)| a).unwrap_or([0.0, 0.0, 1.0]);
-    for c in out.contacts.iter().filter(pushing) {
+    for c in &out.contacts {
+        let force = normal_force(c);
+        if force <= rule.force {
+            continue;
+        }
         if !posed {
             model.frames_into(&out.q_next, frames);
             posed = true;
@@ -68,8 +73,7 @@ pub fn gap_violation(
         let pair = &model.pairs[c.pair];
         let (ga, gb) = (&model.geometries[pair.a], &model.geometries[pair.b]);
         let (pa, pb) = (model.geometry_pose(frames, pair.a), model.geometry_pose(frames, pair.b));
-        let gap = signed_distance(&ga.shape, &pa, &gb.shape, &pb, fallback).phi;
-        let force: f64 = (0..3).map(|i| c.force[i] * c.normal[i]).sum();
+        let gap = signed_distance(&ga.shape, &pa, &gb.shape, &pb, fallback_normal(model)).phi;
         if gap > rule.gap && worst.is_none_or(|w| force > w.force) {
             worst = Some(GapViolation { pair: c.pair, force, gap });
         }
@@ -77,19 +81,21 @@ pub fn gap_violation(
     worst
 }
 
-/// The robot joint that squeezes hardest beyond its effort limit at the step's next state: the
-/// position controller's torque `Kp_j |u_j - q_a+,j|` once the step has settled (the force the
-/// quasi-dynamic step balances the contacts with) above the joint's `effort`; `None` when every
-/// joint with a limit is within it (joints without one are not checked).
+/// The robot joint that squeezes hardest beyond its effort limit at the step's next state, and
+/// its torque (N m or N): the position controller's torque `Kp_j |u_j - q_a+,j|` once the step
+/// has settled (the force the quasi-dynamic step balances the contacts with) above the joint's
+/// `effort`, the hardest relative to its limit; `None` when every joint with a limit is within
+/// it (joints without one are not checked).
 pub fn effort_violation(model: &Model, u: &[f64], q_next: &[f64]) -> Option<(usize, f64)> {
     let no = model.n_u_obj;
-    let mut worst: Option<(usize, f64)> = None;
+    let mut worst: Option<(usize, f64, f64)> = None;
     for (k, j) in model.robot_joints().iter().enumerate() {
         let Some(limit) = j.effort else { continue };
         let tau = model.kp[k] * (u[k] - q_next[no + k]).abs();
-        if tau > limit * (1.0 + 1e-9) && worst.is_none_or(|(_, w)| tau / limit > w) {
-            worst = Some((k, tau / limit));
+        let ratio = tau / limit;
+        if ratio > 1.0 + 1e-9 && worst.is_none_or(|(_, _, w)| ratio > w) {
+            worst = Some((k, tau, ratio));
         }
     }
-    worst.map(|(k, ratio)| (k, ratio * model.robot_joints()[k].effort.unwrap_or(0.0)))
+    worst.map(|(k, tau, _)| (k, tau))
 }

@@ -58,9 +58,9 @@ pub struct DynamicsSettings {
     /// `[dynamics.second_order]`: the second-order simulator that executes plans
     /// (`contactplan execute`); the planner and the sampler use the quasi-dynamic step.
     pub second_order: super::SecondOrderSettings,
-    /// `[dynamics.gap_rule]`: when given, the planner's extensions, the sampler's admissibility
-    /// and the refinement reject exact steps in which a contact pushes across a gap at the next
-    /// state (see [`super::GapRule`]); default none (off).
+    /// `[dynamics.gap_rule]`: when given, the planner's extensions reject steps in which a
+    /// contact pushes across a gap at the next state (see [`super::GapRule`]; the sampler and the
+    /// refinement do not apply it); default none (off).
     pub gap_rule: Option<super::GapRule>,
     /// Whether the planner's extensions keep every robot joint's settled torque
     /// `Kp |u - q_a+|` within its effort limit (joints with an `effort`, from the model files or

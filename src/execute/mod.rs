@@ -10,8 +10,8 @@
 //! the step's configuration at rest, the object where the execution left it.
 //!
 //! With [`Controller::Mpc`] the command of every contact step (not of transition steps, which
-//! run open loop) comes from a short-horizon optimization from the measured state ([`MpcSettings`]), and
-//! is tracked the same way.
+//! run open loop) comes from a short-horizon optimization from the measured state
+//! ([`MpcSettings`]), and is tracked the same way.
 
 mod mpc;
 mod report;

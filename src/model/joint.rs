@@ -57,7 +57,8 @@ pub struct Joint {
     /// Stiffness of the position controller (N/m or N m/rad), robots only; `0` for objects.
     pub kp: f64,
     /// Effort limit of the actuator (N or N m), robots only, when the task or model file gives
-    /// one; used by the second-order simulator only.
+    /// one; the second-order simulator clamps the joint's torque to it, and the planner's
+    /// `dynamics.effort_rule` keeps the settled squeeze within it.
     pub effort: Option<f64>,
 }
 

@@ -114,7 +114,8 @@ pub struct JointSpec {
     pub kp: Option<f64>,
     /// Effort limit of the joint's actuator (N for prismatic, N m for revolute joints), > 0;
     /// robots only, optional (none: unlimited). The second-order simulator clamps the joint's
-    /// torque to it (`dynamics.second_order.effort_limits`).
+    /// torque to it (`dynamics.second_order.effort_limits`); `dynamics.effort_rule` keeps the
+    /// planner's settled squeeze within it.
     #[serde(default)]
     pub effort: Option<f64>,
 }

@@ -64,12 +64,7 @@ impl PlanProblem<'_> {
         self.sampler.validate_for(m)?;
         self.trajopt.validate()?;
         if let Some(t) = &self.transition {
-            crate::model::check_positive("transition.u_max", t.u_max)?;
-            crate::model::check_positive("transition.clearance", t.clearance)?;
-            crate::model::check_nonnegative("transition.penetration", t.penetration)?;
-            if t.attempts == 0 {
-                return Err(FieldError::new("transition.attempts", t.attempts, "must be >= 1"));
-            }
+            t.validate()?;
         }
         Ok(())
     }

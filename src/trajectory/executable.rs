@@ -8,7 +8,7 @@
 //! a teleport, with the object where the re-simulated state has it, and is counted.
 
 use super::transition::TransitionSettings;
-use super::{Trajectory, TrajectoryError, TrajectoryStep};
+use super::{Trajectory, TrajectoryError, TrajectoryStep, starts_segment};
 use crate::dynamics::{Simulator, StepRequest};
 use rand::Rng;
 
@@ -55,15 +55,14 @@ fn resimulate(
 /// Times `k h` and segment numbers by [`Trajectory::validate`]'s rule: + 1 at every regrasp and at
 /// the first step of every transition motion.
 fn renumber(steps: &mut [TrajectoryStep], h: f64) {
+    let starts: Vec<bool> = (0..steps.len()).map(|k| k > 0 && starts_segment(steps, k)).collect();
     let mut segment = 0;
-    let mut prev_transition = false;
     for (k, s) in steps.iter_mut().enumerate() {
-        if k > 0 && (s.regrasp || (s.transition && !prev_transition)) {
+        if starts[k] {
             segment += 1;
         }
         s.t = k as f64 * h;
         s.segment = segment;
-        prev_transition = s.transition;
     }
 }
 

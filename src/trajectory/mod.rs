@@ -33,6 +33,13 @@ use crate::planner::{Edge, Node, collapse_regrasps};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// Whether step `k` of `steps` starts a new segment: a regrasp, or the first step of a transition
+/// motion.
+pub(crate) fn starts_segment(steps: &[TrajectoryStep], k: usize) -> bool {
+    let s = &steps[k];
+    s.regrasp || (s.transition && !(k > 0 && steps[k - 1].transition))
+}
+
 /// One time-stamped step of a [`Trajectory`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -221,9 +228,7 @@ impl Trajectory {
                     return Err(format!("{}: expected {} finite values, got {u:?}", at("u"), model.n_a));
                 }
             }
-            // A new segment starts at a regrasp, or at the first step of a transition motion.
-            let prev_transition = k > 0 && self.steps[k - 1].transition;
-            if s.regrasp || (s.transition && !prev_transition) {
+            if starts_segment(&self.steps, k) {
                 segment += 1;
             }
             if s.segment != segment {

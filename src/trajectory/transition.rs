@@ -46,6 +46,17 @@ impl TransitionSettings {
         }
     }
 
+    /// Checks every field's range (field names `transition.<field>`).
+    pub fn validate(&self) -> Result<(), crate::model::FieldError> {
+        crate::model::check_positive("transition.u_max", self.u_max)?;
+        crate::model::check_positive("transition.clearance", self.clearance)?;
+        crate::model::check_nonnegative("transition.penetration", self.penetration)?;
+        if self.attempts == 0 {
+            return Err(crate::model::FieldError::new("transition.attempts", self.attempts, "must be >= 1"));
+        }
+        Ok(())
+    }
+
     /// [`transition`] with these settings, tried up to `attempts` times.
     pub fn transition(
         &self,

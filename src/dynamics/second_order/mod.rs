@@ -214,8 +214,7 @@ impl<'m> SecondOrder<'m> {
     /// Builds `Q` and `b` with the current clamps and solves the contact program.
     fn solve(&mut self, q: &[f64], v: &[f64], r: &[f64], r_dot: &[f64]) {
         let m = self.model;
-        let (n, nu, no, dt) = (m.n_v, m.n_v_obj, m.n_u_obj, self.settings.dt);
-        let ff = if self.settings.velocity_feedforward { 1.0 } else { 0.0 };
+        let (n, nu, dt) = (m.n_v, m.n_v_obj, self.settings.dt);
         self.cost.q.iter_mut().for_each(|x| *x = 0.0);
         let g = m.gravity_force();
         for i in 0..nu {
@@ -225,12 +224,11 @@ impl<'m> SecondOrder<'m> {
         }
         for k in 0..m.n_a {
             let (i, mj) = (nu + k, self.m_a[k]);
+            // The PD torque at `v_k = 0` goes into `b`; its terms in `v_k` (`-(dt Kp + Kd) v_k`)
+            // into `Q`.
             let (qd, push) = match self.clamp[k] {
                 Some(tau) => (mj, dt * tau),
-                None => {
-                    let (kp, kd) = (m.kp[k], self.kd[k]);
-                    (mj + dt * kd + dt * dt * kp, dt * (kp * (r[k] - q[no + k]) + kd * ff * r_dot[k]))
-                }
+                None => (mj + dt * self.kd[k] + dt * dt * m.kp[k], dt * self.pd_torque(k, q, r, r_dot, 0.0)),
             };
             self.cost.q[i * n + i] = qd;
             self.b[i] = mj * v[i] + push;
@@ -244,19 +242,25 @@ impl<'m> SecondOrder<'m> {
         self.sim.exact_with_cost(q, &mut self.cost, &self.b, true, recovery, &mut self.out);
     }
 
+    /// Robot joint `k`'s PD torque over the step at its end velocity `v_k`:
+    /// `Kp (r - q - dt v_k) + Kd (r' - v_k)` (`r'` only with velocity feed-forward).
+    fn pd_torque(&self, k: usize, q: &[f64], r: &[f64], r_dot: &[f64], v_k: f64) -> f64 {
+        let m = self.model;
+        let ff = if self.settings.velocity_feedforward { r_dot[k] } else { 0.0 };
+        m.kp[k] * (r[k] - q[m.n_u_obj + k] - self.settings.dt * v_k) + self.kd[k] * (ff - v_k)
+    }
+
     /// Each robot joint's torque at the solution into `torque`; clamps the joints that exceed
     /// their limits for the first time and returns how many.
     fn torques(&mut self, q: &[f64], r: &[f64], r_dot: &[f64], torque: &mut Vec<f64>) -> usize {
         let m = self.model;
-        let (nu, no, dt) = (m.n_v_obj, m.n_u_obj, self.settings.dt);
-        let ff = if self.settings.velocity_feedforward { 1.0 } else { 0.0 };
         torque.clear();
         let mut newly = 0;
         for k in 0..m.n_a {
-            let vk = self.out.v.get(nu + k).copied().unwrap_or(0.0);
+            let vk = self.out.v.get(m.n_v_obj + k).copied().unwrap_or(0.0);
             let tau = match self.clamp[k] {
                 Some(t) => t,
-                None => m.kp[k] * (r[k] - q[no + k] - dt * vk) + self.kd[k] * (ff * r_dot[k] - vk),
+                None => self.pd_torque(k, q, r, r_dot, vk),
             };
             let lim = self.effort[k];
             if self.clamp[k].is_none() && tau.abs() > lim {
