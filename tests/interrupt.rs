@@ -160,7 +160,17 @@ fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a
     // A planar hand path: its refinement takes seconds (eight passes), the signal arrives in the
     // first milliseconds after the readiness line.
     let (child, stderr) = spawn(
-        &["plan", "planar_hand", "--no-log", "-q", "--teleports", "--trajectory", planned.to_str().unwrap()],
+        &[
+            "plan",
+            "planar_hand",
+            "--seed",
+            "3",
+            "--no-log",
+            "-q",
+            "--teleports",
+            "--trajectory",
+            planned.to_str().unwrap(),
+        ],
         &dir,
     );
     let (status, _, rest) = finish(child, stderr);
@@ -213,8 +223,10 @@ fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a
 fn execute_stops_on_sigint_and_sigterm_with_its_report_states_and_a_finished_log() {
     let dir = scratch("execute");
     let planned = dir.join("planned.json");
-    let (child, stderr) =
-        spawn(&["plan", "planar_hand", "--no-log", "-q", "--trajectory", planned.to_str().unwrap()], &dir);
+    let (child, stderr) = spawn(
+        &["plan", "planar_hand", "--seed", "3", "--no-log", "-q", "--trajectory", planned.to_str().unwrap()],
+        &dir,
+    );
     let (status, _, rest) = finish(child, stderr);
     assert!(status.success(), "{rest}");
     let task = contactplan::task::Task::builtin("planar_hand").unwrap();
@@ -245,8 +257,17 @@ fn plan_refine_stops_its_refinement_on_sigint_and_writes_a_trajectory_that_repla
     let dir = scratch("plan-refine");
     let task = contactplan::task::Task::builtin("planar_hand").unwrap();
     let out = dir.join("refined.json");
-    let args =
-        ["plan", "planar_hand", "--refine", "--no-log", "--json", "--trajectory", out.to_str().unwrap()];
+    let args = [
+        "plan",
+        "planar_hand",
+        "--seed",
+        "3",
+        "--refine",
+        "--no-log",
+        "--json",
+        "--trajectory",
+        out.to_str().unwrap(),
+    ];
     // The plan reaches in a second or so; the signal arrives right after the refinement starts.
     let (status, v, err) = interrupted(&args, &dir, "refining: started", "INT");
     assert_eq!(status.code(), Some(3), "{err}");

@@ -103,8 +103,12 @@ fn a_plan_log_holds_the_documented_channels_and_reads_back() {
     assert_eq!(by_topic["/stats"].message_count as usize, r.iterations, "one stats message per iteration");
     let rollouts = by_topic["/rollouts"].message_count as usize;
     assert!(rollouts > 0 && rollouts <= r.iterations, "one per iteration that added a node");
-    // /scene: the start and goal, then one message per path node.
-    assert_eq!(by_topic["/scene"].message_count as usize, 1 + r.path.len());
+    // /scene: the start and goal, then one message per node of the reported path, a regrasp's
+    // transition motion step by step.
+    let reported = contactplan::planner::collapse_regrasps(&r.nodes, &r.path, 3);
+    let replayed: usize = reported.iter().map(|&i| r.nodes[i].motion.len().max(1)).sum();
+    assert!(reported.iter().any(|&i| r.nodes[i].motion.len() > 1), "the test wants a motion to replay");
+    assert_eq!(by_topic["/scene"].message_count as usize, 1 + replayed);
     assert_eq!(by_topic["/stats"].last_log_time, Some(r.iterations as u64 * TICK_NS));
 
     // Every message decodes; its timestamps are its log time; sequence numbers grow per channel.
@@ -479,6 +483,7 @@ fn node(m: &Model, q: Vec<f64>, parent: Option<usize>, edge: Edge, iteration: us
         parent,
         edge,
         iteration,
+        motion: Vec::new(),
     }
 }
 

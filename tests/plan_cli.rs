@@ -67,14 +67,19 @@ fn plan_prints_the_documented_json_and_writes_a_valid_log() {
     let stats = r.channels.iter().find(|c| c.topic == "/stats").unwrap();
     assert_eq!(stats.message_count, v["iterations"].as_u64().unwrap(), "one stats message per iteration");
     assert!(r.metadata.contains(&"task".to_string()) && r.metadata.contains(&"parameters".to_string()));
-    // The replay on /scene has one message per path node after the start, every tree node on
-    // the way (the printed path collapses consecutive regrasps).
+    // The replay on /scene has one message per node of the printed path after the start, a
+    // regrasp's transition motion step by step.
     let scene = r.channels.iter().find(|c| c.topic == "/scene").unwrap();
-    let collapsed = v["collapsed_regrasps"].as_u64().unwrap() as usize;
-    assert_eq!(scene.message_count as usize, 1 + path.len() + collapsed);
+    let replayed: usize =
+        path.iter().map(|s| s["transition_steps"].as_u64().unwrap_or(1).max(1) as usize).sum();
+    assert!(replayed > path.len(), "the test wants a transition motion");
+    assert_eq!(scene.message_count as usize, 1 + replayed);
     for w in path.windows(2) {
         let same_pose = w[0]["q"].as_array().unwrap()[..3] == w[1]["q"].as_array().unwrap()[..3];
-        assert!(!(w[0]["regrasp"] == true && w[1]["regrasp"] == true && same_pose), "{} then {}", w[0], w[1]);
+        // (nor, whatever the pose, a regrasp followed by one with a transition motion)
+        let moving = w[1]["transition_steps"].as_u64().unwrap_or(0) > 0;
+        let both = w[0]["regrasp"] == true && w[1]["regrasp"] == true;
+        assert!(!(both && (same_pose || moving)), "{} then {}", w[0], w[1]);
     }
 }
 

@@ -268,6 +268,7 @@ fn packing_node(c_u: [f64; 3], b: [f64; 3], eps: f64) -> contactplan::planner::N
         reach: Reachability::new(&c_u, &b_tan, eps),
         b_tan,
         iteration: 0,
+        motion: Vec::new(),
     }
 }
 

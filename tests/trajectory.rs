@@ -34,24 +34,43 @@ fn exported_paths_replay_bit_for_bit_and_round_trip_through_json_and_csv() {
         t.validate(&task.model).unwrap();
         let mut sim = Simulator::new(&task.model, task.dynamics.clone());
         assert_eq!(t.replay_error(&mut sim), 0.0, "{}: bit for bit", task.model.name);
-        // The states are the tree's (exact rollouts), regrasps collapsed as `plan` reports them.
+        // The states are the tree's (exact rollouts), regrasps collapsed as `plan` reports them;
+        // a regrasp the planner checked is its transition motion (states and commands as the
+        // tree keeps them), one it did not (planar bimanual) a teleport.
+        let name = &task.model.name;
         let reported = collapse_regrasps(&r.nodes, &r.path, task.model.n_u_obj);
-        assert_eq!(t.steps.len(), reported.len());
-        let mut regrasps = 0;
-        for (k, (s, &i)) in t.steps.iter().zip(&reported).enumerate() {
-            assert_eq!(s.q, r.nodes[i].q, "{} step {k}", task.model.name);
-            assert_eq!(s.t, k as f64 * task.dynamics.h);
+        let (mut k, mut regrasps) = (0, 0);
+        for &i in &reported {
             match &r.nodes[i].edge {
-                Edge::Command(u) => assert_eq!(s.u.as_ref(), Some(u)),
+                Edge::Root => assert_eq!(k, 0),
+                Edge::Command(u) => {
+                    k += 1;
+                    assert_eq!(t.steps[k].u.as_ref(), Some(u), "{name} step {k}");
+                    assert!(!t.steps[k].transition && !t.steps[k].regrasp);
+                }
                 Edge::Regrasp => {
                     regrasps += 1;
-                    assert!(s.regrasp && s.u.is_none());
+                    let motion = &r.nodes[i].motion;
+                    if motion.is_empty() {
+                        k += 1;
+                        assert!(t.steps[k].regrasp && t.steps[k].u.is_none(), "{name} step {k}");
+                    }
+                    for (q, u) in motion {
+                        k += 1;
+                        let s = &t.steps[k];
+                        assert!(s.transition && !s.regrasp, "{name} step {k}");
+                        assert_eq!((&s.q, s.u.as_ref()), (q, Some(u)), "{name} step {k}");
+                        assert_eq!(s.segment, regrasps);
+                    }
                 }
-                Edge::Root => assert_eq!(k, 0),
             }
-            assert_eq!(s.segment, regrasps);
-            assert!(!s.transition);
+            assert_eq!(t.steps[k].q, r.nodes[i].q, "{name} step {k}");
+            assert_eq!(t.steps[k].t, k as f64 * task.dynamics.h);
+            assert_eq!(t.steps[k].segment, regrasps);
         }
+        assert_eq!(k + 1, t.steps.len(), "{name}");
+        let checked = task.planner.check_transitions;
+        assert_eq!(t.has_teleports(), !checked, "{name}: teleports exactly where unchecked");
         assert!(regrasps >= 1, "{}: the test wants a path with a regrasp", task.model.name);
         for ext in ["json", "csv"] {
             let file = scratch(&format!("{}.{ext}", task.model.name));
@@ -100,7 +119,8 @@ fn replay_error_and_validate_catch_edited_trajectories() {
     let mut moved = t.clone();
     moved.steps[k].q[0] += 1e-9;
     assert!(moved.replay_error(&mut sim) >= 1e-9 * 0.99);
-    let mut teleport = t.clone();
+    // The raw export has regrasp steps (the default export's are transition motions).
+    let mut teleport = t.with_teleports(&mut sim).unwrap();
     let g = teleport.steps.iter().position(|s| s.regrasp).unwrap();
     teleport.steps[g].q[0] += 0.1;
     assert_eq!(teleport.replay_error(&mut sim), f64::INFINITY, "a regrasp that moves the object");
@@ -159,7 +179,7 @@ fn plan_writes_the_trajectory_it_reports() {
     let file = scratch("cli.json");
     let out = assert_cmd::Command::cargo_bin("contactplan")
         .unwrap()
-        .args(["plan", "--no-log", "--json", "--teleports", "--trajectory"])
+        .args(["plan", "--no-log", "--json", "--trajectory"])
         .arg(&file)
         .output()
         .unwrap();
@@ -175,8 +195,14 @@ fn plan_writes_the_trajectory_it_reports() {
         .iter()
         .map(|p| p["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
         .collect();
-    let ours: Vec<Vec<f64>> = t.steps.iter().map(|s| s.q.clone()).collect();
+    // The trajectory is the reported path with each regrasp's transition motion before it (the
+    // motion's last state is the regrasp node's).
+    let ours: Vec<Vec<f64>> = (0..t.steps.len())
+        .filter(|&k| !t.steps[k].transition || t.steps.get(k + 1).is_none_or(|n| !n.transition))
+        .map(|k| t.steps[k].q.clone())
+        .collect();
     assert_eq!(ours, q, "the trajectory is the reported path");
+    assert!(t.steps.iter().any(|s| s.transition) && !t.has_teleports());
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     assert_eq!(t.replay_error(&mut sim), 0.0);
 }

@@ -20,17 +20,18 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// Plans `task` with `seed` (regrasps checked for a transition, as `plan` does) and exports the
-/// raw trajectory.
-fn planned(task: &Task, seed: u64) -> (PlanResult, Trajectory) {
+/// path: the executable trajectory (the planner's transition motions) and the raw one (teleports).
+fn planned(task: &Task, seed: u64) -> (PlanResult, Trajectory, Trajectory) {
     let g = task.goal_cost(&task.query.goal);
     let r = plan(&task.plan_problem(&g), seed, None, &mut ()).unwrap();
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
-    let t = Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap();
-    (r, t)
+    let exec = Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap();
+    let raw = exec.with_teleports(&mut sim).unwrap();
+    (r, exec, raw)
 }
 
 /// Checks the executable trajectory `exec` made from the raw `raw`: `teleports` teleports left,
-/// one transition motion per other regrasp, the object still until each closing step, commands
+/// one transition motion per other regrasp, the object still until each closing, commands
 /// within the cap, no state of a motion penetrating beyond the planner's start tolerance,
 /// bit-for-bit replay.
 fn check_executable(task: &Task, raw: &Trajectory, exec: &Trajectory, teleports: usize) {
@@ -56,7 +57,9 @@ fn check_executable(task: &Task, raw: &Trajectory, exec: &Trajectory, teleports:
         if !b.transition {
             continue;
         }
-        let closing = exec.steps.get(k + 1).is_none_or(|next| !next.transition);
+        // The closing: the motion's last `closing_steps` steps.
+        let left = exec.steps[k..].iter().take_while(|st| st.transition).count();
+        let closing = left <= s.closing_steps;
         if !closing {
             let moved = common::max_diff(&a.q[..no], &b.q[..no]);
             assert!(moved <= 1e-9, "{name} step {k}: the object moved by {moved} during a transition");
@@ -70,39 +73,46 @@ fn check_executable(task: &Task, raw: &Trajectory, exec: &Trajectory, teleports:
 }
 
 #[test]
-fn exported_regrasps_become_transition_motions_that_replay_bit_for_bit() {
+fn exported_regrasps_are_the_planners_transition_motions_and_replay_the_tree_bit_for_bit() {
     for (task, seed) in [(common::pushing(), 0), (common::hand(), 2)] {
-        let (r, raw) = planned(&task, seed);
-        assert_eq!(r.status, PlanStatus::Reached, "{}", task.model.name);
+        let name = task.model.name.clone();
+        let (r, exec, raw) = planned(&task, seed);
+        assert_eq!(r.status, PlanStatus::Reached, "{name}");
+        // No teleport: every regrasp is the motion the planner checked, and the trajectory ends
+        // in the tree's best state, bit for bit (the closing steps' nudges are the tree's too).
+        check_executable(&task, &raw, &exec, 0);
+        assert_eq!(exec.steps.last().unwrap().q, r.nodes[r.best].q, "{name}: the tree's end state");
         let mut sim = Simulator::new(&task.model, task.dynamics.clone());
         let s = TransitionSettings::of_task(&task);
-        let (exec, counts) =
+        // The export of an executable trajectory is itself: no motion to insert, the planner's
+        // counted by the trajectory.
+        let (again, counts) =
+            exec.with_transitions(&mut sim, &s, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+        assert_eq!(again, exec, "{name}");
+        assert_eq!((counts.inserted, counts.teleports, counts.steps), (0, 0, 0), "{name}");
+        let regrasps = raw.steps.iter().filter(|st| st.regrasp).count();
+        let transition_steps = exec.steps.iter().filter(|st| st.transition).count();
+        assert_eq!(exec.transition_motions(), (regrasps, transition_steps), "{name}");
+        // From the raw export, motions are made again from the re-simulated states; those that
+        // cannot be made are counted as teleports, the same for the same seed.
+        let (remade, counts) =
             raw.with_transitions(&mut sim, &s, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
-        // The planner checked every regrasp from its tree's states; after a closing step nudged
-        // the ball the hand's re-simulated states differ, and one regrasp of this path then has
-        // no transition (kept as a teleport).
-        let left = if task.model.name == "planar_hand" { 1 } else { 0 };
-        assert_eq!(counts.teleports, left, "{}: regrasps without a transition", task.model.name);
-        assert_eq!(counts.inserted + left, raw.steps.iter().filter(|st| st.regrasp).count());
-        assert_eq!(counts.steps, exec.steps.iter().filter(|st| st.transition).count());
-        assert_eq!(exec.steps.len(), raw.steps.len() - counts.inserted + counts.steps);
-        check_executable(&task, &raw, &exec, left);
-        // The same seed gives the same motions.
-        let (again, _) = raw.with_transitions(&mut sim, &s, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
-        assert_eq!(again, exec);
+        check_executable(&task, &raw, &remade, counts.teleports);
+        let (twice, _) = raw.with_transitions(&mut sim, &s, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+        assert_eq!(twice, remade);
         // And back: teleports at the motions, the contact commands unchanged.
         let back = exec.with_teleports(&mut sim).unwrap();
         back.validate(&task.model).unwrap();
         assert_eq!(back.replay_error(&mut sim), 0.0);
-        assert_eq!(back.steps.len(), raw.steps.len());
-        assert_eq!(back.segment_commands(), raw.segment_commands(), "{}", task.model.name);
+        assert_eq!(back, raw);
+        assert_eq!(back.segment_commands(), exec.with_teleports(&mut sim).unwrap().segment_commands());
     }
 }
 
 #[test]
 fn a_regrasp_without_a_transition_is_kept_as_a_teleport_and_counted() {
     let task = common::pushing();
-    let (_, raw) = planned(&task, 0);
+    let (_, _, raw) = planned(&task, 0);
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     // A command cap with which no lift-off gets clear within its steps.
     let s = TransitionSettings { u_max: 1e-9, ..TransitionSettings::of_task(&task) };
@@ -154,9 +164,11 @@ fn plan_exports_transitions_by_default_and_teleports_with_the_flag() {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let w: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let raw = Trajectory::read(std::path::Path::new(&raw_file)).unwrap();
-    // --teleports: the raw export of the library's path for the same seed, bit for bit.
-    let (_, library) = planned(&task, 0);
-    assert_eq!(raw, library);
+    // --teleports: the raw export of the library's path for the same seed, bit for bit, and the
+    // default the planner's motions.
+    let (_, library, library_raw) = planned(&task, 0);
+    assert_eq!(raw, library_raw);
+    assert_eq!(exec, library);
     assert!(w["transitions"].is_null());
     let inserted = v["transitions"]["inserted"].as_u64().unwrap() as usize;
     assert_eq!(inserted, raw.steps.iter().filter(|s| s.regrasp).count());

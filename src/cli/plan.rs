@@ -326,11 +326,18 @@ impl<'a> Job<'a> {
             (t, None)
         };
         if self.a.teleports {
+            // The raw export: the planner's checked transition motions as teleports too.
+            let t = t.with_teleports(&mut sim).map_err(|e| anyhow!("the path's trajectory: {e}"))?;
             return Ok((t, report, None));
         }
         // Refined: the draws of `refine --trajectory`, so that both write the same file.
         let seed = if self.a.refine { task.refine.seed } else { seed };
-        let (t, counts) = super::refine::with_transitions(task, &t, seed)?;
+        let (t, mut counts) = super::refine::with_transitions(task, &t, seed)?;
+        if !self.a.refine {
+            // The planner's checked regrasps are transition motions already: counted with those
+            // made for the regrasps it did not check.
+            (counts.inserted, counts.steps) = t.transition_motions();
+        }
         Ok((t, report, Some(counts)))
     }
 }
@@ -366,7 +373,9 @@ fn print_plan_json(job: &Job, run: &Run, trajectory: Option<&(String, usize)>) {
             match &n.edge {
                 Edge::Root => json!({"node": i, "q": n.q, "start": true}),
                 Edge::Command(u) => json!({"node": i, "q": n.q, "u": u}),
-                Edge::Regrasp => json!({"node": i, "q": n.q, "regrasp": true}),
+                Edge::Regrasp => {
+                    json!({"node": i, "q": n.q, "regrasp": true, "transition_steps": n.motion.len()})
+                }
             }
         })
         .collect();

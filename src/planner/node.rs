@@ -121,4 +121,11 @@ pub struct Node {
     pub reach: Reachability,
     /// Iteration that added it.
     pub iteration: usize,
+    /// The transition motion that reaches this regrasp node (`(q, u)` after each
+    /// exact step, the last `q` the node's, [`crate::trajectory::transition`]) when the planner
+    /// checks transitions (`[planner] check_transitions`); empty otherwise. It starts from the
+    /// nearest ancestor that is not a regrasp (the reported path collapses a run of regrasps into
+    /// its last, [`super::collapse_regrasps`]). The executable export replays it, so the node's
+    /// state is where the motion leaves the object.
+    pub motion: Vec<(Vec<f64>, Vec<f64>)>,
 }

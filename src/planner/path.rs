@@ -1,12 +1,16 @@
 //! The reported path: the tree's root-to-best node sequence with consecutive regrasps at the same
 //! object pose collapsed into one (the robot only moves off-contact between them, so only the
-//! last robot configuration matters to whoever executes the path). The tree keeps every node.
+//! last robot configuration matters to whoever executes the path). A regrasp followed by one with
+//! a transition motion ([`Node::motion`], which starts from the state before the run) is always
+//! collapsed. The tree keeps every node.
 
 use super::node::{Edge, Node};
 
 /// `path` (node indices from the root, as in [`super::PlanResult::path`]) with every regrasp
 /// node dropped whose successor on the path is also a regrasp at the same object pose: a run of
-/// consecutive regrasps becomes its last one. Other nodes are kept in order.
+/// consecutive regrasps becomes its last one; one whose successor has a transition motion is
+/// dropped whatever its pose (the motion starts from the state before the run). Other nodes are
+/// kept in order.
 pub fn collapse_regrasps(nodes: &[Node], path: &[usize], n_obj: usize) -> Vec<usize> {
     let is_regrasp = |i: usize| matches!(nodes[i].edge, Edge::Regrasp);
     path.iter()
@@ -14,7 +18,10 @@ pub fn collapse_regrasps(nodes: &[Node], path: &[usize], n_obj: usize) -> Vec<us
         .filter(|&(k, &i)| {
             let next = path.get(k + 1).copied();
             !(is_regrasp(i)
-                && next.is_some_and(|j| is_regrasp(j) && nodes[j].q[..n_obj] == nodes[i].q[..n_obj]))
+                && next.is_some_and(|j| {
+                    is_regrasp(j)
+                        && (!nodes[j].motion.is_empty() || nodes[j].q[..n_obj] == nodes[i].q[..n_obj])
+                }))
         })
         .map(|(_, &i)| i)
         .collect()
@@ -37,6 +44,7 @@ mod tests {
             b_tan: b.clone(),
             b,
             iteration: 0,
+            motion: Vec::new(),
         }
     }
 
@@ -62,5 +70,10 @@ mod tests {
         assert_eq!(collapse_regrasps(&moved, &path, 3), vec![0, 1, 3, 4, 5, 6, 7]);
         assert_eq!(collapse_regrasps(&nodes, &[], 3), Vec::<usize>::new());
         assert_eq!(collapse_regrasps(&nodes, &[0, 1], 3), vec![0, 1]);
+        // A regrasp followed by one with a transition motion goes, whatever its pose (the motion
+        // starts before the run).
+        let mut moving = moved.clone();
+        moving[2].motion = vec![(moving[2].q.clone(), vec![-1.2, 0.1])];
+        assert_eq!(collapse_regrasps(&moving, &path, 3), vec![0, 3, 4, 5, 6, 7]);
     }
 }

@@ -164,7 +164,8 @@ impl<'a> Planner<'a> {
                 self.index.push(Reachability::weighted(&q[..m.n_u_obj], &self.p.goal.weights))
             }
         }
-        self.nodes.push(Node { q, parent, edge, c: lin.c, b: lin.b, b_tan: lin.b_tan, reach, iteration });
+        let (c, b, b_tan) = (lin.c, lin.b, lin.b_tan);
+        self.nodes.push(Node { q, parent, edge, c, b, b_tan, reach, iteration, motion: Vec::new() });
         Some(self.nodes.len() - 1)
     }
 
@@ -277,20 +278,31 @@ impl<'a> Planner<'a> {
             return Err(self.failures.record(PlanFailure::Regrasp));
         };
         // The regrasp must be executable: a transition motion reaches it (drawn with the run's
-        // RNG, so the tree depends on the seed only; the motion itself is made again at export)
-        // from the state before the run of regrasps it ends, which the exported path collapses
-        // into it.
+        // RNG, so the tree depends on the seed only) from the state before the run of regrasps it
+        // ends, which the reported path collapses into it. The node keeps the motion and the
+        // state it ends at (its closing may nudge the object), so that the exported path replays
+        // it with no teleport.
         let mut from = i;
         while let (Edge::Regrasp, Some(parent)) = (&self.nodes[from].edge, self.nodes[from].parent) {
             from = parent;
         }
-        if let Some(t) = &self.p.transition
-            && t.transition(&mut self.sim, &self.limits, &self.nodes[from].q, &qa, rng).is_none()
-        {
-            return Err(self.failures.record(PlanFailure::Transition));
+        let mut q: Vec<f64> = x.iter().chain(&qa).copied().collect();
+        let mut motion = Vec::new();
+        if let Some(t) = &self.p.transition {
+            let from = self.nodes[from].q.clone();
+            match t.transition(&mut self.sim, &self.limits, &from, &qa, rng) {
+                Some(m) if m.last().is_none_or(|(end, _)| self.object_valid(end)) => {
+                    if let Some((end, _)) = m.last() {
+                        q.clone_from(end);
+                    }
+                    motion = m;
+                }
+                _ => return Err(self.failures.record(PlanFailure::Transition)),
+            }
         }
-        let q: Vec<f64> = x.iter().chain(&qa).copied().collect();
-        self.add(q, Some(i), Edge::Regrasp, iteration).ok_or(PlanFailure::Linearization)
+        let j = self.add(q, Some(i), Edge::Regrasp, iteration).ok_or(PlanFailure::Linearization)?;
+        self.nodes[j].motion = motion;
+        Ok(j)
     }
 
     /// Extends node `i` towards the goal, and the new node again while it gets closer, up to

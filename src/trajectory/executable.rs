@@ -15,13 +15,20 @@ use rand::Rng;
 /// What [`Trajectory::with_transitions`] did with the regrasps.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct TransitionCounts {
-    /// Regrasps replaced by a transition motion.
+    /// Regrasps replaced by a transition motion (motions the input already had are not counted).
     pub inserted: usize,
     /// Regrasps kept as teleports: no transition motion was found from the state reached, or the
     /// contact commands after it failed to step from where it ended.
     pub teleports: usize,
     /// Steps of the inserted transition motions.
     pub steps: usize,
+}
+
+/// A teleport regrasp to the robot configuration of `s` with the object of `current`.
+fn teleported(s: &TrajectoryStep, current: &[f64], no: usize) -> TrajectoryStep {
+    let mut q = s.q.clone();
+    q[..no].copy_from_slice(&current[..no]);
+    TrajectoryStep { t: 0.0, q, u: None, segment: 0, regrasp: true, transition: false }
 }
 
 /// Whether step `s` is a teleport (a regrasp without a command).
@@ -54,7 +61,7 @@ fn resimulate(
 
 /// Times `k h` and segment numbers by [`Trajectory::validate`]'s rule: + 1 at every regrasp and at
 /// the first step of every transition motion.
-fn renumber(steps: &mut [TrajectoryStep], h: f64) {
+pub(super) fn renumber(steps: &mut [TrajectoryStep], h: f64) {
     let starts: Vec<bool> = (0..steps.len()).map(|k| k > 0 && starts_segment(steps, k)).collect();
     let mut segment = 0;
     for (k, s) in steps.iter_mut().enumerate() {
@@ -133,38 +140,58 @@ impl Trajectory {
         Ok((Trajectory { steps, ..self.clone_header() }, counts))
     }
 
-    /// This trajectory with every transition motion replaced by a teleport regrasp to the robot
-    /// configuration it ends at, the object where it was before the motion, and the commands after
-    /// it re-simulated with the exact step (the raw export of a trajectory with transitions, what
-    /// the refinement splits into contact segments). Errors: a command that fails to step (`step`:
-    /// the input's index).
+    /// This trajectory with every transition motion replaced by a teleport regrasp and its closing:
+    /// the robot placed where the motion has it at its last step that leaves the object still (to
+    /// 1e-9 per coordinate, the transition's rule; the object where it was before the motion),
+    /// then the motion's remaining commands (the closing) as the segment's first contact steps, so
+    /// that the object is nudged as the motion nudges it and the states after it are the
+    /// motion's (to the object's drift during the motion, at most 1e-9 per coordinate, none
+    /// without gravity). The commands after it are re-simulated with the exact step (the raw export
+    /// of a trajectory with transitions, what the refinement splits into contact segments).
+    /// Errors: a command that fails to step (`step`: the input's index).
     pub fn with_teleports(&self, sim: &mut Simulator<'_>) -> Result<Trajectory, TrajectoryError> {
         let no = sim.model().n_u_obj;
+        let n = self.steps.len();
         let Some(first) = self.steps.first() else { return Err(TrajectoryError::BadPath) };
         let mut steps = vec![first.clone()];
-        for (k, s) in self.steps.iter().enumerate().skip(1) {
+        let mut k = 1;
+        while k < n {
             let current = steps.last().expect("the first step").q.clone();
-            let ends_motion = s.transition && self.steps.get(k + 1).is_none_or(|next| !next.transition);
-            if s.transition && !ends_motion {
+            let s = &self.steps[k];
+            if !s.transition {
+                let contact = if teleport(s) { None } else { Some(s) };
+                match contact {
+                    Some(s) => steps.extend(resimulate(sim, &current, std::slice::from_ref(s), k)?),
+                    None => steps.push(teleported(s, &current, no)),
+                }
+                k += 1;
                 continue;
             }
-            if s.transition || teleport(s) {
-                let mut q = s.q.clone();
-                q[..no].copy_from_slice(&current[..no]);
-                steps.push(TrajectoryStep {
-                    t: 0.0,
-                    q,
-                    u: None,
-                    segment: 0,
-                    regrasp: true,
-                    transition: false,
-                });
-            } else {
-                steps.extend(resimulate(sim, &current, std::slice::from_ref(s), k)?);
-            }
+            // A motion `k..end`: still up to `still` (included), then its closing.
+            let end = (k..n).find(|&j| !self.steps[j].transition).unwrap_or(n);
+            let x = &current[..no];
+            let still = (k..end)
+                .take_while(|&j| self.steps[j].q[..no].iter().zip(x).all(|(a, b)| (a - b).abs() <= 1e-9))
+                .last()
+                .unwrap_or(k);
+            steps.push(teleported(&self.steps[still], &current, no));
+            let closing: Vec<TrajectoryStep> = self.steps[still + 1..end]
+                .iter()
+                .map(|s| TrajectoryStep { transition: false, ..s.clone() })
+                .collect();
+            let from = steps.last().expect("the teleport").q.clone();
+            steps.extend(resimulate(sim, &from, &closing, still + 1)?);
+            k = end;
         }
         renumber(&mut steps, self.h);
         Ok(Trajectory { steps, ..self.clone_header() })
+    }
+
+    /// The transition motions of the trajectory and their steps.
+    pub fn transition_motions(&self) -> (usize, usize) {
+        let steps = &self.steps;
+        let motions = (0..steps.len()).filter(|&k| steps[k].transition && starts_segment(steps, k)).count();
+        (motions, steps.iter().filter(|s| s.transition).count())
     }
 
     /// Whether the trajectory has a teleport regrasp (a regrasp step without a command).

@@ -97,9 +97,12 @@ impl Trajectory {
     /// The trajectory of a planner path (`path`: node indices from the root, as
     /// [`crate::planner::PlanResult::path`]). Consecutive regrasps at one object pose are
     /// collapsed into the last. Commands are re-simulated with the exact step from the first
-    /// state, and a regrasp keeps the re-simulated object pose with the node's robot
-    /// configuration; with exact rollouts in the planner this reproduces the tree's states bit
-    /// for bit, with smoothed rollouts it gives the exact-dynamics states of the same commands.
+    /// state. A regrasp node with a transition motion ([`Node::motion`], the planner's checked
+    /// regrasps) becomes that motion, its commands re-simulated too and its steps flagged
+    /// `transition`; one without becomes a teleport (a `regrasp` step: the re-simulated object
+    /// pose with the node's robot configuration). With exact rollouts in the planner this
+    /// reproduces the tree's states bit for bit, with smoothed rollouts it gives the
+    /// exact-dynamics states of the same commands.
     pub fn from_path(
         sim: &mut Simulator<'_>,
         nodes: &[Node],
@@ -113,36 +116,38 @@ impl Trajectory {
         if !matches!(nodes[first].edge, Edge::Root) {
             return Err(TrajectoryError::BadPath);
         }
-        let mut steps = vec![TrajectoryStep {
-            t: 0.0,
-            q: nodes[first].q.clone(),
-            u: None,
-            segment: 0,
-            regrasp: false,
-            transition: false,
-        }];
-        let mut segment = 0;
-        for (k, &i) in reported.iter().enumerate().skip(1) {
-            let prev = &steps[k - 1].q;
-            let (q, u, regrasp) = match &nodes[i].edge {
+        let step = |q, u, transition| TrajectoryStep { t: 0.0, q, u, segment: 0, regrasp: false, transition };
+        let mut steps = vec![step(nodes[first].q.clone(), None, false)];
+        let exact = |sim: &mut Simulator<'_>, prev: &[f64], u: &[f64], k: usize| {
+            let fail = |reason: String| TrajectoryError::Step { step: k, reason };
+            let out = sim.step(prev, u, &StepRequest::exact()).map_err(|e| fail(e.to_string()))?;
+            if !out.status().is_ok() {
+                return Err(fail(out.status().to_string()));
+            }
+            Ok(out.q_next)
+        };
+        for &i in reported.iter().skip(1) {
+            let prev = steps.last().expect("the first step").q.clone();
+            match &nodes[i].edge {
                 Edge::Command(u) => {
-                    let out = sim
-                        .step(prev, u, &StepRequest::exact())
-                        .map_err(|e| TrajectoryError::Step { step: k, reason: e.to_string() })?;
-                    if !out.status().is_ok() {
-                        return Err(TrajectoryError::Step { step: k, reason: out.status().to_string() });
+                    let q = exact(sim, &prev, u, steps.len())?;
+                    steps.push(step(q, Some(u.clone()), false));
+                }
+                Edge::Regrasp | Edge::Root if !nodes[i].motion.is_empty() => {
+                    let mut q = prev;
+                    for (_, u) in &nodes[i].motion {
+                        q = exact(sim, &q, u, steps.len())?;
+                        steps.push(step(q.clone(), Some(u.clone()), true));
                     }
-                    (out.q_next, Some(u.clone()), false)
                 }
                 Edge::Regrasp | Edge::Root => {
-                    segment += 1;
                     let mut q = nodes[i].q.clone();
                     q[..no].copy_from_slice(&prev[..no]);
-                    (q, None, true)
+                    steps.push(TrajectoryStep { regrasp: true, ..step(q, None, false) });
                 }
-            };
-            steps.push(TrajectoryStep { t: k as f64 * h, q, u, segment, regrasp, transition: false });
+            }
         }
+        executable::renumber(&mut steps, h);
         Ok(Trajectory {
             task: model.name.clone(),
             h,

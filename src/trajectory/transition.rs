@@ -8,9 +8,13 @@
 //! most `u_max` per coordinate until the robot is `clearance` from the object; the move between
 //! them is a straight line in joint space, in steps of at most `u_max`, or two such lines through
 //! an intermediate configuration drawn within the joint limits when the straight one would touch
-//! the object (each line checked at a quarter of a step). Every waypoint but the
-//! last keeps `clearance` from the object and no pair penetrates by more than the planner's
-//! start tolerance; the object must not move before the closing step.
+//! the object (each line checked at a quarter of a step). The closing goes from the last
+//! pre-grasp waypoint to the grasp in `closing_steps` equal steps: one long step would linearize
+//! the signed distances far from the contact and shove the object (measured on the planar hand,
+//! seed 1, 215 regrasps: a median 16 mm or mrad and up to 0.15 in one step, none at the median and
+//! at most 0.03 in 4). Every waypoint before the closing keeps `clearance` from the object and no
+//! pair penetrates by more than the planner's start tolerance; the object must not move before
+//! the closing.
 
 use crate::dynamics::{Simulator, StepRequest};
 use crate::sampler::Admissible;
@@ -31,18 +35,22 @@ pub struct TransitionSettings {
     /// try's [`MAX_VIA_DRAWS`] draws find a way around the box of planar pushing about 60% of
     /// the times there is one).
     pub attempts: usize,
+    /// Equal steps of the closing, from the last pre-grasp waypoint to the grasp, >= 1
+    /// (`[refine] closing_steps`, default [`CLOSING_STEPS`]).
+    pub closing_steps: usize,
 }
 
 impl TransitionSettings {
     /// The settings of `task`'s stall regrasps: the refinement's command cap (`[refine]
-    /// max_speed h`, else `[trajopt] u_max`), `[refine] clearance` and `[planner]
-    /// start_penetration`.
+    /// max_speed h`, else `[trajopt] u_max`), `[refine] clearance` and `closing_steps`, and
+    /// `[planner] start_penetration`.
     pub fn of_task(task: &crate::task::Task) -> Self {
         TransitionSettings {
             u_max: task.refine.max_speed.map_or(task.trajopt.u_max, |v| v * task.dynamics.h),
             clearance: task.refine.clearance,
             penetration: task.planner.start_penetration,
             attempts: TRANSITION_ATTEMPTS,
+            closing_steps: task.refine.closing_steps,
         }
     }
 
@@ -53,6 +61,13 @@ impl TransitionSettings {
         crate::model::check_nonnegative("transition.penetration", self.penetration)?;
         if self.attempts == 0 {
             return Err(crate::model::FieldError::new("transition.attempts", self.attempts, "must be >= 1"));
+        }
+        if self.closing_steps == 0 {
+            return Err(crate::model::FieldError::new(
+                "transition.closing_steps",
+                self.closing_steps,
+                "must be >= 1",
+            ));
         }
         Ok(())
     }
@@ -66,13 +81,17 @@ impl TransitionSettings {
         qa_new: &[f64],
         rng: &mut impl Rng,
     ) -> Option<Vec<(Vec<f64>, Vec<f64>)>> {
-        let (u, c, p) = (self.u_max, self.clearance, self.penetration);
-        (0..self.attempts.max(1)).find_map(|_| transition(sim, limits, u, c, p, from, qa_new, rng))
+        (0..self.attempts.max(1)).find_map(|_| transition(sim, limits, self, from, qa_new, rng))
     }
 }
 
 /// Transition motions tried by [`TransitionSettings::of_task`]'s settings.
 pub const TRANSITION_ATTEMPTS: usize = 8;
+/// The default of `[refine] closing_steps`. Regrasp ablation, goal regrasps, 20 seeds: the
+/// planar hand (3000 nodes) reaches 12, 13-15 and 14 goals with 1, 4 and 8 steps, the Allegro
+/// hand (1000 nodes) 13, 10 and 11: within the RRT's seed-to-seed spread, but the planar hand's
+/// closing shoves the free ball by a median 16 mm in one step and not at all in 4.
+pub const CLOSING_STEPS: usize = 4;
 /// Longest lift-off or pre-grasp, in steps.
 const MAX_RETREAT_STEPS: usize = 30;
 /// Times a step that moves the object before the closing step is halved before the transition
@@ -131,20 +150,19 @@ fn line(a: &[f64], b: &[f64], step: f64) -> Vec<Vec<f64>> {
     (1..=n).map(|k| a.iter().zip(b).map(|(x, y)| x + (y - x) * k as f64 / n as f64).collect()).collect()
 }
 
-/// The transition from the state `from` to the robot configuration `qa_new` with the object
-/// where it is: the states after each step and the commands (`(q, u)` pairs, the last one at
-/// the new grasp), or `None` when no collision-free motion of this form exists.
-#[allow(clippy::too_many_arguments)]
+/// The transition (one attempt, with the caps and tolerances of `s`) from the state `from` to the
+/// robot configuration `qa_new` with the object where it is: the states after each step and the
+/// commands (`(q, u)` pairs, the last one at the new grasp), or `None` when no collision-free
+/// motion of this form exists.
 pub fn transition(
     sim: &mut Simulator<'_>,
     limits: &[[f64; 2]],
-    u_max: f64,
-    clearance: f64,
-    penetration: f64,
+    s: &TransitionSettings,
     from: &[f64],
     qa_new: &[f64],
     rng: &mut impl Rng,
 ) -> Option<Vec<(Vec<f64>, Vec<f64>)>> {
+    let (u_max, clearance, penetration) = (s.u_max, s.clearance, s.penetration);
     let model = sim.model();
     let no = model.n_u_obj;
     let x = &from[..no];
@@ -172,11 +190,15 @@ pub fn transition(
         waypoints.extend(line(&via, &pre_grasp, u_max));
     }
     pre.reverse();
-    let mut approach: Vec<Vec<f64>> = pre.into_iter().skip(1).collect();
-    approach.push(qa_new.to_vec());
+    let approach: Vec<Vec<f64>> = pre.into_iter().skip(1).collect();
     waypoints.extend(approach);
-    // Collision-free until the closing waypoint.
-    let last = waypoints.len() - 1;
+    // The closing: from the last approach waypoint to the grasp in `closing_steps` equal steps
+    // (waypoints from `last` on).
+    let last = waypoints.len();
+    let near = waypoints.last().cloned().unwrap_or_else(|| from[no..].to_vec());
+    let far = near.iter().zip(qa_new).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    waypoints.extend(line(&near, qa_new, (far / s.closing_steps.max(1) as f64).max(1e-12)));
+    // Collision-free until the closing waypoints.
     for (k, w) in waypoints.iter().enumerate() {
         if k < last && adm.movable_object_phi(x, w) < 0.5 * clearance {
             return None;
@@ -191,7 +213,7 @@ pub fn transition(
     let mut q = from.to_vec();
     let mut out = Vec::with_capacity(waypoints.len());
     let mut pending: std::collections::VecDeque<(Vec<f64>, usize, bool)> =
-        waypoints.into_iter().enumerate().map(|(k, w)| (w, 0, k == last)).collect();
+        waypoints.into_iter().enumerate().map(|(k, w)| (w, 0, k >= last)).collect();
     while let Some((u, splits, closing)) = pending.pop_front() {
         let step = sim.step(&q, &u, &StepRequest::exact()).ok()?;
         if !step.status().is_ok() || step.q_next.iter().any(|v| !v.is_finite()) {

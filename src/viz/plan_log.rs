@@ -17,7 +17,8 @@
 //! - `/rollouts` (`foxglove.SceneUpdate`): the object and the robot at the newest node;
 //! - `/scene` (`foxglove.SceneUpdate`): the start (`object`, `robot`), the goal (`goal`, the
 //!   object as a green ghost) and the world-fixed geometry (`world`, when there is any), then,
-//!   after the tree growth, the final path replayed step by step (and, with `plan --refine`, the
+//!   after the tree growth, the final path replayed step by step with its regrasps' transition
+//!   motions (and, with `plan --refine`, the
 //!   refined trajectory after it: [`PlanLog::trajectory_replay`]). Every geometry is drawn at its
 //!   3D world pose (spheres, boxes as cubes, capsules as a cylinder and two spheres; a planar
 //!   task's prisms [`super::PRISM_THICKNESS`] thick); an object with a ball joint carries its
@@ -34,7 +35,7 @@
 use super::{ObjectSpace, Palette, add_shapes, add_shapes_at, ball, entity, label, line, rgba, world_entity};
 use crate::log::{Recorder, SceneChannel, timestamp};
 use crate::model::{Frames, Model, Role};
-use crate::planner::{Edge, Iteration, Node, PlanObserver, PlanResult, PlanStatus};
+use crate::planner::{Edge, Iteration, Node, PlanObserver, PlanResult, PlanStatus, collapse_regrasps};
 use crate::text::vector;
 use foxglove::Channel;
 use foxglove::messages::{Color, Log, Point3, SceneEntity, SceneUpdate, line_primitive, log::Level};
@@ -335,11 +336,16 @@ impl PlanObserver for PlanLog<'_> {
         let mut path = entity("path", t);
         path.lines.push(line(line_primitive::Type::LineStrip, pts, 0.012, PATH));
         self.put(Topic::Tree, t, vec![path]);
-        // Replay the path on /scene.
-        for &i in &r.path {
-            t += REPLAY_TICK_NS;
-            let ents = self.state_entities(&r.nodes[i].q, t);
-            self.put(Topic::Scene, t, ents);
+        // Replay the reported path (a run of regrasps collapsed into its last) on /scene, every
+        // regrasp's transition motion step by step (the last state of a motion is its node's).
+        for i in collapse_regrasps(&r.nodes, &r.path, self.model.n_u_obj) {
+            let n = &r.nodes[i];
+            let motion = n.motion.iter().map(|(q, _)| q).take(n.motion.len().saturating_sub(1));
+            for q in motion.chain(std::iter::once(&n.q)) {
+                t += REPLAY_TICK_NS;
+                let ents = self.state_entities(q, t);
+                self.put(Topic::Scene, t, ents);
+            }
         }
         self.last_time = t;
     }

@@ -121,9 +121,29 @@ pub fn replay_path(task: &Task, r: &PlanResult, max_travel: Option<f64>) -> usiz
                 let out = sim.step(&a.q, u, &StepRequest::exact()).unwrap();
                 assert_eq!(out.q_next, b.q, "the stored state is the exact step's result");
             }
-            Edge::Regrasp => {
+            Edge::Regrasp if b.motion.is_empty() => {
                 regrasps += 1;
                 assert_eq!(a.q[..no], b.q[..no], "a regrasp keeps the object pose");
+            }
+            Edge::Regrasp => {
+                // A checked regrasp: its transition motion replays from the nearest ancestor that
+                // is not a regrasp, the object still until the closing, and ends in the node's
+                // state.
+                regrasps += 1;
+                let mut start = w[0];
+                while let (Edge::Regrasp, Some(p)) = (&r.nodes[start].edge, r.nodes[start].parent) {
+                    start = p;
+                }
+                let a = &r.nodes[start];
+                let mut q = a.q.clone();
+                for (k, (state, u)) in b.motion.iter().enumerate() {
+                    q = sim.step(&q, u, &StepRequest::exact()).unwrap().q_next;
+                    assert_eq!(&q, state, "the motion's stored state is the exact step's result");
+                    let closing = k + task.refine.closing_steps >= b.motion.len();
+                    let moved = max_diff(&q[..no], &a.q[..no]);
+                    assert!(closing || moved <= 1e-9, "the object moved by {moved} before the closing");
+                }
+                assert_eq!(q, b.q, "the motion ends in the node's state");
             }
             Edge::Root => panic!("only the first node is the root"),
         }

@@ -42,6 +42,9 @@ pub struct RefineSettings {
     /// Distance (m) a transition keeps between the robot and the object from lift-off to
     /// closing, > 0.
     pub clearance: f64,
+    /// Equal steps of a transition's closing, from its last pre-grasp waypoint to the grasp, >= 1
+    /// (one long step shoves the object: [`crate::trajectory::transition`]).
+    pub closing_steps: usize,
     /// Seed of the sampler's draws at stall regrasps.
     pub seed: u64,
     /// Refinement passes, >= 1: each further pass refines the previous pass's output (its
@@ -78,6 +81,7 @@ impl Default for RefineSettings {
             stall_regrasps: 2,
             stall_steps: 10,
             clearance: 0.005,
+            closing_steps: crate::trajectory::transition::CLOSING_STEPS,
             seed: 0,
             passes: 8,
             max_speed: None,
@@ -126,6 +130,9 @@ impl RefineSettings {
             return Err(FieldError::new("refine.stall_steps", self.stall_steps, "must be >= 1"));
         }
         check_positive("refine.clearance", self.clearance)?;
+        if self.closing_steps == 0 {
+            return Err(FieldError::new("refine.closing_steps", self.closing_steps, "must be >= 1"));
+        }
         Ok(())
     }
 }

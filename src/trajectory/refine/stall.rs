@@ -11,7 +11,7 @@ use super::segments::{Output, command_steps};
 use super::settings::{RefineProblem, RefineSettings};
 use crate::dynamics::Simulator;
 use crate::planner::{PlannerSettings, RegraspMode, Regrasper};
-use crate::trajectory::transition::transition;
+use crate::trajectory::transition::{TransitionSettings, transition};
 use rand_chacha::ChaCha8Rng;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -125,7 +125,14 @@ impl Stall<'_, '_> {
         let dynamics = sim.settings().clone();
         let mut regrasper = Regrasper::new(model, &dynamics, p.trajopt, p.sampler, &planner, p.goal.clone());
         let qa = regrasper.regrasp(&current[..no], &p.goal.goal, rng)?;
-        let moves = transition(sim, &p.limits, p.u_max, s.clearance, p.penetration(), current, &qa, rng)?;
+        let settings = TransitionSettings {
+            u_max: p.u_max,
+            clearance: s.clearance,
+            penetration: p.penetration(),
+            attempts: 1,
+            closing_steps: s.closing_steps,
+        };
+        let moves = transition(sim, &p.limits, &settings, current, &qa, rng)?;
         let start = moves.last().map_or_else(|| current.to_vec(), |(q, _)| q.clone());
         Some((moves, start))
     }
