@@ -9,8 +9,9 @@
 //! - the path, one line per node from the start: how it was reached (`start`, `command u = (..)`
 //!   or `regrasp`), then the object pose and the robot configuration, named by coordinate.
 //!
-//! Consecutive regrasps at one object pose are collapsed into the last, as `contactplan plan`
-//! reports them. The numbers are those of `contactplan plan --seed 0` on the same task.
+//! A run of consecutive regrasps is collapsed into the last, as `contactplan plan` reports it (a
+//! regrasp's transition motion starts from the state before the run). The numbers are those of
+//! `contactplan plan --seed 0` on the same task.
 //!
 //! ```sh
 //! cargo run --release --example plan

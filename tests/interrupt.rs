@@ -103,7 +103,16 @@ fn sample_with_a_log_finishes_its_run_and_its_log_on_sigint_and_sigterm() {
         let log = dir.join(format!("sample-{sig}.mcap"));
         // The planar pushing sampler at its task settings (50 samples x 700 iterations): long
         // enough that the signal arrives while it descends.
-        let args = ["sample", "--seed", "3", "--threads", "1", "--json", "--log", log.to_str().unwrap()];
+        let args = [
+            "sample",
+            "--seed",
+            common::HAND_SEED,
+            "--threads",
+            "1",
+            "--json",
+            "--log",
+            log.to_str().unwrap(),
+        ];
         let (status, v, err) = interrupted(&args, &dir, "sampling: started", sig);
         // The sampler finishes its samples, then prints its results and writes the log.
         assert_eq!(status.code(), Some(0), "SIG{sig}: {err}");
@@ -159,20 +168,7 @@ fn refine_stops_on_sigint_and_sigterm_and_writes_a_trajectory_that_replays_and_a
     let planned = dir.join("planned.json");
     // A planar hand path: its refinement takes seconds (eight passes), the signal arrives in the
     // first milliseconds after the readiness line.
-    let (child, stderr) = spawn(
-        &[
-            "plan",
-            "planar_hand",
-            "--seed",
-            "3",
-            "--no-log",
-            "-q",
-            "--teleports",
-            "--trajectory",
-            planned.to_str().unwrap(),
-        ],
-        &dir,
-    );
+    let (child, stderr) = spawn(&common::raw_hand_plan(planned.to_str().unwrap()), &dir);
     let (status, _, rest) = finish(child, stderr);
     assert!(status.success(), "{rest}");
     let task = contactplan::task::Task::builtin("planar_hand").unwrap();
@@ -224,7 +220,16 @@ fn execute_stops_on_sigint_and_sigterm_with_its_report_states_and_a_finished_log
     let dir = scratch("execute");
     let planned = dir.join("planned.json");
     let (child, stderr) = spawn(
-        &["plan", "planar_hand", "--seed", "3", "--no-log", "-q", "--trajectory", planned.to_str().unwrap()],
+        &[
+            "plan",
+            "planar_hand",
+            "--seed",
+            common::HAND_SEED,
+            "--no-log",
+            "-q",
+            "--trajectory",
+            planned.to_str().unwrap(),
+        ],
         &dir,
     );
     let (status, _, rest) = finish(child, stderr);
@@ -261,7 +266,7 @@ fn plan_refine_stops_its_refinement_on_sigint_and_writes_a_trajectory_that_repla
         "plan",
         "planar_hand",
         "--seed",
-        "3",
+        common::HAND_SEED,
         "--refine",
         "--no-log",
         "--json",

@@ -241,17 +241,7 @@ fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
     std::fs::create_dir_all(&dir).unwrap();
     let (planned_file, out) = (dir.join("planned.csv"), dir.join("refined.json"));
     // The raw export (regrasps as teleports): what `plan --refine` refines.
-    contactplan_ok(&[
-        "plan",
-        "planar_hand",
-        "--seed",
-        "3",
-        "--no-log",
-        "-q",
-        "--teleports",
-        "--trajectory",
-        path(&planned_file),
-    ]);
+    contactplan_ok(&common::raw_hand_plan(path(&planned_file)));
     // The built-in task comes from the trajectory's task name.
     let o = contactplan_ok(&["refine", path(&planned_file), "--json", "--trajectory", path(&out)]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -279,7 +269,8 @@ fn the_refine_command_reads_a_planned_trajectory_and_writes_the_refined_one() {
     let bytes = std::fs::read(&png).unwrap();
     assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "{} bytes", bytes.len());
     // plan --refine gives the same refinement of the same path.
-    let o = contactplan(&["plan", "planar_hand", "--seed", "3", "--no-log", "--refine", "--json"]);
+    let o =
+        contactplan(&["plan", "planar_hand", "--seed", common::HAND_SEED, "--no-log", "--refine", "--json"]);
     let p: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     for key in ["steps_before", "steps_after", "final_distance_after", "smoothness_after"] {
         assert_eq!(p["refine"][key], v[key], "{key}");
@@ -300,7 +291,7 @@ fn plan_refine_replays_the_refined_trajectory_in_the_log_after_the_path() {
         "plan",
         "planar_hand",
         "--seed",
-        "3",
+        common::HAND_SEED,
         "--refine",
         "--json",
         "--log",
@@ -322,18 +313,7 @@ fn plan_refine_replays_the_refined_trajectory_in_the_log_after_the_path() {
     // `refine --log` on the planned trajectory: the planned then the refined states, on a
     // finished log.
     let planned = dir.join("planned.json");
-    let args = [
-        "plan",
-        "planar_hand",
-        "--seed",
-        "3",
-        "--no-log",
-        "-q",
-        "--teleports",
-        "--trajectory",
-        path(&planned),
-    ];
-    contactplan_ok(&args);
+    contactplan_ok(&common::raw_hand_plan(path(&planned)));
     let (log2, out2) = (dir.join("refine.mcap"), dir.join("refined2.json"));
     contactplan_ok(&["refine", path(&planned), "--log", path(&log2), "--trajectory", path(&out2), "-q"]);
     let count = message_counts(&log2);

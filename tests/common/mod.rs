@@ -222,3 +222,13 @@ pub fn json_report(o: &std::process::Output) -> serde_json::Value {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     serde_json::from_slice(&o.stdout).unwrap()
 }
+
+/// A planar-hand seed that reaches the goal within the task's node limit (0 and 1 do not since
+/// regrasp nodes are where their transition motions end, 2026-12-22).
+pub const HAND_SEED: &str = "3";
+
+/// The arguments of `plan planar_hand` at [`HAND_SEED`], with no log, writing its raw export
+/// (`--teleports`, what the refinement splits) to `file`.
+pub fn raw_hand_plan(file: &str) -> Vec<&str> {
+    vec!["plan", "planar_hand", "--seed", HAND_SEED, "--no-log", "-q", "--teleports", "--trajectory", file]
+}
