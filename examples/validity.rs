@@ -44,7 +44,7 @@ fn main() -> anyhow::Result<()> {
     let goal = task.goal_cost(&task.query.goal);
     let result = plan(&task.plan_problem(&goal), seed, None, &mut ())?;
     let mut sim = Simulator::new(m, task.dynamics.clone());
-    let traj = Trajectory::from_path(&mut sim, &result.nodes, &result.path)?;
+    let traj = Trajectory::from_path(&mut sim, &result.nodes, &result.path, task.planner.increments)?;
     println!(
         "task {}, seed {seed}: {}, {} steps of h = {} s",
         m.name,

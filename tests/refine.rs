@@ -18,7 +18,7 @@ fn planned(task: &Task, seed: u64) -> Trajectory {
     assert_eq!(r.status, PlanStatus::Reached);
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     // The raw export (teleports), which the refinement splits into contact segments.
-    Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap().with_teleports(&mut sim).unwrap()
+    Trajectory::from_path(&mut sim, &r.nodes, &r.path, 1).unwrap().with_teleports(&mut sim).unwrap()
 }
 
 fn refined(task: &Task, t: &Trajectory) -> (Trajectory, contactplan::trajectory::refine::RefineReport) {
@@ -345,6 +345,7 @@ fn a_stalled_segment_gets_a_sampler_regrasp_reached_by_a_collision_free_transiti
         h: task.dynamics.h,
         coordinates: task.model.coordinate_names(),
         commands: vec!["pusher_x".into(), "pusher_y".into()],
+        increments: 1,
         steps: vec![step(0.0, q0, None), step(task.dynamics.h, q1, Some(vec![-0.65, 0.0]))],
     };
     t.validate(&task.model).unwrap();

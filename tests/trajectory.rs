@@ -20,7 +20,7 @@ fn planned(task: &Task, seed: u64, rollout: RolloutMode) -> (contactplan::planne
     let settings = contactplan::planner::PlannerSettings { rollout, ..task.planner.clone() };
     let r = plan(&PlanProblem { settings: &settings, ..task.plan_problem(&g) }, seed, None, &mut ()).unwrap();
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
-    let t = Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap();
+    let t = Trajectory::from_path(&mut sim, &r.nodes, &r.path, 1).unwrap();
     (r, t)
 }
 
@@ -205,4 +205,53 @@ fn plan_writes_the_trajectory_it_reports() {
     assert!(t.steps.iter().any(|s| s.transition) && !t.has_teleports());
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
     assert_eq!(t.replay_error(&mut sim), 0.0);
+}
+
+#[test]
+fn incremental_rollouts_are_planned_exported_and_replayed_with_their_sub_steps() {
+    let task = common::pushing();
+    let g = task.goal_cost(&task.query.goal);
+    let settings = contactplan::planner::PlannerSettings { increments: 3, ..task.planner.clone() };
+    let r = plan(&PlanProblem { settings: &settings, ..task.plan_problem(&g) }, 0, None, &mut ()).unwrap();
+    assert_eq!(r.status, PlanStatus::Reached);
+    let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+    let t = Trajectory::from_path(&mut sim, &r.nodes, &r.path, 3).unwrap();
+    assert_eq!(t.increments, 3);
+    // Bit for bit with its sub-steps, the tree's end state; not with one step per command.
+    assert_eq!(t.replay_error(&mut sim), 0.0);
+    assert_eq!(t.steps.last().unwrap().q, r.nodes[r.best].q);
+    let single = Trajectory { increments: 1, ..t.clone() };
+    assert!(single.replay_error(&mut sim) > 1e-9, "one step per command replays it: the test proves nothing");
+    // The files keep it (and a trajectory of one step per command writes none).
+    for ext in ["json", "csv"] {
+        let file = scratch(&format!("increments.{ext}"));
+        t.write(&file).unwrap();
+        assert_eq!(Trajectory::read(&file).unwrap(), t, "{ext}");
+    }
+    assert!(
+        std::fs::read_to_string(scratch("increments.csv"))
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with(", increments 3")
+    );
+    let (_, plain) = planned(&task, 0, RolloutMode::Exact);
+    assert!(!serde_json::to_string(&plain).unwrap().contains("increments"));
+    // The raw export replays too; the refinement refuses it by name (exit code 2).
+    let raw = t.with_teleports(&mut sim).unwrap();
+    assert_eq!(raw.replay_error(&mut sim), 0.0);
+    let file = scratch("increments-raw.json");
+    raw.write(&file).unwrap();
+    let o =
+        assert_cmd::Command::cargo_bin("contactplan").unwrap().args(["refine"]).arg(&file).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("increments = 3"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // 0 is bad input, named.
+    let bad = contactplan::planner::PlannerSettings { increments: 0, ..task.planner.clone() };
+    assert!(bad.validate().unwrap_err().to_string().contains("planner.increments"));
 }

@@ -25,7 +25,7 @@ fn planned(task: &Task, seed: u64) -> (PlanResult, Trajectory, Trajectory) {
     let g = task.goal_cost(&task.query.goal);
     let r = plan(&task.plan_problem(&g), seed, None, &mut ()).unwrap();
     let mut sim = Simulator::new(&task.model, task.dynamics.clone());
-    let exec = Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap();
+    let exec = Trajectory::from_path(&mut sim, &r.nodes, &r.path, 1).unwrap();
     let raw = exec.with_teleports(&mut sim).unwrap();
     (r, exec, raw)
 }

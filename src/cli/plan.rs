@@ -200,6 +200,9 @@ fn check_inputs(a: &PlanArgs) -> Result<contactplan::task::Task> {
         }
     }
     let task = load_task(a.task.as_deref())?;
+    if a.refine && task.planner.increments > 1 {
+        return Err(anyhow!("--refine: {}", super::refine::increments_unsupported(task.planner.increments)));
+    }
     if !a.no_log && a.log.is_none() {
         let n = a.seeds.unwrap_or(1).max(1);
         for seed in a.seed..a.seed.saturating_add(n) {
@@ -314,7 +317,7 @@ impl<'a> Job<'a> {
     fn export(&self, result: &PlanResult, seed: u64) -> Result<Exported> {
         let task = self.task;
         let mut sim = contactplan::dynamics::Simulator::new(&task.model, task.dynamics.clone());
-        let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path)
+        let t = Trajectory::from_path(&mut sim, &result.nodes, &result.path, self.settings.increments)
             .map_err(|e| anyhow!("the path's trajectory: {e}"))?;
         let (t, report) = if self.a.refine {
             // The readiness signal of the refinement (the interruption test waits for it).

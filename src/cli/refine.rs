@@ -3,7 +3,7 @@
 
 use super::common::{goal_pose, print_json};
 use super::format::num;
-use anyhow::{Result, anyhow};
+use anyhow::{Result, anyhow, bail};
 use contactplan::dynamics::Simulator;
 use contactplan::task::Task;
 use contactplan::text::{plural, plural_of};
@@ -81,6 +81,13 @@ pub fn with_transitions(task: &Task, traj: &Trajectory, seed: u64) -> Result<(Tr
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     traj.with_transitions(&mut sim, &TransitionSettings::of_task(task), &mut rng)
         .map_err(|e| anyhow!("the trajectory's transition motions: {e}"))
+}
+
+/// Why a trajectory of incremental rollouts is not refined.
+pub fn increments_unsupported(n: usize) -> String {
+    format!(
+        "increments = {n} (planner.increments): its steps are incremental rollouts, and the refinement optimizes one exact step per command; plan with increments = 1 to refine"
+    )
 }
 
 /// The transition counts as text: `2 transition motions (31 steps)`, and the regrasps kept as
@@ -170,6 +177,9 @@ pub fn run(a: RefineArgs) -> Result<()> {
     super::output::check_optional("--plot", a.plot.as_deref())?;
     super::output::check_optional("--log", a.log.as_deref())?;
     let (traj, task) = super::common::load_trajectory(&a.trajectory, a.task.as_deref())?;
+    if traj.increments > 1 {
+        bail!("{}: {}", a.trajectory.display(), increments_unsupported(traj.increments));
+    }
     let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     // Ctrl-C and SIGTERM stop the refinement at its next safe point; the best result so far
     // (the last completed pass, or the original) is written whole, with the figure and the log.

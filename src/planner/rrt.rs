@@ -203,24 +203,20 @@ impl<'a> Planner<'a> {
         let (mut gaps, mut efforts) = (0, 0);
         for &scale in &self.p.settings.command_scales {
             let u: Vec<f64> = q[no..].iter().zip(&cmd.u_r).map(|(a, b)| a + scale * b).collect();
-            if self.sim.step_into(&q, &u, &req, &mut self.out).is_err() || !self.out.status().is_ok() {
-                continue;
-            }
+            let Some(next) = self.roll(&q, &u, &req) else { continue };
             if let Some(rule) = &gap_rule
                 && crate::dynamics::gap_violation(m, &self.out, rule, &mut self.frames).is_some()
             {
                 gaps += 1;
                 continue;
             }
-            if self.p.dynamics.effort_rule
-                && crate::dynamics::effort_violation(m, &u, &self.out.q_next).is_some()
-            {
+            if self.p.dynamics.effort_rule && crate::dynamics::effort_violation(m, &u, &next).is_some() {
                 efforts += 1;
                 continue;
             }
-            let d = goal.cost(&self.out.q_next);
+            let d = goal.cost(&next);
             if best.as_ref().is_none_or(|(bd, _, _)| d < *bd) {
-                best = Some((d, u, self.out.q_next.clone()));
+                best = Some((d, u, next));
             }
         }
         let Some((_, u, next)) = best else {
@@ -244,6 +240,19 @@ impl<'a> Planner<'a> {
             return Err(self.failures.record(PlanFailure::NoProgress));
         }
         self.add(next, Some(i), Edge::Command(u), iteration).ok_or(PlanFailure::Linearization)
+    }
+
+    /// Command `u` from `q` reached over `[planner] increments` steps with `req`
+    /// ([`crate::dynamics::rollout`]; one step: the step itself): the state it ends in, `None`
+    /// when a step fails. `self.out` holds the last step's output (its contacts for the gap rule).
+    fn roll(&mut self, q: &[f64], u: &[f64], req: &StepRequest) -> Option<Vec<f64>> {
+        let n = self.p.settings.increments;
+        if n <= 1 {
+            let ok = self.sim.step_into(q, u, req, &mut self.out).is_ok() && self.out.status().is_ok();
+            return ok.then(|| self.out.q_next.clone());
+        }
+        let r = crate::dynamics::rollout(&mut self.sim, q, u, n, req, &mut self.out).ok()?;
+        r.status.is_ok().then_some(r.q)
     }
 
     /// Whether the object part of `q` is a valid state: within `max_object_travel` of the start

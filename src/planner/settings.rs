@@ -104,6 +104,13 @@ pub struct PlannerSettings {
     /// without one counts as a `transition` failure). Off: regrasps are not checked, and the
     /// export keeps the ones it finds no motion for as teleports.
     pub check_transitions: bool,
+    /// Sub-steps of each extension's rollout, >= 1: the command is reached over this many exact
+    /// steps of `h`, sub-step `k` commanding `q_a + k / n (u - q_a)` ([`crate::dynamics::rollout`],
+    /// the report's incremental rollout). 1 is Pang et al.'s one exact step; 10 predicts the
+    /// second-order plant's step from rest 5-16 times better on the Allegro hand, but whole
+    /// segments no better, and costs reach (docs/execution.md). The exported trajectory records
+    /// it (`increments`) and replays each step the same way.
+    pub increments: usize,
 }
 
 impl Default for PlannerSettings {
@@ -130,6 +137,7 @@ impl Default for PlannerSettings {
             max_object_travel: None,
             start_penetration: 0.0,
             check_transitions: true,
+            increments: 1,
         }
     }
 }
@@ -163,6 +171,9 @@ impl PlannerSettings {
         check_positive("planner.contact_distance", self.contact_distance)?;
         check_nonnegative("planner.min_command", self.min_command)?;
         check_nonnegative("planner.start_penetration", self.start_penetration)?;
+        if self.increments == 0 {
+            return Err(FieldError::new("planner.increments", self.increments, "must be >= 1"));
+        }
         if self.command_scales.is_empty()
             || self.command_scales.iter().any(|c| !(c.is_finite() && *c > 0.0 && *c <= 1.0))
         {

@@ -9,7 +9,7 @@
 
 use super::transition::TransitionSettings;
 use super::{Trajectory, TrajectoryError, TrajectoryStep, starts_segment};
-use crate::dynamics::{Simulator, StepRequest};
+use crate::dynamics::Simulator;
 use rand::Rng;
 
 /// What [`Trajectory::with_transitions`] did with the regrasps.
@@ -43,17 +43,15 @@ fn resimulate(
     from: &[f64],
     run: &[TrajectoryStep],
     first: usize,
+    increments: usize,
 ) -> Result<Vec<TrajectoryStep>, TrajectoryError> {
     let mut q = from.to_vec();
     let mut out = Vec::with_capacity(run.len());
     for (k, s) in run.iter().enumerate() {
         let fail = |reason: String| TrajectoryError::Step { step: first + k, reason };
         let u = s.u.as_ref().ok_or_else(|| fail("no command on a step that is not a regrasp".into()))?;
-        let step = sim.step(&q, u, &StepRequest::exact()).map_err(|e| fail(e.to_string()))?;
-        if !step.status().is_ok() {
-            return Err(fail(step.status().to_string()));
-        }
-        q = step.q_next;
+        let n = if s.transition { 1 } else { increments };
+        q = super::step_command(sim, &q, u, n).map_err(fail)?;
         out.push(TrajectoryStep { q: q.clone(), ..s.clone() });
     }
     Ok(out)
@@ -102,14 +100,14 @@ impl Trajectory {
             let run = &self.steps[start..end];
             let current = steps.last().expect("the first step").q.clone();
             if !regrasp {
-                steps.extend(resimulate(sim, &current, run, start)?);
+                steps.extend(resimulate(sim, &current, run, start, self.increments)?);
                 k = end;
                 continue;
             }
             let qa = &self.steps[k].q[no..];
             let moved = s.transition(sim, &limits, &current, qa, rng).and_then(|moves| {
                 let reached = &moves.last()?.0;
-                let rest = resimulate(sim, reached, run, start).ok()?;
+                let rest = resimulate(sim, reached, run, start, self.increments).ok()?;
                 Some((moves, rest))
             });
             match moved {
@@ -131,7 +129,7 @@ impl Trajectory {
                     let mut q = self.steps[k].q.clone();
                     q[..no].copy_from_slice(&current[..no]);
                     steps.push(TrajectoryStep { q: q.clone(), ..self.steps[k].clone() });
-                    steps.extend(resimulate(sim, &q, run, start)?);
+                    steps.extend(resimulate(sim, &q, run, start, self.increments)?);
                 }
             }
             k = end;
@@ -161,7 +159,9 @@ impl Trajectory {
             if !s.transition {
                 let contact = if teleport(s) { None } else { Some(s) };
                 match contact {
-                    Some(s) => steps.extend(resimulate(sim, &current, std::slice::from_ref(s), k)?),
+                    Some(s) => {
+                        steps.extend(resimulate(sim, &current, std::slice::from_ref(s), k, self.increments)?)
+                    }
                     None => steps.push(teleported(s, &current, no)),
                 }
                 k += 1;
@@ -180,7 +180,7 @@ impl Trajectory {
                 .map(|s| TrajectoryStep { transition: false, ..s.clone() })
                 .collect();
             let from = steps.last().expect("the teleport").q.clone();
-            steps.extend(resimulate(sim, &from, &closing, still + 1)?);
+            steps.extend(resimulate(sim, &from, &closing, still + 1, self.increments)?);
             k = end;
         }
         renumber(&mut steps, self.h);
@@ -206,6 +206,7 @@ impl Trajectory {
             h: self.h,
             coordinates: self.coordinates.clone(),
             commands: self.commands.clone(),
+            increments: self.increments,
             steps: Vec::new(),
         }
     }

@@ -40,6 +40,24 @@ pub(crate) fn starts_segment(steps: &[TrajectoryStep], k: usize) -> bool {
     s.regrasp || (s.transition && !(k > 0 && steps[k - 1].transition))
 }
 
+/// Command `u` from `q` over `n` exact steps ([`crate::dynamics::rollout`]; `n = 1`: one exact
+/// step, bit for bit the step itself): the state it ends in, or why a step failed.
+pub(crate) fn step_command(
+    sim: &mut Simulator<'_>,
+    q: &[f64],
+    u: &[f64],
+    n: usize,
+) -> Result<Vec<f64>, String> {
+    if n <= 1 {
+        let out = sim.step(q, u, &StepRequest::exact()).map_err(|e| e.to_string())?;
+        return if out.status().is_ok() { Ok(out.q_next) } else { Err(out.status().to_string()) };
+    }
+    let mut out = crate::dynamics::StepOutput::default();
+    let r =
+        crate::dynamics::rollout(sim, q, u, n, &StepRequest::exact(), &mut out).map_err(|e| e.to_string())?;
+    if r.status.is_ok() { Ok(r.q) } else { Err(r.status.to_string()) }
+}
+
 /// One time-stamped step of a [`Trajectory`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -73,8 +91,21 @@ pub struct Trajectory {
     pub coordinates: Vec<String>,
     /// Names of the commanded (robot) coordinates of `u`.
     pub commands: Vec<String>,
+    /// Exact steps of `h` per contact step, >= 1: each command is reached over this many, step
+    /// `k` of `n` commanding `q_a + k / n (u - q_a)` (`[planner] increments`; transition steps are
+    /// always one exact step). 1 when absent.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub increments: usize,
     /// The steps, in time order.
     pub steps: Vec<TrajectoryStep>,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 /// Why a trajectory could not be made from a path.
@@ -107,6 +138,7 @@ impl Trajectory {
         sim: &mut Simulator<'_>,
         nodes: &[Node],
         path: &[usize],
+        increments: usize,
     ) -> Result<Trajectory, TrajectoryError> {
         let model = sim.model();
         let h = sim.settings().h;
@@ -118,25 +150,20 @@ impl Trajectory {
         }
         let step = |q, u, transition| TrajectoryStep { t: 0.0, q, u, segment: 0, regrasp: false, transition };
         let mut steps = vec![step(nodes[first].q.clone(), None, false)];
-        let exact = |sim: &mut Simulator<'_>, prev: &[f64], u: &[f64], k: usize| {
-            let fail = |reason: String| TrajectoryError::Step { step: k, reason };
-            let out = sim.step(prev, u, &StepRequest::exact()).map_err(|e| fail(e.to_string()))?;
-            if !out.status().is_ok() {
-                return Err(fail(out.status().to_string()));
-            }
-            Ok(out.q_next)
+        let exact = |sim: &mut Simulator<'_>, prev: &[f64], u: &[f64], n: usize, k: usize| {
+            step_command(sim, prev, u, n).map_err(|reason| TrajectoryError::Step { step: k, reason })
         };
         for &i in reported.iter().skip(1) {
             let prev = steps.last().expect("the first step").q.clone();
             match &nodes[i].edge {
                 Edge::Command(u) => {
-                    let q = exact(sim, &prev, u, steps.len())?;
+                    let q = exact(sim, &prev, u, increments, steps.len())?;
                     steps.push(step(q, Some(u.clone()), false));
                 }
                 Edge::Regrasp | Edge::Root if !nodes[i].motion.is_empty() => {
                     let mut q = prev;
                     for (_, u) in &nodes[i].motion {
-                        q = exact(sim, &q, u, steps.len())?;
+                        q = exact(sim, &q, u, 1, steps.len())?;
                         steps.push(step(q.clone(), Some(u.clone()), true));
                     }
                 }
@@ -153,8 +180,14 @@ impl Trajectory {
             h,
             coordinates: model.coordinate_names(),
             commands: command_names(model),
+            increments,
             steps,
         })
+    }
+
+    /// Exact steps per command of step `s`: [`Trajectory::increments`], one on transition steps.
+    pub fn increments_of(&self, s: &TrajectoryStep) -> usize {
+        if s.transition { 1 } else { self.increments }
     }
 
     /// The commands of each segment, in order (index = segment).
@@ -180,9 +213,9 @@ impl Trajectory {
         for w in self.steps.windows(2) {
             let (a, b) = (&w[0], &w[1]);
             match &b.u {
-                Some(u) => match sim.step(&a.q, u, &StepRequest::exact()) {
-                    Ok(out) if out.status().is_ok() => {
-                        for (x, y) in out.q_next.iter().zip(&b.q) {
+                Some(u) => match step_command(sim, &a.q, u, self.increments_of(b)) {
+                    Ok(q) => {
+                        for (x, y) in q.iter().zip(&b.q) {
                             worst = worst.max((x - y).abs());
                         }
                     }
@@ -267,7 +300,11 @@ impl Trajectory {
 
     /// The CSV text (see the module documentation).
     pub fn to_csv(&self) -> String {
-        let mut s = format!("# contactplan trajectory: task {}, h {}\n", self.task, self.h);
+        let mut s = format!("# contactplan trajectory: task {}, h {}", self.task, self.h);
+        if self.increments != 1 {
+            s += &format!(", increments {}", self.increments);
+        }
+        s.push('\n');
         let mut header = vec!["t".to_string(), "segment".into(), "regrasp".into(), "transition".into()];
         header.extend(self.coordinates.iter().map(|n| format!("q_{n}")));
         header.extend(self.commands.iter().map(|n| format!("u_{n}")));
@@ -298,6 +335,14 @@ impl Trajectory {
         let rest = first
             .strip_prefix("# contactplan trajectory: task ")
             .ok_or("line 1: expected `# contactplan trajectory: task <name>, h <h>`")?;
+        let (rest, increments) = match rest.rsplit_once(", increments ") {
+            Some((r, n)) => {
+                let n: usize =
+                    n.trim().parse().map_err(|_| format!("line 1: increments = {n:?} is not a count"))?;
+                (r, n)
+            }
+            None => (rest, 1),
+        };
         let (task, h) = rest.rsplit_once(", h ").ok_or("line 1: expected `, h <h>` after the task name")?;
         let h: f64 = h.trim().parse().map_err(|_| format!("line 1: h = {h:?} is not a number"))?;
         let (_, header) = lines.next().ok_or("line 2: missing header")?;
@@ -345,7 +390,7 @@ impl Trajectory {
             };
             steps.push(TrajectoryStep { t: num(0)?, q, u, segment, regrasp: flag(2)?, transition: flag(3)? });
         }
-        Ok(Trajectory { task: task.to_string(), h, coordinates, commands, steps })
+        Ok(Trajectory { task: task.to_string(), h, coordinates, commands, increments, steps })
     }
 }
 

@@ -152,7 +152,7 @@ fn refinement(c: &mut Criterion) {
         let goal = t.goal_cost(&t.query.goal);
         let r = pool.install(|| plan(&t.plan_problem(&goal), seed, None, &mut ()).unwrap());
         let mut sim = contactplan::dynamics::Simulator::new(&t.model, t.dynamics.clone());
-        let traj = contactplan::trajectory::Trajectory::from_path(&mut sim, &r.nodes, &r.path).unwrap();
+        let traj = contactplan::trajectory::Trajectory::from_path(&mut sim, &r.nodes, &r.path, 1).unwrap();
         let p = t.refine_problem(&goal);
         g.bench_function(format!("{name}_seed_{seed}"), |b| {
             b.iter(|| {
