@@ -251,6 +251,11 @@ fn incremental_rollouts_are_planned_exported_and_replayed_with_their_sub_steps()
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    // The library's refinement returns it as it is.
+    let (same, report) =
+        contactplan::trajectory::refine::refine(&mut sim, &raw, &task.refine_problem(&g), &task.refine);
+    assert_eq!(same, raw);
+    assert_eq!((report.status, report.passes), (contactplan::trajectory::refine::RefineStatus::Unchanged, 0));
     // 0 is bad input, named.
     let bad = contactplan::planner::PlannerSettings { increments: 0, ..task.planner.clone() };
     assert!(bad.validate().unwrap_err().to_string().contains("planner.increments"));

@@ -107,6 +107,8 @@ pub fn refine(
 /// had completed), with the status [`RefineStatus::Interrupted`]. It replays exactly like any
 /// refined trajectory. Never set: the same as [`refine`], bit for bit. A `traj` with transition
 /// motions is refined as [`Trajectory::with_teleports`] of it (and that is the original returned).
+/// A `traj` of incremental rollouts (`increments > 1`) is returned as it is (status
+/// [`RefineStatus::Unchanged`], `passes` 0): the refinement optimizes one exact step per command.
 pub fn refine_interruptible(
     sim: &mut Simulator<'_>,
     traj: &Trajectory,
@@ -115,6 +117,9 @@ pub fn refine_interruptible(
     interrupt: &AtomicBool,
 ) -> (Trajectory, RefineReport) {
     let clock = Instant::now();
+    if traj.increments > 1 {
+        return (traj.clone(), RefineReport { passes: 0, ..report::unchanged(traj, p, clock) });
+    }
     // Transition motions (an executable export) are split back into teleport regrasps: the
     // refinement works on contact segments between regrasps.
     let teleported = traj.steps.iter().any(|s| s.transition).then(|| traj.with_teleports(sim).ok()).flatten();

@@ -56,8 +56,8 @@ pub enum RefineStatus {
     WorseFinalDistance,
     /// A regrasp state penetrated after the segments before it moved: the original is returned.
     RegraspPenetrates,
-    /// No segment improved, or the trajectory already has transition motions: the original is
-    /// returned.
+    /// No segment improved, or the trajectory's steps are incremental rollouts (`increments >
+    /// 1`, not refined): the original is returned.
     Unchanged,
     /// The refinement was interrupted (see [`refine_interruptible`](super::refine_interruptible)):
     /// the best result completed before is returned (the last pass kept, or the original when
