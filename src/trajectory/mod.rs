@@ -4,7 +4,8 @@
 //! A [`Trajectory`] is what a position-controlled robot consumes: steps `k = 0, 1, ...` at times
 //! `t_k = k h`, each with the full state `q`, the contact segment it belongs to, and two flags.
 //! `steps[k + 1].u` is the command that takes `steps[k].q` to `steps[k + 1].q` in one exact step of
-//! length `h`; it is absent on the first step and on regrasp steps. A regrasp step (`regrasp`)
+//! length `h` (or over [`Trajectory::increments`] of them); it is absent on the first step and on
+//! regrasp steps. A regrasp step (`regrasp`)
 //! moves the robot to a new grasp with the object still, and starts a new segment; `transition`
 //! marks steps of a collision-free regrasp motion (lift off, move, close) between two segments.
 //! The exact-step property holds bit for bit: [`Trajectory::from_path`] re-simulates every
@@ -13,9 +14,11 @@
 //! regrasp by a transition motion whose steps all have commands; [`Trajectory::with_teleports`]
 //! goes back.
 //!
-//! JSON: `{"task", "h", "coordinates", "commands", "steps": [{"t", "q", "u", "segment",
-//! "regrasp", "transition"}]}` (`coordinates`/`commands`: the names of `q` and `u`). CSV: a first
-//! line `# contactplan trajectory: task <name>, h <h>`, a header `t,segment,regrasp,transition,
+//! JSON: `{"task", "h", "coordinates", "commands", "increments", "steps": [{"t", "q", "u",
+//! "segment", "regrasp", "transition"}]}` (`coordinates`/`commands`: the names of `q` and `u`;
+//! `increments` only when a command is reached over more than one exact step). CSV: a first
+//! line `# contactplan trajectory: task <name>, h <h>` (then `, increments <n>` when more than
+//! one), a header `t,segment,regrasp,transition,
 //! q_<name>...,u_<name>...`, one row per step, flags 0/1, empty `u` cells where there is no
 //! command. Numbers are written in Rust's shortest round-trip form, so both files read back to the
 //! same bits.
