@@ -24,7 +24,7 @@ pub use constraints::{Constraints, Contact};
 pub use friction::{Cone, Friction};
 pub use gap::{GapRule, GapViolation, effort_violation, gap_violation};
 pub use problem::CostMatrix;
-pub use rollout::{RolloutOutcome, rollout};
+pub use rollout::{RolloutOutcome, command_over, rollout};
 pub use second_order::{SecondOrder, SecondOrderOutput, SecondOrderSettings};
 pub use settings::{DynamicsSettings, ExactSolver, FrictionCone};
 pub use status::StepStatus;

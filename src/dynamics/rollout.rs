@@ -51,3 +51,23 @@ pub fn rollout(
     }
     Ok(RolloutOutcome { q: cur, status, iterations })
 }
+
+/// Command `u` from `q` over `n` steps with `req`: [`rollout`] when `n > 1`, else the step itself
+/// (bit for bit: [`rollout`] commands `q_a + (u - q_a)`, which may differ from `u` in its last
+/// bit). `out` holds the last step's output. The state reached, or why a step failed (its input
+/// error or its status).
+pub fn command_over(
+    sim: &mut Simulator<'_>,
+    q: &[f64],
+    u: &[f64],
+    n: usize,
+    req: &StepRequest,
+    out: &mut StepOutput,
+) -> Result<Vec<f64>, String> {
+    if n <= 1 {
+        sim.step_into(q, u, req, out).map_err(|e| e.to_string())?;
+        return if out.status().is_ok() { Ok(out.q_next.clone()) } else { Err(out.status().to_string()) };
+    }
+    let r = rollout(sim, q, u, n, req, out).map_err(|e| e.to_string())?;
+    if r.status.is_ok() { Ok(r.q) } else { Err(r.status.to_string()) }
+}

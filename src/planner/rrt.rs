@@ -243,16 +243,11 @@ impl<'a> Planner<'a> {
     }
 
     /// Command `u` from `q` reached over `[planner] increments` steps with `req`
-    /// ([`crate::dynamics::rollout`]; one step: the step itself): the state it ends in, `None`
-    /// when a step fails. `self.out` holds the last step's output (its contacts for the gap rule).
+    /// ([`crate::dynamics::command_over`]): the state it ends in, `None` when a step fails.
+    /// `self.out` holds the last step's output (its contacts for the gap rule).
     fn roll(&mut self, q: &[f64], u: &[f64], req: &StepRequest) -> Option<Vec<f64>> {
         let n = self.p.settings.increments;
-        if n <= 1 {
-            let ok = self.sim.step_into(q, u, req, &mut self.out).is_ok() && self.out.status().is_ok();
-            return ok.then(|| self.out.q_next.clone());
-        }
-        let r = crate::dynamics::rollout(&mut self.sim, q, u, n, req, &mut self.out).ok()?;
-        r.status.is_ok().then_some(r.q)
+        crate::dynamics::command_over(&mut self.sim, q, u, n, req, &mut self.out).ok()
     }
 
     /// Whether the object part of `q` is a valid state: within `max_object_travel` of the start

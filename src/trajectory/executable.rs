@@ -36,22 +36,22 @@ fn teleport(s: &TrajectoryStep) -> bool {
     s.regrasp && s.u.is_none()
 }
 
-/// The commands of `run` (steps of the input from index `first`) re-simulated with the exact step
-/// from `from`, each step keeping its flags.
+/// The commands of `run` (steps of the input from index `first`) re-simulated from `from`, each
+/// over the exact steps `traj` gives it ([`Trajectory::increments_of`]), each step keeping its
+/// flags.
 fn resimulate(
     sim: &mut Simulator<'_>,
     from: &[f64],
     run: &[TrajectoryStep],
     first: usize,
-    increments: usize,
+    traj: &Trajectory,
 ) -> Result<Vec<TrajectoryStep>, TrajectoryError> {
     let mut q = from.to_vec();
     let mut out = Vec::with_capacity(run.len());
     for (k, s) in run.iter().enumerate() {
         let fail = |reason: String| TrajectoryError::Step { step: first + k, reason };
         let u = s.u.as_ref().ok_or_else(|| fail("no command on a step that is not a regrasp".into()))?;
-        let n = if s.transition { 1 } else { increments };
-        q = super::step_command(sim, &q, u, n).map_err(fail)?;
+        q = super::step_command(sim, &q, u, traj.increments_of(s)).map_err(fail)?;
         out.push(TrajectoryStep { q: q.clone(), ..s.clone() });
     }
     Ok(out)
@@ -100,14 +100,14 @@ impl Trajectory {
             let run = &self.steps[start..end];
             let current = steps.last().expect("the first step").q.clone();
             if !regrasp {
-                steps.extend(resimulate(sim, &current, run, start, self.increments)?);
+                steps.extend(resimulate(sim, &current, run, start, self)?);
                 k = end;
                 continue;
             }
             let qa = &self.steps[k].q[no..];
             let moved = s.transition(sim, &limits, &current, qa, rng).and_then(|moves| {
                 let reached = &moves.last()?.0;
-                let rest = resimulate(sim, reached, run, start, self.increments).ok()?;
+                let rest = resimulate(sim, reached, run, start, self).ok()?;
                 Some((moves, rest))
             });
             match moved {
@@ -129,7 +129,7 @@ impl Trajectory {
                     let mut q = self.steps[k].q.clone();
                     q[..no].copy_from_slice(&current[..no]);
                     steps.push(TrajectoryStep { q: q.clone(), ..self.steps[k].clone() });
-                    steps.extend(resimulate(sim, &q, run, start, self.increments)?);
+                    steps.extend(resimulate(sim, &q, run, start, self)?);
                 }
             }
             k = end;
@@ -157,12 +157,10 @@ impl Trajectory {
             let current = steps.last().expect("the first step").q.clone();
             let s = &self.steps[k];
             if !s.transition {
-                let contact = if teleport(s) { None } else { Some(s) };
-                match contact {
-                    Some(s) => {
-                        steps.extend(resimulate(sim, &current, std::slice::from_ref(s), k, self.increments)?)
-                    }
-                    None => steps.push(teleported(s, &current, no)),
+                if teleport(s) {
+                    steps.push(teleported(s, &current, no));
+                } else {
+                    steps.extend(resimulate(sim, &current, std::slice::from_ref(s), k, self)?);
                 }
                 k += 1;
                 continue;
@@ -180,7 +178,7 @@ impl Trajectory {
                 .map(|s| TrajectoryStep { transition: false, ..s.clone() })
                 .collect();
             let from = steps.last().expect("the teleport").q.clone();
-            steps.extend(resimulate(sim, &from, &closing, still + 1, self.increments)?);
+            steps.extend(resimulate(sim, &from, &closing, still + 1, self)?);
             k = end;
         }
         renumber(&mut steps, self.h);

@@ -43,22 +43,16 @@ pub(crate) fn starts_segment(steps: &[TrajectoryStep], k: usize) -> bool {
     s.regrasp || (s.transition && !(k > 0 && steps[k - 1].transition))
 }
 
-/// Command `u` from `q` over `n` exact steps ([`crate::dynamics::rollout`]; `n = 1`: one exact
-/// step, bit for bit the step itself): the state it ends in, or why a step failed.
+/// Command `u` from `q` over `n` exact steps ([`crate::dynamics::command_over`]): the state it
+/// ends in, or why a step failed.
 pub(crate) fn step_command(
     sim: &mut Simulator<'_>,
     q: &[f64],
     u: &[f64],
     n: usize,
 ) -> Result<Vec<f64>, String> {
-    if n <= 1 {
-        let out = sim.step(q, u, &StepRequest::exact()).map_err(|e| e.to_string())?;
-        return if out.status().is_ok() { Ok(out.q_next) } else { Err(out.status().to_string()) };
-    }
     let mut out = crate::dynamics::StepOutput::default();
-    let r =
-        crate::dynamics::rollout(sim, q, u, n, &StepRequest::exact(), &mut out).map_err(|e| e.to_string())?;
-    if r.status.is_ok() { Ok(r.q) } else { Err(r.status.to_string()) }
+    crate::dynamics::command_over(sim, q, u, n, &StepRequest::exact(), &mut out)
 }
 
 /// One time-stamped step of a [`Trajectory`].
