@@ -81,11 +81,34 @@ fn resetting_segments_measures_each_against_the_plan() {
 }
 
 #[test]
+fn slow_motion_runs_every_step_longer_and_says_so() {
+    let dir = scratch("slow");
+    let t = planned(&dir);
+    let args = ["execute", &t, "--json", "-q", "--reset", "segments"];
+    let normal = report(&run(&args));
+    let slow = report(&run(&[&args[..], &["--time-scale", "4"]].concat()));
+    assert_eq!(normal["time_scale"].as_f64(), Some(1.0));
+    assert_eq!(slow["time_scale"].as_f64(), Some(4.0));
+    let segs = slow["segments"].as_array().unwrap();
+    assert_eq!(segs.len(), normal["segments"].as_array().unwrap().len());
+    // Slower sweeps need smaller joint torques against the same PD (less lag, less damping),
+    // and the object ends elsewhere than at the plan's speed.
+    let peak = |r: &serde_json::Value| r["peak_torque"].as_f64().unwrap();
+    assert!(peak(&slow) < peak(&normal), "{} vs {}", peak(&slow), peak(&normal));
+    assert_ne!(slow["q_final"], normal["q_final"]);
+    let text = String::from_utf8(run(&["execute", &t, "-q", "--time-scale", "4"]).stdout).unwrap();
+    assert!(text.contains("slow motion x4"), "{text}");
+}
+
+#[test]
 fn bad_execute_input_names_the_flag_or_the_file() {
     let dir = scratch("bad");
     let t = planned(&dir);
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 7] = [
         (&["--dt", "0.03"], "--dt"),
+        (&["--time-scale", "0"], "--time-scale"),
+        (&["--time-scale", "inf"], "--time-scale"),
+        (&["--time-scale", "1.0005"], "--time-scale"),
         (&["--dt", "-1"], "--dt"),
         (&["--damping-ratio", "nan"], "--damping-ratio"),
         (&["--task", "planar_hand"], "plan.json"),

@@ -58,6 +58,10 @@ fn mpc_runs_its_own_commands_deterministically_with_consistent_statistics() {
     // The horizon matters: one step of look-ahead gives other commands.
     let short = report(&run(&["execute", &t, "--controller", "mpc", "--horizon", "1", "--json", "-q"]));
     assert_ne!(short["q_final"], mpc["q_final"]);
+    // Re-solving twice per step: twice the solves, other commands.
+    let twice = report(&run(&["execute", &t, "--controller", "mpc", "--replans", "2", "--json", "-q"]));
+    assert_eq!(twice["mpc"]["solves"].as_u64(), Some(2 * commanded));
+    assert_ne!(twice["q_final"], mpc["q_final"]);
 }
 
 #[test]
@@ -82,6 +86,9 @@ fn bad_mpc_flags_exit_2_naming_the_flag() {
         (&["--controller", "mpc", "--kappa", "0"][..], "--kappa"),
         (&["--controller", "mpc", "--max-speed", "nan"][..], "--max-speed"),
         (&["--horizon", "3"][..], "--horizon"),
+        (&["--controller", "mpc", "--replans", "0"][..], "--replans"),
+        (&["--controller", "mpc", "--replans", "7"][..], "--replans"),
+        (&["--replans", "2"][..], "--replans"),
     ] {
         let mut args = vec!["execute", t.as_str(), "-q"];
         args.extend_from_slice(extra);

@@ -3,7 +3,7 @@
 
 use super::common::{Interrupt, goal_pose, load_trajectory, print_json, progress_bar};
 use super::format::{fixed, num, plural};
-use anyhow::{Result, anyhow};
+use anyhow::{Result, anyhow, bail};
 use contactplan::execute::{
     Controller, ExecuteOptions, ExecutionReport, ExecutionStatus, MpcSettings, Reset, execute,
 };
@@ -60,6 +60,10 @@ pub struct ExecuteArgs {
     /// assumed to recur at every step of the horizon, in [0, 1] [default: 0].
     #[arg(long, allow_hyphen_values = true)]
     disturbance_gain: Option<f64>,
+    /// MPC: solves per trajectory step, >= 1; with N > 1 the controller re-solves every h / N
+    /// seconds from the measured state [default: 1].
+    #[arg(long, value_name = "N")]
+    replans: Option<usize>,
     /// MPC: barrier weight of the smoothed dynamics whose gradients are used, > 0 [default: the
     /// task's refine.kappa, else trajopt.kappa].
     #[arg(long, allow_hyphen_values = true)]
@@ -72,6 +76,10 @@ pub struct ExecuteArgs {
     /// dynamics.second_order.dt, 1e-3].
     #[arg(long, allow_hyphen_values = true)]
     dt: Option<f64>,
+    /// Slow motion: every trajectory step of length h runs over SCALE h seconds, > 0, with
+    /// SCALE h a whole multiple of the time step [default: 1, the plan's speed].
+    #[arg(long, value_name = "SCALE", allow_hyphen_values = true)]
+    time_scale: Option<f64>,
     /// Damping ratio of the joint PD controllers, >= 0 (1: critical) [default: the task's
     /// dynamics.second_order.damping_ratio].
     #[arg(long, allow_hyphen_values = true)]
@@ -182,7 +190,11 @@ fn options(a: &ExecuteArgs, task: &Task, traj: &Trajectory, goal: Vec<f64>) -> R
         let flag = e.field.replace("dynamics.second_order.", "--").replace('_', "-");
         anyhow!("{flag} = {}: {}", e.value, e.reason)
     })?;
-    settings.substeps(traj.h).map_err(|e| anyhow!("--dt: {e}"))?;
+    let time_scale = a.time_scale.unwrap_or(1.0);
+    if !(time_scale.is_finite() && time_scale > 0.0) {
+        bail!("--time-scale = {time_scale}: must be finite and > 0");
+    }
+    let substeps = settings.substeps(time_scale * traj.h).map_err(|e| anyhow!("--dt / --time-scale: {e}"))?;
     let reset = match a.reset {
         ResetArg::Never => Reset::Never,
         ResetArg::Segments => Reset::Segments,
@@ -196,15 +208,25 @@ fn options(a: &ExecuteArgs, task: &Task, traj: &Trajectory, goal: Vec<f64>) -> R
                 ("--kappa", a.kappa.is_some()),
                 ("--max-speed", a.max_speed.is_some()),
                 ("--disturbance-gain", a.disturbance_gain.is_some()),
+                ("--replans", a.replans.is_some()),
             ];
             if let Some((flag, _)) = mpc_flags.iter().find(|f| f.1) {
                 return Err(anyhow!("{flag} needs --controller mpc"));
             }
             Controller::Open
         }
-        ControllerArg::Mpc => Controller::Mpc(mpc_settings(a)?),
+        ControllerArg::Mpc => {
+            let s = mpc_settings(a)?;
+            if substeps % s.replans != 0 {
+                bail!(
+                    "--replans = {}: must divide the {substeps} second-order steps of a trajectory step",
+                    s.replans
+                );
+            }
+            Controller::Mpc(s)
+        }
     };
-    Ok(ExecuteOptions { settings, reset, goal, controller })
+    Ok(ExecuteOptions { settings, reset, goal, controller, time_scale })
 }
 
 /// The MPC settings: the defaults with the flags applied, checked.
@@ -222,6 +244,9 @@ fn mpc_settings(a: &ExecuteArgs) -> Result<MpcSettings> {
     if let Some(g) = a.disturbance_gain {
         s.disturbance_gain = g;
     }
+    if let Some(n) = a.replans {
+        s.replans = n;
+    }
     s.kappa = a.kappa.or(s.kappa);
     s.max_speed = a.max_speed.or(s.max_speed);
     s.validate().map_err(|e| {
@@ -236,10 +261,11 @@ fn mpc_settings(a: &ExecuteArgs) -> Result<MpcSettings> {
 
 fn print_report(r: &ExecutionReport) {
     outln!(
-        "executed {} of {} in second-order dynamics (dt {} s, {}, reset {}): {}",
+        "executed {} of {} in second-order dynamics (dt {} s{}, {}, reset {}): {}",
         r.steps,
         plural(r.steps, "step"),
         num(r.dt),
+        if r.time_scale == 1.0 { String::new() } else { format!(", slow motion x{}", num(r.time_scale)) },
         if r.controller == "mpc" { "MPC" } else { "open loop" },
         match r.reset {
             Reset::Never => "never",

@@ -66,6 +66,9 @@ pub struct ExecuteOptions {
     pub goal: Vec<f64>,
     /// Where the commands come from.
     pub controller: Controller,
+    /// Each trajectory step of length `h` runs over `time_scale h` seconds (slow motion), > 0;
+    /// `time_scale h` must be a whole multiple of `settings.dt`. 1 runs the plan at its speed.
+    pub time_scale: f64,
 }
 
 /// One executed state, for logs: the trajectory step index and the simulated configuration at
@@ -89,7 +92,8 @@ pub fn execute(
     on_state: &mut dyn FnMut(ExecutedState),
 ) -> Result<ExecutionReport, String> {
     let model = &task.model;
-    let substeps = opts.settings.substeps(traj.h)?;
+    let substeps = opts.settings.substeps(opts.time_scale * traj.h)?;
+    let duration = opts.time_scale * traj.h;
     let started = std::time::Instant::now();
     let mut sim = SecondOrder::new(model, &task.dynamics, opts.settings.clone());
     let mut run = Run::new(model, traj, substeps);
@@ -102,6 +106,12 @@ pub fn execute(
         Controller::Open => None,
         Controller::Mpc(s) => {
             s.validate().map_err(|e| e.to_string())?;
+            if substeps % s.replans != 0 {
+                return Err(format!(
+                    "mpc.replans = {}: must divide the {substeps} second-order steps of a trajectory step",
+                    s.replans
+                ));
+            }
             Some(mpc::Mpc::new(task, traj, &problem, &weights, s)?)
         }
     };
@@ -112,7 +122,7 @@ pub fn execute(
             status = ExecutionStatus::Interrupted;
             break;
         }
-        run.step(&mut sim, traj, k, opts.reset, mpc.as_mut());
+        run.step(&mut sim, traj, k, duration, opts.reset, mpc.as_mut());
         on_state(ExecutedState { step: k, q: &run.q });
     }
     run.close_segment(traj);
@@ -157,6 +167,7 @@ impl<'a> Run<'a> {
         sim: &mut SecondOrder,
         traj: &Trajectory,
         k: usize,
+        duration: f64,
         reset: Reset,
         mpc: Option<&mut mpc::Mpc>,
     ) {
@@ -187,18 +198,27 @@ impl<'a> Run<'a> {
         };
         match mpc {
             Some(m) if !planned.transition => {
-                let u = m.command(traj, k, &self.q);
-                self.track(sim, &u, traj.h);
+                let n = m.replans();
+                for j in 0..n {
+                    let u = m.command(traj, k, &self.q);
+                    // The reference heads for `u` over the rest of the step; one part of it now.
+                    let left = (n - j) as f64;
+                    let part: Vec<f64> = u.iter().zip(&self.r).map(|(u, r)| r + (u - r) / left).collect();
+                    self.track(sim, &part, duration / n as f64, self.substeps / n);
+                }
+                self.current.commanded_steps += 1;
             }
-            _ => self.track(sim, u, traj.h),
+            _ => {
+                self.track(sim, u, duration, self.substeps);
+                self.current.commanded_steps += 1;
+            }
         }
         self.current.end = k;
     }
 
     /// One step of length `h` towards command `u`: `substeps` second-order steps along the
     /// first-order hold from the current reference.
-    fn track(&mut self, sim: &mut SecondOrder, u: &[f64], h: f64) {
-        let n = self.substeps;
+    fn track(&mut self, sim: &mut SecondOrder, u: &[f64], h: f64, n: usize) {
         let r_dot: Vec<f64> = u.iter().zip(&self.r).map(|(u, r)| (u - r) / h).collect();
         let r0 = self.r.clone();
         let mut r = r0.clone();
@@ -218,7 +238,6 @@ impl<'a> Run<'a> {
             }
         }
         self.r.copy_from_slice(u);
-        self.current.commanded_steps += 1;
     }
 
     /// Ends the current segment: its object error against the plan at its last step.

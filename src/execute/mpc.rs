@@ -54,6 +54,10 @@ pub struct MpcSettings {
     /// recur at every step, so that the model's pose `i` steps ahead is taken as `x_i + i g d`
     /// in the tracking error; 0: the model as it is.
     pub disturbance_gain: f64,
+    /// Solves per trajectory step, >= 1: with `n > 1` the controller re-solves every `h / n`
+    /// seconds from the measured state, and the reference goes from where it is to the new first
+    /// command over the rest of the step (the plant's time step must divide `h / n`).
+    pub replans: usize,
 }
 
 impl Default for MpcSettings {
@@ -67,6 +71,7 @@ impl Default for MpcSettings {
             max_speed: None,
             min_decrease: 1e-4,
             disturbance_gain: 0.0,
+            replans: 1,
         }
     }
 }
@@ -76,6 +81,9 @@ impl MpcSettings {
     pub fn validate(&self) -> Result<(), FieldError> {
         if self.horizon == 0 {
             return Err(FieldError::new("mpc.horizon", self.horizon, "must be >= 1"));
+        }
+        if self.replans == 0 {
+            return Err(FieldError::new("mpc.replans", self.replans, "must be >= 1"));
         }
         if self.iterations == 0 {
             return Err(FieldError::new("mpc.iterations", self.iterations, "must be >= 1"));
@@ -175,6 +183,11 @@ impl<'a> Mpc<'a> {
         })
     }
 
+    /// Solves per trajectory step.
+    pub fn replans(&self) -> usize {
+        self.s.replans
+    }
+
     /// The statistics so far.
     pub fn stats(&self) -> MpcStats {
         let n = self.stats.solves.max(1) as f64;
@@ -193,6 +206,10 @@ impl<'a> Mpc<'a> {
         let mut hz = self.horizon(traj, k);
         let t = hz.ubar.len();
         let mut u0: Vec<Vec<f64>> = match self.last.take() {
+            Some((j, prev, _)) if j == k => {
+                // A re-solve within the step: warm-started from the last solution as it is.
+                prev.into_iter().take(t).collect()
+            }
             Some((j, prev, predicted)) if j + 1 == k && traj.steps[j].segment == traj.steps[k].segment => {
                 // d = measured (-) predicted = -(predicted (-) measured) to first order.
                 self.weights.towards(&predicted).error(q, &mut hz.offset);

@@ -112,6 +112,8 @@ pub struct ExecutionReport {
     pub reset: Reset,
     /// The second-order time step (s).
     pub dt: f64,
+    /// Slow motion: each trajectory step ran over `time_scale h` seconds (1: the plan's speed).
+    pub time_scale: f64,
     /// Trajectory steps executed (of the trajectory's `steps.len() - 1`).
     pub steps: usize,
     /// Per segment with at least one command: contact segments and transition motions.
@@ -175,6 +177,7 @@ pub(super) fn build(
         mpc: None,
         reset: opts.reset,
         dt: opts.settings.dt,
+        time_scale: opts.time_scale,
         steps,
         rotation_error: Spread::of(contact().map(|s| s.rotation_error).collect()),
         position_error: Spread::of(contact().map(|s| s.position_error).collect()),
