@@ -20,6 +20,7 @@ pub struct DualWorkspace<const N: usize> {
     col: Vec<f64>,
     frames: Frames<Dual<N>>,
     mass: Vec<Dual<N>>,
+    force: Vec<Dual<N>>,
     dq: Vec<f64>,
     out: Vec<f64>,
 }
@@ -68,7 +69,15 @@ pub fn columns<const N: usize>(
     if m.mass_varies() {
         m.object_mass_matrix_at(&ws.q, &mut ws.frames, &mut ws.mass);
     }
-    let eps = m.mass_scale(h);
+    if m.object_force_varies() {
+        if !m.mass_varies() {
+            m.frames_into(&ws.q, &mut ws.frames);
+        }
+        m.object_force_at(&ws.q, &ws.frames, &mut ws.force);
+    }
+    // Q's object block as a function of q: eps(q) M_u(q), eps from max diag M_u(q) (the springs
+    // and dampers on its diagonal are constant: no derivative).
+    let eps = if m.mass_varies() { m.mass_scale_for(&ws.mass, h) } else { Dual::cst(m.mass_scale(h)) };
     ws.grad.clear();
     for i in 0..n {
         let qv = if i < nvo && m.mass_varies() {
@@ -80,7 +89,9 @@ pub fn columns<const N: usize>(
         } else {
             Dual::cst(dot(&p.cost.q[i * n..(i + 1) * n], p.v))
         };
-        let tau_i = if i < nvo {
+        let tau_i = if i < nvo && m.object_force_varies() {
+            ws.force[i] * h
+        } else if i < nvo {
             Dual::cst(h * m.gravity_force()[i])
         } else {
             let k = i - nvo;

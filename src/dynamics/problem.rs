@@ -8,7 +8,8 @@ use crate::math::{DenseMat, cholesky_in_place};
 pub struct CostMatrix {
     /// Number of velocity coordinates.
     pub n_v: usize,
-    /// `Q = blkdiag(M_u, h^2 K_a)` (row-major).
+    /// `Q = blkdiag(eps M_u + h^2 K_u + h D_u, h^2 K_a)` (row-major; `K_u`, `D_u` the springs and
+    /// dampers of elastic object joints, zero for rigid objects).
     pub q: Vec<f64>,
     /// Lower Cholesky factor of `Q` (row-major).
     pub q_chol: Vec<f64>,
@@ -49,11 +50,14 @@ impl CostMatrix {
     /// definite in floating point (non-finite or underflowed entries).
     pub fn try_set_mass(&mut self, model: &crate::model::Model, m_u: &[f64], h: f64) -> bool {
         let (n, nu) = (self.n_v, model.n_v_obj);
-        let eps = model.mass_scale(h);
+        let eps = model.mass_scale_for(m_u, h);
         for r in 0..nu {
             for c in 0..nu {
                 self.q[r * n + c] = eps * m_u[r * nu + c];
             }
+        }
+        for (i, extra) in elastic_diagonal(model, h) {
+            self.q[i * n + i] += extra;
         }
         self.q_chol.clear();
         self.q_chol.extend_from_slice(&self.q);
@@ -63,7 +67,19 @@ impl CostMatrix {
     }
 }
 
-/// Fills `tau = [h tau_u_ext; h K_a (u - q_a)]`.
+/// The implicit springs and dampers of the elastic object joints: `(v index, h^2 k + h d)` for
+/// every joint with a spring or a damper.
+pub fn elastic_diagonal(model: &crate::model::Model, h: f64) -> impl Iterator<Item = (usize, f64)> + '_ {
+    model
+        .joints
+        .iter()
+        .filter(|j| j.stiffness != 0.0 || j.damping != 0.0)
+        .map(move |j| (j.v_index, h * h * j.stiffness + h * j.damping))
+}
+
+/// Fills `tau = [h tau_u_ext; h K_a (u - q_a)]` with the model's constant object force; a model
+/// whose object forces vary ([`crate::model::Model::object_force_varies`]) has its first
+/// `n_v_obj` entries replaced by the caller.
 pub fn fill_tau(model: &crate::model::Model, h: f64, q: &[f64], u: &[f64], tau: &mut Vec<f64>) {
     tau.clear();
     tau.extend(model.gravity_force().iter().map(|g| h * g));

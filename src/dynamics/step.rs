@@ -181,6 +181,8 @@ pub struct Simulator<'m> {
     /// turns with the object only).
     mass: Vec<f64>,
     mass_frames: crate::model::Frames<f64>,
+    /// The object force at the step's `q` (models whose object forces vary).
+    force: Vec<f64>,
     /// Phase-1 rows of the pyramids inscribed in the cones.
     p1_g: DenseMat,
     p1_c: Vec<f64>,
@@ -251,6 +253,7 @@ impl<'m> Simulator<'m> {
             col: Vec::new(),
             mass: Vec::new(),
             mass_frames: Default::default(),
+            force: Vec::new(),
             p1_g: DenseMat::zeros(0, 0),
             p1_c: Vec::new(),
             p1_pattern: Default::default(),
@@ -314,6 +317,9 @@ impl<'m> Simulator<'m> {
             self.cost.set_mass(self.model, &self.mass, self.settings.h);
         }
         fill_tau(self.model, self.settings.h, q, u, &mut self.tau);
+        if self.model.object_force_varies() {
+            self.object_force(q);
+        }
         self.build_rows(q);
         out.a = None;
         out.b = None;
@@ -358,6 +364,18 @@ impl<'m> Simulator<'m> {
             self.report_contacts(out);
         }
         Ok(())
+    }
+
+    /// Replaces the object part of `tau` by `h tau_u_ext(q)` (gravity at `q`, springs).
+    fn object_force(&mut self, q: &[f64]) {
+        let m = self.model;
+        if !m.mass_varies() {
+            m.frames_into(q, &mut self.mass_frames);
+        }
+        m.object_force_at(q, &self.mass_frames, &mut self.force);
+        for (t, f) in self.tau.iter_mut().zip(&self.force) {
+            *t = self.settings.h * f;
+        }
     }
 
     /// The contact constraints at `q` for the time step `settings.h`, as the solvers' rows.

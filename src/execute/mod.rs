@@ -92,6 +92,12 @@ pub fn execute(
     on_state: &mut dyn FnMut(ExecutedState),
 ) -> Result<ExecutionReport, String> {
     let model = &task.model;
+    if model.has_articulated_object() {
+        return Err(format!(
+            "task {}: an articulated object; the second-order simulator has no Coriolis terms for object trees yet, so it runs single-body objects only",
+            model.name
+        ));
+    }
     let substeps = opts.settings.substeps(opts.time_scale * traj.h)?;
     let duration = opts.time_scale * traj.h;
     let started = std::time::Instant::now();

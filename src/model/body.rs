@@ -30,7 +30,10 @@ pub struct Body {
     pub joints: Vec<usize>,
     /// Mass (kg); objects only.
     pub mass: f64,
-    /// Rotational inertia about the body origin, body frame (kg m^2, 3x3 rows); objects only.
+    /// Centre of mass in the body frame (m); zero unless the task or model file places it
+    /// elsewhere (the links of articulated objects, whose frames sit at their joints).
+    pub com: [f64; 3],
+    /// Rotational inertia about the centre of mass, body axes (kg m^2, 3x3 rows); objects only.
     pub inertia: [[f64; 3]; 3],
     /// Coulomb friction coefficient of the body's surfaces, >= 0; pairs combine by harmonic mean.
     pub friction: f64,

@@ -13,9 +13,23 @@ struct Ctx {
     plane: Plane,
 }
 
-/// An elementary joint as written: name, kind, limits, stiffness.
-/// An elementary joint as specified: name, kind, limits, kp, effort limit.
-type ElementarySpec = (String, JointKind, Option<[f64; 2]>, Option<f64>, Option<f64>);
+/// An elementary joint as specified, before its fields are checked.
+struct ElementarySpec {
+    name: String,
+    kind: JointKind,
+    limits: Option<[f64; 2]>,
+    kp: Option<f64>,
+    effort: Option<f64>,
+    /// Spring stiffness, rest position and damping (objects only).
+    elastic: [Option<f64>; 3],
+}
+
+impl ElementarySpec {
+    /// A joint with nothing but its name and kind (the shorthands' joints).
+    fn bare(name: String, kind: JointKind) -> Self {
+        ElementarySpec { name, kind, limits: None, kp: None, effort: None, elastic: [None; 3] }
+    }
+}
 
 impl Ctx {
     fn point(&self, field: &str, v: &Option<Vec<f64>>) -> Result<[f64; 3], FieldError> {
@@ -183,11 +197,19 @@ pub(super) fn build(spec: &ModelSpec, body: &dyn Fn(usize) -> String) -> Result<
         mass_matrix: Vec::new(),
         gravity_force: Vec::new(),
         mass_varies: false,
+        force_varies: false,
+        gravity_varies: false,
+        gravity,
         chains,
         pair_columns: Vec::new(),
     };
     model.pair_columns = super::pairs::pair_columns(&model);
-    (model.mass_matrix, model.gravity_force, model.mass_varies) = super::mass::object_mass(&model, gravity)?;
+    let mass = super::mass::object_mass(&model)?;
+    model.mass_matrix = mass.mass_matrix;
+    model.gravity_force = mass.gravity_force;
+    model.mass_varies = mass.mass_varies;
+    model.gravity_varies = mass.gravity_varies;
+    model.force_varies = mass.force_varies;
     super::pairs::check_supported(&model, &|k| body(order[k]))?;
     Ok(model)
 }
@@ -295,8 +317,17 @@ impl Parts {
         if let Some(order) = kinematic {
             body_joints = order.iter().map(|&o| body_joints[o]).collect();
         }
-        let kinds: Vec<JointKind> = body_joints.iter().map(|&j| self.joints[j].kind).collect();
-        let (mass, inertia) = super::mass::body_mass(&f, b, ctx.plane, parent.is_some(), &kinds)?;
+        let (mass, inertia) = super::mass::body_mass(&f, b, ctx.plane)?;
+        let com = match (&b.com, b.role) {
+            (Some(c), Role::Robot) => {
+                return Err(FieldError::new(
+                    format!("{f}.com"),
+                    c,
+                    "robots are massless in the quasi-dynamic model",
+                ));
+            }
+            _ => ctx.point(&format!("{f}.com"), &b.com)?,
+        };
         let mut body_geoms = Vec::new();
         for (s, ss) in b.shapes.iter().enumerate() {
             let default_name = if b.shapes.len() == 1 { b.name.clone() } else { format!("{}/{s}", b.name) };
@@ -312,6 +343,7 @@ impl Parts {
             origin_rot,
             joints: body_joints,
             mass,
+            com,
             inertia,
             friction: b.friction,
             geometries: body_geoms,
@@ -322,7 +354,7 @@ impl Parts {
     /// Adds an elementary joint of body `k` (field `jf`): its name unique, limits (required
     /// for robots) and stiffness (robots only, required there).
     fn add_joint(&mut self, jf: &str, role: Role, k: usize, spec: ElementarySpec) -> Result<(), FieldError> {
-        let (name, kind, limits, kp, effort) = spec;
+        let ElementarySpec { name, kind, limits, kp, effort, elastic } = spec;
         if let Some(prev) = self.joint_names.insert(name.clone(), jf.to_string()) {
             return Err(FieldError::new(
                 format!("{jf}.name"),
@@ -375,12 +407,58 @@ impl Parts {
             }
             (_, None) => {}
         }
+        let [stiffness, rest, damping] = elastic_fields(jf, role, kind, elastic)?;
         let (q_index, v_index) = (self.n_q, self.n_v);
-        self.joints.push(Joint { name, kind, body: k, q_index, v_index, limits, kp, effort });
+        self.joints.push(Joint {
+            name,
+            kind,
+            body: k,
+            q_index,
+            v_index,
+            limits,
+            kp,
+            effort,
+            stiffness,
+            rest,
+            damping,
+        });
         self.n_q += kind.nq();
         self.n_v += kind.nv();
         Ok(())
     }
+}
+
+/// A joint's spring stiffness, rest position and damping (`jf.stiffness`, `.rest`, `.damping`):
+/// objects' one-coordinate joints only, stiffness and damping >= 0; zero when not given.
+fn elastic_fields(
+    jf: &str,
+    role: Role,
+    kind: JointKind,
+    elastic: [Option<f64>; 3],
+) -> Result<[f64; 3], FieldError> {
+    let names = ["stiffness", "rest", "damping"];
+    let mut out = [0.0; 3];
+    for (i, (value, name)) in elastic.iter().zip(names).enumerate() {
+        let Some(x) = *value else { continue };
+        let f = format!("{jf}.{name}");
+        if role == Role::Robot {
+            return Err(FieldError::new(
+                f,
+                x,
+                "robot joints are position-controlled; springs are for object joints",
+            ));
+        }
+        if kind == JointKind::Ball {
+            return Err(FieldError::new(f, x, "elastic joints have one coordinate (prismatic or revolute)"));
+        }
+        if name == "rest" {
+            check_finite(&f, &[x])?
+        } else {
+            check_nonnegative(&f, x)?
+        }
+        out[i] = x;
+    }
+    Ok(out)
 }
 
 /// The orientation of a body's joint frame: `angle` (planar) or `rpy` (3D), not both.
@@ -440,7 +518,14 @@ fn elementary_joints(
                 return Err(FieldError::missing(format!("{jf}.axis"), "revolute joints in 3D need an axis"));
             }
         };
-        specs.push((js.name.clone(), kind, js.limits, js.kp, js.effort));
+        specs.push(ElementarySpec {
+            name: js.name.clone(),
+            kind,
+            limits: js.limits,
+            kp: js.kp,
+            effort: js.effort,
+            elastic: [js.stiffness, js.rest, js.damping],
+        });
     }
     Ok((specs, None))
 }
@@ -458,21 +543,15 @@ fn shorthand_joints(
     match (sh, ctx.plane.axes(), ctx.plane.normal()) {
         ("planar", Some((e1, e2)), Some(n)) => Ok((
             vec![
-                (
+                ElementarySpec::bare(
                     format!("{}_{}", b.name, axis_names[0]),
                     JointKind::Prismatic { axis: e1 },
-                    None,
-                    None,
-                    None,
                 ),
-                (
+                ElementarySpec::bare(
                     format!("{}_{}", b.name, axis_names[1]),
                     JointKind::Prismatic { axis: e2 },
-                    None,
-                    None,
-                    None,
                 ),
-                (format!("{}_theta", b.name), JointKind::Revolute { axis: n }, None, None, None),
+                ElementarySpec::bare(format!("{}_theta", b.name), JointKind::Revolute { axis: n }),
             ],
             None,
         )),
@@ -480,11 +559,11 @@ fn shorthand_joints(
             if b.role != Role::Object {
                 return err("free joints are for objects (robots are position-controlled joint by joint)");
             }
-            let mut specs = vec![(format!("{}_q", b.name), JointKind::Ball, None, None, None)];
+            let mut specs = vec![ElementarySpec::bare(format!("{}_q", b.name), JointKind::Ball)];
             for (k, a) in ["x", "y", "z"].iter().enumerate() {
                 let mut axis = [0.0; 3];
                 axis[k] = 1.0;
-                specs.push((format!("{}_{a}", b.name), JointKind::Prismatic { axis }, None, None, None));
+                specs.push(ElementarySpec::bare(format!("{}_{a}", b.name), JointKind::Prismatic { axis }));
             }
             Ok((specs, Some(vec![1, 2, 3, 0])))
         }

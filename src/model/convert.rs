@@ -428,6 +428,7 @@ fn link_body(link: &RawLink, friction: f64, shapes: Vec<ShapeSpec>) -> BodySpec 
         joints: Vec::new(),
         mass: None,
         inertia: None,
+        com: None,
         friction,
         shapes,
     }
@@ -508,6 +509,9 @@ fn joint_spec(entry: &Entry, joint: &RawJoint, kind: JointType) -> Result<JointS
             None => None,
         },
         effort: joint.effort,
+        stiffness: None,
+        rest: None,
+        damping: None,
     })
 }
 

@@ -60,6 +60,15 @@ pub struct Joint {
     /// one; the second-order simulator clamps the joint's torque to it, and the planner's
     /// `dynamics.effort_rule` keeps the settled squeeze within it.
     pub effort: Option<f64>,
+    /// Elastic joint (objects only): stiffness `k` (N/m or N m/rad, >= 0; 0: no spring). The
+    /// step adds the spring implicitly: `h^2 k` to the joint's diagonal of `Q` and
+    /// `-h k (q - rest)` to its `tau`.
+    pub stiffness: f64,
+    /// Rest position of the spring (m or rad); 0 unless given.
+    pub rest: f64,
+    /// Viscous damping `d` (N s/m or N m s/rad, >= 0), objects only: `h d` on the joint's
+    /// diagonal of `Q`.
+    pub damping: f64,
 }
 
 impl Joint {

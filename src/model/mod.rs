@@ -85,6 +85,12 @@ pub struct Model {
     gravity_force: Vec<f64>,
     /// Whether `M_u` depends on `q`.
     mass_varies: bool,
+    /// Whether the object forces (gravity, springs) depend on `q`.
+    force_varies: bool,
+    /// Whether the gravity force depends on `q`.
+    gravity_varies: bool,
+    /// World gravity acting on the objects (m/s^2, 3D).
+    pub gravity: [f64; 3],
     /// For each body, the joints that move it (its own and its ancestors').
     chains: Vec<Vec<usize>>,
     /// For each pair, the velocity coordinates its contact Jacobian can involve (sorted).
@@ -221,6 +227,23 @@ impl Model {
     /// multiple of the identity (`diag(R I R', m I)`). The dynamics then evaluate it per step.
     pub fn mass_varies(&self) -> bool {
         self.mass_varies
+    }
+
+    /// Whether the object forces `tau_u_ext` depend on `q` (gravity on an articulated object or
+    /// an offset centre of mass, or an elastic joint); the dynamics then evaluate them per step
+    /// ([`Model::object_force_at`]).
+    pub fn object_force_varies(&self) -> bool {
+        self.force_varies
+    }
+
+    /// Whether the gravity force depends on `q`.
+    pub fn gravity_varies(&self) -> bool {
+        self.gravity_varies
+    }
+
+    /// Whether some object body moves with another (a link of an articulated object).
+    pub fn has_articulated_object(&self) -> bool {
+        self.bodies.iter().any(|b| b.role == Role::Object && b.parent.is_some())
     }
 
     /// The joints that move body `b`: its own and its ancestors'.

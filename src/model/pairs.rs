@@ -72,6 +72,14 @@ pub(super) fn contact_pairs(
                 })
             };
             let has_object = ra == Some(Role::Object) || rb == Some(Role::Object);
+            // Two links of one articulated object joined by a joint touch at it by design.
+            let linked = |x: &Geometry, y: &Geometry| {
+                x.body.is_some() && x.body.and_then(|b| bodies[b].parent) == y.body
+            };
+            let joined = linked(ga, gb) || linked(gb, ga);
+            if ra == Some(Role::Object) && rb == Some(Role::Object) && joined && !listed(&cs.include) {
+                continue;
+            }
             if !has_object && !listed(&cs.include) {
                 if !cs.robot_robot {
                     continue;

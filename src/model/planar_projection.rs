@@ -102,6 +102,7 @@ pub(super) fn to_plane(plane: Plane, bodies: &[BodySpec]) -> Result<Vec<BodySpec
             joint,
             inertia,
             origin: project(plane, &b.origin),
+            com: project(plane, &b.com),
             rpy: None,
             angle: (angle != 0.0).then_some(angle),
             joints,

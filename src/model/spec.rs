@@ -67,12 +67,16 @@ pub struct BodySpec {
     /// Mass (kg), > 0; objects only.
     #[serde(default)]
     pub mass: Option<f64>,
-    /// Rotational inertia about the body origin (kg m^2): a number (about the plane normal) for
-    /// planar tasks; in 3D `[Ixx, Iyy, Izz]` (principal, body frame) or the full symmetric
-    /// positive definite 3x3 matrix (rows, body frame); objects only. A free body's origin is its
-    /// centre of mass.
+    /// Rotational inertia about the centre of mass (kg m^2): a number (about the plane normal)
+    /// for planar tasks; in 3D `[Ixx, Iyy, Izz]` (principal, body axes) or the full symmetric
+    /// positive definite 3x3 matrix (rows, body axes); objects only.
     #[serde(default)]
     pub inertia: Option<InertiaSpec>,
+    /// Centre of mass in the body frame (m, task coordinates: 2 values for planar tasks, 3 in
+    /// 3D); objects only; default zero (the body origin, as for a free body). The links of an
+    /// articulated object, whose frames sit at their joints, give it.
+    #[serde(default)]
+    pub com: Option<Vec<f64>>,
     /// Coulomb friction coefficient of the body's surfaces, >= 0 (pairs use the harmonic mean).
     pub friction: f64,
     /// Collision shapes fixed to the body.
@@ -118,6 +122,16 @@ pub struct JointSpec {
     /// planner's settled squeeze within it.
     #[serde(default)]
     pub effort: Option<f64>,
+    /// Elastic joint: spring stiffness (N/m or N m/rad), >= 0; objects only (ropes, sprung
+    /// hinges); default 0 (no spring). Added implicitly to the step, so it stays convex.
+    #[serde(default)]
+    pub stiffness: Option<f64>,
+    /// Rest position of the spring (m or rad), finite; objects only; default 0.
+    #[serde(default)]
+    pub rest: Option<f64>,
+    /// Viscous damping (N s/m or N m s/rad), >= 0; objects only; default 0.
+    #[serde(default)]
+    pub damping: Option<f64>,
 }
 
 /// Elementary joint types.

@@ -82,6 +82,8 @@ pub struct SecondOrder<'m> {
     frames: Frames<f64>,
     b: Vec<f64>,
     bias: Vec<f64>,
+    /// The object force `tau_u_ext(q)` (gravity, springs) at the step's start.
+    force: Vec<f64>,
     clamp: Vec<Option<f64>>,
     out: StepOutput,
 }
@@ -124,6 +126,7 @@ impl<'m> SecondOrder<'m> {
             frames: Frames::default(),
             b: vec![0.0; n],
             bias: vec![0.0; model.n_v_obj],
+            force: model.gravity_force().to_vec(),
             clamp: vec![None; model.n_a],
             out: StepOutput::default(),
         }
@@ -185,6 +188,9 @@ impl<'m> SecondOrder<'m> {
     fn object_terms(&mut self, q: &[f64], v: &[f64]) {
         let m = self.model;
         m.object_mass_matrix_at(q, &mut self.frames, &mut self.mass);
+        if m.object_force_varies() {
+            m.object_force_at(q, &self.frames, &mut self.force);
+        }
         self.bias.iter_mut().for_each(|x| *x = 0.0);
         for (k, body) in m.bodies.iter().enumerate() {
             if body.role != Role::Object {
@@ -216,11 +222,15 @@ impl<'m> SecondOrder<'m> {
         let m = self.model;
         let (n, nu, dt) = (m.n_v, m.n_v_obj, self.settings.dt);
         self.cost.q.iter_mut().for_each(|x| *x = 0.0);
-        let g = m.gravity_force();
+        let g = &self.force;
         for i in 0..nu {
             let row = &self.mass[i * nu..(i + 1) * nu];
             self.cost.q[i * n..i * n + nu].copy_from_slice(row);
             self.b[i] = crate::math::dot(row, &v[..nu]) + dt * (g[i] - self.bias[i]);
+        }
+        // Springs and dampers of elastic object joints, implicit in v.
+        for (i, extra) in crate::dynamics::problem::elastic_diagonal(m, dt) {
+            self.cost.q[i * n + i] += extra;
         }
         for k in 0..m.n_a {
             let (i, mj) = (nu + k, self.m_a[k]);
