@@ -214,3 +214,227 @@ proptest! {
         check_gradients(&task, &q, &u, 10f64.powf(log_kappa), 1e-6)?;
     }
 }
+
+fn manifest() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The closed-form mass matrix of a planar chain of `n` equal links (length `l`, centre of mass
+/// `c` along it, mass `m`, inertia `i` about it) on a planar base `[x, y, theta, bend_1 ..]`.
+fn planar_chain_mass(q: &[f64], l: f64, c: f64, m: f64, i: f64) -> Vec<f64> {
+    let n = q.len() - 2;
+    let mut angles = vec![q[2]];
+    for k in 1..n {
+        angles.push(angles[k - 1] + q[2 + k]);
+    }
+    let d = |a: f64, len: f64| [-len * a.sin(), len * a.cos()];
+    let dim = q.len();
+    let mut out = vec![0.0; dim * dim];
+    for k in 0..n {
+        // Columns x, y, theta, bend_1 .. of the centre of mass of link k.
+        let mut jac = vec![[0.0; 2]; dim];
+        jac[0] = [1.0, 0.0];
+        jac[1] = [0.0, 1.0];
+        let mut w = vec![0.0; dim];
+        for j in 0..=k {
+            // Coordinate 2 + j turns links j.. about the joint at the start of link j.
+            let mut col = d(angles[k], c);
+            for a in &angles[j..k] {
+                let e = d(*a, l);
+                col = [col[0] + e[0], col[1] + e[1]];
+            }
+            jac[2 + j] = col;
+            w[2 + j] = 1.0;
+        }
+        for r in 0..dim {
+            for s in 0..dim {
+                out[r * dim + s] += m * (jac[r][0] * jac[s][0] + jac[r][1] * jac[s][1]) + i * w[r] * w[s];
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_rope_file_is_an_elastic_chain_on_drakes_planar_dummy_links() {
+    let task = Task::load(&manifest().join("tests/data/rope.toml")).unwrap();
+    let m = &task.model;
+    let names = m.coordinate_names();
+    let bends: Vec<String> = (1..=9).map(|k| format!("bend_{k}")).collect();
+    assert_eq!(names[..3], ["rope_x_joint", "rope_y_joint", "rope_theta"]);
+    assert_eq!(names[3..12], bends[..]);
+    assert_eq!((m.n_u_obj, m.n_a), (12, 4));
+    // The dummy links are folded into the first link; every hinge has the file's spring.
+    assert_eq!(m.bodies.iter().filter(|b| b.role == contactplan::model::Role::Object).count(), 10);
+    for j in &m.joints[3..12] {
+        assert_eq!((j.stiffness, j.rest, j.damping), (0.02, 0.0, 0.0), "{}", j.name);
+    }
+    assert!(m.joints[..3].iter().all(|j| j.stiffness == 0.0));
+    // `exclude_ancestors`: no rope self-contact; every link meets both fingers.
+    assert_eq!(m.pairs.len(), 10 * 2 + 1);
+    let mut frames = Frames::default();
+    let mut mass = Vec::new();
+    let mut rng_state = 7u64;
+    let mut next = || {
+        rng_state = rng_state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (rng_state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..5 {
+        let mut q = task.query.start.clone();
+        for x in &mut q[..12] {
+            *x = 1.5 * next();
+        }
+        m.object_mass_matrix_at(&q, &mut frames, &mut mass);
+        let expected = planar_chain_mass(&q[..12], 0.05, 0.025, 0.02, 4.666667e-6);
+        let worst = mass.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(worst <= 1e-15, "M_u at {:?}: off by {worst:e}", &q[..12]);
+    }
+}
+
+#[test]
+fn the_door_file_is_a_hinge_from_the_world_with_a_handle() {
+    let task = Task::load(&manifest().join("tests/drake/door_check.toml")).unwrap();
+    let m = &task.model;
+    assert_eq!(m.coordinate_names()[..2], ["z_rotation", "x_rotation"]);
+    assert_eq!(m.bodies[1].parent, Some(0));
+    let mut frames = Frames::default();
+    let mut mass = Vec::new();
+    m.object_mass_matrix_at(&task.query.start, &mut frames, &mut mass);
+    // About the hinge (through the door link's origin, 0.5 m from the model origin): the door's
+    // izz, and the handle's izz plus 0.3 kg at (-0.075, 0.425) from the axis.
+    let hinge = 0.0020216666666666664 + 0.001 + 0.3 * (0.075f64.powi(2) + 0.425f64.powi(2));
+    assert!((mass[0] - hinge).abs() <= 1e-15, "{mass:?}");
+    assert_eq!(mass[1], 0.0);
+    assert!((mass[3] - 0.001).abs() <= 1e-18);
+}
+
+/// A 3D task with the model file `sdf` (entry fields `entry`) and one finger on x.
+fn file_task(sdf: &std::path::Path, entry: &str) -> String {
+    format!(
+        r#"
+[task]
+name = "t"
+plane = "3d"
+
+[dynamics]
+h = 0.1
+
+[[models]]
+file = "{}"
+{entry}
+
+[[bodies]]
+name = "f"
+role = "robot"
+friction = 1.0
+joints = [{{ name = "fx", type = "prismatic", axis = [1.0, 0.0, 0.0], limits = [-1.0, 1.0], kp = 10.0 }}]
+shapes = [{{ type = "sphere", radius = 0.01, origin = [0.5, 0.0, 0.0] }}]
+
+[query]
+start = [0.0, 0.0]
+goal = [0.0]
+object_bounds = [[-1.0, 1.0]]
+"#,
+        sdf.display()
+    )
+}
+
+#[test]
+fn articulated_model_files_that_cannot_fold_or_attach_say_which_link() {
+    let dir = common::scratch_dir("articulated", "files");
+    let link = |name: &str, mass: f64, collision: bool| {
+        let c = if collision {
+            "<collision name='c'><geometry><sphere><radius>0.01</radius></sphere></geometry></collision>"
+        } else {
+            ""
+        };
+        let i = if mass == 0.0 { 0.0 } else { 1e-6 };
+        format!(
+            "<link name='{name}'><inertial><mass>{mass}</mass><inertia><ixx>{i}</ixx><iyy>{i}</iyy><izz>{i}</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>{c}</link>"
+        )
+    };
+    let joint = |name: &str, parent: &str, child: &str| {
+        format!(
+            "<joint name='{name}' type='revolute'><parent>{parent}</parent><child>{child}</child><axis><xyz>0 0 1</xyz></axis></joint>"
+        )
+    };
+    let cases = [
+        // A massless link with a collision cannot fold into its child.
+        (
+            format!("{}{}{}", link("ghost", 0.0, true), link("body", 0.1, true), joint("j", "ghost", "body")),
+            "ghost",
+        ),
+        // A massless root without a joint to the world floats.
+        (
+            format!(
+                "{}{}{}",
+                link("ghost", 0.0, false),
+                link("body", 0.1, true),
+                joint("j", "ghost", "body")
+            ),
+            "floats",
+        ),
+    ];
+    for (i, (links, named)) in cases.iter().enumerate() {
+        let sdf = dir.join(format!("m{i}.sdf"));
+        std::fs::write(&sdf, format!("<sdf version='1.7'><model name='m'>{links}</model></sdf>")).unwrap();
+        let toml = file_task(&sdf, "");
+        let err = Task::parse(&toml, "t.toml").map(|_| ()).unwrap_err().to_string();
+        assert!(err.contains(named), "case {i}: {err}");
+    }
+    // A welded model (a robot) has no joints to the world.
+    let sdf = dir.join("welded.sdf");
+    let links = format!("{}{}", link("a", 0.1, true), joint("j", "world", "a"));
+    std::fs::write(&sdf, format!("<sdf version='1.7'><model name='m'>{links}</model></sdf>")).unwrap();
+    let toml = file_task(&sdf, "weld = {}\nkp = 10.0\n");
+    let err = Task::parse(&toml, "t.toml").map(|_| ()).unwrap_err().to_string();
+    assert!(err.contains("world"), "{err}");
+}
+
+#[test]
+fn contactplan_model_reports_the_mass_matrix_forces_and_distances() {
+    let rope = manifest().join("tests/data/rope.toml").display().to_string();
+    let o = common::contactplan(&["model", &rope, "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["coordinates"].as_array().unwrap().len(), 16);
+    assert_eq!(r["mass_matrix"].as_array().unwrap().len(), 12);
+    assert_eq!(r["pairs"].as_array().unwrap().len(), 21);
+    // Straight at the start: no spring force; the mass is the rope's 0.2 kg.
+    assert!(r["elastic_force"].as_array().unwrap().iter().all(|x| x.as_f64() == Some(0.0)));
+    assert!((r["mass_matrix"][0][0].as_f64().unwrap() - 0.2).abs() < 1e-15);
+    let bent = "0,0,0,0.5,0,0,0,0,0,0,0,0,0.15,0.08,0.35,0.08";
+    let o = common::contactplan(&["model", &rope, "--q", bent, "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((r["elastic_force"][3].as_f64().unwrap() + 0.01).abs() < 1e-15);
+    let text = String::from_utf8(common::contactplan(&["model", &rope]).stdout).unwrap();
+    assert!(text.contains("bend_9") && text.contains("spring 0.02"), "{text}");
+    let o = common::contactplan(&["model", &rope, "--q", "1,2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--q"));
+}
+
+#[test]
+fn joint_dynamics_in_the_task_override_the_files_springs() {
+    let text = std::fs::read_to_string(manifest().join("tests/data/rope.toml")).unwrap();
+    let sdf = manifest().join("planners/models/rope_planar_10.sdf").display().to_string();
+    let line = text.lines().find(|l| l.starts_with("file = ")).unwrap();
+    let with = |extra: &str| text.replace(line, &format!("file = \"{sdf}\"\n{extra}"));
+    let task = Task::parse(
+        &with(r#"joint_dynamics = { "*" = { damping = 0.01 }, bend_1 = { stiffness = 0.05, rest = 0.3 } }"#),
+        "rope.toml",
+    )
+    .unwrap();
+    let j = |name: &str| task.model.joints.iter().find(|j| j.name == name).unwrap().clone();
+    assert_eq!((j("bend_1").stiffness, j("bend_1").rest, j("bend_1").damping), (0.05, 0.3, 0.0));
+    assert_eq!((j("bend_2").stiffness, j("bend_2").rest, j("bend_2").damping), (0.02, 0.0, 0.01));
+    assert_eq!(j("rope_theta").damping, 0.01);
+    for (extra, named) in [
+        (r#"joint_dynamics = { bend_10 = { damping = 0.01 } }"#, "joint_dynamics.bend_10"),
+        (r#"joint_dynamics = { bend_1 = { damping = -1.0 } }"#, "joint_dynamics.bend_1.damping"),
+        (r#"joint_dynamics = { bend_1 = { spring = 1.0 } }"#, "spring"),
+    ] {
+        let err = Task::parse(&with(extra), "rope.toml").map(|_| ()).unwrap_err().to_string();
+        assert!(err.contains(named), "{extra}: {err}");
+    }
+}

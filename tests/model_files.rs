@@ -659,9 +659,10 @@ fn entry_fields_are_checked() {
     has(&e, &["models[0].weld.xyz", "expected 3 values"]);
     let (e, _) = task_error("unknown_key", "r.sdf", &robot, "weld = {}\nkp = 1.0\nstiffness = 3.0");
     has(&e, &["unknown field `stiffness`"]);
-    // Without a weld the model is an object: one link, an inertial, no kp.
+    // Without a weld the model is an object: links with inertials (massless ones fold into
+    // their only child), no kp.
     let (e, _) = task_error("object_links", "r.sdf", &robot, "");
-    has(&e, &["without `weld`", "exactly one link", "has 2"]);
+    has(&e, &["without `weld`", "massless link", "link \"l1\""]);
     let (e, _) = task_error("object_kp", "r.sdf", &robot, "kp = 3.0");
     has(&e, &["models[0].kp", "object"]);
     let lone = sdf_model(

@@ -14,6 +14,7 @@ mod figures;
 mod inspect;
 mod landscape;
 mod metric;
+mod model;
 mod output;
 mod plan;
 mod refine;
@@ -82,6 +83,9 @@ enum Command {
     Figures(figures::FiguresArgs),
     /// One quasi-dynamic step (exact or smoothed), optionally with the gradients A and B.
     Step(step::StepArgs),
+    /// A task's model: coordinates, bodies, contact pairs with their signed distances, and at a
+    /// configuration the object mass matrix, gravity and spring forces.
+    Model(model::ModelArgs),
     /// Measures the step operations on this machine (single-threaded).
     Bench(bench::BenchArgs),
     /// Runs an experiment spec (tasks x variants x seeds), resumable and shardable, into tables
@@ -145,6 +149,7 @@ pub fn run() -> i32 {
         Command::Landscape(a) => landscape::run(a),
         Command::Figures(a) => figures::run(a),
         Command::Step(a) => step::run(a),
+        Command::Model(a) => model::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Experiment(a) => experiment::run(a),

@@ -8,6 +8,8 @@ use super::{BodySpec, FieldError, InertiaSpec, JointSpec, JointType, Role, Shape
 use crate::math::{M3, Pose, V3};
 use std::collections::HashMap;
 
+mod articulated;
+
 /// Why a model file cannot be converted.
 pub(super) enum Fail {
     /// A problem in the file (the reason, with the element).
@@ -65,7 +67,7 @@ fn weld_pose(index: usize, w: &WeldSpec) -> Result<(Vec<f64>, Option<Vec<f64>>),
 }
 
 /// The link tree: for each link its parent joint (index into `raw.joints`), and the root link.
-fn tree(raw: &RawModel) -> Result<(usize, Vec<Option<usize>>), Fail> {
+fn tree(raw: &RawModel, welded: bool) -> Result<(usize, Vec<Option<usize>>), Fail> {
     let mut index: HashMap<&str, usize> = HashMap::new();
     for (i, l) in raw.links.iter().enumerate() {
         if l.name.is_empty() {
@@ -87,15 +89,19 @@ fn tree(raw: &RawModel) -> Result<(usize, Vec<Option<usize>>), Fail> {
         if joint_names.insert(joint.name.as_str(), ()).is_some() {
             return Err(Fail::File(format!("{}: duplicate joint name", joint.at)));
         }
-        if joint.parent == "world" {
+        if joint.parent == "world" && welded {
             return Err(Fail::File(format!(
-                "{}: parent `world`: joints to the world are not supported (weld the root link with the entry's `weld`)",
+                "{}: parent `world`: a welded model (a robot) has no joints to the world (its root link is welded with the entry's `weld`)",
                 joint.at
             )));
         }
-        let p = *index.get(joint.parent.as_str()).ok_or_else(|| {
-            Fail::File(format!("{}: parent link \"{}\": no link with this name", joint.at, joint.parent))
-        })?;
+        let p = if joint.parent == "world" {
+            usize::MAX
+        } else {
+            *index.get(joint.parent.as_str()).ok_or_else(|| {
+                Fail::File(format!("{}: parent link \"{}\": no link with this name", joint.at, joint.parent))
+            })?
+        };
         let c = *index.get(joint.child.as_str()).ok_or_else(|| {
             Fail::File(format!("{}: child link \"{}\": no link with this name", joint.at, joint.child))
         })?;
@@ -113,7 +119,9 @@ fn tree(raw: &RawModel) -> Result<(usize, Vec<Option<usize>>), Fail> {
         }
         parent_joint[c] = Some(j);
     }
-    let roots: Vec<usize> = (0..raw.links.len()).filter(|&i| parent_joint[i].is_none()).collect();
+    let world_joint = |i: usize| parent_joint[i].is_some_and(|j| raw.joints[j].parent == "world");
+    let roots: Vec<usize> =
+        (0..raw.links.len()).filter(|&i| parent_joint[i].is_none() || world_joint(i)).collect();
     let root = match roots.as_slice() {
         [r] => *r,
         [] => {
@@ -132,7 +140,7 @@ fn tree(raw: &RawModel) -> Result<(usize, Vec<Option<usize>>), Fail> {
     for start in 0..raw.links.len() {
         let mut l = start;
         let mut steps = 0;
-        while let Some(j) = parent_joint[l] {
+        while let Some(j) = parent_joint[l].filter(|&j| raw.joints[j].parent != "world") {
             l = index[raw.joints[j].parent.as_str()];
             steps += 1;
             if steps > raw.links.len() {
@@ -187,10 +195,21 @@ pub(super) fn convert(
     index: usize,
     raw: &RawModel,
 ) -> Result<(Vec<BodySpec>, Vec<Skipped>), Fail> {
-    let (root, parent_joint) = tree(raw)?;
+    let (root, parent_joint) = tree(raw, spec.weld.is_some())?;
     let entry = check_entry(spec, index, raw)?;
     let mut bodies = Vec::new();
     let mut skipped = Vec::new();
+    if !entry.welded() && (raw.links.len() > 1 || parent_joint[root].is_some()) {
+        let bodies = articulated::articulated_object(&entry, raw, &parent_joint, &mut skipped)?;
+        return Ok((bodies, skipped));
+    }
+    if !entry.welded() && spec.joint_dynamics.is_some() {
+        return Err(Fail::Field(FieldError::new(
+            entry.field("joint_dynamics"),
+            "given",
+            "the object has one link and no joint (a free body): there is no joint to give a spring",
+        )));
+    }
     for li in link_order(raw, root) {
         let link = &raw.links[li];
         let mass = if entry.welded() { MassProps::default() } else { object_mass(link)? };
@@ -210,11 +229,11 @@ pub(super) fn convert(
 fn check_entry<'a>(spec: &'a ModelFileSpec, index: usize, raw: &RawModel) -> Result<Entry<'a>, Fail> {
     let mut entry = Entry { spec, index, default_friction: 1.0 };
     check_kp(&entry, raw)?;
-    if !entry.welded() && raw.links.len() != 1 {
-        let names: Vec<&str> = raw.links.iter().map(|l| l.name.as_str()).collect();
-        return Err(Fail::File(format!(
-            "a model without `weld` becomes a free object and must have exactly one link; this one has {} ({names:?}); weld it to make it a robot",
-            raw.links.len()
+    if entry.welded() && spec.joint_dynamics.is_some() {
+        return Err(Fail::Field(FieldError::new(
+            entry.field("joint_dynamics"),
+            "given",
+            "springs and dampers are for the joints of objects (a welded model is a robot)",
         )));
     }
     if let Some(mu) = spec.friction {

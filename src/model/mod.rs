@@ -32,7 +32,7 @@ pub use error::{
 };
 pub use joint::{Joint, JointKind};
 pub use kinematics::Frames;
-pub use model_entry::{KpSpec, ModelFileSpec, WeldSpec};
+pub use model_entry::{JointDynamicsSpec, KpSpec, ModelFileSpec, WeldSpec};
 pub use model_file::{LoadedModel, append_model_bodies};
 pub use named::UnknownName;
 pub(crate) use named::named_enum;

@@ -14,7 +14,8 @@ pub struct ModelFileSpec {
     /// SDF 1.7 frame semantics) or `.urdf`.
     pub file: String,
     /// Weld of the root link to the world. Given: the model is a robot fixed to the world at this
-    /// pose. Omitted: the model is an object, a free body (it must then have exactly one link).
+    /// pose. Omitted: the model is an object: a free body (one link), or an articulated object
+    /// (several links, or a joint to the world; massless links fold into their only child).
     #[serde(default)]
     pub weld: Option<WeldSpec>,
     /// Stiffness of the robot joints (N m/rad for revolute, N/m for prismatic joints), finite
@@ -43,6 +44,27 @@ pub struct ModelFileSpec {
     /// limits).
     #[serde(default)]
     pub continuous_limits: Option<[f64; 2]>,
+    /// Springs and dampers of an articulated object's joints, overriding the file's `<dynamics>`:
+    /// a table from the file's joint names (or `"*"`, every movable joint of the object) to
+    /// `{ stiffness, rest, damping }` (each optional; N m/rad or N/m >= 0, rad or m, N m s/rad
+    /// or N s/m >= 0), a joint's own entry before `"*"`; objects only.
+    #[serde(default)]
+    pub joint_dynamics: Option<std::collections::BTreeMap<String, JointDynamicsSpec>>,
+}
+
+/// The spring and damper of an object joint, as a `joint_dynamics` entry gives them.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointDynamicsSpec {
+    /// Spring stiffness (N m/rad or N/m), >= 0.
+    #[serde(default)]
+    pub stiffness: Option<f64>,
+    /// Rest position of the spring (rad or m).
+    #[serde(default)]
+    pub rest: Option<f64>,
+    /// Viscous damping (N m s/rad or N s/m), >= 0.
+    #[serde(default)]
+    pub damping: Option<f64>,
 }
 
 /// Joint stiffness of a robot model: one value or one per joint.

@@ -12,11 +12,16 @@
 //!   limits and the entry's `kp`. A `fixed` joint gives a body without joints (a separate body,
 //!   not merged into its parent, so that contact pairs keep naming the file's links). Robots are
 //!   massless in the quasi-dynamic model: the file's inertials are ignored for them.
-//! - Without `weld`, the model is an object: it must have exactly one link, which becomes a free
-//!   body (`joint = "free"`: unit quaternion and position in the world frame). It needs an
-//!   inertial (mass and inertia). The body frame is at the centre of mass with the link's axes:
-//!   the collision shapes are shifted when the inertial pose has an offset, and the inertia is
+//! - Without `weld`, the model is an object. With one link and no joint, it becomes a free body
+//!   (`joint = "free"`: unit quaternion and position in the world frame); it needs an inertial
+//!   (mass and inertia). The body frame is at the centre of mass with the link's axes: the
+//!   collision shapes are shifted when the inertial pose has an offset, and the inertia is
 //!   rotated into the link's axes.
+//! - An object with several links, or with a joint to the world, is articulated
+//!   (`convert/articulated.rs`): each link with mass becomes an object body on its parent link
+//!   (or the world) with its joint, its centre of mass where the inertial pose puts it, and the
+//!   spring and damper of the joint's `<dynamics>`; massless links (Drake's dummy links) fold
+//!   into their only child; a root with mass and no joint to the world is free.
 //! - Joint frames are at the child link's origin; joint axes are converted to the child link's
 //!   frame at `q = 0` (the frame before the joint).
 //! - Collision geometry: sphere, box, capsule (the file's capsule runs along its local z axis;

@@ -72,35 +72,13 @@ pub(super) fn contact_pairs(
                 })
             };
             let has_object = ra == Some(Role::Object) || rb == Some(Role::Object);
-            // Two links of one articulated object joined by a joint touch at it by design.
-            let linked = |x: &Geometry, y: &Geometry| {
-                x.body.is_some() && x.body.and_then(|b| bodies[b].parent) == y.body
-            };
-            let joined = linked(ga, gb) || linked(gb, ga);
-            if ra == Some(Role::Object) && rb == Some(Role::Object) && joined && !listed(&cs.include) {
-                continue;
-            }
-            if !has_object && !listed(&cs.include) {
-                if !cs.robot_robot {
-                    continue;
-                }
-                let parent = |g: &Geometry| g.body.and_then(|b| bodies[b].parent);
-                let adjacent = (ga.body.is_some() && parent(ga) == gb.body)
-                    || (gb.body.is_some() && parent(gb) == ga.body);
-                // With `exclude_ancestors`, also bodies on one chain (one finger; palm and finger).
-                let ancestor = |x: Option<usize>, y: Option<usize>| {
-                    let (Some(x), Some(y)) = (x, y) else { return false };
-                    let mut b = bodies[y].parent;
-                    while let Some(p) = b {
-                        if p == x {
-                            return true;
-                        }
-                        b = bodies[p].parent;
-                    }
-                    false
-                };
-                let related = ancestor(ga.body, gb.body) || ancestor(gb.body, ga.body);
-                if adjacent || (cs.exclude_ancestors && related) {
+            let both_objects = ra == Some(Role::Object) && rb == Some(Role::Object);
+            if !listed(&cs.include) {
+                // Robot-robot pairs (with the world) when asked for, and the links of one
+                // articulated object, but not bodies joined by a joint (they touch at it by
+                // design) nor, with `exclude_ancestors`, bodies on one chain.
+                let related = related_bodies(bodies, cs, ga.body, gb.body);
+                if (both_objects && related) || (!has_object && (!cs.robot_robot || related)) {
                     continue;
                 }
             }
@@ -196,4 +174,26 @@ fn model_body_name(bodies: &[Body], g: &Geometry) -> String {
 
 fn harmonic(a: f64, b: f64) -> f64 {
     if a + b == 0.0 { 0.0 } else { 2.0 * a * b / (a + b) }
+}
+
+/// Whether body `x` is an ancestor of body `y` (`None`: the world).
+fn is_ancestor(bodies: &[Body], x: Option<usize>, y: Option<usize>) -> bool {
+    let (Some(x), Some(y)) = (x, y) else { return false };
+    let mut b = bodies[y].parent;
+    while let Some(p) = b {
+        if p == x {
+            return true;
+        }
+        b = bodies[p].parent;
+    }
+    false
+}
+
+/// Whether the contact rules leave out the pair of bodies `a` and `b` (`None`: the world) of one
+/// kind: joined by a joint (parent and child; the world is the parent of bodies without one) or,
+/// with `exclude_ancestors`, on one chain (one finger, the palm and a finger, the links of a rope).
+fn related_bodies(bodies: &[Body], cs: &ContactsSpec, a: Option<usize>, b: Option<usize>) -> bool {
+    let parent = |x: Option<usize>| x.and_then(|k| bodies[k].parent);
+    let adjacent = (a.is_some() && parent(a) == b) || (b.is_some() && parent(b) == a);
+    adjacent || (cs.exclude_ancestors && (is_ancestor(bodies, a, b) || is_ancestor(bodies, b, a)))
 }

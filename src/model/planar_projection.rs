@@ -91,11 +91,15 @@ pub(super) fn to_plane(plane: Plane, bodies: &[BodySpec]) -> Result<Vec<BodySpec
         let shapes = b.shapes.iter().map(|s| planar_shape(plane, b, s)).collect::<Result<Vec<_>, _>>()?;
         // An object (a free body in 3D) moves in the plane: x, y and the angle about n, with
         // the inertia about n through its centre of mass.
+        // The links of an articulated object keep their joints, with the inertia about n.
+        let about_n = |i: &Vec<Vec<f64>>| -> f64 {
+            (0..3).map(|r| n[r] * (0..3).map(|c| i[r][c] * n[c]).sum::<f64>()).sum()
+        };
         let (joint, inertia) = match (&b.joint, &b.inertia) {
             (Some(j), Some(InertiaSpec::Matrix(i))) if j == "free" => {
-                let i_n: f64 = (0..3).map(|r| n[r] * (0..3).map(|c| i[r][c] * n[c]).sum::<f64>()).sum();
-                (Some("planar".to_string()), Some(InertiaSpec::Scalar(i_n)))
+                (Some("planar".to_string()), Some(InertiaSpec::Scalar(about_n(i))))
             }
+            (_, Some(InertiaSpec::Matrix(i))) => (b.joint.clone(), Some(InertiaSpec::Scalar(about_n(i)))),
             _ => (b.joint.clone(), b.inertia.clone()),
         };
         out.push(BodySpec {

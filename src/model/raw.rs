@@ -103,6 +103,10 @@ pub(super) struct RawJoint {
     /// Effort limit (N m or N) if the file gives a positive one (SDF `<limit><effort>`, URDF
     /// `<limit effort>`; SDF's -1 and URDF's 0 mean none).
     pub effort: Option<f64>,
+    /// Spring stiffness (N m/rad or N/m), spring reference (rad or m) and damping (N m s/rad or
+    /// N s/m) as the file gives them (SDF `<axis><dynamics>` `spring_stiffness`,
+    /// `spring_reference`, `damping`; URDF `<dynamics damping>`).
+    pub dynamics: [Option<f64>; 3],
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -256,24 +256,12 @@ fn joint(r: &Reader, n: Node, link_pose: &HashMap<String, Pose<f64>>) -> Result<
     };
     let parent = r.text(n, "parent", &what)?;
     let child = r.text(n, "child", &what)?;
-    if parent == "world" {
-        // Reported by the tree check with the right wording.
-        return Ok(RawJoint {
-            name,
-            at,
-            kind,
-            parent,
-            child,
-            parent_to_child: Pose::identity(),
-            axis: [0.0, 0.0, 1.0],
-            limits: None,
-            effort: None,
-        });
-    }
     let find = |l: &str, role: &str| {
         link_pose.get(l).copied().ok_or_else(|| format!("{at}: {role} link \"{l}\": no link with this name"))
     };
-    let x_mp = find(&parent, "parent")?;
+    // The world is the model frame (an object model is not welded; the tree check rejects a
+    // world joint in a welded model).
+    let x_mp = if parent == "world" { Pose::identity() } else { find(&parent, "parent")? };
     let x_mc = find(&child, "child")?;
     let joint_pose = r.pose(n, &what, &[child.as_str()])?;
     let moved = joint_pose.pos.norm() > 0.0
@@ -287,8 +275,15 @@ fn joint(r: &Reader, n: Node, link_pose: &HashMap<String, Pose<f64>>) -> Result<
     let mut axis = [0.0, 0.0, 1.0];
     let mut limits = None;
     let mut effort = None;
+    let mut dynamics = [None; 3];
     if let Some(a) = r.child(n, "axis") {
         let aw = format!("{what} axis");
+        if let Some(d) = r.child(a, "dynamics") {
+            let dw = format!("{aw} dynamics");
+            for (slot, tag) in dynamics.iter_mut().zip(["spring_stiffness", "spring_reference", "damping"]) {
+                *slot = r.child_number(d, tag, &dw)?;
+            }
+        }
         if let Some(x) = r.child(a, "xyz") {
             let v = r.numbers(x, &format!("{aw} xyz"), 3)?;
             let v = V3::cst([v[0], v[1], v[2]]);
@@ -324,5 +319,5 @@ fn joint(r: &Reader, n: Node, link_pose: &HashMap<String, Pose<f64>>) -> Result<
             }
         }
     }
-    Ok(RawJoint { name, at, kind, parent, child, parent_to_child: x_pc, axis, limits, effort })
+    Ok(RawJoint { name, at, kind, parent, child, parent_to_child: x_pc, axis, limits, effort, dynamics })
 }

@@ -228,5 +228,6 @@ fn joint(lines: &Lines, j: &urdf_rs::Joint) -> RawJoint {
         axis: j.axis.xyz.0,
         limits,
         effort: (l.effort > 0.0).then_some(l.effort),
+        dynamics: [None, None, j.dynamics.as_ref().map(|d| d.damping)],
     }
 }
