@@ -438,3 +438,94 @@ fn joint_dynamics_in_the_task_override_the_files_springs() {
         assert!(err.contains(named), "{extra}: {err}");
     }
 }
+
+/// A door (a 0.5 m capsule on a hinge from the world, limits [-0.3, 0.3] rad) in the plane xy
+/// and a disk finger on x, y.
+const DOOR: &str = r#"
+[task]
+name = "door"
+plane = "xy"
+
+[dynamics]
+h = 0.1
+friction_cone = "CONE"
+n_d = 2
+
+[[bodies]]
+name = "door"
+role = "object"
+mass = 0.5
+inertia = 0.01
+com = [0.25, 0.0]
+friction = 0.5
+joints = [{ name = "hinge", type = "revolute", limits = [-0.3, 0.3] }]
+shapes = [{ type = "capsule", radius = 0.01, length = 0.5, origin = [0.25, 0.0] }]
+
+[[bodies]]
+name = "finger"
+role = "robot"
+friction = 1.0
+joints = [
+  { name = "fx", type = "prismatic", axis = [1.0, 0.0], limits = [-1.0, 1.0], kp = 100.0 },
+  { name = "fy", type = "prismatic", axis = [0.0, 1.0], limits = [-1.0, 1.0], kp = 100.0 },
+]
+shapes = [{ type = "sphere", radius = 0.02 }]
+
+[query]
+start = [0.0, 0.4, -0.1]
+goal = [0.3]
+object_bounds = [[-0.3, 0.3]]
+"#;
+
+/// The finger `gap` below the door's point at 0.4 m when the hinge is at `theta`, and a
+/// command pushing it `push` m further along the door's normal.
+fn door_state(theta: f64, gap: f64, push: f64) -> (Vec<f64>, Vec<f64>) {
+    let (p, n) = ([0.4 * theta.cos(), 0.4 * theta.sin()], [-theta.sin(), theta.cos()]);
+    let d = 0.03 + gap;
+    let f = [p[0] - d * n[0], p[1] - d * n[1]];
+    (vec![theta, f[0], f[1]], vec![f[0] + push * n[0], f[1] + push * n[1]])
+}
+
+#[test]
+fn a_door_pushed_past_its_hinge_limit_stops_there() {
+    for cone in ["pyramid", "icecream"] {
+        let task = Task::parse(&DOOR.replace("CONE", cone), "door.toml").unwrap();
+        assert!(task.model.has_object_limits());
+        let mut sim = Simulator::new(&task.model, task.dynamics.clone());
+        // Far from the limit the push turns the door by more than 0.05 rad ...
+        let (q, u) = door_state(0.0, 0.002, 0.2);
+        let free = sim.step(&q, &u, &StepRequest::exact()).unwrap();
+        assert!(free.status().is_ok() && free.q_next[0] > 0.05, "{cone}: {:?}", free.q_next);
+        // ... near it, the door stops at 0.3 in the exact step and stays inside in the smoothed.
+        let (q, u) = door_state(0.27, 0.002, 0.2);
+        let exact = sim.step(&q, &u, &StepRequest::exact()).unwrap();
+        assert!(exact.status().is_ok(), "{cone}: {:?}", exact.status());
+        assert!((exact.q_next[0] - 0.3).abs() <= 1e-6, "{cone}: {:?}", exact.q_next);
+        let smooth =
+            sim.step(&q, &u, &StepRequest::smoothed(100.0, contactplan::dynamics::Gradients::None)).unwrap();
+        assert!(
+            smooth.status().is_ok() && smooth.q_next[0] < 0.3 && smooth.q_next[0] > 0.27,
+            "{cone}: {:?}",
+            smooth.q_next
+        );
+        // A door left beyond its limit is pushed back to it.
+        let (q, u) = door_state(0.32, 0.05, 0.0);
+        let back = sim.step(&q, &u, &StepRequest::exact()).unwrap();
+        assert!((back.q_next[0] - 0.3).abs() <= 1e-6, "{cone}: {:?}", back.q_next);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+
+    #[test]
+    fn door_a_and_b_match_finite_differences_near_its_limit(
+        theta in 0.15f64..0.29, gap in 0.004f64..0.03, push in 0.0f64..0.1,
+        ice in prop::bool::ANY, log_kappa in 1.0f64..3.0,
+    ) {
+        let cone = if ice { "icecream" } else { "pyramid" };
+        let task = Task::parse(&DOOR.replace("CONE", cone), "door.toml").unwrap();
+        let (q, u) = door_state(theta, gap, push);
+        check_gradients(&task, &q, &u, 10f64.powf(log_kappa), 1e-6)?;
+    }
+}

@@ -389,10 +389,10 @@ impl<'m> Simulator<'m> {
         self.bar.c.extend_from_slice(&self.cons.offsets);
         self.bar.cone = self.cons.friction.constraint_cone();
         let model = self.model;
-        self.bar.pattern.rebuild(
-            self.cons.contacts.iter().map(|c| model.pair_columns(c.pair)),
-            self.cons.rows_per_contact(),
-        );
+        let cons = &self.cons;
+        self.bar
+            .pattern
+            .rebuild((0..cons.n_blocks()).map(|k| cons.block_columns(model, k)), cons.rows_per_contact());
     }
 
     /// The exact contact step of a caller's cost: `min 1/2 v'Qv - tau'v` with `cost` (`Q` and its
@@ -413,8 +413,8 @@ impl<'m> Simulator<'m> {
     ) {
         self.build_rows(q);
         let per = self.cons.rows_per_contact();
-        for (k, c) in self.cons.contacts.iter().enumerate() {
-            if c.phi < 0.0 {
+        for k in 0..self.cons.n_blocks() {
+            if self.cons.block_violated(k) {
                 self.bar.c[k * per..(k + 1) * per].iter_mut().for_each(|x| *x *= recovery);
             }
         }
@@ -510,7 +510,7 @@ impl<'m> Simulator<'m> {
     /// whole problem (the objective is strictly convex); the other contacts' impulses are zero.
     /// `None`: the subsets did not settle (or a solve failed), solve the whole problem.
     fn exact_subset(&mut self, tol: f64) -> Option<(StepStatus, usize)> {
-        let n_contacts = self.cons.contacts.len();
+        let n_contacts = self.cons.n_blocks();
         let n = self.model.n_v;
         let cone = self.bar.cone;
         let per = self.cons.rows_per_contact();
@@ -534,8 +534,8 @@ impl<'m> Simulator<'m> {
             if count == n_contacts {
                 return None;
             }
-            let model = self.model;
-            let cols = self.cons.contacts.iter().map(|ct| model.pair_columns(ct.pair));
+            let (model, cons) = (self.model, &self.cons);
+            let cols = (0..n_contacts).map(|k| cons.block_columns(model, k));
             gather_rows(g, c, per, &active, cols, &mut self.sub);
             let s = &self.settings;
             let sub = &self.sub;
@@ -658,7 +658,7 @@ impl<'m> Simulator<'m> {
     /// a growing set of contacts; `true` with a strictly feasible start in `self.newton.v`.
     fn phase1_dense(&mut self, margin: f64, pyramid: bool) -> bool {
         let friction = self.cons.friction;
-        let n_contacts = self.cons.contacts.len();
+        let n_contacts = self.cons.n_blocks();
         let s = &self.settings;
         // The rows (the inscribed pyramid's for the cone) and the margin of each.
         let (g, _, c0) = if pyramid {
@@ -669,7 +669,7 @@ impl<'m> Simulator<'m> {
         let per = g.rows.checked_div(n_contacts).unwrap_or(1);
         let row_margin: Vec<f64> = (0..g.rows)
             .map(|r| {
-                let mu = self.cons.contacts[r / per].mu;
+                let mu = self.cons.block_mu(r / per);
                 margin * friction.phi_weight(mu, if pyramid { 0 } else { r % per })
             })
             .collect();
@@ -690,8 +690,8 @@ impl<'m> Simulator<'m> {
             if round == PHASE1_ROUNDS {
                 active.iter_mut().for_each(|a| *a = true);
             }
-            let model = self.model;
-            let cols = self.cons.contacts.iter().map(|c| model.pair_columns(c.pair));
+            let (model, cons) = (self.model, &self.cons);
+            let cols = (0..n_contacts).map(|k| cons.block_columns(model, k));
             gather_rows(g, &shifted, per, &active, cols, &mut self.sub);
             let sub = &self.sub;
             let o = dense_qp::solve_until(
@@ -745,9 +745,9 @@ impl<'m> Simulator<'m> {
         let rpc = friction.rows_per_contact();
         let s = &self.settings;
         let mut c = self.bar.c.clone();
-        for (k, contact) in self.cons.contacts.iter().enumerate() {
+        for k in 0..self.cons.n_blocks() {
             for r in 0..rpc {
-                c[k * rpc + r] -= margin * friction.phi_weight(contact.mu, r);
+                c[k * rpc + r] -= margin * friction.phi_weight(self.cons.block_mu(k), r);
             }
         }
         let o = exact_clarabel::solve(
@@ -774,7 +774,7 @@ impl<'m> Simulator<'m> {
         let n = self.model.n_v;
         self.p1_g.reset(0, n);
         self.p1_c.clear();
-        for k in 0..self.cons.contacts.len() {
+        for k in 0..self.cons.n_blocks() {
             for signs in 0..per {
                 let sign = |r: usize| if (signs >> (r - 1)) & 1 == 1 { -1.0 } else { 1.0 };
                 let base = k * rpc;
@@ -794,8 +794,8 @@ impl<'m> Simulator<'m> {
                 self.p1_g.rows += 1;
             }
         }
-        let model = self.model;
-        self.p1_pattern.rebuild(self.cons.contacts.iter().map(|c| model.pair_columns(c.pair)), per);
+        let (model, cons) = (self.model, &self.cons);
+        self.p1_pattern.rebuild((0..cons.n_blocks()).map(|k| cons.block_columns(model, k)), per);
     }
 
     /// Impulses per row of the smoothed solution (the barrier's, [`Cone::impulses`]).

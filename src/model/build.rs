@@ -13,6 +13,10 @@ struct Ctx {
     plane: Plane,
 }
 
+/// `contacts.limit_tolerance` when the task gives none (m or rad): more than an object coordinate
+/// moves in one step of the reference tasks.
+const DEFAULT_LIMIT_TOLERANCE: f64 = 0.2;
+
 /// An elementary joint as specified, before its fields are checked.
 struct ElementarySpec {
     name: String,
@@ -187,6 +191,13 @@ pub(super) fn build(spec: &ModelSpec, body: &dyn Fn(usize) -> String) -> Result<
         geometries,
         pairs,
         max_distance,
+        limit_tolerance: match spec.contacts.limit_tolerance {
+            Some(t) => {
+                check_positive("contacts.limit_tolerance", t)?;
+                t
+            }
+            None => DEFAULT_LIMIT_TOLERANCE,
+        },
         n_q,
         n_v,
         n_u_obj,

@@ -51,8 +51,9 @@ pub struct Joint {
     pub q_index: usize,
     /// Index of its (first) velocity coordinate in `v`.
     pub v_index: usize,
-    /// Position limits `[lower, upper]` (m or rad); `[-inf, inf]` when unlimited. Limits are
-    /// not part of the dynamics; samplers and planners respect them.
+    /// Position limits `[lower, upper]` (m or rad); `[-inf, inf]` when unlimited. A robot
+    /// joint's are not part of the dynamics (samplers and planners respect them); an object
+    /// joint's are constraints of the step near them (`contacts.limit_tolerance`).
     pub limits: [f64; 2],
     /// Stiffness of the position controller (N/m or N m/rad), robots only; `0` for objects.
     pub kp: f64,

@@ -61,6 +61,9 @@ pub struct Model {
     pub pairs: Vec<ContactPair>,
     /// Contact detection distance (m); `inf` when unlimited.
     pub max_distance: f64,
+    /// Detection tolerance of object joint limits (m or rad): a limit takes part in a step when
+    /// its coordinate starts at most this far from it.
+    pub limit_tolerance: f64,
     /// Number of position coordinates.
     pub n_q: usize,
     /// Number of velocity coordinates.
@@ -239,6 +242,16 @@ impl Model {
     /// Whether the gravity force depends on `q`.
     pub fn gravity_varies(&self) -> bool {
         self.gravity_varies
+    }
+
+    /// Whether some object joint (prismatic or revolute) has a finite limit: the step then
+    /// constrains it ([`crate::dynamics::Constraints`]).
+    pub fn has_object_limits(&self) -> bool {
+        self.joints.iter().any(|j| {
+            self.bodies[j.body].role == Role::Object
+                && j.kind != JointKind::Ball
+                && j.limits.iter().any(|x| x.is_finite())
+        })
     }
 
     /// Whether some object body moves with another (a link of an articulated object).

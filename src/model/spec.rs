@@ -244,6 +244,11 @@ pub struct ContactsSpec {
     /// unlimited (every pair always counts; the smoothed force acts at any distance).
     #[serde(default)]
     pub max_distance: Option<f64>,
+    /// Detection tolerance of object joint limits (m or rad), > 0: a limit takes part in a step
+    /// (a constraint of the exact step, a barrier of the smoothed one) only when the coordinate
+    /// is at most this far from it at the step's start. Default 0.2.
+    #[serde(default)]
+    pub limit_tolerance: Option<f64>,
 }
 
 fn yes() -> bool {
@@ -258,6 +263,7 @@ impl Default for ContactsSpec {
             include: Vec::new(),
             exclude_ancestors: false,
             max_distance: None,
+            limit_tolerance: None,
         }
     }
 }
