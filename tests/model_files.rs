@@ -892,3 +892,80 @@ fn huge_numbers_in_a_model_file_are_errors_naming_the_element() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// ---------------------------------------------------------------------------------------------
+// A model file with several root links: Drake's planar gripper, one weld per finger base.
+
+const GRIPPER: &str = "../../../planners/models/planar_gripper.sdf";
+
+/// Drake's `WeldGripperFrames`: base k at `RollPitchYaw(a_k, 0, 0) * Translation(0, 0, 0.19)`.
+const FINGER_ANGLES_DEG: [f64; 3] = [60.0, 180.0, 300.0];
+
+fn gripper_welds() -> String {
+    let mut s = String::from("welds = { ");
+    for (k, a) in FINGER_ANGLES_DEG.iter().enumerate() {
+        let r = a.to_radians();
+        let (y, z) = (-0.19 * r.sin(), 0.19 * r.cos());
+        s += &format!("finger{}_base = {{ xyz = [0.0, {y}, {z}], rpy_deg = [{a}, 0.0, 0.0] }}, ", k + 1);
+    }
+    s.truncate(s.len() - 2);
+    s + " }"
+}
+
+#[test]
+fn several_root_links_take_one_weld_each() {
+    let e = entry(&format!("file = \"{GRIPPER}\"\n{}\nkp = 1.0", gripper_welds()));
+    // The link boxes of different fingers (box-box pairs, not supported yet) left out.
+    let boxes = |k: usize| format!("finger{k}_link2/link2_collision");
+    let exclude = vec![[boxes(1), boxes(2)], [boxes(1), boxes(3)], [boxes(2), boxes(3)]];
+    let m = build_with(&[e], ContactsSpec { exclude, ..ContactsSpec::default() }).unwrap();
+    // Fingertip spheres against other fingers' spheres and boxes: 3 + 6 pairs.
+    assert_eq!(m.pairs.len(), 9);
+    let names: Vec<&str> = m.robot_joints().iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "finger1_BaseJoint",
+            "finger1_MidJoint",
+            "finger2_BaseJoint",
+            "finger2_MidJoint",
+            "finger3_BaseJoint",
+            "finger3_MidJoint"
+        ]
+    );
+    // At q = 0 each fingertip sphere is at the file's model-frame point (0, 0, -0.13 - 0.0263)
+    // carried by its base's weld: Rx(a) (0, 0, 0.19 - 0.1563).
+    let tip = |m: &Model, q: &[f64], k: usize| {
+        m.geometry_pose(&frames(m, q), geometry(m, &format!("finger{k}_tip_link/tip_sphere_collision"))).pos.re()
+    };
+    let q0 = vec![0.0; 6];
+    for (k, a) in FINGER_ANGLES_DEG.iter().enumerate() {
+        let theirs = iso([0.0; 3], [a.to_radians(), 0.0, 0.0]) * Point3::new(0.0, 0.0, 0.19 - 0.1563);
+        assert!(close(tip(&m, &q0, k + 1), theirs.coords, 1e-12), "finger {}: {:?}", k + 1, tip(&m, &q0, k + 1));
+    }
+    // The fingers are separate trees: moving finger 2 leaves fingers 1 and 3 where they were.
+    let q = [0.0, 0.0, 0.4, -0.7, 0.0, 0.0];
+    assert!(close(tip(&m, &q, 1), Vector3::from(tip(&m, &q0, 1)), 1e-15));
+    assert!(close(tip(&m, &q, 3), Vector3::from(tip(&m, &q0, 3)), 1e-15));
+    assert!(!close(tip(&m, &q, 2), Vector3::from(tip(&m, &q0, 2)), 1e-3));
+}
+
+#[test]
+fn welds_must_name_every_root_link_and_nothing_else() {
+    let err = |fields: &str| {
+        let e = entry(&format!("file = \"{GRIPPER}\"\n{fields}\nkp = 1.0"));
+        build(&[e]).unwrap_err()
+    };
+    let two = "welds = { finger1_base = {}, finger2_base = {} }";
+    let e = err(two);
+    has(&e, &["models[0].welds.finger3_base", "every root link"]);
+    let e = err("welds = { finger1_base = {}, finger2_base = {}, finger3_base = {}, palm = {} }");
+    has(&e, &["models[0].welds.palm", "not a root link", "finger1_base"]);
+    let e = err("weld = {}\nwelds = { finger1_base = {}, finger2_base = {}, finger3_base = {} }");
+    has(&e, &["models[0].welds", "either `weld` or `welds`"]);
+    let e = err("welds = { finger1_base = { xyz = [0.0] }, finger2_base = {}, finger3_base = {} }");
+    has(&e, &["models[0].welds.finger1_base.xyz", "expected 3 values"]);
+    // One weld for a file with several roots names them.
+    let e = err("weld = {}");
+    has(&e, &["finger1_base", "finger2_base", "welds"]);
+}

@@ -41,8 +41,9 @@ fn pose_finite(at: &str, what: &str, p: &Pose<f64>) -> Result<(), Fail> {
     finite(at, what, &v)
 }
 
-fn weld_pose(index: usize, w: &WeldSpec) -> Result<(Vec<f64>, Option<Vec<f64>>), Fail> {
-    let f = |k: &str| format!("models[{index}].weld.{k}");
+/// The position and orientation of weld `w`, whose fields are named `{field}.xyz` and so on.
+fn weld_pose(field: &str, w: &WeldSpec) -> Result<(Vec<f64>, Option<Vec<f64>>), Fail> {
+    let f = |k: &str| format!("{field}.{k}");
     let xyz = w.xyz.clone().unwrap_or_else(|| vec![0.0; 3]);
     super::check_vec(&f("xyz"), &xyz, 3).map_err(Fail::Field)?;
     let rpy = match (&w.rpy, &w.rpy_deg) {
@@ -67,7 +68,9 @@ fn weld_pose(index: usize, w: &WeldSpec) -> Result<(Vec<f64>, Option<Vec<f64>>),
 }
 
 /// The link tree: for each link its parent joint (index into `raw.joints`), and the root link.
-fn tree(raw: &RawModel, welded: bool) -> Result<(usize, Vec<Option<usize>>), Fail> {
+/// `several_roots`: the entry welds each root link (`welds`), so the links may form several
+/// trees.
+fn tree(raw: &RawModel, welded: bool, several_roots: bool) -> Result<(usize, Vec<Option<usize>>), Fail> {
     let mut index: HashMap<&str, usize> = HashMap::new();
     for (i, l) in raw.links.iter().enumerate() {
         if l.name.is_empty() {
@@ -129,10 +132,13 @@ fn tree(raw: &RawModel, welded: bool) -> Result<(usize, Vec<Option<usize>>), Fai
                 "the joints form a cycle: every link has a parent joint (no root link)".into(),
             ));
         }
+        [r, ..] if several_roots => *r,
         _ => {
             let names: Vec<&str> = roots.iter().map(|&r| raw.links[r].name.as_str()).collect();
             return Err(Fail::File(format!(
-                "several root links (links that are no joint's child): {names:?}; the links must form one tree"
+                "several root links (links that are no joint's child): {names:?}; the links must form one tree, \
+                 or, for a robot, give each root link a weld: `welds = {{ {} = {{ xyz = [..], rpy = [..] }}, .. }}`",
+                names[0]
             )));
         }
     };
@@ -183,7 +189,7 @@ impl Entry<'_> {
         format!("models[{}].{k}", self.index)
     }
     fn welded(&self) -> bool {
-        self.spec.weld.is_some()
+        self.spec.weld.is_some() || self.spec.welds.is_some()
     }
 }
 
@@ -195,8 +201,11 @@ pub(super) fn convert(
     index: usize,
     raw: &RawModel,
 ) -> Result<(Vec<BodySpec>, Vec<Skipped>), Fail> {
-    let (root, parent_joint) = tree(raw, spec.weld.is_some())?;
+    let several = spec.welds.is_some();
+    let (root, parent_joint) = tree(raw, spec.weld.is_some() || several, several)?;
     let entry = check_entry(spec, index, raw)?;
+    let roots: Vec<usize> = (0..raw.links.len()).filter(|&i| parent_joint[i].is_none()).collect();
+    check_welds(&entry, raw, &roots)?;
     let mut bodies = Vec::new();
     let mut skipped = Vec::new();
     if !entry.welded() && (raw.links.len() > 1 || parent_joint[root].is_some()) {
@@ -210,7 +219,7 @@ pub(super) fn convert(
             "the object has one link and no joint (a free body): there is no joint to give a spring",
         )));
     }
-    for li in link_order(raw, root) {
+    for li in link_order(raw, if several { &roots } else { std::slice::from_ref(&root) }) {
         let link = &raw.links[li];
         let mass = if entry.welded() { MassProps::default() } else { object_mass(link)? };
         let (shapes, friction) = link_shapes(&entry, link, mass.com, &mut skipped)?;
@@ -297,11 +306,34 @@ fn check_kp(entry: &Entry, raw: &RawModel) -> Result<(), Fail> {
     Ok(())
 }
 
-/// The links in body order: the root first, then the child of each joint in file order.
-fn link_order(raw: &RawModel, root: usize) -> Vec<usize> {
-    let mut order = vec![root];
-    order.extend(raw.joints.iter().map(|j| raw.links.iter().position(|l| l.name == j.child).unwrap_or(root)));
+/// The links in body order: the roots first, then the child of each joint in file order.
+fn link_order(raw: &RawModel, roots: &[usize]) -> Vec<usize> {
+    let mut order = roots.to_vec();
+    order.extend(raw.joints.iter().filter_map(|j| raw.links.iter().position(|l| l.name == j.child)));
     order
+}
+
+/// `welds` (excluding `weld`) names every root link of the file and nothing else.
+fn check_welds(entry: &Entry, raw: &RawModel, roots: &[usize]) -> Result<(), Fail> {
+    let Some(welds) = &entry.spec.welds else { return Ok(()) };
+    if entry.spec.weld.is_some() {
+        return Err(Fail::Field(FieldError::new(entry.field("welds"), "given", "give either `weld` or `welds`, not both")));
+    }
+    let names: Vec<&str> = roots.iter().map(|&r| raw.links[r].name.as_str()).collect();
+    if let Some(other) = welds.keys().find(|k| !names.contains(&k.as_str())) {
+        return Err(Fail::Field(FieldError::new(
+            entry.field(&format!("welds.{other}")),
+            other,
+            format!("not a root link of the file (its root links: {names:?})"),
+        )));
+    }
+    if let Some(missing) = names.iter().find(|n| !welds.contains_key(**n)) {
+        return Err(Fail::Field(FieldError::missing(
+            entry.field(&format!("welds.{missing}")),
+            format!("`welds` gives every root link a pose (the file's root links: {names:?})"),
+        )));
+    }
+    Ok(())
 }
 
 /// The mass properties of a body: none for robot links (massless in the quasi-dynamic model).
@@ -460,7 +492,11 @@ fn welded_root(
     friction: f64,
     shapes: Vec<ShapeSpec>,
 ) -> Result<BodySpec, Fail> {
-    let (xyz, rpy) = weld_pose(entry.index, entry.spec.weld.as_ref().unwrap_or(&WeldSpec::default()))?;
+    let (field, weld) = match entry.spec.welds.as_ref().and_then(|w| w.get(&link.name)) {
+        Some(w) => (entry.field(&format!("welds.{}", link.name)), w.clone()),
+        None => (entry.field("weld"), entry.spec.weld.clone().unwrap_or_default()),
+    };
+    let (xyz, rpy) = weld_pose(&field, &weld)?;
     Ok(BodySpec { origin: Some(xyz), rpy, ..link_body(link, friction, shapes) })
 }
 

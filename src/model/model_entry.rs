@@ -18,6 +18,11 @@ pub struct ModelFileSpec {
     /// (several links, or a joint to the world; massless links fold into their only child).
     #[serde(default)]
     pub weld: Option<WeldSpec>,
+    /// One weld per root link, for a file with several (Drake's `planar_gripper.sdf` has three
+    /// finger bases): a table from the file's root link names to poses, naming every root link;
+    /// the model is a robot. Excludes `weld`.
+    #[serde(default)]
+    pub welds: Option<std::collections::BTreeMap<String, WeldSpec>>,
     /// Stiffness of the robot joints (N m/rad for revolute, N/m for prismatic joints), finite
     /// and > 0: one number for every joint, or a table from the file's joint names to numbers
     /// naming every movable joint (`kp = { j1 = 400.0, j2 = 300.0 }`); required for a robot
