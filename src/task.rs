@@ -3,7 +3,10 @@
 //! This is the configuration boundary: it parses, validates (naming file, field and value on
 //! every error) and hands typed pieces to the layers below.
 
+mod goal_points;
 mod items;
+
+pub use goal_points::{GoalPointSpec, read_goal_points, resolve_goal_points};
 
 use crate::dynamics::DynamicsSettings;
 use crate::model::{
@@ -33,8 +36,13 @@ pub const PLANAR_HAND: &str = include_str!("../planners/planar_hand.toml");
 pub struct QuerySpec {
     /// Start configuration, the full `q` (objects then robots).
     pub start: Vec<f64>,
-    /// Goal object pose `q_u` (`n_u_obj` values).
-    pub goal: Vec<f64>,
+    /// Goal object pose `q_u` (`n_u_obj` values); or `goal_points` instead.
+    #[serde(default)]
+    pub goal: Option<Vec<f64>>,
+    /// A goal on points of object bodies instead of a pose (`[[query.goal_points]]`: `body`,
+    /// `point`, `target`, `weight`; [`GoalPointSpec`]): what a rope needs, its shape.
+    #[serde(default)]
+    pub goal_points: Option<Vec<GoalPointSpec>>,
     /// Bounds `[lower, upper]` of each object sampling coordinate, one per object tangent
     /// coordinate: the coordinate itself for a scalar one (m, rad), roll, pitch, yaw (rad,
     /// `R = Rz(yaw) Ry(pitch) Rx(roll)`) for a quaternion block. Subgoals are drawn uniformly in
@@ -42,7 +50,8 @@ pub struct QuerySpec {
     /// not checked: the box is where subgoals are drawn).
     pub object_bounds: Vec<[f64; 2]>,
     /// Diagonal of the weight `W` of the object distance `e' W e` (`e` the tangent-space error
-    /// `x_g (-) x`), each >= 0, one per object tangent coordinate; default all 1.
+    /// `x_g (-) x`), each >= 0, one per object tangent coordinate; default all 1. With
+    /// `goal_points`, the weights of the distance to subgoals (the planner's exploration).
     #[serde(default)]
     pub goal_weights: Option<Vec<f64>>,
 }
@@ -90,8 +99,11 @@ pub struct TaskFile {
 pub struct Query {
     /// Start configuration.
     pub start: Vec<f64>,
-    /// Goal object pose.
+    /// Goal object pose; with goal points, a pose that meets them (solved from the start's,
+    /// [`crate::goal::PointGoal::solve_pose`]).
     pub goal: Vec<f64>,
+    /// Goal points (empty: the goal is the pose).
+    pub goal_points: Vec<crate::goal::GoalPoint>,
     /// Object coordinate bounds.
     pub object_bounds: Vec<[f64; 2]>,
     /// Diagonal of `W`.
@@ -356,7 +368,6 @@ fn validate_query(model: &Model, q: &QuerySpec) -> Result<Query, FieldError> {
     let layout = model.object_layout();
     check_vec("query.start", &q.start, model.n_q)?;
     layout.check_pose("query.start", &q.start[..model.n_u_obj])?;
-    layout.check_pose("query.goal", &q.goal)?;
     check_bounds(
         "query.object_bounds",
         &q.object_bounds,
@@ -373,14 +384,53 @@ fn validate_query(model: &Model, q: &QuerySpec) -> Result<Query, FieldError> {
         }
         None => vec![1.0; model.n_v_obj],
     };
-    check_scalar_bounds(&layout, &q.goal, &q.object_bounds, |q, v, g, b| {
-        FieldError::new(format!("query.goal[{q}]"), g, format!("outside query.object_bounds[{v}] = {b:?}"))
-    })?;
     let mut start = q.start.clone();
     layout.normalize(&mut start[..model.n_u_obj]);
-    let mut goal = q.goal.clone();
-    layout.normalize(&mut goal);
-    Ok(Query { start, goal, object_bounds: q.object_bounds.clone(), goal_weights: weights })
+    let (goal, goal_points) = match (&q.goal, &q.goal_points) {
+        (Some(_), Some(_)) => {
+            return Err(FieldError::new(
+                "query.goal_points",
+                "given",
+                "give either query.goal or query.goal_points, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(FieldError::missing(
+                "query.goal",
+                format!("the goal object pose ({} values), or query.goal_points", model.n_u_obj),
+            ));
+        }
+        (Some(goal), None) => {
+            layout.check_pose("query.goal", goal)?;
+            check_scalar_bounds(&layout, goal, &q.object_bounds, |q, v, g, b| {
+                FieldError::new(
+                    format!("query.goal[{q}]"),
+                    g,
+                    format!("outside query.object_bounds[{v}] = {b:?}"),
+                )
+            })?;
+            let mut goal = goal.clone();
+            layout.normalize(&mut goal);
+            (goal, Vec::new())
+        }
+        (None, Some(specs)) => {
+            let points = resolve_goal_points(model, "query.goal_points", specs)?;
+            (pose_meeting(model, &points, &start, &q.object_bounds), points)
+        }
+    };
+    Ok(Query { start, goal, goal_points, object_bounds: q.object_bounds.clone(), goal_weights: weights })
+}
+
+/// A pose meeting goal points `points`, solved from the object pose of `start` within `bounds`.
+fn pose_meeting(
+    model: &Model,
+    points: &[crate::goal::GoalPoint],
+    start: &[f64],
+    bounds: &[[f64; 2]],
+) -> Vec<f64> {
+    let goal = crate::goal::PointGoal::new(std::sync::Arc::new(model.clone()), points.to_vec())
+        .expect("resolve_goal_points checked the points");
+    goal.solve_pose(&model.object_layout(), &start[..model.n_u_obj], bounds)
 }
 
 /// Checks the scalar coordinates of the object pose `x` against `bounds` (indexed by tangent
@@ -405,8 +455,29 @@ fn check_scalar_bounds(
 
 impl Task {
     /// The goal cost for an object goal pose (`n_u_obj` values; the task's weights).
+    ///
+    /// With goal points (`[query] goal_points`) the cost is theirs and `goal` a pose that meets
+    /// them (the query's `goal`).
     pub fn goal_cost(&self, goal: &[f64]) -> crate::goal::GoalCost {
-        crate::goal::GoalCost::new(self.model.object_layout(), goal.to_vec(), self.query.goal_weights.clone())
+        let (layout, weights) = (self.model.object_layout(), self.query.goal_weights.clone());
+        if self.query.goal_points.is_empty() {
+            return crate::goal::GoalCost::new(layout, goal.to_vec(), weights);
+        }
+        let points = crate::goal::PointGoal::new(
+            std::sync::Arc::new(self.model.clone()),
+            self.query.goal_points.clone(),
+        )
+        .expect("the task checked its goal points");
+        crate::goal::GoalCost::on_points(layout, goal.to_vec(), weights, points)
+    }
+
+    /// Replaces the goal by goal points (`--goal-points`; `field` names them in errors): the
+    /// query's `goal` becomes a pose that meets them.
+    pub fn set_goal_points(&mut self, field: &str, specs: &[GoalPointSpec]) -> Result<(), FieldError> {
+        let points = resolve_goal_points(&self.model, field, specs)?;
+        self.query.goal = pose_meeting(&self.model, &points, &self.query.start, &self.query.object_bounds);
+        self.query.goal_points = points;
+        Ok(())
     }
 
     /// The refinement problem towards `goal` (the task's joint limits, sampler, one-step

@@ -936,12 +936,19 @@ fn several_root_links_take_one_weld_each() {
     // At q = 0 each fingertip sphere is at the file's model-frame point (0, 0, -0.13 - 0.0263)
     // carried by its base's weld: Rx(a) (0, 0, 0.19 - 0.1563).
     let tip = |m: &Model, q: &[f64], k: usize| {
-        m.geometry_pose(&frames(m, q), geometry(m, &format!("finger{k}_tip_link/tip_sphere_collision"))).pos.re()
+        m.geometry_pose(&frames(m, q), geometry(m, &format!("finger{k}_tip_link/tip_sphere_collision")))
+            .pos
+            .re()
     };
     let q0 = vec![0.0; 6];
     for (k, a) in FINGER_ANGLES_DEG.iter().enumerate() {
         let theirs = iso([0.0; 3], [a.to_radians(), 0.0, 0.0]) * Point3::new(0.0, 0.0, 0.19 - 0.1563);
-        assert!(close(tip(&m, &q0, k + 1), theirs.coords, 1e-12), "finger {}: {:?}", k + 1, tip(&m, &q0, k + 1));
+        assert!(
+            close(tip(&m, &q0, k + 1), theirs.coords, 1e-12),
+            "finger {}: {:?}",
+            k + 1,
+            tip(&m, &q0, k + 1)
+        );
     }
     // The fingers are separate trees: moving finger 2 leaves fingers 1 and 3 where they were.
     let q = [0.0, 0.0, 0.4, -0.7, 0.0, 0.0];

@@ -6,7 +6,7 @@ use contactplan::log::{Recorder, Wakeup};
 use contactplan::task::Task;
 use contactplan::trajectory::Trajectory;
 use std::net::{SocketAddr, ToSocketAddrs};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -300,6 +300,64 @@ pub fn object_pose(
     let mut v = v;
     m.object_layout().normalize(&mut v);
     Ok(v)
+}
+
+/// The goal flags of the commands that take a goal.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct GoalArgs {
+    /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
+    #[arg(long, allow_hyphen_values = true)]
+    pub goal: Option<String>,
+    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z
+    /// [default: --goal]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
+    pub goal_rpy: Option<String>,
+    /// Goal points instead of a pose: a JSON array of {"body", "point", "target", "weight"}, the
+    /// fields of [query] goal_points [default: the task file's goal]
+    #[arg(long, value_name = "FILE.json", conflicts_with_all = ["goal", "goal_rpy"])]
+    pub goal_points: Option<PathBuf>,
+}
+
+impl GoalArgs {
+    /// Applies the flags to `task` and returns the goal pose: `--goal-points` makes the goal
+    /// those points (the pose then one that meets them), `--goal` / `--goal-rpy` a pose (also
+    /// for a task whose file gives goal points); neither keeps the task's goal.
+    pub fn apply(&self, task: &mut contactplan::task::Task) -> Result<Vec<f64>> {
+        if let Some(path) = &self.goal_points {
+            let specs =
+                contactplan::task::read_goal_points(path).map_err(|e| anyhow!("--goal-points: {e}"))?;
+            task.set_goal_points(&format!("--goal-points {}", path.display()), &specs)
+                .map_err(|e| anyhow!("{e}"))?;
+            return Ok(task.query.goal.clone());
+        }
+        if self.goal.is_some() || self.goal_rpy.is_some() {
+            task.query.goal_points.clear();
+        }
+        goal_pose(task, self.goal.as_deref(), self.goal_rpy.as_deref())
+    }
+}
+
+/// The goal as text: the pose, or with goal points their number and the pose that meets them.
+pub fn goal_text(task: &Task, goal_pose: &[f64]) -> String {
+    let v = super::format::vector(goal_pose);
+    match task.query.goal_points.len() {
+        0 => v,
+        n => format!("{} (met at {v})", contactplan::text::plural(n, "goal point")),
+    }
+}
+
+/// The goal points as JSON (`null` for a pose goal): body name, point and target (3D, m),
+/// weight.
+pub fn goal_points_json(task: &Task) -> serde_json::Value {
+    if task.query.goal_points.is_empty() {
+        return serde_json::Value::Null;
+    }
+    let points = task.query.goal_points.iter().map(|p| {
+        serde_json::json!({
+            "body": task.model.bodies[p.body].name, "point": p.point, "target": p.target, "weight": p.weight,
+        })
+    });
+    serde_json::Value::Array(points.collect())
 }
 
 /// The goal pose from `--goal` (object coordinates: a quaternion `qw, qx, qy, qz` then the

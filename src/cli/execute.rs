@@ -1,7 +1,7 @@
 //! `contactplan execute`: runs a trajectory in the second-order simulator and reports how far the
 //! object ends from the plan and from the goal.
 
-use super::common::{Interrupt, goal_pose, load_trajectory, print_json, progress_bar};
+use super::common::{Interrupt, load_trajectory, print_json, progress_bar};
 use super::format::{fixed, num, plural};
 use anyhow::{Result, anyhow, bail};
 use contactplan::execute::{
@@ -87,12 +87,9 @@ pub struct ExecuteArgs {
     /// Ignore the joints' effort limits (the torques are not clamped).
     #[arg(long)]
     no_effort_limits: bool,
-    /// Goal object pose the final state is measured against [default: the task's query.goal].
-    #[arg(long, allow_hyphen_values = true)]
-    goal: Option<String>,
-    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad).
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
-    goal_rpy: Option<String>,
+    /// The goal: --goal, --goal-rpy or --goal-points.
+    #[command(flatten)]
+    goal: super::common::GoalArgs,
     /// Write an MCAP log replaying the executed trajectory and, translucent beside it, the planned
     /// one on `/scene` (their object-space lines on `/tree`); its folder must exist [default: no
     /// log].
@@ -118,8 +115,8 @@ pub fn run(a: ExecuteArgs) -> Result<()> {
     super::common::set_quiet(a.quiet);
     super::output::check_optional("--log", a.log.as_deref())?;
     super::output::check_optional("--states", a.states.as_deref())?;
-    let (traj, task) = load_trajectory(&a.trajectory, a.task.as_deref())?;
-    let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
+    let (traj, mut task) = load_trajectory(&a.trajectory, a.task.as_deref())?;
+    let goal = a.goal.apply(&mut task)?;
     let opts = options(&a, &task, &traj, goal)?;
     let interrupt = Interrupt::install();
     super::common::hint("executing: started (Ctrl-C stops it and reports the steps done)");

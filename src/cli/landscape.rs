@@ -1,7 +1,7 @@
 //! `contactplan landscape`: cost landscapes over two robot coordinates (report Figs. 1-5, 10-12).
 
 use super::common::{
-    finite_or_null, goal_pose, load_task, named, object_and_goal_outlines, object_pose, parse_vec,
+    finite_or_null, load_task, named, object_and_goal_outlines, object_pose, parse_vec,
     plane_translation_axes, print_json, progress_bar, robot_unit, with_threads,
 };
 use super::format::{num, vector};
@@ -26,13 +26,9 @@ pub struct LandscapeArgs {
     /// Object pose x, comma-separated [default: the object part of the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     x: Option<String>,
-    /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
-    #[arg(long, allow_hyphen_values = true)]
-    goal: Option<String>,
-    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z
-    /// [default: --goal]
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
-    goal_rpy: Option<String>,
+    /// The goal: --goal, --goal-rpy or --goal-points.
+    #[command(flatten)]
+    goal: super::common::GoalArgs,
     /// Cost of each cell: `analytic` (the goal cost after one smoothed step with the command u = q,
     /// at --kappa) or `randomized` (the mean or soft-min goal cost after exact rollouts of u = q +
     /// w, w ~ N(0, sigma_u^2), --samples per cell).
@@ -118,10 +114,10 @@ pub fn run(a: LandscapeArgs) -> Result<()> {
     super::output::check_output("--out", &a.out)?;
     super::output::check_optional("--csv", a.csv.as_deref())?;
     super::common::check_threads(a.threads)?;
-    let task = load_task(a.task.as_deref())?;
+    let mut task = load_task(a.task.as_deref())?;
+    let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..task.model.n_u_obj])?;
+    let goal_pose = a.goal.apply(&mut task)?;
     let m = &task.model;
-    let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;
-    let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     if m.n_a < 2 {
         return Err(anyhow!("--task {}: a landscape needs two robot coordinates", task.origin));
     }

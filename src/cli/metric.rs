@@ -1,8 +1,6 @@
 //! `contactplan metric`: the n-best metric of any set of configurations.
 
-use super::common::{
-    finite_or_null, flag_error, goal_pose, load_task, object_pose, print_json, with_threads,
-};
+use super::common::{finite_or_null, flag_error, load_task, object_pose, print_json, with_threads};
 use super::format::{fixed, num, vector};
 use anyhow::{Context, Result, anyhow};
 use contactplan::model::Model;
@@ -21,13 +19,9 @@ pub struct MetricArgs {
     /// task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     x: Option<String>,
-    /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
-    #[arg(long, allow_hyphen_values = true)]
-    goal: Option<String>,
-    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z
-    /// [default: --goal]
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
-    goal_rpy: Option<String>,
+    /// The goal: --goal, --goal-rpy or --goal-points.
+    #[command(flatten)]
+    goal: super::common::GoalArgs,
     /// JSON file of configurations: the output of `contactplan sample --json`, an array of
     /// configurations, or `{"configs": [...]}`; each a full state q or robot coordinates only (or
     /// an object with a `q` field) (required).
@@ -100,7 +94,8 @@ fn inadmissible(adm: &mut Admissible<'_>, m: &Model, names: &[String], q: &[f64]
 pub fn run(a: MetricArgs) -> Result<()> {
     super::common::set_quiet(a.quiet);
     super::common::check_threads(a.threads)?;
-    let task = load_task(a.task.as_deref())?;
+    let mut task = load_task(a.task.as_deref())?;
+    let goal_pose = a.goal.apply(&mut task)?;
     let m = &task.model;
     let file = a.configs.display().to_string();
     let (data, list, key) = read_configs(&a.configs)?;
@@ -109,7 +104,6 @@ pub fn run(a: MetricArgs) -> Result<()> {
         None => None,
     };
     // The flags before the configurations' contents.
-    let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     let mut adm = Admissible::new(m, m.robot_limits(), -PENETRATION_TOLERANCE);
     let qs = configurations(&task, &mut adm, &list, &format!("{file}: {key}"), x_flag.as_deref())?;
     // `sample --json` records its goal: say so when this evaluation uses another one.

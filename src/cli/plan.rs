@@ -1,8 +1,7 @@
 //! `contactplan plan`: the global planner, the project's main job.
 
 use super::common::{
-    Interrupt, LiveArgs, finite_or_null, flag_error, goal_pose, load_task, named, parse_vec, print_json,
-    with_threads,
+    Interrupt, LiveArgs, finite_or_null, flag_error, load_task, named, parse_vec, print_json, with_threads,
 };
 use super::format::{fixed, num, plural, plural_noun, vector};
 use anyhow::{Result, anyhow};
@@ -27,13 +26,9 @@ pub struct PlanArgs {
     /// Start: the full state q, comma-separated [default: the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     start: Option<String>,
-    /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
-    #[arg(long, allow_hyphen_values = true)]
-    goal: Option<String>,
-    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z
-    /// [default: --goal]
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
-    goal_rpy: Option<String>,
+    /// The goal: --goal, --goal-rpy or --goal-points.
+    #[command(flatten)]
+    goal: super::common::GoalArgs,
     /// Seed of every random draw.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -153,8 +148,9 @@ fn settings_from(task: &contactplan::task::Task, a: &PlanArgs) -> Result<Planner
 }
 
 pub fn run(a: PlanArgs) -> Result<()> {
-    let task = check_inputs(&a)?;
-    let job = Job::new(&a, &task)?;
+    let mut task = check_inputs(&a)?;
+    let goal = a.goal.apply(&mut task)?;
+    let job = Job::new(&a, &task, goal)?;
     if let Some(n) = a.seeds {
         let log = |seed| (!a.no_log).then(|| default_log_path(&task.model.name, seed));
         return seeds_summary(&a, n, |seed| job.run_one(seed, log(seed)), &job.interrupt.flag);
@@ -238,7 +234,7 @@ struct Run {
 
 impl<'a> Job<'a> {
     /// The start (`--start` or the task's, checked admissible), the goal and the settings.
-    fn new(a: &'a PlanArgs, task: &'a contactplan::task::Task) -> Result<Self> {
+    fn new(a: &'a PlanArgs, task: &'a contactplan::task::Task, goal: Vec<f64>) -> Result<Self> {
         let m = &task.model;
         let names = m.coordinate_names();
         let start = match a.start.as_deref() {
@@ -248,7 +244,6 @@ impl<'a> Job<'a> {
         let start_flag = if a.start.is_some() { "--start" } else { "query.start" };
         check_start(m, &task.query.object_bounds, &start, task.planner.start_penetration, start_flag)
             .map_err(|e| super::common::start_error(task, &start, e))?;
-        let goal = goal_pose(task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
         let settings = settings_from(task, a)?;
         let goal_cost = task.goal_cost(&goal);
         let interrupt = Interrupt::install();
@@ -398,6 +393,7 @@ fn print_plan_json(job: &Job, run: &Run, trajectory: Option<&(String, usize)>) {
         "task": job.task.model.name,
         "seed": job.a.seed,
         "goal": job.goal,
+        "goal_points": super::common::goal_points_json(job.task),
         "failures": result.failures,
         "nearest_time_s": result.nearest.total_s,
         "nearest_seconds_cumulative": result.nearest.cumulative_s,
@@ -413,7 +409,7 @@ fn print_plan_text(job: &Job, run: &Run, trajectory: Option<&(String, usize)>) {
     outln!(
         "start {} -> goal {} (tolerance {})",
         vector(&job.start),
-        vector(&job.goal),
+        super::common::goal_text(task, &job.goal),
         num(job.settings.tolerance)
     );
     outln!(

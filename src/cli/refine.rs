@@ -1,7 +1,7 @@
 //! `contactplan refine`: trajectory optimization of a planned trajectory (`plan --trajectory`),
 //! segment by segment, and its report; `plan --refine` runs the same after planning.
 
-use super::common::{goal_pose, print_json};
+use super::common::print_json;
 use super::format::num;
 use anyhow::{Result, anyhow, bail};
 use contactplan::dynamics::Simulator;
@@ -20,12 +20,9 @@ pub struct RefineArgs {
     /// Task file, or `planar_pushing` / `planar_hand` [default: the built-in task the trajectory names].
     #[arg(long)]
     task: Option<PathBuf>,
-    /// Goal object pose, comma-separated object coordinates [default: the task file's [query] goal].
-    #[arg(long, allow_hyphen_values = true)]
-    goal: Option<String>,
-    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad) [default: --goal].
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
-    goal_rpy: Option<String>,
+    /// The goal: --goal, --goal-rpy or --goal-points.
+    #[command(flatten)]
+    goal: super::common::GoalArgs,
     /// Write the refined trajectory, JSON (`.json`) or CSV (other extensions); its folder must
     /// exist (`--out` is the same flag) [default: none].
     #[arg(long = "trajectory", visible_alias = "out", value_name = "FILE")]
@@ -176,11 +173,11 @@ pub fn run(a: RefineArgs) -> Result<()> {
     super::output::check_optional("--trajectory", a.out.as_deref())?;
     super::output::check_optional("--plot", a.plot.as_deref())?;
     super::output::check_optional("--log", a.log.as_deref())?;
-    let (traj, task) = super::common::load_trajectory(&a.trajectory, a.task.as_deref())?;
+    let (traj, mut task) = super::common::load_trajectory(&a.trajectory, a.task.as_deref())?;
     if traj.increments > 1 {
         bail!("{}: {}", a.trajectory.display(), increments_unsupported(traj.increments));
     }
-    let goal = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
+    let goal = a.goal.apply(&mut task)?;
     // Ctrl-C and SIGTERM stop the refinement at its next safe point; the best result so far
     // (the last completed pass, or the original) is written whole, with the figure and the log.
     // The line is the readiness signal the interruption tests wait for.

@@ -1,8 +1,8 @@
 //! `contactplan sample`: the goal-conditioned contact sampler.
 
 use super::common::{
-    Interrupt, LiveArgs, finite_or_null, flag_error, goal_pose, load_task, named, object_pose, print_json,
-    progress_bar, with_threads,
+    Interrupt, LiveArgs, finite_or_null, flag_error, load_task, named, object_pose, print_json, progress_bar,
+    with_threads,
 };
 use super::format::{fixed, num, plural, vector};
 use anyhow::Result;
@@ -25,13 +25,9 @@ pub struct SampleArgs {
     /// Object pose x, comma-separated [default: the object part of the task file's [query] start].
     #[arg(long, allow_hyphen_values = true)]
     pub x: Option<String>,
-    /// Goal object pose, comma-separated object coordinates (a free body: qw, qx, qy, qz, x, y, z) [default: the task file's [query] goal].
-    #[arg(long, allow_hyphen_values = true)]
-    pub goal: Option<String>,
-    /// Goal object pose with each free body's orientation as roll, pitch, yaw (rad): r, p, y, x, y, z
-    /// [default: --goal]
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "goal")]
-    pub goal_rpy: Option<String>,
+    /// The goal: --goal, --goal-rpy or --goal-points.
+    #[command(flatten)]
+    pub goal: super::common::GoalArgs,
     /// Gradient estimator [default: the task file's [sampler] method].
     #[arg(long, value_parser = named::<Method>(Method::NAMES))]
     pub method: Option<Method>,
@@ -163,10 +159,10 @@ pub fn run(a: SampleArgs) -> Result<()> {
     super::output::check_optional("--plot", a.plot.as_deref())?;
     a.live.check()?;
     super::common::check_threads(a.threads)?;
-    let task = load_task(a.task.as_deref())?;
+    let mut task = load_task(a.task.as_deref())?;
+    let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..task.model.n_u_obj])?;
+    let goal_pose = a.goal.apply(&mut task)?;
     let m = &task.model;
-    let x = object_pose(&task, "--x", a.x.as_deref(), &task.query.start[..m.n_u_obj])?;
-    let goal_pose = goal_pose(&task, a.goal.as_deref(), a.goal_rpy.as_deref())?;
     let settings = settings_from(&task, &a)?;
     let goal = task.goal_cost(&goal_pose);
     let q = Query { task: &task, x, goal_pose, goal, settings };
@@ -324,6 +320,7 @@ fn print_sample_json(a: &SampleArgs, q: &Query, s: &Sampled, log_path: Option<Pa
         "metric_definition": METRIC_DEFINITION,
         "x": q.x,
         "goal": q.goal_pose,
+        "goal_points": super::common::goal_points_json(q.task),
         "contact": {
             "distance": settings.contact_distance,
             "in_contact": s.in_contact,
@@ -348,7 +345,13 @@ fn print_sample_json(a: &SampleArgs, q: &Query, s: &Sampled, log_path: Option<Pa
 fn print_sample_text(q: &Query, s: &Sampled, log_path: Option<PathBuf>) {
     let (m, run, settings) = (&q.task.model, &s.run, &q.settings);
     let names = m.coordinate_names();
-    outln!("task {} ({}), x = {}, goal = {}", m.name, q.task.origin, vector(&q.x), vector(&q.goal_pose));
+    outln!(
+        "task {} ({}), x = {}, goal = {}",
+        m.name,
+        q.task.origin,
+        vector(&q.x),
+        super::common::goal_text(q.task, &q.goal_pose)
+    );
     outln!(
         "{} sampler: {} x {} in {} s ({}, {} without an admissible start)",
         settings.method,

@@ -317,7 +317,11 @@ fn link_order(raw: &RawModel, roots: &[usize]) -> Vec<usize> {
 fn check_welds(entry: &Entry, raw: &RawModel, roots: &[usize]) -> Result<(), Fail> {
     let Some(welds) = &entry.spec.welds else { return Ok(()) };
     if entry.spec.weld.is_some() {
-        return Err(Fail::Field(FieldError::new(entry.field("welds"), "given", "give either `weld` or `welds`, not both")));
+        return Err(Fail::Field(FieldError::new(
+            entry.field("welds"),
+            "given",
+            "give either `weld` or `welds`, not both",
+        )));
     }
     let names: Vec<&str> = roots.iter().map(|&r| raw.links[r].name.as_str()).collect();
     if let Some(other) = welds.keys().find(|k| !names.contains(&k.as_str())) {

@@ -52,6 +52,13 @@ impl<'a> Regrasper<'a> {
     /// `q` coordinates, quaternions normalized); `None` when none was found. Draws its seed from
     /// `rng`.
     pub fn regrasp<R: Rng>(&mut self, x: &[f64], subgoal: &[f64], rng: &mut R) -> Option<Vec<f64>> {
+        let goal = self.objective.towards(subgoal);
+        self.regrasp_towards(x, &goal, rng)
+    }
+
+    /// A new robot configuration for the object at `x` towards the goal cost `goal` (a pose or
+    /// goal points); [`Regrasper::regrasp`] otherwise.
+    pub fn regrasp_towards<R: Rng>(&mut self, x: &[f64], goal: &GoalCost, rng: &mut R) -> Option<Vec<f64>> {
         match self.settings.regrasp {
             RegraspMode::None => None,
             RegraspMode::Random => {
@@ -65,12 +72,11 @@ impl<'a> Regrasper<'a> {
                 )
             }
             RegraspMode::Goal => {
-                let goal = self.objective.towards(subgoal);
                 let p = SamplerProblem {
                     model: self.model,
                     dynamics: self.dynamics,
                     x,
-                    goal: &goal,
+                    goal,
                     settings: &self.sampler,
                     trajopt: self.trajopt,
                 };
@@ -78,7 +84,7 @@ impl<'a> Regrasper<'a> {
                 let run = sampler::run(&p, seed, false, None).ok()?;
                 let qs: Vec<Vec<f64>> =
                     run.samples.iter().map(|s| x.iter().chain(&s.final_q).copied().collect()).collect();
-                let evals = evaluate_all(self.model, self.dynamics, &goal, self.trajopt, &qs);
+                let evals = evaluate_all(self.model, self.dynamics, goal, self.trajopt, &qs);
                 let best = (0..qs.len())
                     .filter(|&i| evals[i].cost_smoothed.is_finite())
                     .min_by(|&a, &b| evals[a].cost_smoothed.total_cmp(&evals[b].cost_smoothed))?;

@@ -121,6 +121,12 @@ struct Planner<'a> {
     /// The one-step objective's weights and layout (extensions and goal-conditioned regrasps);
     /// its goal is replaced by each subgoal.
     objective: GoalCost,
+    /// The objective of goal-directed extensions and regrasps: `objective` towards the goal
+    /// pose, or the goal points themselves.
+    goal_objective: GoalCost,
+    /// With goal points, each node's goal cost (the goal-directed iterations pick the node of
+    /// least cost, not the node nearest to a pose); empty otherwise.
+    goal_costs: Vec<f64>,
     /// Start positions of the object origins (coordinate index, value), per body, for
     /// `max_object_travel`.
     origins: Vec<Vec<(usize, f64)>>,
@@ -164,18 +170,21 @@ impl<'a> Planner<'a> {
                 self.index.push(Reachability::weighted(&q[..m.n_u_obj], &self.p.goal.weights))
             }
         }
+        if self.p.goal.points.is_some() {
+            self.goal_costs.push(self.p.goal.cost(&q));
+        }
         let (c, b, b_tan) = (lin.c, lin.b, lin.b_tan);
         self.nodes.push(Node { q, parent, edge, c, b, b_tan, reach, iteration, motion: Vec::new() });
         Some(self.nodes.len() - 1)
     }
 
-    fn extend(&mut self, i: usize, subgoal: &[f64], iteration: usize) -> Result<usize, PlanFailure> {
+    /// Extends node `i` with the capped command towards `goal` (a subgoal's cost, or the goal's).
+    fn extend(&mut self, i: usize, goal: &GoalCost, iteration: usize) -> Result<usize, PlanFailure> {
         let m = self.p.model;
         let no = m.n_u_obj;
         let node = &self.nodes[i];
-        let goal = self.objective.towards(subgoal);
         let cmd = capped_command(
-            &goal,
+            goal,
             &node.c[..no],
             &node.b_tan,
             &node.q[no..],
@@ -267,18 +276,18 @@ impl<'a> Planner<'a> {
         }
     }
 
-    /// A regrasp at node `i` towards `subgoal`.
+    /// A regrasp at node `i` towards `target` (a subgoal's cost, or the goal's).
     fn regrasp(
         &mut self,
         regrasper: &mut Regrasper<'_>,
         i: usize,
-        subgoal: &[f64],
+        target: &GoalCost,
         rng: &mut ChaCha8Rng,
         iteration: usize,
     ) -> Result<usize, PlanFailure> {
         let no = self.p.model.n_u_obj;
         let x = self.nodes[i].q[..no].to_vec();
-        let Some(qa) = regrasper.regrasp(&x, subgoal, rng) else {
+        let Some(qa) = regrasper.regrasp_towards(&x, target, rng) else {
             return Err(self.failures.record(PlanFailure::Regrasp));
         };
         // The regrasp must be executable: a transition motion reaches it (drawn with the run's
@@ -321,10 +330,11 @@ impl<'a> Planner<'a> {
         let (goal, s) = (self.p.goal, self.p.settings);
         let mut from = i;
         let mut prev = goal.distance(&self.nodes[i].q);
+        let target = self.goal_objective.clone();
         for _ in 0..s.connect_steps {
             tried.resize(self.nodes.len(), false);
             tried[from] = true;
-            let j = match self.extend(from, &goal.goal, iteration) {
+            let j = match self.extend(from, &target, iteration) {
                 Ok(j) => j,
                 Err(e) => return Some(e),
             };
@@ -362,6 +372,11 @@ impl<'a> Planner<'a> {
     /// A planner for `p` with an empty tree.
     fn new(p: &PlanProblem<'a>) -> Planner<'a> {
         let m = p.model;
+        let objective = GoalCost::new(
+            p.goal.layout.clone(),
+            p.goal.goal.clone(),
+            p.settings.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone()),
+        );
         Planner {
             p: *p,
             sim: Simulator::new(m, p.dynamics.clone()),
@@ -371,11 +386,12 @@ impl<'a> Planner<'a> {
             index: NearestIndex::new(p.goal.layout.clone()),
             failures: PlanFailures::default(),
             limits: m.robot_limits(),
-            objective: GoalCost::new(
-                p.goal.layout.clone(),
-                p.goal.goal.clone(),
-                p.settings.extend_weights.clone().unwrap_or_else(|| p.goal.weights.clone()),
-            ),
+            objective: objective.clone(),
+            goal_objective: match &p.goal.points {
+                Some(_) => p.goal.clone(),
+                None => objective.towards(&p.goal.goal),
+            },
+            goal_costs: Vec::new(),
             origins: m
                 .object_origins()
                 .into_iter()
@@ -409,6 +425,22 @@ impl<'a> Planner<'a> {
         x
     }
 
+    /// The node nearest to the goal among those `keep` accepts, and its distance: nearest to
+    /// the goal pose `goal` in the index, or, with goal points, the node of least goal cost
+    /// (the first of equals).
+    fn nearest_to_goal(&mut self, goal: &[f64], keep: impl Fn(usize) -> bool) -> Option<(usize, f64)> {
+        if self.p.goal.points.is_none() {
+            return self.timed_nearest(|index| index.nearest_where(goal, keep));
+        }
+        let t = Instant::now();
+        let best = (0..self.goal_costs.len())
+            .filter(|&i| keep(i))
+            .map(|i| (i, self.goal_costs[i]))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        self.nearest.total_s += t.elapsed().as_secs_f64();
+        best.map(|(i, c)| (i, c.sqrt()))
+    }
+
     /// A goal-directed iteration. Such an extension is deterministic, so each node makes at most
     /// one (`tried`). When the node nearest to the goal has tried, a regrasp there (at most
     /// `goal_regrasps` per node) gives it a new contact to push with; beyond that the nearest
@@ -416,7 +448,7 @@ impl<'a> Planner<'a> {
     fn towards_goal(&mut self, search: &mut Search<'_>, subgoal: &[f64], iteration: usize) -> Growth {
         let s = self.p.settings;
         let mut added = Vec::new();
-        let (overall, _) = self.timed_nearest(|index| index.nearest(subgoal)).expect("the tree has its root");
+        let (overall, _) = self.nearest_to_goal(subgoal, |_| true).expect("the tree has its root");
         search.tried.resize(self.nodes.len(), false);
         search.goal_regrasps.resize(self.nodes.len(), 0);
         if !search.tried[overall] {
@@ -425,8 +457,9 @@ impl<'a> Planner<'a> {
         }
         if s.regrasp != RegraspMode::None && search.goal_regrasps[overall] < s.goal_regrasps {
             search.goal_regrasps[overall] += 1;
+            let target = self.goal_objective.clone();
             let failure =
-                match self.regrasp(&mut search.regrasper, overall, subgoal, &mut search.rng, iteration) {
+                match self.regrasp(&mut search.regrasper, overall, &target, &mut search.rng, iteration) {
                     Ok(j) => {
                         search.regrasps += 1;
                         added.push(j);
@@ -437,7 +470,7 @@ impl<'a> Planner<'a> {
             return Growth { nearest: overall, added, failure };
         }
         let tried = &search.tried;
-        match self.timed_nearest(|index| index.nearest_where(subgoal, |i| !tried[i])) {
+        match self.nearest_to_goal(subgoal, |i| !tried[i]) {
             Some((i, _)) => {
                 let failure = self.connect(i, iteration, &mut search.tried, &mut added);
                 Growth { nearest: i, added, failure }
@@ -455,11 +488,12 @@ impl<'a> Planner<'a> {
         let s = self.p.settings;
         let (i, _) = self.timed_nearest(|index| index.nearest(subgoal)).expect("the tree has its root");
         let regrasp = s.regrasp != RegraspMode::None && search.rng.random::<f64>() < s.p_regrasp;
+        let target = self.objective.towards(subgoal);
         let r = if regrasp {
-            self.regrasp(&mut search.regrasper, i, subgoal, &mut search.rng, iteration)
+            self.regrasp(&mut search.regrasper, i, &target, &mut search.rng, iteration)
                 .inspect(|_| search.regrasps += 1)
         } else {
-            self.extend(i, subgoal, iteration)
+            self.extend(i, &target, iteration)
         };
         match r {
             Ok(j) => Growth { nearest: i, added: vec![j], failure: None },

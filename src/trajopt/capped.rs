@@ -1,5 +1,6 @@
 //! The capped least-squares command: `min_u ||e0 - B u||^2_W + reg |u|^2` (`e0 = x_g (-) c` the
-//! object error in the tangent space, `B` the tangent-space object rows) subject to
+//! object error in the tangent space, `B` the tangent-space object rows; for goal points `e0`
+//! their residual at `c` and `B = J_p B_x`, [`GoalCost::residual_rows`]) subject to
 //! `|u_k| <= u_max` and the joint limits `lo <= q_a + u <= hi`: a small box QP, solved by the
 //! dense active-set method ([`super::solve_box_qp`]) with Clarabel as the fallback and reference.
 
@@ -61,23 +62,27 @@ fn solve(
     clarabel_only: bool,
 ) -> CappedCommand {
     let (no, na) = (b_x.rows, b_x.cols);
-    let nq = goal.goal.len();
-    let mut e0 = vec![0.0; no];
-    goal.error(c, &mut e0);
-    // P = 2 (B'WB + reg I), q = -2 B'W e0.
+    let nq = goal.layout.n_q;
+    // The residual e0 at c and its rows B_e (B_x itself for a pose goal): e ~ e0 - B_e u.
+    let rows = goal.residual_rows(c, b_x);
+    let b_e = rows.as_ref().unwrap_or(b_x);
+    let mut e0 = vec![0.0; goal.residual_len()];
+    goal.residual(c, &mut e0);
+    let w = goal.residual_weights();
+    // P = 2 (B_e'WB_e + reg I), q = -2 B_e'W e0.
     let mut p = vec![0.0; na * na];
     let mut q = vec![0.0; na];
     for i in 0..na {
         for j in 0..na {
             let mut s = 0.0;
-            for r in 0..no {
-                s += b_x.at(r, i) * goal.weights[r] * b_x.at(r, j);
+            for r in 0..e0.len() {
+                s += b_e.at(r, i) * w[r] * b_e.at(r, j);
             }
             p[i * na + j] = 2.0 * s + if i == j { 2.0 * regularization } else { 0.0 };
         }
         let mut s = 0.0;
-        for r in 0..no {
-            s += b_x.at(r, i) * goal.weights[r] * e0[r];
+        for r in 0..e0.len() {
+            s += b_e.at(r, i) * w[r] * e0[r];
         }
         q[i] = -2.0 * s;
     }

@@ -73,7 +73,7 @@ pub(super) fn replayed(
 /// nothing beside the dynamics).
 pub(crate) fn error_jacobian(sim: &Simulator<'_>, target: &GoalCost, x: &[f64]) -> Vec<Vec<f64>> {
     let model = sim.model();
-    let (nu, nv) = (model.n_u_obj, target.weights.len());
+    let (nu, nv) = (model.n_u_obj, target.residual_len());
     let h = 1e-7;
     let mut cols = vec![vec![0.0; nu]; nv];
     let (mut ep, mut em) = (vec![0.0; nv], vec![0.0; nv]);
@@ -84,8 +84,8 @@ pub(crate) fn error_jacobian(sim: &Simulator<'_>, target: &GoalCost, x: &[f64]) 
         xm[j] -= h;
         model.normalize_q(&mut xp);
         model.normalize_q(&mut xm);
-        target.error(&xp, &mut ep);
-        target.error(&xm, &mut em);
+        target.residual(&xp, &mut ep);
+        target.residual(&xm, &mut em);
         for i in 0..nv {
             cols[i][j] = (ep[i] - em[i]) / (2.0 * h);
         }
@@ -152,7 +152,7 @@ impl Memo {
 pub(super) fn memo_key(scalars: &[f64], target: &GoalCost, start: &[f64], u0: &[Vec<f64>]) -> Vec<u64> {
     let mut key: Vec<u64> = scalars
         .iter()
-        .chain(&target.goal)
+        .chain(&target.key_numbers())
         .chain(start)
         .chain(u0.iter().flatten())
         .map(|x| x.to_bits())
@@ -367,9 +367,10 @@ fn goal_residual(
 ) -> (Vec<f64>, Vec<f64>) {
     let (target, radius, w) = (o.target, o.radius, o.w);
     let nu = sim.model().n_u_obj;
-    let nv = target.weights.len();
+    let nv = target.residual_len();
+    let weights = target.residual_weights();
     let mut e = vec![0.0; nv];
-    target.error(end, &mut e);
+    target.residual(end, &mut e);
     let d = target.distance(end);
     let mut jac = vec![0.0; nv * n];
     let mut r = vec![0.0; nv];
@@ -390,7 +391,7 @@ fn goal_residual(
         // residual 0, Jacobian that of sqrt(w W) e, so steps smooth the commands in the
         // directions that leave the end where it is (to first order).
         for i in 0..nv {
-            let sw = (w * target.weights[i]).sqrt();
+            let sw = (w * weights[i]).sqrt();
             for (o, g) in jac[i * n..(i + 1) * n].iter_mut().zip(&ge[i * n..(i + 1) * n]) {
                 *o = sw * g;
             }
@@ -399,13 +400,13 @@ fn goal_residual(
         let scale = 1.0 - radius / d;
         let mut dd = vec![0.0; n];
         for j in 0..nv {
-            let c = target.weights[j] * e[j] * radius / (d * d * d);
+            let c = weights[j] * e[j] * radius / (d * d * d);
             for (o, g) in dd.iter_mut().zip(&ge[j * n..(j + 1) * n]) {
                 *o += c * g;
             }
         }
         for i in 0..nv {
-            let sw = (w * target.weights[i]).sqrt();
+            let sw = (w * weights[i]).sqrt();
             r[i] = sw * scale * e[i];
             for (k, o) in jac[i * n..(i + 1) * n].iter_mut().enumerate() {
                 *o = sw * (scale * ge[i * n + k] + e[i] * dd[k]);
@@ -420,7 +421,7 @@ fn goal_residual(
 /// as a band plus a low-rank term (linear in the horizon).
 fn normal_equations(sim: &Simulator<'_>, o: &Objective<'_, '_>, x: &Iterate, sens: &[f64]) -> Normal {
     let na = sim.model().n_a;
-    let (t, lambda, nv) = (x.u.len(), o.lambda, o.target.weights.len());
+    let (t, lambda, nv) = (x.u.len(), o.lambda, o.target.residual_len());
     let n = t * na;
     let (jac, r) = goal_residual(sim, o, &x.states[t], sens, n);
     let u = &x.u;
@@ -486,7 +487,7 @@ fn damped_step(
     cancel: Cancel<'_>,
 ) -> Result<bool, Cancelled> {
     let (t, na) = (x.u.len(), sim.model().n_a);
-    let nv = o.target.weights.len();
+    let nv = o.target.residual_len();
     for _ in 0..8 {
         let mut l = s.band.clone();
         for (a, d) in s.diag.iter().enumerate() {

@@ -124,7 +124,7 @@ impl Stall<'_, '_> {
         let planner = PlannerSettings { regrasp: RegraspMode::Goal, ..p.planner.clone() };
         let dynamics = sim.settings().clone();
         let mut regrasper = Regrasper::new(model, &dynamics, p.trajopt, p.sampler, &planner, p.goal.clone());
-        let qa = regrasper.regrasp(&current[..no], &p.goal.goal, rng)?;
+        let qa = regrasper.regrasp_towards(&current[..no], p.goal, rng)?;
         let settings = TransitionSettings {
             u_max: p.u_max,
             clearance: s.clearance,
