@@ -23,6 +23,8 @@ pub struct DualWorkspace<const N: usize> {
     force: Vec<Dual<N>>,
     dq: Vec<f64>,
     out: Vec<f64>,
+    support_rows: Vec<Dual<N>>,
+    support_a: Vec<f64>,
 }
 
 /// The solved step that `A` differentiates.
@@ -115,6 +117,14 @@ pub fn columns<const N: usize>(
         for i in 0..n {
             ws.grad[i] += row[i] * ws.w[r];
         }
+    }
+    if m.support.is_some() {
+        // The support term's gradient through J_b(q), the centres of mass' Jacobians.
+        if !m.mass_varies() && !m.object_force_varies() {
+            m.frames_into(&ws.q, &mut ws.frames);
+        }
+        super::support::build(m, &ws.frames, h, &mut ws.support_rows, &mut ws.support_a);
+        super::support::add_gradient(&ws.support_rows, &ws.support_a, p.kappa, p.v, &mut ws.grad);
     }
     for lane in 0..lanes {
         ws.col.clear();

@@ -19,6 +19,7 @@ mod settings;
 mod smoothed;
 mod status;
 mod step;
+pub mod support;
 
 pub use batch::batch_steps;
 pub use constraints::{Constraints, Contact};

@@ -18,6 +18,8 @@ pub struct BarrierData {
     pub cone: Cone,
     /// Structural non-zero columns of each row.
     pub pattern: RowPattern,
+    /// Support friction (empty without): its smoothed term is part of `F`.
+    pub support: super::support::SupportRows,
 }
 
 /// Reusable buffers of the Newton solver.
@@ -77,7 +79,7 @@ fn objective(
     let b = bar.cone.barrier_value(s)?;
     resize(tmp, cost.n_v);
     mat_vec(&cost.q, cost.n_v, v, tmp);
-    Some(kappa * (0.5 * dot(v, tmp) - dot(tau, v)) + b)
+    Some(kappa * (0.5 * dot(v, tmp) - dot(tau, v)) + b + bar.support.value(kappa, v))
 }
 
 /// Gradient of `F` at the workspace iterate (needs `ws.s` current), into `ws.grad`; and the
@@ -92,6 +94,9 @@ fn gradient_hessian(cost: &CostMatrix, tau: &[f64], kappa: f64, bar: &BarrierDat
     ws.h.clear();
     ws.h.extend(cost.q.iter().map(|x| kappa * x));
     bar.cone.add_barrier_derivatives(&bar.g, &bar.pattern, &ws.s, &mut ws.grad, &mut ws.h, &mut ws.w);
+    if !bar.support.is_empty() {
+        bar.support.add_derivatives(kappa, &ws.v, &mut ws.grad, &mut ws.h);
+    }
 }
 
 /// Computes and factors the Hessian of `F` at `ws.v` into `ws.h`. Returns `false` if the
@@ -215,7 +220,10 @@ fn newton_linear(
         let mut accepted = converged;
         while !accepted && t > 1e-18 {
             let quad = kappa * (t * dqv + 0.5 * t * t * dqd - t * tdv);
-            let df = quad + Cone::nonnegative_change(&ws.gdv, t);
+            let mut df = quad + Cone::nonnegative_change(&ws.gdv, t);
+            if !bar.support.is_empty() {
+                df += bar.support.change(kappa, &ws.v, &ws.dv, t);
+            }
             if df <= -settings.armijo * t * lam2 {
                 accepted = true;
             } else {

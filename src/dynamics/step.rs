@@ -393,6 +393,13 @@ impl<'m> Simulator<'m> {
         self.bar
             .pattern
             .rebuild((0..cons.n_blocks()).map(|k| cons.block_columns(model, k)), cons.rows_per_contact());
+        if model.support.is_some() {
+            model.frames_into(q, &mut self.mass_frames);
+            let sup = &mut self.bar.support;
+            super::support::build(model, &self.mass_frames, s.h, &mut sup.rows.data, &mut sup.a);
+            sup.rows.rows = 2 * sup.a.len();
+            sup.rows.cols = model.n_v;
+        }
     }
 
     /// The exact contact step of a caller's cost: `min 1/2 v'Qv - tau'v` with `cost` (`Q` and its
@@ -438,6 +445,19 @@ impl<'m> Simulator<'m> {
     fn exact(&mut self, fast: bool) -> (StepStatus, usize) {
         let dense = self.settings.exact_solver == ExactSolver::Dense;
         let tol = if fast { self.settings.exact_tol.max(FAST_TOL) } else { self.settings.exact_tol };
+        if !self.bar.support.is_empty() {
+            // Support friction: the epigraph variables need a solver for a semidefinite cost.
+            let o = exact_clarabel::solve_with_support(
+                &self.cost,
+                &self.tau,
+                &self.bar,
+                tol,
+                self.settings.exact_max_iterations,
+            );
+            self.qp.v = o.v;
+            self.lambda = o.z;
+            return (o.status, o.iterations);
+        }
         let subsets = match self.bar.cone {
             Cone::Lorentz { dim } => dim <= dense_socp::MAX_DIM,
             Cone::Nonnegative => fast,

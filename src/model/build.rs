@@ -183,6 +183,7 @@ pub(super) fn build(spec: &ModelSpec, body: &dyn Fn(usize) -> String) -> Result<
         }
         None => [0.0; 3],
     };
+    let support = support_friction(sys.plane, spec.world.support)?;
     let mut model = Model {
         name: sys.name.clone(),
         plane: sys.plane,
@@ -211,6 +212,7 @@ pub(super) fn build(spec: &ModelSpec, body: &dyn Fn(usize) -> String) -> Result<
         force_varies: false,
         gravity_varies: false,
         gravity,
+        support,
         chains,
         pair_columns: Vec::new(),
     };
@@ -223,6 +225,27 @@ pub(super) fn build(spec: &ModelSpec, body: &dyn Fn(usize) -> String) -> Result<
     model.force_varies = mass.force_varies;
     super::pairs::check_supported(&model, &|k| body(order[k]))?;
     Ok(model)
+}
+
+/// `[world] support`: planar tasks only, the friction >= 0 and the gravity > 0.
+fn support_friction(
+    plane: super::Plane,
+    spec: Option<super::SupportSpec>,
+) -> Result<Option<super::SupportFriction>, FieldError> {
+    let Some(s) = spec else { return Ok(None) };
+    if plane.dim() == 3 {
+        return Err(FieldError::new(
+            "world.support",
+            "given",
+            "support friction is for planar tasks (a table under the plane); a 3D task has its ground as world geometry",
+        ));
+    }
+    if !(s.friction.is_finite() && s.friction >= 0.0) {
+        return Err(FieldError::new("world.support.friction", s.friction, "must be finite and >= 0"));
+    }
+    let gravity = s.gravity.unwrap_or(9.81);
+    check_positive("world.support.gravity", gravity)?;
+    Ok(Some(super::SupportFriction { mu: s.friction, gravity }))
 }
 
 /// `task.name`: an identifier (it names log files).

@@ -39,9 +39,19 @@ pub(crate) use named::named_enum;
 pub use object_space::{ObjectBlock, ObjectLayout, QUATERNION_NORM_TOLERANCE};
 pub use pairs::ContactPair;
 pub use plane::Plane;
+
+/// Coulomb friction of the objects with the table under a planar task (`[world] support`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SupportFriction {
+    /// Coefficient of friction (dimensionless, >= 0).
+    pub mu: f64,
+    /// Gravity normal to the plane (m/s^2, > 0).
+    pub gravity: f64,
+}
 pub use shape::{Geometry, SUPPORTED_PAIRS, Shape, pair_supported};
 pub use spec::{
-    BodySpec, ContactsSpec, InertiaSpec, JointSpec, JointType, ModelSpec, ShapeSpec, SystemSpec, WorldSpec,
+    BodySpec, ContactsSpec, InertiaSpec, JointSpec, JointType, ModelSpec, ShapeSpec, SupportSpec, SystemSpec,
+    WorldSpec,
 };
 
 /// A validated system.
@@ -94,6 +104,9 @@ pub struct Model {
     gravity_varies: bool,
     /// World gravity acting on the objects (m/s^2, 3D).
     pub gravity: [f64; 3],
+    /// Support friction of a top-down planar task (`[world] support`): the coefficient and the
+    /// gravity normal to the plane (m/s^2); `None` without.
+    pub support: Option<SupportFriction>,
     /// For each body, the joints that move it (its own and its ancestors').
     chains: Vec<Vec<usize>>,
     /// For each pair, the velocity coordinates its contact Jacobian can involve (sorted).

@@ -214,6 +214,24 @@ pub struct WorldSpec {
     /// World-fixed collision shapes.
     #[serde(default)]
     pub shapes: Vec<ShapeSpec>,
+    /// Coulomb friction of the objects with the plane a top-down planar task lies on (a table
+    /// under the plane of the task): planar tasks only.
+    #[serde(default)]
+    pub support: Option<SupportSpec>,
+}
+
+/// `[world] support`: each object body presses on the supporting plane with its weight `m g`,
+/// shared equally by its support points (capsule end centres, sphere centres, box corners; the
+/// centre of mass without geometry), and the table's friction opposes each point's in-plane
+/// velocity with at most `friction` times its load (N). What keeps a released rope in its shape.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupportSpec {
+    /// Coefficient of friction with the table (dimensionless, finite, >= 0).
+    pub friction: f64,
+    /// Gravity normal to the plane that loads the table (m/s^2, finite, > 0); default 9.81.
+    #[serde(default)]
+    pub gravity: Option<f64>,
 }
 
 /// `[contacts]`: which geometry pairs are considered.
