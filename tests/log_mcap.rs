@@ -868,3 +868,45 @@ fn every_layout_is_json_with_the_logs_topics_and_3d_tasks_get_a_perspective_clos
         (0..t3.model.bodies.len()).map(|b| contactplan::viz::body_size(&t3.model, b)).fold(0.0, f64::max);
     assert!((2.0 * size..40.0 * size).contains(&d), "distance {d} for bodies of {size} m");
 }
+
+/// With goal points, the scene draws each target as a ball and a line from where each point is
+/// to its target, with the start and with every state of the replayed path; the last state's
+/// lines end at the points of the path's last state.
+#[test]
+fn goal_points_are_drawn_with_every_state() {
+    let path = log_path("goal_points");
+    let text = contactplan::task::PLANAR_PUSHING.replace(
+        "goal = [0.0, -1.0, 0.0]",
+        r#"goal_points = [{ body = "box", point = [0.5, 0.5], target = [0.5, -0.5] },
+  { body = "box", point = [-0.5, -0.5], target = [-0.5, -1.5] }]"#,
+    );
+    let task = Task::parse(&text, "goal_points").unwrap();
+    let goal = task.goal_cost(&task.query.goal);
+    let mut rec = Recorder::new().write_to(&path).unwrap();
+    let r = {
+        let mut log =
+            PlanLog::new(&rec, &task.model, &task.query.goal).with_goal_points(&task.query.goal_points);
+        plan(&task.plan_problem(&goal), 1, None, &mut log).unwrap()
+    };
+    rec.finish_file().unwrap();
+    let msgs = read_messages(&path).unwrap();
+    let scene = scene_updates(&msgs, "/scene");
+    let drawn: Vec<&SceneEntity> =
+        scene.iter().flat_map(|u| &u.entities).filter(|e| e.id == "goal_points").collect();
+    assert!(
+        drawn.len() > r.path.len(),
+        "{} goal point entities for {} path states",
+        drawn.len(),
+        r.path.len()
+    );
+    let last = final_entities(&scene)["goal_points"].clone();
+    assert_eq!(last.spheres.len(), 2);
+    let centre = last.spheres[1].pose.as_ref().and_then(|p| p.position.as_ref()).unwrap();
+    assert!(close([centre.x, centre.y, centre.z], [-0.5, -1.5, 0.0], 1e-12), "{centre:?}");
+    let corners = goal.points.as_ref().unwrap().positions(&r.nodes[*r.path.last().unwrap()].q);
+    let ends = &last.lines[0].points;
+    assert!(
+        close(xyz(&ends[0]), corners[0], 1e-9) && close(xyz(&ends[2]), corners[1], 1e-9),
+        "{ends:?} vs {corners:?}"
+    );
+}

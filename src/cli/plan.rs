@@ -302,7 +302,7 @@ impl<'a> Job<'a> {
         parameters.insert("seed".to_string(), seed.to_string());
         let task = self.task;
         RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(r)?;
-        let log = PlanLog::new(r, &task.model, &self.goal);
+        let log = PlanLog::new(r, &task.model, &self.goal).with_goal_points(&task.query.goal_points);
         self.a.live.start(r, &self.interrupt)?;
         Ok(log)
     }

@@ -235,7 +235,7 @@ fn write_replay_log(
     parameters.insert("refine".to_string(), serde_json::to_string(&task.refine)?);
     parameters.insert("goal".to_string(), serde_json::to_string(goal)?);
     RunInfo { origin: task.origin.clone(), source: task.source.clone(), parameters }.write(&rec)?;
-    let mut log = PlanLog::new(&rec, &task.model, goal);
+    let mut log = PlanLog::new(&rec, &task.model, goal).with_goal_points(&task.query.goal_points);
     let states = |t: &Trajectory| t.steps.iter().map(|s| s.q.clone()).collect::<Vec<_>>();
     log.trajectory_replay("planned", &states(before));
     log.trajectory_replay("refined", &states(after));

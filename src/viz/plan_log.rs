@@ -2,7 +2,8 @@
 //! sinks of a [`Recorder`] (an MCAP file, the live view, or both):
 //!
 //! - `/tree` (`foxglove.SceneUpdate`): the tree growing in object space ([`ObjectSpace`]: a
-//!   planar task's x, y in the plane and theta along the normal; for an object with a ball joint
+//!   planar task's first three object coordinates, x, y in the plane and theta along the normal
+//!   (an articulated object's root link: a rope's first link); for an object with a ball joint
 //!   the rotation vector of its quaternion in rad, so a yaw of pi is the point (0, 0, pi), with
 //!   the labelled axes and the `|r| = pi` circles in `tree/axes`), one tick per iteration.
 //!   Edges are grouped into line-list entities by blocks of [`BLOCK`] nodes (`tree/block/<k>`:
@@ -16,7 +17,9 @@
 //!   drawn green at the end.
 //! - `/rollouts` (`foxglove.SceneUpdate`): the object and the robot at the newest node;
 //! - `/scene` (`foxglove.SceneUpdate`): the start (`object`, `robot`), the goal (`goal`, the
-//!   object as a green ghost) and the world-fixed geometry (`world`, when there is any), then,
+//!   object as a green ghost; with goal points a pose that meets them, and `goal_points`: a red
+//!   ball at each target and a line from where each point is to it, redrawn with every state)
+//!   and the world-fixed geometry (`world`, when there is any), then,
 //!   after the tree growth, the final path replayed step by step with its regrasps' transition
 //!   motions (and, with `plan --refine`, the
 //!   refined trajectory after it: [`PlanLog::trajectory_replay`]). Every geometry is drawn at its
@@ -121,6 +124,8 @@ pub struct PlanLog<'m> {
     model: &'m Model,
     space: ObjectSpace,
     goal: Vec<f64>,
+    /// Goal points (empty for a pose goal), drawn with every state.
+    goal_points: Vec<crate::goal::GoalPoint>,
     tree: SceneChannel,
     rollouts: SceneChannel,
     scene: SceneChannel,
@@ -144,6 +149,7 @@ impl<'m> PlanLog<'m> {
             model,
             space: ObjectSpace::of(model),
             goal: goal.to_vec(),
+            goal_points: Vec::new(),
             tree: rec.scene_channel("/tree"),
             rollouts: rec.scene_channel("/rollouts"),
             scene: rec.scene_channel("/scene"),
@@ -156,6 +162,31 @@ impl<'m> PlanLog<'m> {
             failures_seen: BTreeSet::new(),
             last_time: 0,
         }
+    }
+
+    /// Draws goal points with every state (entity `goal_points`): a ball at each target and a
+    /// line from the point where it is to its target.
+    pub fn with_goal_points(mut self, points: &[crate::goal::GoalPoint]) -> Self {
+        self.goal_points = points.to_vec();
+        self
+    }
+
+    /// The entity `goal_points` at `frames`, `None` for a pose goal.
+    fn goal_points_entity(&self, frames: &Frames<f64>, t: u64) -> Option<SceneEntity> {
+        if self.goal_points.is_empty() {
+            return None;
+        }
+        let color = rgba(0.85, 0.15, 0.15, 0.9);
+        let r = 0.01_f64.max(0.02 * super::body_size(self.model, self.goal_points[0].body));
+        let mut e = entity("goal_points", t);
+        let mut segments = Vec::new();
+        for p in &self.goal_points {
+            let at = frames.body[p.body].apply(&crate::math::V3::cst(p.point)).re();
+            e.spheres.push(ball(super::point(p.target), r, color));
+            segments.extend([super::point(at), super::point(p.target)]);
+        }
+        e.lines.push(line(line_primitive::Type::LineList, segments, 0.3 * r, color));
+        Some(e)
     }
 
     fn put(&mut self, topic: Topic, t: u64, entities: Vec<SceneEntity>) {
@@ -219,14 +250,18 @@ impl<'m> PlanLog<'m> {
     fn state_entities_as(&self, q: &[f64], t: u64, prefix: &str, palette: &Palette) -> Vec<SceneEntity> {
         let mut frames = Frames::default();
         self.model.frames_into(q, &mut frames);
-        [("object", Role::Object), ("robot", Role::Robot)]
+        let mut ents: Vec<SceneEntity> = [("object", Role::Object), ("robot", Role::Robot)]
             .into_iter()
             .map(|(id, role)| {
                 let mut e = entity(format!("{prefix}{id}"), t);
                 add_shapes_at(self.model, &frames, Some(role), palette, &mut e);
                 e
             })
-            .collect()
+            .collect();
+        if prefix.is_empty() {
+            ents.extend(self.goal_points_entity(&frames, t));
+        }
+        ents
     }
 }
 
