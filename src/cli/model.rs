@@ -35,12 +35,46 @@ pub fn run(a: ModelArgs) -> Result<()> {
         None => task.query.start.clone(),
     };
     let r = model_report(m, task.dynamics.h, &q);
+    let points = goal_points_at(&task, &q);
     if a.json {
-        print_json(serde_json::to_value(&r)?);
+        let mut v = serde_json::to_value(&r)?;
+        v["goal_points"] = serde_json::Value::Array(points);
+        print_json(v);
     } else {
         print_text(&r, &task.origin);
+        for p in &points {
+            outln!(
+                "goal point on {} at {}: target {}, weight {}, distance {}",
+                p["body"].as_str().unwrap_or(""),
+                p["at"],
+                p["target"],
+                p["weight"],
+                num_sig(p["distance"].as_f64().unwrap_or(f64::NAN), 6)
+            );
+        }
     }
     Ok(())
+}
+
+/// Each goal point of the task at `q`: body, point, target, weight, where it is and its
+/// distance from the target (m).
+fn goal_points_at(task: &contactplan::task::Task, q: &[f64]) -> Vec<serde_json::Value> {
+    let m = &task.model;
+    let mut frames = contactplan::model::Frames::default();
+    m.frames_into(q, &mut frames);
+    let round = |v: [f64; 3]| v.map(|x| (x * 1e12).round() / 1e12);
+    task.query
+        .goal_points
+        .iter()
+        .map(|p| {
+            let at = frames.body[p.body].apply(&contactplan::math::V3::cst(p.point)).re();
+            let d = (0..3).map(|k| (at[k] - p.target[k]).powi(2)).sum::<f64>().sqrt();
+            serde_json::json!({
+                "body": m.bodies[p.body].name, "point": p.point, "target": p.target,
+                "weight": p.weight, "at": round(at), "distance": d,
+            })
+        })
+        .collect()
 }
 
 fn print_text(r: &ModelReport, origin: &str) {
@@ -112,6 +146,12 @@ fn print_text(r: &ModelReport, origin: &str) {
         if r.varies[0] { "varies" } else { "is constant" },
         if r.varies[1] { "vary" } else { "are constant" }
     );
+    if let Some(s) = &r.support {
+        outln!("support friction {} (gravity {} m/s^2):", num_sig(s.friction, 6), num_sig(s.gravity, 6));
+        for (name, points, force) in &s.bodies {
+            outln!("  {name:<20} {points} support points, friction up to {} N", num_sig(*force, 6));
+        }
+    }
 }
 
 fn role(r: Role) -> &'static str {

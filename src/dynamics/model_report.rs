@@ -88,6 +88,20 @@ pub struct ModelReport {
     pub elastic_force: Vec<f64>,
     /// Whether `M_u` and the object forces depend on `q` (evaluated at every step).
     pub varies: [bool; 2],
+    /// Support friction (`[world] support`), `None` without.
+    pub support: Option<SupportReport>,
+}
+
+/// The table's friction of a planar task (`[world] support`).
+#[derive(Clone, Debug, Serialize)]
+pub struct SupportReport {
+    /// Coefficient of friction.
+    pub friction: f64,
+    /// Gravity normal to the plane (m/s^2).
+    pub gravity: f64,
+    /// Per supported body: its name, its number of support points and the largest friction
+    /// force the table gives it, `mu m g` (N).
+    pub bodies: Vec<(String, usize, f64)>,
 }
 
 /// The report of `model` at `q` (`n_q` finite values, checked by the caller) for time step `h`.
@@ -120,6 +134,11 @@ pub fn model_report(model: &Model, h: f64, q: &[f64]) -> ModelReport {
         gravity_force: gravity,
         elastic_force: elastic,
         varies: [model.mass_varies(), model.object_force_varies()],
+        support: model.support.map(|s| SupportReport {
+            friction: s.mu,
+            gravity: s.gravity,
+            bodies: super::support::support_summary(model),
+        }),
     }
 }
 

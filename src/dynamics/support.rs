@@ -156,6 +156,22 @@ fn support_points(model: &Model) -> Vec<SupportPoint> {
     out
 }
 
+/// Per supported body: its name, its number of support points and the largest friction force
+/// the table gives it, `mu m g` (N).
+pub fn support_summary(model: &Model) -> Vec<(String, usize, f64)> {
+    let Some(s) = model.support else { return Vec::new() };
+    let points = support_points(model);
+    let mut out: Vec<(String, usize, f64)> = Vec::new();
+    for p in &points {
+        let b = &model.bodies[p.body];
+        match out.last_mut() {
+            Some(last) if last.0 == b.name => last.1 += 1,
+            _ => out.push((b.name.clone(), 1, s.mu * b.mass * s.gravity)),
+        }
+    }
+    out
+}
+
 /// Writes `J_k` of every support point at `frames` into `rows` (2 rows of `n_v` values each,
 /// row-major) and `a_k = h mu m_b g share_k` into `a`; nothing without support friction.
 pub fn build<T: Real>(model: &Model, frames: &Frames<T>, h: f64, rows: &mut Vec<T>, a: &mut Vec<f64>) {
