@@ -47,36 +47,40 @@ pub fn solve(
     let a = csc_from_dense(g.rows, n, |i, j| -g.at(i, j), false);
     let q: Vec<f64> = tau.iter().map(|t| -t).collect();
     let cones = cone.clarabel_cones(g.rows);
+    run(Program { p, q, a, b: c, cones }, tol, max_iter, n, g.rows)
+}
+
+/// A conic program in Clarabel's form: `min 1/2 x'Px + q'x` s.t. `b - A x` in `cones`.
+struct Program<'a> {
+    p: clarabel::algebra::CscMatrix<f64>,
+    q: Vec<f64>,
+    a: clarabel::algebra::CscMatrix<f64>,
+    b: &'a [f64],
+    cones: Vec<clarabel::solver::SupportedConeT<f64>>,
+}
+
+/// Solves `program` to `tol` (at least 1e-12) in at most `max_iter` iterations; the outcome
+/// keeps the first `n` primal values and the first `n_rows` duals.
+fn run(program: Program<'_>, tol: f64, max_iter: usize, n: usize, n_rows: usize) -> ClarabelOutcome {
+    let fail = || ClarabelOutcome {
+        status: StepStatus::NumericalError,
+        iterations: 0,
+        v: vec![0.0; n],
+        z: vec![0.0; n_rows],
+    };
     let tol = tol.max(1e-12);
-    let settings = DefaultSettingsBuilder::default()
+    let Ok(settings) = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(max_iter as u32)
         .tol_gap_abs(tol)
         .tol_gap_rel(tol)
         .tol_feas(tol)
-        .build();
-    let settings = match settings {
-        Ok(s) => s,
-        Err(_) => {
-            return ClarabelOutcome {
-                status: StepStatus::NumericalError,
-                iterations: 0,
-                v: vec![0.0; n],
-                z: vec![0.0; g.rows],
-            };
-        }
+        .build()
+    else {
+        return fail();
     };
-    let mut solver = match DefaultSolver::new(&p, &q, &a, c, &cones, settings) {
-        Ok(s) => s,
-        Err(_) => {
-            return ClarabelOutcome {
-                status: StepStatus::NumericalError,
-                iterations: 0,
-                v: vec![0.0; n],
-                z: vec![0.0; g.rows],
-            };
-        }
-    };
+    let Program { p, q, a, b, cones } = program;
+    let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, b, &cones, settings) else { return fail() };
     solver.solve();
     let sol = &solver.solution;
     let status = map_status(sol.status);
@@ -84,8 +88,8 @@ pub fn solve(
     ClarabelOutcome {
         status: if finite { status } else { StepStatus::NumericalError },
         iterations: sol.iterations as usize,
-        v: sol.x.clone(),
-        z: sol.z.clone(),
+        v: sol.x[..n].to_vec(),
+        z: sol.z[..n_rows].to_vec(),
     }
 }
 
@@ -131,32 +135,5 @@ pub fn solve_with_support(
         cones.clear();
     }
     cones.extend((0..nb).map(|_| clarabel::solver::SupportedConeT::SecondOrderConeT(3)));
-    let tol = tol.max(1e-12);
-    let fail = || ClarabelOutcome {
-        status: StepStatus::NumericalError,
-        iterations: 0,
-        v: vec![0.0; n],
-        z: vec![0.0; g.rows],
-    };
-    let Ok(settings) = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .max_iter(max_iter as u32)
-        .tol_gap_abs(tol)
-        .tol_gap_rel(tol)
-        .tol_feas(tol)
-        .build()
-    else {
-        return fail();
-    };
-    let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings) else { return fail() };
-    solver.solve();
-    let sol = &solver.solution;
-    let status = map_status(sol.status);
-    let finite = sol.x.iter().all(|x| x.is_finite());
-    ClarabelOutcome {
-        status: if finite { status } else { StepStatus::NumericalError },
-        iterations: sol.iterations as usize,
-        v: sol.x[..n].to_vec(),
-        z: sol.z[..g.rows].to_vec(),
-    }
+    run(Program { p, q, a, b: &b, cones }, tol, max_iter, n, g.rows)
 }
