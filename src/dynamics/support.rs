@@ -80,6 +80,7 @@ impl SupportRows {
     pub fn add_derivatives(&self, kappa: f64, v: &[f64], grad: &mut [f64], hess: &mut [f64]) {
         let n = self.rows.cols;
         let mut jy = vec![0.0; n];
+        let mut cols = Vec::with_capacity(n);
         for k in 0..self.a.len() {
             let y = self.y(k, v);
             let c2 = (kappa * self.a[k]).powi(2);
@@ -87,15 +88,15 @@ impl SupportRows {
             let g = c2 / (1.0 + w);
             let curve = c2 * c2 / (w * (1.0 + w) * (1.0 + w));
             let (j0, j1) = (self.rows.row(2 * k), self.rows.row(2 * k + 1));
-            for i in 0..n {
+            // Only the coordinates that move the point (its body's chain) have entries.
+            cols.clear();
+            cols.extend((0..n).filter(|&i| j0[i] != 0.0 || j1[i] != 0.0));
+            for &i in &cols {
                 jy[i] = j0[i] * y[0] + j1[i] * y[1];
                 grad[i] += g * jy[i];
             }
-            for i in 0..n {
-                if j0[i] == 0.0 && j1[i] == 0.0 {
-                    continue;
-                }
-                for j in 0..n {
+            for &i in &cols {
+                for &j in &cols {
                     hess[i * n + j] += g * (j0[i] * j0[j] + j1[i] * j1[j]) - curve * jy[i] * jy[j];
                 }
             }

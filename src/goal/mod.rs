@@ -5,7 +5,7 @@
 //! rotation angle in `[0, pi]` (`Q` and `-Q` are the same orientation).
 //!
 //! Or, for a task with `[query] goal_points`, the cost on points ([`points`]): then `goal` is a
-//! configuration that meets the points (the task's solution of them, [`points::solve_pose`]),
+//! configuration that meets the points (the task's solution of them, [`PointGoal::solve_pose`]),
 //! kept for what needs a pose (plots, nearest-node queries), and `weights` the coordinate
 //! weights of subgoals ([`GoalCost::towards`]); the cost, its gradient and the residual are the
 //! points'.

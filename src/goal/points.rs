@@ -201,7 +201,7 @@ impl PointGoal {
 impl PointGoal {
     /// A configuration that meets the points, for what needs a pose (plots, nearest-node
     /// queries): Levenberg-Marquardt on the weighted residual from `x0` (`n_u_obj` values) over
-    /// the object tangent coordinates, each step a retraction ([`ObjectLayout::retract`]) with
+    /// the object tangent coordinates, each step a retraction ([`crate::model::ObjectLayout::retract`]) with
     /// the scalar coordinates kept within `bounds` (per tangent coordinate; quaternion blocks
     /// unbounded). The damping makes the steps small where the points leave the pose free (a
     /// rope's shape between its goal points), so the pose stays near `x0` there. Deterministic;

@@ -249,6 +249,17 @@ fn check_entry<'a>(spec: &'a ModelFileSpec, index: usize, raw: &RawModel) -> Res
         super::check_nonnegative(&entry.field("friction"), mu).map_err(Fail::Field)?;
         entry.default_friction = mu;
     }
+    if let Some(map) = &spec.limits {
+        let movable: Vec<&str> =
+            raw.joints.iter().filter(|j| j.kind != RawJointKind::Fixed).map(|j| j.name.as_str()).collect();
+        if let Some(name) = map.keys().find(|k| !movable.contains(&k.as_str())) {
+            return Err(Fail::Field(FieldError::new(
+                entry.field(&format!("limits.{name}")),
+                map[name],
+                format!("the file has no movable joint \"{name}\" (its movable joints: {movable:?})"),
+            )));
+        }
+    }
     if let Some(l) = spec.continuous_limits {
         super::check_finite(&entry.field("continuous_limits"), &l).map_err(Fail::Field)?;
         if l[0] >= l[1] {
@@ -574,9 +585,17 @@ fn joint_spec(entry: &Entry, joint: &RawJoint, kind: JointType) -> Result<JointS
     })
 }
 
-/// A movable joint's limits: the entry's `continuous_limits` for a continuous joint, else the
-/// file's (required, finite, ordered).
+/// A movable joint's limits: the entry's `limits` for it, else its `continuous_limits` for a
+/// continuous joint, else the file's (required, finite, ordered).
 fn joint_limits(entry: &Entry, joint: &RawJoint) -> Result<[f64; 2], Fail> {
+    if let Some(l) = entry.spec.limits.as_ref().and_then(|m| m.get(&joint.name)) {
+        let field = entry.field(&format!("limits.{}", joint.name));
+        super::check_finite(&field, l).map_err(Fail::Field)?;
+        if l[0] >= l[1] {
+            return Err(Fail::Field(FieldError::new(field, l, "lower limit must be below upper limit")));
+        }
+        return Ok(*l);
+    }
     if joint.kind == RawJointKind::Continuous {
         return entry.spec.continuous_limits.ok_or_else(|| {
             Fail::File(format!(
@@ -587,7 +606,12 @@ fn joint_limits(entry: &Entry, joint: &RawJoint) -> Result<[f64; 2], Fail> {
         });
     }
     let l = joint.limits.ok_or_else(|| {
-        Fail::File(format!("{} limit: missing (robot joints need lower and upper limits)", joint.at))
+        Fail::File(format!(
+            "{} limit: missing (robot joints need lower and upper limits; give them with {} = {{ {} = [lower, upper] }})",
+            joint.at,
+            entry.field("limits"),
+            joint.name
+        ))
     })?;
     if !l.iter().all(|x| x.is_finite()) {
         return Err(Fail::File(format!(

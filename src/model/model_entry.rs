@@ -49,6 +49,12 @@ pub struct ModelFileSpec {
     /// limits).
     #[serde(default)]
     pub continuous_limits: Option<[f64; 2]>,
+    /// Joint limits `[lower, upper]` by the file's movable joint names (m or rad, finite,
+    /// lower < upper), replacing the file's or giving them where it has none (the sliders of a
+    /// floating hand: Pang et al.'s `allegro_hand_floating.sdf` has no limits on them):
+    /// `limits = { x_slider = [-0.1, 0.1] }`; robots and articulated objects alike.
+    #[serde(default)]
+    pub limits: Option<std::collections::BTreeMap<String, [f64; 2]>>,
     /// Springs and dampers of an articulated object's joints, overriding the file's `<dynamics>`:
     /// a table from the file's joint names (or `"*"`, every movable joint of the object) to
     /// `{ stiffness, rest, damping }` (each optional; N m/rad or N/m >= 0, rad or m, N m s/rad

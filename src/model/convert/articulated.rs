@@ -128,7 +128,7 @@ fn is_identity(p: &Pose<f64>) -> bool {
 }
 
 /// An object joint from the file: revolute, continuous or prismatic (`None` for a fixed
-/// joint), with its unit axis, its limits when the file gives finite ones, and its spring and
+/// joint), with its unit axis, its limits (the entry's `limits`, or the file's finite ones), and its spring and
 /// damper (the entry's `joint_dynamics` over the file's).
 fn object_joint(joint: &RawJoint, entry: &Entry) -> Result<Option<JointSpec>, Fail> {
     let kind = match &joint.kind {
@@ -162,8 +162,23 @@ fn object_joint(joint: &RawJoint, entry: &Entry) -> Result<Option<JointSpec>, Fa
             return Err(Fail::File(format!("{} dynamics {what} = {v:?}: must be >= 0", joint.at)));
         }
     }
-    // Files write +-1e16 (Drake) or leave limits out for "unlimited".
-    let limits = joint.limits.filter(|l| l.iter().all(|x| x.abs() < 1e15) && l[0] < l[1]);
+    // The entry's `limits` first; files write +-1e16 (Drake) or leave limits out for
+    // "unlimited".
+    let limits = match entry.spec.limits.as_ref().and_then(|m| m.get(&joint.name)) {
+        Some(l) => {
+            let field = entry.field(&format!("limits.{}", joint.name));
+            crate::model::check_finite(&field, l).map_err(Fail::Field)?;
+            if l[0] >= l[1] {
+                return Err(Fail::Field(crate::model::FieldError::new(
+                    field,
+                    l,
+                    "lower limit must be below upper limit",
+                )));
+            }
+            Some(*l)
+        }
+        None => joint.limits.filter(|l| l.iter().all(|x| x.abs() < 1e15) && l[0] < l[1]),
+    };
     Ok(Some(JointSpec {
         name: joint.name.clone(),
         kind,
