@@ -67,7 +67,7 @@ fn goal_points_at(task: &contactplan::task::Task, q: &[f64]) -> Vec<serde_json::
         .goal_points
         .iter()
         .map(|p| {
-            let at = frames.body[p.body].apply(&contactplan::math::V3::cst(p.point)).re();
+            let at = p.position(&frames).re();
             let d = (0..3).map(|k| (at[k] - p.target[k]).powi(2)).sum::<f64>().sqrt();
             serde_json::json!({
                 "body": m.bodies[p.body].name, "point": p.point, "target": p.target,

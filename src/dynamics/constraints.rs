@@ -99,6 +99,11 @@ impl<T: Real> Constraints<T> {
         }
     }
 
+    /// The world frames at the `q` of the last [`Constraints::build`].
+    pub fn frames(&self) -> &Frames<T> {
+        &self.frames
+    }
+
     /// The velocity coordinates block `k`'s rows can involve (sorted).
     pub fn block_columns<'m>(&self, model: &'m Model, k: usize) -> &'m [usize] {
         match self.contacts.get(k) {

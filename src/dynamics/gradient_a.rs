@@ -119,11 +119,9 @@ pub fn columns<const N: usize>(
         }
     }
     if m.support.is_some() {
-        // The support term's gradient through J_b(q), the centres of mass' Jacobians.
-        if !m.mass_varies() && !m.object_force_varies() {
-            m.frames_into(&ws.q, &mut ws.frames);
-        }
-        super::support::build(m, &ws.frames, h, &mut ws.support_rows, &mut ws.support_a);
+        // The support term's gradient through J_k(q), the support points' Jacobians (at the
+        // frames the constraints were built at).
+        super::support::build(m, ws.cons.frames(), h, &mut ws.support_rows, &mut ws.support_a);
         super::support::add_gradient(&ws.support_rows, &ws.support_a, p.kappa, p.v, &mut ws.grad);
     }
     for lane in 0..lanes {

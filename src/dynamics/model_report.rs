@@ -134,7 +134,7 @@ pub fn model_report(model: &Model, h: f64, q: &[f64]) -> ModelReport {
         gravity_force: gravity,
         elastic_force: elastic,
         varies: [model.mass_varies(), model.object_force_varies()],
-        support: model.support.map(|s| SupportReport {
+        support: model.support.as_ref().map(|s| SupportReport {
             friction: s.mu,
             gravity: s.gravity,
             bodies: super::support::support_summary(model),

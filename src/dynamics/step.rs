@@ -394,9 +394,8 @@ impl<'m> Simulator<'m> {
             .pattern
             .rebuild((0..cons.n_blocks()).map(|k| cons.block_columns(model, k)), cons.rows_per_contact());
         if model.support.is_some() {
-            model.frames_into(q, &mut self.mass_frames);
             let sup = &mut self.bar.support;
-            super::support::build(model, &self.mass_frames, s.h, &mut sup.rows.data, &mut sup.a);
+            super::support::build(model, self.cons.frames(), s.h, &mut sup.rows.data, &mut sup.a);
             sup.rows.rows = 2 * sup.a.len();
             sup.rows.cols = model.n_v;
         }

@@ -25,7 +25,7 @@
 //! (for the symmetric links and boxes of the tasks they coincide).
 
 use crate::math::{DenseMat, Real, V3};
-use crate::model::{Frames, Model, Role, Shape};
+use crate::model::{Frames, Model};
 
 /// The support rows of a step: `J_k` (2 rows per support point, `n_v` columns) and `a_k`.
 #[derive(Clone, Debug, Default)]
@@ -104,66 +104,12 @@ impl SupportRows {
     }
 }
 
-/// A point a body rests on: its body, the geometry it is on (`None`: the body frame) and its
-/// position in that frame, and its share of the body's weight.
-#[derive(Clone, Copy, Debug)]
-struct SupportPoint {
-    body: usize,
-    geometry: Option<usize>,
-    local: [f64; 3],
-    share: f64,
-}
-
-/// The support points of `model`: for each object body with mass, the end centres of its
-/// capsules, the centres of its spheres and the corners of its boxes (in the plane), its weight
-/// shared equally; a body without geometry rests on its centre of mass.
-fn support_points(model: &Model) -> Vec<SupportPoint> {
-    let mut out = Vec::new();
-    if model.support.is_none() {
-        return out;
-    }
-    for (b, body) in model.bodies.iter().enumerate() {
-        if body.role != Role::Object || body.mass <= 0.0 {
-            continue;
-        }
-        let first = out.len();
-        for (g, geom) in model.geometries.iter().enumerate().filter(|(_, g)| g.body == Some(b)) {
-            let mut add =
-                |local: [f64; 3]| out.push(SupportPoint { body: b, geometry: Some(g), local, share: 0.0 });
-            match geom.shape {
-                Shape::Sphere { .. } => add([0.0; 3]),
-                Shape::Capsule { half_length, .. } => {
-                    add([half_length, 0.0, 0.0]);
-                    add([-half_length, 0.0, 0.0]);
-                }
-                Shape::Box { half } => {
-                    let finite: Vec<usize> = (0..3).filter(|&k| half[k].is_finite()).collect();
-                    let [i, j] = [finite[0], finite[finite.len().min(2) - 1]];
-                    for (si, sj) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-                        let mut p = [0.0; 3];
-                        p[i] = si * half[i];
-                        p[j] = sj * half[j];
-                        add(p);
-                    }
-                }
-            }
-        }
-        if out.len() == first {
-            out.push(SupportPoint { body: b, geometry: None, local: body.com, share: 0.0 });
-        }
-        let share = 1.0 / (out.len() - first) as f64;
-        out[first..].iter_mut().for_each(|p| p.share = share);
-    }
-    out
-}
-
 /// Per supported body: its name, its number of support points and the largest friction force
 /// the table gives it, `mu m g` (N).
 pub fn support_summary(model: &Model) -> Vec<(String, usize, f64)> {
-    let Some(s) = model.support else { return Vec::new() };
-    let points = support_points(model);
+    let Some(s) = &model.support else { return Vec::new() };
     let mut out: Vec<(String, usize, f64)> = Vec::new();
-    for p in &points {
+    for p in &s.points {
         let b = &model.bodies[p.body];
         match out.last_mut() {
             Some(last) if last.0 == b.name => last.1 += 1,
@@ -178,10 +124,10 @@ pub fn support_summary(model: &Model) -> Vec<(String, usize, f64)> {
 pub fn build<T: Real>(model: &Model, frames: &Frames<T>, h: f64, rows: &mut Vec<T>, a: &mut Vec<f64>) {
     rows.clear();
     a.clear();
-    let (Some(s), Some((e1, e2))) = (model.support, model.plane.axes()) else { return };
+    let (Some(s), Some((e1, e2))) = (&model.support, model.plane.axes()) else { return };
     let n = model.n_v;
     let mut cols = vec![V3::<T>::zero(); n];
-    for p in support_points(model) {
+    for p in &s.points {
         cols.iter_mut().for_each(|c| *c = V3::zero());
         let local = V3::cst(p.local);
         let world = match p.geometry {

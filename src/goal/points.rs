@@ -21,6 +21,13 @@ pub struct GoalPoint {
     pub weight: f64,
 }
 
+impl GoalPoint {
+    /// The point's world position at `frames` (the model's frames at some `q`).
+    pub fn position<T: Real>(&self, frames: &Frames<T>) -> V3<T> {
+        frames.body[self.body].apply(&V3::cst(self.point))
+    }
+}
+
 /// Point goals with the model whose kinematics place the points (two are equal when their
 /// points are: they are made for one model).
 #[derive(Clone)]
@@ -118,14 +125,10 @@ impl PointGoal {
         f
     }
 
-    fn world<T: Real>(frames: &Frames<T>, p: &GoalPoint) -> V3<T> {
-        frames.body[p.body].apply(&V3::cst(p.point))
-    }
-
     /// World position of every point at `x` (one 3-vector each).
     pub fn positions(&self, x: &[f64]) -> Vec<[f64; 3]> {
         let f = self.frames(x);
-        self.points.iter().map(|p| Self::world(&f, p).re()).collect()
+        self.points.iter().map(|p| p.position(&f).re()).collect()
     }
 
     /// `d(x) = sum_i w_i |p_i(x) - t_i|^2`.
@@ -134,7 +137,7 @@ impl PointGoal {
         self.points
             .iter()
             .map(|p| {
-                let d = Self::world(&f, p).re();
+                let d = p.position(&f).re();
                 p.weight * (0..3).map(|k| (d[k] - p.target[k]).powi(2)).sum::<f64>()
             })
             .sum()
@@ -144,7 +147,7 @@ impl PointGoal {
     pub fn residual(&self, x: &[f64], out: &mut [f64]) {
         let f = self.frames(x);
         for (i, p) in self.points.iter().enumerate() {
-            let w = Self::world(&f, p).re();
+            let w = p.position(&f).re();
             for k in 0..3 {
                 out[3 * i + k] = p.target[k] - w[k];
             }
@@ -164,7 +167,7 @@ impl PointGoal {
             let f = self.frames(&xd);
             let mut g = [0.0; LANES];
             for p in &self.points {
-                let w = Self::world(&f, p);
+                let w = p.position(&f);
                 for k in 0..3 {
                     let e = w.get(k) - p.target[k];
                     for (l, gl) in g.iter_mut().enumerate() {
@@ -187,7 +190,7 @@ impl PointGoal {
         let mut cols = vec![V3::<f64>::zero(); m.n_v];
         for (i, p) in self.points.iter().enumerate() {
             cols.iter_mut().for_each(|c| *c = V3::zero());
-            m.add_point_jacobian(&f, Some(p.body), &Self::world(&f, p), 1.0, &mut cols);
+            m.add_point_jacobian(&f, Some(p.body), &p.position(&f), 1.0, &mut cols);
             for (v, c) in cols[..m.n_v_obj].iter().enumerate() {
                 for k in 0..3 {
                     *j.at_mut(3 * i + k, v) = c.get(k);

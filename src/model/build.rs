@@ -217,6 +217,12 @@ pub(super) fn build(spec: &ModelSpec, body: &dyn Fn(usize) -> String) -> Result<
         pair_columns: Vec::new(),
     };
     model.pair_columns = super::pairs::pair_columns(&model);
+    if model.support.is_some() {
+        let points = super::support::support_points(&model);
+        if let Some(s) = &mut model.support {
+            s.points = points;
+        }
+    }
     let mass = super::mass::object_mass(&model)?;
     model.mass_matrix = mass.mass_matrix;
     model.gravity_force = mass.gravity_force;
@@ -227,7 +233,8 @@ pub(super) fn build(spec: &ModelSpec, body: &dyn Fn(usize) -> String) -> Result<
     Ok(model)
 }
 
-/// `[world] support`: planar tasks only, the friction >= 0 and the gravity > 0.
+/// `[world] support`: planar tasks only, the friction >= 0 and the gravity > 0 (its points are
+/// set once the bodies and geometries are built).
 fn support_friction(
     plane: super::Plane,
     spec: Option<super::SupportSpec>,
@@ -245,7 +252,7 @@ fn support_friction(
     }
     let gravity = s.gravity.unwrap_or(9.81);
     check_positive("world.support.gravity", gravity)?;
-    Ok(Some(super::SupportFriction { mu: s.friction, gravity }))
+    Ok(Some(super::SupportFriction { mu: s.friction, gravity, points: Vec::new() }))
 }
 
 /// `task.name`: an identifier (it names log files).

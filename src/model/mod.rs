@@ -22,6 +22,7 @@ mod raw;
 mod sdf;
 mod shape;
 mod spec;
+mod support;
 mod urdf;
 
 use crate::math::{Real, quat_integrate};
@@ -40,19 +41,12 @@ pub use object_space::{ObjectBlock, ObjectLayout, QUATERNION_NORM_TOLERANCE};
 pub use pairs::ContactPair;
 pub use plane::Plane;
 
-/// Coulomb friction of the objects with the table under a planar task (`[world] support`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SupportFriction {
-    /// Coefficient of friction (dimensionless, >= 0).
-    pub mu: f64,
-    /// Gravity normal to the plane (m/s^2, > 0).
-    pub gravity: f64,
-}
 pub use shape::{Geometry, SUPPORTED_PAIRS, Shape, pair_supported};
 pub use spec::{
     BodySpec, ContactsSpec, InertiaSpec, JointSpec, JointType, ModelSpec, ShapeSpec, SupportSpec, SystemSpec,
     WorldSpec,
 };
+pub use support::{SupportFriction, SupportPoint};
 
 /// A validated system.
 #[derive(Clone, Debug)]

@@ -181,7 +181,7 @@ impl<'m> PlanLog<'m> {
         let mut e = entity("goal_points", t);
         let mut segments = Vec::new();
         for p in &self.goal_points {
-            let at = frames.body[p.body].apply(&crate::math::V3::cst(p.point)).re();
+            let at = p.position(frames).re();
             e.spheres.push(ball(super::point(p.target), r, color));
             segments.extend([super::point(at), super::point(p.target)]);
         }
