@@ -13,6 +13,7 @@ use super::status::PlanStatus;
 use crate::dynamics::{Mode, Simulator, StepOutput, StepRequest};
 use crate::goal::GoalCost;
 use crate::model::{FieldError, ObjectBlock};
+use crate::trajectory::transition::Refused;
 use crate::trajopt::{capped_command, linearize};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -287,32 +288,34 @@ impl<'a> Planner<'a> {
     ) -> Result<usize, PlanFailure> {
         let no = self.p.model.n_u_obj;
         let x = self.nodes[i].q[..no].to_vec();
-        let Some(qa) = regrasper.regrasp_towards(&x, target, rng) else {
-            return Err(self.failures.record(PlanFailure::Regrasp));
-        };
         // The regrasp must be executable: a transition motion reaches it (drawn with the run's
         // RNG, so the tree depends on the seed only) from the state before the run of regrasps it
         // ends, which the reported path collapses into it. The node keeps the motion and the
         // state it ends at (its closing may nudge the object), so that the exported path replays
-        // it with no teleport.
+        // it with no teleport. With `[refine] settle_steps`, the new grasp is chosen for the
+        // object where it came to rest after the release.
+        let Some(t) = &self.p.transition else {
+            let Some(qa) = regrasper.regrasp_towards(&x, target, rng) else {
+                return Err(self.failures.record(PlanFailure::Regrasp));
+            };
+            let q: Vec<f64> = x.iter().chain(&qa).copied().collect();
+            return self.add(q, Some(i), Edge::Regrasp, iteration).ok_or(PlanFailure::Linearization);
+        };
         let mut from = i;
         while let (Edge::Regrasp, Some(parent)) = (&self.nodes[from].edge, self.nodes[from].parent) {
             from = parent;
         }
-        let mut q: Vec<f64> = x.iter().chain(&qa).copied().collect();
-        let mut motion = Vec::new();
-        if let Some(t) = &self.p.transition {
-            let from = self.nodes[from].q.clone();
-            match t.transition(&mut self.sim, &self.limits, &from, &qa, rng) {
-                Some(m) if m.last().is_none_or(|(end, _)| self.object_valid(end)) => {
-                    if let Some((end, _)) = m.last() {
-                        q.clone_from(end);
-                    }
-                    motion = m;
-                }
-                _ => return Err(self.failures.record(PlanFailure::Transition)),
-            }
-        }
+        let from = self.nodes[from].q.clone();
+        let settle = t.settle_steps > 0;
+        let grasp = |start: &[f64], rng: &mut ChaCha8Rng| {
+            regrasper.regrasp_towards(if settle { &start[..no] } else { &x }, target, rng)
+        };
+        let motion = match t.regrasp(&mut self.sim, &self.limits, &from, rng, grasp) {
+            Ok(m) if m.last().is_none_or(|(end, _)| self.object_valid(end)) => m,
+            Err(Refused::Grasp) => return Err(self.failures.record(PlanFailure::Regrasp)),
+            _ => return Err(self.failures.record(PlanFailure::Transition)),
+        };
+        let q = motion.last().map(|(end, _)| end.clone()).unwrap_or_else(|| from.clone());
         let j = self.add(q, Some(i), Edge::Regrasp, iteration).ok_or(PlanFailure::Linearization)?;
         self.nodes[j].motion = motion;
         Ok(j)

@@ -158,6 +158,11 @@ impl<'m> Admissible<'m> {
         contact_distance: Option<f64>,
         repair: bool,
     ) -> Option<Vec<f64>> {
+        // An empty box (a workspace relative to an object that has moved beyond the joint
+        // limits) has no sample.
+        if self.bounds.iter().any(|b| b[0].partial_cmp(&b[1]).is_none_or(|o| o.is_gt())) {
+            return None;
+        }
         let mut q = vec![0.0; self.bounds.len()];
         let mut redraw: Option<Vec<usize>> = None;
         let nvo = self.model.n_v_obj;

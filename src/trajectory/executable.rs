@@ -105,11 +105,12 @@ impl Trajectory {
                 continue;
             }
             let qa = &self.steps[k].q[no..];
-            let moved = s.transition(sim, &limits, &current, qa, rng).and_then(|moves| {
-                let reached = &moves.last()?.0;
-                let rest = resimulate(sim, reached, run, start, self).ok()?;
-                Some((moves, rest))
-            });
+            let moved =
+                s.regrasp(sim, &limits, &current, rng, |_, _| Some(qa.to_vec())).ok().and_then(|moves| {
+                    let reached = &moves.last()?.0;
+                    let rest = resimulate(sim, reached, run, start, self).ok()?;
+                    Some((moves, rest))
+                });
             match moved {
                 Some((moves, rest)) => {
                     counts.inserted += 1;

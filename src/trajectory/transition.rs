@@ -14,7 +14,15 @@
 //! seed 1, 215 regrasps: a median 16 mm or mrad and up to 0.15 in one step, none at the median and
 //! at most 0.03 in 4). Every waypoint before the closing keeps `clearance` from the object and no
 //! pair penetrates by more than the planner's start tolerance; the object must not move before
-//! the closing.
+//! the closing (after a release, by more than [`SETTLED`] in a step).
+//!
+//! An elastic object held bent springs back when the robot lets go (the rope: a hinge bent by 1
+//! rad pushes with 0.4 N at a link's end, twice what the table's friction holds). With
+//! `settle_steps > 0` ([`TransitionSettings::released`]) a regrasp first releases the object: the
+//! robot lifts off with the object free to move, holds still until the object comes to rest (a
+//! step that moves no object coordinate by more than [`SETTLED`]), and the new grasp is chosen for,
+//! and reached around, the object where it came to rest. With `settle_steps = 0` (the default) a
+//! transition is refused as soon as the object moves before the closing.
 
 use crate::dynamics::{Simulator, StepRequest};
 use crate::sampler::Admissible;
@@ -38,6 +46,9 @@ pub struct TransitionSettings {
     /// Equal steps of the closing, from the last pre-grasp waypoint to the grasp, >= 1
     /// (`[refine] closing_steps`, default [`CLOSING_STEPS`]).
     pub closing_steps: usize,
+    /// Steps of `h` the object may take to come to rest after the robot releases it, >= 0
+    /// (`[refine] settle_steps`): 0 refuses a transition whose lift-off moves the object.
+    pub settle_steps: usize,
 }
 
 impl TransitionSettings {
@@ -51,6 +62,7 @@ impl TransitionSettings {
             penetration: task.planner.start_penetration,
             attempts: TRANSITION_ATTEMPTS,
             closing_steps: task.refine.closing_steps,
+            settle_steps: task.refine.settle_steps,
         }
     }
 
@@ -72,6 +84,42 @@ impl TransitionSettings {
         Ok(())
     }
 
+    /// The state a regrasp starts its transition from, and the motion to it: with settling
+    /// (`settle_steps` above 0), `from` after the release (the robot lifts off to `clearance`
+    /// with the object free to move, then holds still until the object comes to rest; again
+    /// while it came to rest within `clearance` of the robot, up to 3 times; `None` when it does
+    /// not come to rest); otherwise `from` itself and no motion.
+    pub fn released(
+        &self,
+        sim: &mut Simulator<'_>,
+        limits: &[[f64; 2]],
+        from: &[f64],
+    ) -> Option<(Vec<f64>, Moves)> {
+        if self.settle_steps == 0 {
+            return Some((from.to_vec(), Vec::new()));
+        }
+        let moves = release(sim, limits, self, from)?;
+        let end = moves.last().map_or_else(|| from.to_vec(), |(q, _)| q.clone());
+        Some((end, moves))
+    }
+
+    /// A regrasp from the state `from` with its motion: [`Self::released`], then `grasp` (given
+    /// the released state and `rng`) chooses the new robot configuration and
+    /// [`Self::transition`] reaches it. The whole motion (release first), or why there is none.
+    pub fn regrasp<R: Rng>(
+        &self,
+        sim: &mut Simulator<'_>,
+        limits: &[[f64; 2]],
+        from: &[f64],
+        rng: &mut R,
+        grasp: impl FnOnce(&[f64], &mut R) -> Option<Vec<f64>>,
+    ) -> Result<Moves, Refused> {
+        let (start, mut moves) = self.released(sim, limits, from).ok_or(Refused::Motion)?;
+        let qa = grasp(&start, rng).ok_or(Refused::Grasp)?;
+        moves.extend(self.transition(sim, limits, &start, &qa, rng).ok_or(Refused::Motion)?);
+        Ok(moves)
+    }
+
     /// [`transition`] with these settings, tried up to `attempts` times.
     pub fn transition(
         &self,
@@ -84,6 +132,25 @@ impl TransitionSettings {
         (0..self.attempts.max(1)).find_map(|_| transition(sim, limits, self, from, qa_new, rng))
     }
 }
+
+/// The states after each exact step of a motion, with the step's command.
+pub type Moves = Vec<(Vec<f64>, Vec<f64>)>;
+
+/// Why [`TransitionSettings::regrasp`] found no regrasp.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refused {
+    /// The grasp chooser found no configuration.
+    Grasp,
+    /// No release or transition motion reaches it.
+    Motion,
+}
+
+/// Largest change (m or rad) of any object coordinate in one step at which a released object
+/// counts as at rest.
+pub const SETTLED: f64 = 1e-6;
+/// Lift-offs tried by [`release`] (a second one when the object came to rest closer than the
+/// clearance to the robot).
+const RELEASE_ROUNDS: usize = 3;
 
 /// Transition motions tried by [`TransitionSettings::of_task`]'s settings.
 pub const TRANSITION_ATTEMPTS: usize = 8;
@@ -140,6 +207,69 @@ fn retreat(
         out.push(q.clone());
     }
     None
+}
+
+/// The release of the object from the state `from`: the robot lifts off to `clearance` (the
+/// object free to move, every step an exact step), then holds still until the object comes to
+/// rest within `settle_steps` steps (the step that finds it at rest is not kept), again while the
+/// object came to rest within `clearance` of the robot, up to [`RELEASE_ROUNDS`] times. `None`
+/// when it does not come to rest away from the robot or a step fails.
+fn release(
+    sim: &mut Simulator<'_>,
+    limits: &[[f64; 2]],
+    s: &TransitionSettings,
+    from: &[f64],
+) -> Option<Moves> {
+    let model = sim.model();
+    let no = model.n_u_obj;
+    let mut adm = Admissible::new(model, limits.to_vec(), 0.0);
+    let mut q = from.to_vec();
+    let mut out = Vec::new();
+    for _ in 0..RELEASE_ROUNDS {
+        let lift = retreat(&mut adm, &q[..no], &q[no..], s.u_max, s.clearance)?;
+        let hold = lift.last().cloned().unwrap_or_else(|| q[no..].to_vec());
+        for w in lift {
+            let u = toward(&q[no..], &w, s.u_max);
+            q = exact_step(sim, &q, &u)?;
+            out.push((q.clone(), u));
+        }
+        let mut at_rest = false;
+        for _ in 0..=s.settle_steps {
+            let u = toward(&q[no..], &hold, s.u_max);
+            let next = exact_step(sim, &q, &u)?;
+            if next.iter().zip(&q).all(|(a, b)| (a - b).abs() <= SETTLED) {
+                at_rest = true;
+                break;
+            }
+            q = next;
+            out.push((q.clone(), u));
+        }
+        if !at_rest {
+            return None;
+        }
+        if adm.movable_object_phi(&q[..no], &q[no..]) >= s.clearance {
+            return Some(out);
+        }
+    }
+    None
+}
+
+/// The command towards the waypoint `w` from the robot configuration `q_a`: `w` itself when it is
+/// within `u_max` of `q_a` in every coordinate (up to rounding), else the step of `u_max` towards it (a robot held
+/// back from its last waypoint, by the other finger or a springing object, stays within the cap).
+fn toward(q_a: &[f64], w: &[f64], u_max: f64) -> Vec<f64> {
+    let far = q_a.iter().zip(w).fold(0.0_f64, |m, (a, b)| m.max((b - a).abs()));
+    if far <= u_max * (1.0 + 1e-12) {
+        return w.to_vec();
+    }
+    q_a.iter().zip(w).map(|(a, b)| a + (b - a).clamp(-u_max, u_max)).collect()
+}
+
+/// The state after one exact step from `q` with command `u`; `None` when it fails or is not
+/// finite.
+fn exact_step(sim: &mut Simulator<'_>, q: &[f64], u: &[f64]) -> Option<Vec<f64>> {
+    let step = sim.step(q, u, &StepRequest::exact()).ok()?;
+    (step.status().is_ok() && step.q_next.iter().all(|v| v.is_finite())).then_some(step.q_next)
 }
 
 /// Joint-space waypoints from `a` (excluded) to `b` (included), each coordinate changing by at
@@ -214,21 +344,23 @@ pub fn transition(
     let mut out = Vec::with_capacity(waypoints.len());
     let mut pending: std::collections::VecDeque<(Vec<f64>, usize, bool)> =
         waypoints.into_iter().enumerate().map(|(k, w)| (w, 0, k >= last)).collect();
-    while let Some((u, splits, closing)) = pending.pop_front() {
-        let step = sim.step(&q, &u, &StepRequest::exact()).ok()?;
-        if !step.status().is_ok() || step.q_next.iter().any(|v| !v.is_finite()) {
-            return None;
-        }
-        if !closing && step.q_next[..no].iter().zip(x).any(|(a, b)| (a - b).abs() > 1e-9) {
+    while let Some((w, splits, closing)) = pending.pop_front() {
+        let u = toward(&q[no..], &w, u_max);
+        let next = exact_step(sim, &q, &u)?;
+        // Still: within 1e-9 of where the motion started, or, when the object was let settle,
+        // within SETTLED of where the step started (a resting object's exact step creeps by
+        // the solver's tolerance: 3e-7 m per step on the rope).
+        let (reference, still) = if s.settle_steps > 0 { (&q[..no], SETTLED) } else { (x, 1e-9) };
+        if !closing && next[..no].iter().zip(reference).any(|(a, b)| (a - b).abs() > still) {
             if splits == MAX_SPLITS {
                 return None;
             }
-            let mid: Vec<f64> = q[no..].iter().zip(&u).map(|(a, b)| 0.5 * (a + b)).collect();
-            pending.push_front((u, splits + 1, false));
+            let mid: Vec<f64> = q[no..].iter().zip(&w).map(|(a, b)| 0.5 * (a + b)).collect();
+            pending.push_front((w, splits + 1, false));
             pending.push_front((mid, splits + 1, false));
             continue;
         }
-        q = step.q_next;
+        q = next;
         out.push((q.clone(), u));
     }
     Some(out)

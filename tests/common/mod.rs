@@ -6,6 +6,7 @@ use contactplan::math::DenseMat;
 use contactplan::model::Model;
 use contactplan::planner::{Edge, PlanResult};
 use contactplan::task::Task;
+use contactplan::trajectory::transition::SETTLED;
 use proptest::prelude::{TestCaseError, prop_assert};
 
 /// The built-in reference tasks.
@@ -136,12 +137,20 @@ pub fn replay_path(task: &Task, r: &PlanResult, max_travel: Option<f64>) -> usiz
                 }
                 let a = &r.nodes[start];
                 let mut q = a.q.clone();
+                let release = released_steps(task, &a.q, &b.motion);
                 for (k, (state, u)) in b.motion.iter().enumerate() {
+                    let before = q.clone();
                     q = sim.step(&q, u, &StepRequest::exact()).unwrap().q_next;
                     assert_eq!(&q, state, "the motion's stored state is the exact step's result");
                     let closing = k + task.refine.closing_steps >= b.motion.len();
-                    let moved = max_diff(&q[..no], &a.q[..no]);
-                    assert!(closing || moved <= 1e-9, "the object moved by {moved} before the closing");
+                    // Still until the closing: the object within 1e-9 of the start, or, after a
+                    // release, within SETTLED per step.
+                    let moved = if release > 0 {
+                        max_diff(&q[..no], &before[..no]) / SETTLED
+                    } else {
+                        max_diff(&q[..no], &a.q[..no]) / 1e-9
+                    };
+                    assert!(closing || k < release || moved <= 1.0, "the object moved before the closing");
                 }
                 assert_eq!(q, b.q, "the motion ends in the node's state");
             }
@@ -153,6 +162,26 @@ pub fn replay_path(task: &Task, r: &PlanResult, max_travel: Option<f64>) -> usiz
         }
     }
     regrasps
+}
+
+/// The steps of `motion` (from the state `from`) that release the object when the task lets it
+/// settle (`[refine] settle_steps > 0`): up to the last step before the closing that moves the
+/// object by more than [`SETTLED`]; 0 without settling.
+pub fn released_steps(task: &Task, from: &[f64], motion: &[(Vec<f64>, Vec<f64>)]) -> usize {
+    if task.refine.settle_steps == 0 {
+        return 0;
+    }
+    let no = task.model.n_u_obj;
+    let open = motion.len().saturating_sub(task.refine.closing_steps);
+    let mut prev = from;
+    let mut release = 0;
+    for (k, (q, _)) in motion[..open].iter().enumerate() {
+        if max_diff(&q[..no], &prev[..no]) > SETTLED {
+            release = k + 1;
+        }
+        prev = q;
+    }
+    release
 }
 
 /// Parameters of a pair of poses for the geometry tests: `[rx, ry, rz, x, y, z]` of each shape.

@@ -45,6 +45,12 @@ pub struct RefineSettings {
     /// Equal steps of a transition's closing, from its last pre-grasp waypoint to the grasp, >= 1
     /// (one long step shoves the object: [`crate::trajectory::transition`]).
     pub closing_steps: usize,
+    /// Steps of `h` an object may take to come to rest after a regrasp's lift-off lets go of it,
+    /// at least 0: with more than 0 a regrasp (the planner's and the stall regrasps) first
+    /// releases the object and lets it settle, and the new grasp is chosen for the object at
+    /// rest (an elastic rope springs back when let go); 0 refuses a regrasp whose lift-off moves
+    /// the object.
+    pub settle_steps: usize,
     /// Seed of the sampler's draws at stall regrasps.
     pub seed: u64,
     /// Refinement passes, >= 1: each further pass refines the previous pass's output (its
@@ -82,6 +88,7 @@ impl Default for RefineSettings {
             stall_steps: 10,
             clearance: 0.005,
             closing_steps: crate::trajectory::transition::CLOSING_STEPS,
+            settle_steps: 0,
             seed: 0,
             passes: 8,
             max_speed: None,

@@ -11,7 +11,7 @@ use super::segments::{Output, command_steps};
 use super::settings::{RefineProblem, RefineSettings};
 use crate::dynamics::Simulator;
 use crate::planner::{PlannerSettings, RegraspMode, Regrasper};
-use crate::trajectory::transition::{TransitionSettings, transition};
+use crate::trajectory::transition::TransitionSettings;
 use rand_chacha::ChaCha8Rng;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -124,15 +124,17 @@ impl Stall<'_, '_> {
         let planner = PlannerSettings { regrasp: RegraspMode::Goal, ..p.planner.clone() };
         let dynamics = sim.settings().clone();
         let mut regrasper = Regrasper::new(model, &dynamics, p.trajopt, p.sampler, &planner, p.goal.clone());
-        let qa = regrasper.regrasp_towards(&current[..no], p.goal, rng)?;
         let settings = TransitionSettings {
             u_max: p.u_max,
             clearance: s.clearance,
             penetration: p.penetration(),
             attempts: 1,
             closing_steps: s.closing_steps,
+            settle_steps: s.settle_steps,
         };
-        let moves = transition(sim, &p.limits, &settings, current, &qa, rng)?;
+        let grasp =
+            |start: &[f64], rng: &mut ChaCha8Rng| regrasper.regrasp_towards(&start[..no], p.goal, rng);
+        let moves = settings.regrasp(sim, &p.limits, current, rng, grasp).ok()?;
         let start = moves.last().map_or_else(|| current.to_vec(), |(q, _)| q.clone());
         Some((moves, start))
     }
