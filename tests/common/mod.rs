@@ -7,7 +7,7 @@ use contactplan::model::Model;
 use contactplan::planner::{Edge, PlanResult};
 use contactplan::task::Task;
 use contactplan::trajectory::transition::SETTLED;
-use proptest::prelude::{TestCaseError, prop_assert};
+use proptest::prelude::{TestCaseError, prop_assert, prop_assume};
 
 /// The built-in reference tasks.
 pub fn pushing() -> Task {
@@ -57,11 +57,21 @@ goal = [0.0, 0.0, 0.0]
 object_bounds = [[-1.0, 1.0], [-1.0, 1.0], [-3.2, 3.2]]
 "#;
 
-/// Central differences of q_next with respect to q (columns 0..n_q) and u.
+/// Central differences (step 1e-6) of q_next with respect to q (columns 0..n_q) and u.
 pub fn finite_differences(sim: &mut Simulator<'_>, q: &[f64], u: &[f64], kappa: f64) -> (DenseMat, DenseMat) {
+    finite_differences_with(sim, q, u, kappa, 1e-6)
+}
+
+/// [`finite_differences`] with the step `eps`.
+pub fn finite_differences_with(
+    sim: &mut Simulator<'_>,
+    q: &[f64],
+    u: &[f64],
+    kappa: f64,
+    eps: f64,
+) -> (DenseMat, DenseMat) {
     let m = sim.model();
     let req = StepRequest::smoothed(kappa, Gradients::None);
-    let eps = 1e-6;
     let mut a = DenseMat::zeros(m.n_q, m.n_q);
     let mut b = DenseMat::zeros(m.n_q, m.n_a);
     for k in 0..m.n_q + m.n_a {
@@ -99,6 +109,14 @@ pub fn check_gradients(task: &Task, q: &[f64], u: &[f64], kappa: f64, tol: f64) 
     let (a_fd, b_fd) = finite_differences(&mut sim, q, u, kappa);
     let ea = rel_err(out.a.as_ref().unwrap(), &a_fd);
     let eb = rel_err(out.b.as_ref().unwrap(), &b_fd);
+    if ea >= tol || eb >= tol {
+        // The step map is only piecewise smooth (a pair entering `max_distance` adds its barrier
+        // term, a witness point changes face): a jump within the differences' step makes them
+        // scale as 1 / eps. Such a draw is rejected when the differences at a tenth of the step
+        // disagree with them; a wrong gradient fails at both.
+        let (a_fine, b_fine) = finite_differences_with(&mut sim, q, u, kappa, 1e-7);
+        prop_assume!(rel_err(&a_fine, &a_fd) < tol && rel_err(&b_fine, &b_fd) < tol);
+    }
     prop_assert!(ea < tol, "A relative error {ea:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
     prop_assert!(eb < tol, "B relative error {eb:.2e} at q = {q:?}, u = {u:?}, kappa = {kappa}");
     Ok(())
