@@ -67,23 +67,19 @@ proptest! {
     }
 }
 
-/// A regrasp's release in the plan: the motion's steps from `from` up to the last one that moves
-/// the rope, then the rope still (within SETTLED per step) until the closing, and every step of the
-/// motion within the command cap.
+/// The steps of a regrasp's motion (from `from`) that release the rope
+/// ([`common::released_steps`]; `replay_path` checks that the rope stays still after them), with
+/// every command of the motion within the cap.
 fn check_release(t: &Task, from: &[f64], motion: &[(Vec<f64>, Vec<f64>)]) -> usize {
     let no = t.model.n_u_obj;
     let s = TransitionSettings::of_task(t);
-    let release = common::released_steps(t, from, motion);
-    let mut q = from.to_vec();
+    let mut q = from;
     for (k, (next, u)) in motion.iter().enumerate() {
         let far = common::max_diff(u, &q[no..]);
         assert!(far <= s.u_max * (1.0 + 1e-12), "step {k}: |u - q_a| = {far}");
-        if k >= release && k + s.closing_steps < motion.len() {
-            assert!(common::max_diff(&next[..no], &q[..no]) <= SETTLED, "step {k}: the rope moved");
-        }
-        q.clone_from(next);
+        q = next;
     }
-    release
+    common::released_steps(t, from, motion)
 }
 
 #[test]

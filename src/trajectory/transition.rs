@@ -24,7 +24,7 @@
 //! and reached around, the object where it came to rest. With `settle_steps = 0` (the default) a
 //! transition is refused as soon as the object moves before the closing.
 
-use crate::dynamics::{Simulator, StepRequest};
+use crate::dynamics::Simulator;
 use crate::sampler::Admissible;
 use rand::{Rng, RngExt};
 
@@ -237,7 +237,7 @@ fn release(
         for _ in 0..=s.settle_steps {
             let u = toward(&q[no..], &hold, s.u_max);
             let next = exact_step(sim, &q, &u)?;
-            if next.iter().zip(&q).all(|(a, b)| (a - b).abs() <= SETTLED) {
+            if farthest(&next, &q) <= SETTLED {
                 at_rest = true;
                 break;
             }
@@ -258,8 +258,7 @@ fn release(
 /// within `u_max` of `q_a` in every coordinate (up to rounding), else the step of `u_max` towards it (a robot held
 /// back from its last waypoint, by the other finger or a springing object, stays within the cap).
 fn toward(q_a: &[f64], w: &[f64], u_max: f64) -> Vec<f64> {
-    let far = q_a.iter().zip(w).fold(0.0_f64, |m, (a, b)| m.max((b - a).abs()));
-    if far <= u_max * (1.0 + 1e-12) {
+    if farthest(q_a, w) <= u_max * (1.0 + 1e-12) {
         return w.to_vec();
     }
     q_a.iter().zip(w).map(|(a, b)| a + (b - a).clamp(-u_max, u_max)).collect()
@@ -268,15 +267,18 @@ fn toward(q_a: &[f64], w: &[f64], u_max: f64) -> Vec<f64> {
 /// The state after one exact step from `q` with command `u`; `None` when it fails or is not
 /// finite.
 fn exact_step(sim: &mut Simulator<'_>, q: &[f64], u: &[f64]) -> Option<Vec<f64>> {
-    let step = sim.step(q, u, &StepRequest::exact()).ok()?;
-    (step.status().is_ok() && step.q_next.iter().all(|v| v.is_finite())).then_some(step.q_next)
+    super::step_command(sim, q, u, 1).ok().filter(|next| next.iter().all(|v| v.is_finite()))
+}
+
+/// The largest coordinate difference between `a` and `b`.
+fn farthest(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
 }
 
 /// Joint-space waypoints from `a` (excluded) to `b` (included), each coordinate changing by at
 /// most `step` per waypoint.
 fn line(a: &[f64], b: &[f64], step: f64) -> Vec<Vec<f64>> {
-    let far = a.iter().zip(b).fold(0.0_f64, |m, (x, y)| m.max((y - x).abs()));
-    let n = (far / step).ceil().max(1.0) as usize;
+    let n = (farthest(a, b) / step).ceil().max(1.0) as usize;
     (1..=n).map(|k| a.iter().zip(b).map(|(x, y)| x + (y - x) * k as f64 / n as f64).collect()).collect()
 }
 
@@ -326,7 +328,7 @@ pub fn transition(
     // (waypoints from `last` on).
     let last = waypoints.len();
     let near = waypoints.last().cloned().unwrap_or_else(|| from[no..].to_vec());
-    let far = near.iter().zip(qa_new).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    let far = farthest(&near, qa_new);
     waypoints.extend(line(&near, qa_new, (far / s.closing_steps.max(1) as f64).max(1e-12)));
     // Collision-free until the closing waypoints.
     for (k, w) in waypoints.iter().enumerate() {
@@ -351,7 +353,7 @@ pub fn transition(
         // within SETTLED of where the step started (a resting object's exact step creeps by
         // the solver's tolerance: 3e-7 m per step on the rope).
         let (reference, still) = if s.settle_steps > 0 { (&q[..no], SETTLED) } else { (x, 1e-9) };
-        if !closing && next[..no].iter().zip(reference).any(|(a, b)| (a - b).abs() > still) {
+        if !closing && farthest(&next[..no], reference) > still {
             if splits == MAX_SPLITS {
                 return None;
             }
