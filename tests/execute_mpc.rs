@@ -1,5 +1,6 @@
 //! `contactplan execute --controller mpc`: model-predictive control against open loop on planar
-//! pushing, its determinism, its statistics and its flags.
+//! pushing, its determinism, its statistics and its flags; the momentum model against the
+//! quasi-dynamic one on the planar hand.
 
 mod common;
 
@@ -89,6 +90,11 @@ fn bad_mpc_flags_exit_2_naming_the_flag() {
         (&["--controller", "mpc", "--replans", "0"][..], "--replans"),
         (&["--controller", "mpc", "--replans", "7"][..], "--replans"),
         (&["--replans", "2"][..], "--replans"),
+        (&["--mpc-model", "quasi-dynamic"][..], "--mpc-model"),
+        (&["--mpc-substeps", "4"][..], "--mpc-substeps"),
+        (&["--velocity-weight", "1"][..], "--velocity-weight"),
+        (&["--controller", "mpc", "--mpc-substeps", "0"][..], "--mpc-substeps"),
+        (&["--controller", "mpc", "--velocity-weight", "-1"][..], "--velocity-weight"),
     ] {
         let mut args = vec!["execute", t.as_str(), "-q"];
         args.extend_from_slice(extra);
@@ -97,4 +103,43 @@ fn bad_mpc_flags_exit_2_naming_the_flag() {
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
         assert!(err.contains(flag), "{extra:?}: {err}");
     }
+}
+
+/// The median of the contact segments' rotation errors in a report.
+fn median_rotation(r: &serde_json::Value) -> f64 {
+    let mut e: Vec<f64> = r["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| !s["transition"].as_bool().unwrap_or(false))
+        .map(|s| f(s, "rotation_error"))
+        .collect();
+    assert!(!e.is_empty());
+    e.sort_by(f64::total_cmp);
+    e[e.len() / 2]
+}
+
+/// On the planar hand, whose ball nothing damps in second order, the momentum model (the
+/// measured velocity carried in) tracks each segment far closer than the quasi-dynamic model and
+/// open loop: measured on seeds 1-10 (docs/execution.md), a median rotation error of 0.027 rad
+/// against 0.153 and 0.264; on this seed 0.018 against 0.293 and 0.304.
+#[test]
+fn the_momentum_model_tracks_the_planar_hand_closer_than_the_quasi_dynamic_one() {
+    let dir = scratch("hand");
+    let t = dir.join("hand.json").display().to_string();
+    let o = run(&["plan", "planar_hand", "--seed", common::HAND_SEED, "--no-log", "-q", "--trajectory", &t]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let exec = |extra: &[&str]| {
+        let mut args = vec!["execute", t.as_str(), "--reset", "segments", "--json", "-q"];
+        args.extend_from_slice(extra);
+        median_rotation(&report(&run(&args)))
+    };
+    let open = exec(&[]);
+    let quasi = exec(&["--controller", "mpc", "--mpc-model", "quasi-dynamic"]);
+    let momentum = exec(&["--controller", "mpc"]);
+    assert!(momentum < 0.1, "momentum model: median {momentum} rad");
+    assert!(
+        momentum < 0.5 * quasi && momentum < 0.5 * open,
+        "momentum {momentum}, quasi-dynamic {quasi}, open {open}"
+    );
 }

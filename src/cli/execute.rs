@@ -5,7 +5,7 @@ use super::common::{Interrupt, load_trajectory, print_json, progress_bar};
 use super::format::{fixed, num, plural};
 use anyhow::{Result, anyhow, bail};
 use contactplan::execute::{
-    Controller, ExecuteOptions, ExecutionReport, ExecutionStatus, MpcSettings, Reset, execute,
+    Controller, ExecuteOptions, ExecutionReport, ExecutionStatus, MpcModel, MpcSettings, Reset, execute,
 };
 use contactplan::task::Task;
 use contactplan::trajectory::Trajectory;
@@ -29,6 +29,15 @@ pub enum ResetArg {
     Never,
     /// Reset the plant to each segment's planned first state at rest: the per-segment agreement.
     Segments,
+}
+
+/// `--mpc-model`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum MpcModelArg {
+    /// The measured object velocity carried in, the true object mass, sub-steps.
+    Momentum,
+    /// The planner's quasi-dynamic step.
+    QuasiDynamic,
 }
 
 /// Arguments of `contactplan execute`.
@@ -64,6 +73,18 @@ pub struct ExecuteArgs {
     /// seconds from the measured state [default: 1].
     #[arg(long, value_name = "N")]
     replans: Option<usize>,
+    /// MPC: the model the commands are optimized on: `momentum` (the measured object velocity
+    /// carried in, the true object mass, --mpc-substeps sub-steps per step) or `quasi-dynamic`
+    /// (the planner's step) [default: momentum].
+    #[arg(long, value_enum)]
+    mpc_model: Option<MpcModelArg>,
+    /// MPC, momentum model: sub-steps per trajectory step, >= 1 [default: 10].
+    #[arg(long, value_name = "N")]
+    mpc_substeps: Option<usize>,
+    /// MPC, momentum model: weight of the object's velocity (times h, in the goal weights'
+    /// units) at a segment's last step, >= 0 [default: 0].
+    #[arg(long, allow_hyphen_values = true)]
+    velocity_weight: Option<f64>,
     /// MPC: barrier weight of the smoothed dynamics whose gradients are used, > 0 [default: the
     /// task's refine.kappa, else trajopt.kappa].
     #[arg(long, allow_hyphen_values = true)]
@@ -206,6 +227,9 @@ fn options(a: &ExecuteArgs, task: &Task, traj: &Trajectory, goal: Vec<f64>) -> R
                 ("--max-speed", a.max_speed.is_some()),
                 ("--disturbance-gain", a.disturbance_gain.is_some()),
                 ("--replans", a.replans.is_some()),
+                ("--mpc-model", a.mpc_model.is_some()),
+                ("--mpc-substeps", a.mpc_substeps.is_some()),
+                ("--velocity-weight", a.velocity_weight.is_some()),
             ];
             if let Some((flag, _)) = mpc_flags.iter().find(|f| f.1) {
                 return Err(anyhow!("{flag} needs --controller mpc"));
@@ -244,11 +268,24 @@ fn mpc_settings(a: &ExecuteArgs) -> Result<MpcSettings> {
     if let Some(n) = a.replans {
         s.replans = n;
     }
+    if let Some(m) = a.mpc_model {
+        s.model = match m {
+            MpcModelArg::Momentum => MpcModel::Momentum,
+            MpcModelArg::QuasiDynamic => MpcModel::QuasiDynamic,
+        };
+    }
+    if let Some(n) = a.mpc_substeps {
+        s.substeps = n;
+    }
+    if let Some(w) = a.velocity_weight {
+        s.velocity_weight = w;
+    }
     s.kappa = a.kappa.or(s.kappa);
     s.max_speed = a.max_speed.or(s.max_speed);
     s.validate().map_err(|e| {
         let flag = match e.field.as_str() {
             "mpc.iterations" => "--mpc-iterations".to_string(),
+            "mpc.substeps" => "--mpc-substeps".to_string(),
             f => f.replace("mpc.", "--").replace('_', "-"),
         };
         anyhow!("{flag} = {}: {}", e.value, e.reason)
@@ -319,7 +356,9 @@ fn print_report(r: &ExecutionReport) {
     );
     if let Some(m) = &r.mpc {
         outln!(
-            "MPC: {} solves, {} iterations, {} fell back to the plan's command; tracking cost {} -> {} on average; {} ms per solve (longest {} ms)",
+            "MPC ({} model, {}): {} solves, {} iterations, {} fell back to the plan's command; tracking cost {} -> {} on average; {} ms per solve (longest {} ms)",
+            m.model.name(),
+            plural(m.substeps, "sub-step"),
             m.solves,
             m.iterations,
             m.fallbacks,

@@ -48,7 +48,8 @@ pub struct Solved<'a> {
 }
 
 /// Writes columns `start..start + lanes` (`lanes <= N`) of `A` into `a`, at column
-/// `k - col_offset` for coordinate `k`.
+/// `k - col_offset` for coordinate `k`; with `velocity`, the columns of `dv*/dq` instead (`a`
+/// has `n_v` rows then).
 pub fn columns<const N: usize>(
     p: &Solved<'_>,
     ws: &mut DualWorkspace<N>,
@@ -56,6 +57,7 @@ pub fn columns<const N: usize>(
     lanes: usize,
     a: &mut DenseMat,
     col_offset: usize,
+    velocity: bool,
 ) {
     let m = p.model;
     let (n, nq, h) = (m.n_v, m.n_q, p.settings.h);
@@ -129,7 +131,11 @@ pub fn columns<const N: usize>(
         ws.col.extend(ws.grad.iter().map(|g| -g.d[lane]));
         cholesky_solve_in_place(p.h_factor, n, &mut ws.col);
         let k = start + lane;
-        if m.has_ball_joint() {
+        if velocity {
+            for i in 0..n {
+                *a.at_mut(i, k - col_offset) = ws.col[i];
+            }
+        } else if m.has_ball_joint() {
             ws.dq.clear();
             ws.dq.resize(nq, 0.0);
             ws.dq[k] = 1.0;

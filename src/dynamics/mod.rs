@@ -32,5 +32,6 @@ pub use second_order::{SecondOrder, SecondOrderOutput, SecondOrderSettings};
 pub use settings::{DynamicsSettings, ExactSolver, FrictionCone};
 pub use status::StepStatus;
 pub use step::{
-    ContactReport, Gradients, Mode, Simulator, StepInputError, StepOutput, StepRequest, check_inputs,
+    ContactReport, Gradients, Mode, Simulator, StepInputError, StepOutput, StepRequest, VelocityGradients,
+    check_inputs,
 };

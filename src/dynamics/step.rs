@@ -86,6 +86,17 @@ pub struct ContactReport {
     pub p_b: [f64; 3],
 }
 
+/// The derivatives of a smoothed step's velocity solution `v*` ([`Simulator::velocity_gradients`]).
+#[derive(Clone, Debug)]
+pub struct VelocityGradients {
+    /// `dv*/dq` (`n_v x n_q`).
+    pub dq: DenseMat,
+    /// `dv*/du` (`n_v x n_a`).
+    pub du: DenseMat,
+    /// `dv*/dp` (`n_v x n_v_obj`), the momentum carried in.
+    pub dp: DenseMat,
+}
+
 /// Result of a step (buffers reused by [`Simulator::step_into`]).
 #[derive(Clone, Debug, Default)]
 pub struct StepOutput {
@@ -189,6 +200,9 @@ pub struct Simulator<'m> {
     p1_pattern: super::problem::RowPattern,
     /// The rows of the contacts in the current constraint-generation round.
     sub: SubRows,
+    /// The object's generalized momentum carried into every step (`n_v_obj`; empty: none, the
+    /// quasi-dynamic step).
+    momentum: Vec<f64>,
 }
 
 /// The solver tolerance of a [`StepRequest::fast`] exact step (relative; the settings' tighter
@@ -258,6 +272,21 @@ impl<'m> Simulator<'m> {
             p1_c: Vec::new(),
             p1_pattern: Default::default(),
             sub: SubRows::default(),
+            momentum: Vec::new(),
+        }
+    }
+
+    /// Carries the object's generalized momentum `p = M_u v0` (`n_v_obj` values: kg m/s, kg m^2/s
+    /// in the object's velocity coordinates) into the following steps: the cost's linear term
+    /// becomes `tau_u + p`, so a step with the true object mass (no `unactuated_mass_scale`) is
+    /// the semi-implicit Euler step of the object at `dt = h` with the robot quasi-static (its
+    /// joints the task's springs). `None` clears it (the quasi-dynamic step). `A` and `B` are the
+    /// derivatives at fixed `p`; [`Simulator::momentum_gradient`] gives `dq+/dp`.
+    pub fn set_momentum(&mut self, p: Option<&[f64]>) {
+        self.momentum.clear();
+        if let Some(p) = p {
+            assert_eq!(p.len(), self.model.n_v_obj, "momentum has n_v_obj entries");
+            self.momentum.extend_from_slice(p);
         }
     }
 
@@ -319,6 +348,9 @@ impl<'m> Simulator<'m> {
         fill_tau(self.model, self.settings.h, q, u, &mut self.tau);
         if self.model.object_force_varies() {
             self.object_force(q);
+        }
+        for (t, p) in self.tau.iter_mut().zip(&self.momentum) {
+            *t += p;
         }
         self.build_rows(q);
         out.a = None;
@@ -894,10 +926,69 @@ impl<'m> Simulator<'m> {
         b
     }
 
+    /// `dq+/dp` (`n_q x n_v_obj`): how the momentum carried into the last smoothed step (see
+    /// [`Simulator::set_momentum`]) moves its next configuration, from its factored Hessian
+    /// (call after a smoothed step with gradients).
+    pub fn momentum_gradient(&mut self, q: &[f64], kappa: f64) -> DenseMat {
+        let m = self.model;
+        let (n, nu, h) = (m.n_v, m.n_v_obj, self.settings.h);
+        let mut g = DenseMat::zeros(m.n_q, nu);
+        let zero = vec![0.0; m.n_q];
+        let mut dq = vec![0.0; m.n_q];
+        for k in 0..nu {
+            self.col.clear();
+            self.col.resize(n, 0.0);
+            self.col[k] = kappa;
+            cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
+            m.integrate_derivative(q, &self.newton.v, &zero, &self.col, h, &mut dq);
+            for (i, d) in dq.iter().enumerate() {
+                *g.at_mut(i, k) = *d;
+            }
+        }
+        g
+    }
+
+    /// The derivatives of the last smoothed step's velocity solution `v*` (call after a smoothed
+    /// step with gradients, at the same `q`, `u` and `kappa`): with respect to the configuration,
+    /// the command and the momentum carried in ([`Simulator::set_momentum`]), at fixed momentum.
+    pub fn velocity_gradients(&mut self, q: &[f64], u: &[f64], kappa: f64) -> VelocityGradients {
+        let m = self.model;
+        let (n, nu, h) = (m.n_v, m.n_v_obj, self.settings.h);
+        let dq = self.gradient_columns(q, u, kappa, 0..m.n_q, true);
+        let mut du = DenseMat::zeros(n, m.n_a);
+        let mut dp = DenseMat::zeros(n, nu);
+        for k in 0..nu + m.n_a {
+            self.col.clear();
+            self.col.resize(n, 0.0);
+            self.col[k] = 1.0;
+            cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
+            // d grad F / du_k = -kappa h Kp_k e_{robot k}; d grad F / dp_k = -kappa e_k.
+            let (target, col, scale) =
+                if k < nu { (&mut dp, k, kappa) } else { (&mut du, k - nu, kappa * h * m.kp[k - nu]) };
+            for i in 0..n {
+                *target.at_mut(i, col) = scale * self.col[i];
+            }
+        }
+        VelocityGradients { dq, du, dp }
+    }
+
     /// Columns `cols` of `A` (an `n_q x cols.len()` matrix), in passes of 2, 4 or 8 lanes.
     fn gradient_a(&mut self, q: &[f64], u: &[f64], kappa: f64, cols: std::ops::Range<usize>) -> DenseMat {
+        self.gradient_columns(q, u, kappa, cols, false)
+    }
+
+    /// Columns `cols` of `A`, or with `velocity` of `dv*/dq` (`n_v` rows), in passes of 2, 4 or
+    /// 8 lanes.
+    fn gradient_columns(
+        &mut self,
+        q: &[f64],
+        u: &[f64],
+        kappa: f64,
+        cols: std::ops::Range<usize>,
+        velocity: bool,
+    ) -> DenseMat {
         let m = self.model;
-        let mut a = DenseMat::zeros(m.n_q, cols.len());
+        let mut a = DenseMat::zeros(if velocity { m.n_v } else { m.n_q }, cols.len());
         let v = self.newton.v.clone();
         let p = Solved {
             model: m,
@@ -914,9 +1005,9 @@ impl<'m> Simulator<'m> {
             let left = cols.end - start;
             let lanes = left.min(LANES);
             match lanes {
-                1 | 2 => gradient_a::columns(&p, &mut self.dual2, start, lanes, &mut a, cols.start),
-                3 | 4 => gradient_a::columns(&p, &mut self.dual4, start, lanes, &mut a, cols.start),
-                _ => gradient_a::columns(&p, &mut self.dual8, start, lanes, &mut a, cols.start),
+                1 | 2 => gradient_a::columns(&p, &mut self.dual2, start, lanes, &mut a, cols.start, velocity),
+                3 | 4 => gradient_a::columns(&p, &mut self.dual4, start, lanes, &mut a, cols.start, velocity),
+                _ => gradient_a::columns(&p, &mut self.dual8, start, lanes, &mut a, cols.start, velocity),
             }
             start += lanes;
         }

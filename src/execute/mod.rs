@@ -13,10 +13,11 @@
 //! run open loop) comes from a short-horizon optimization from the measured state
 //! ([`MpcSettings`]), and is tracked the same way.
 
+mod momentum;
 mod mpc;
 mod report;
 
-pub use mpc::{MpcSettings, MpcStats};
+pub use mpc::{MpcModel, MpcSettings, MpcStats};
 pub use report::{ExecutionReport, ExecutionStatus, SegmentReport};
 
 use crate::dynamics::{SecondOrder, SecondOrderOutput, SecondOrderSettings};
@@ -108,6 +109,8 @@ pub fn execute(
     if let Controller::Mpc(MpcSettings { max_speed: Some(v), .. }) = &opts.controller {
         problem.u_max = v * task.dynamics.h;
     }
+    let mut true_mass = model.clone();
+    true_mass.unactuated_mass_scale = None;
     let mut mpc = match &opts.controller {
         Controller::Open => None,
         Controller::Mpc(s) => {
@@ -118,7 +121,7 @@ pub fn execute(
                     s.replans
                 ));
             }
-            Some(mpc::Mpc::new(task, traj, &problem, &weights, s)?)
+            Some(mpc::Mpc::new(task, &true_mass, traj, &problem, &weights, s)?)
         }
     };
     let mut status = ExecutionStatus::Completed;
@@ -206,7 +209,7 @@ impl<'a> Run<'a> {
             Some(m) if !planned.transition => {
                 let n = m.replans();
                 for j in 0..n {
-                    let u = m.command(traj, k, &self.q);
+                    let u = m.command(traj, k, &self.q, &self.v, &self.r);
                     // The reference heads for `u` over the rest of the step; one part of it now.
                     let left = (n - j) as f64;
                     let part: Vec<f64> = u.iter().zip(&self.r).map(|(u, r)| r + (u - r) / left).collect();

@@ -1,26 +1,34 @@
-//! Model-predictive control of an execution (Pang et al.'s iMPC on the quasi-dynamic model):
-//! at every trajectory step `k` of a contact segment, from the measured configuration `q`
-//! (the second-order plant's; its velocity is not part of the quasi-dynamic state), the commands
-//! `U = [u_k .. u_{k+T-1}]` of the next `T = min(horizon, steps left in the segment)` steps are
-//! optimized by Levenberg-Marquardt on
+//! Model-predictive control of an execution: at every trajectory step `k` of a contact segment,
+//! from the measured state of the second-order plant, the commands `U = [u_k .. u_{k+T-1}]` of
+//! the next `T = min(horizon, steps left in the segment)` steps are optimized by
+//! Levenberg-Marquardt on
 //!
 //! `C(U) = w sum_i e_i' W e_i + rho sum_i |u_i - ubar_i|^2`
 //!
 //! where `e_i = x^plan_i (-) x_i` is the tangent-space object error of the rollout against the
 //! plan at step `i`, `W` the task's goal weights, `ubar_i` the plan's commands, `w` and `rho`
-//! [`MpcSettings::tracking_weight`] and [`MpcSettings::command_weight`]. As in the refinement
-//! ([`crate::trajectory::refine`]), the rollouts are exact quasi-dynamic steps (the fast exact
-//! step) with each command clamped to the joint limits and to `u_max` of the robot's position at
-//! its step, and the Jacobian comes from the smoothed steps' `A` and `B` along the rollout
-//! (`dx_i/du_j = A_i .. A_{j+1} B_j`); commands at their cap that the gradient pushes further
-//! are held (a projected step). The first solve of a run of MPC steps starts from the plan's
-//! commands, every later one from the previous solution shifted by one step (the plan's command
-//! appended). Only the first command is executed, by the joint PD as in open loop.
+//! [`MpcSettings::tracking_weight`] and [`MpcSettings::command_weight`]. The model
+//! ([`MpcSettings::model`]) is either
+//!
+//! - `momentum` (the default): the measured object velocity carried in, the true object mass and
+//!   sub-steps along the first-order hold ([`super::momentum`]), its Jacobian exact through the
+//!   sub-steps; or
+//! - `quasi_dynamic` (Pang et al.'s iMPC): as in the refinement ([`crate::trajectory::refine`]),
+//!   exact quasi-dynamic steps from the measured configuration (the fast exact step), the
+//!   Jacobian from the smoothed steps' `A` and `B` along the rollout
+//!   (`dx_i/du_j = A_i .. A_{j+1} B_j`).
+//!
+//! Either way each command is clamped to the joint limits and to `u_max` of the robot's position
+//! at its step, and commands at their cap that the gradient pushes further are held (a projected
+//! step). The first solve of a run of MPC steps starts from the plan's commands, every later one
+//! from the previous solution shifted by one step (the plan's command appended). Only the first
+//! command is executed, by the joint PD as in open loop.
 
+use super::momentum::{MomentumModel, MomentumRollout};
 use crate::dynamics::{Gradients, Simulator, StepOutput, StepRequest};
 use crate::goal::GoalCost;
 use crate::math::{cholesky_in_place, cholesky_solve_in_place};
-use crate::model::{FieldError, check_nonnegative, check_positive};
+use crate::model::{FieldError, Model, check_nonnegative, check_positive};
 use crate::task::Task;
 use crate::trajectory::Trajectory;
 use crate::trajectory::refine::{RefineProblem, error_jacobian, rollout};
@@ -58,6 +66,41 @@ pub struct MpcSettings {
     /// seconds from the measured state, and the reference goes from where it is to the new first
     /// command over the rest of the step (the plant's time step must divide `h / n`).
     pub replans: usize,
+    /// The model the commands are optimized on: `quasi_dynamic` (the planner's step: no
+    /// velocity, the scaled object mass) or `momentum` (the measured object velocity carried
+    /// in, the true mass, `substeps` sub-steps per step; [`super::momentum`]).
+    pub model: MpcModel,
+    /// Sub-steps of the `momentum` model per trajectory step, >= 1 (10: the model's one-step
+    /// prediction of the Allegro plant is 0.006 rad at the median, 5: 0.012, 1: 0.089).
+    pub substeps: usize,
+    /// `momentum` model only: weight of the object's velocity at a segment's last step (times
+    /// `h`, in the goal weights' units: a velocity that would move the object by the tolerance
+    /// in one step costs as much as that error), meant to bring the object to rest before a
+    /// transition lifts the fingers off; >= 0. Off by default: measured on the Allegro ball and
+    /// the planar hand it does not keep the object in the hand through a transition, and it
+    /// costs tracking (docs/execution.md).
+    pub velocity_weight: f64,
+}
+
+/// The model of the MPC's optimization ([`MpcSettings::model`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MpcModel {
+    /// The planner's quasi-dynamic step (Pang et al.'s iMPC).
+    QuasiDynamic,
+    /// The velocity-aware model of [`super::momentum`].
+    #[default]
+    Momentum,
+}
+
+impl MpcModel {
+    /// `momentum` or `quasi-dynamic`, as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            MpcModel::QuasiDynamic => "quasi-dynamic",
+            MpcModel::Momentum => "momentum",
+        }
+    }
 }
 
 impl Default for MpcSettings {
@@ -72,6 +115,9 @@ impl Default for MpcSettings {
             min_decrease: 1e-4,
             disturbance_gain: 0.0,
             replans: 1,
+            model: MpcModel::Momentum,
+            substeps: 10,
+            velocity_weight: 0.0,
         }
     }
 }
@@ -85,6 +131,10 @@ impl MpcSettings {
         if self.replans == 0 {
             return Err(FieldError::new("mpc.replans", self.replans, "must be >= 1"));
         }
+        if self.substeps == 0 {
+            return Err(FieldError::new("mpc.substeps", self.substeps, "must be >= 1"));
+        }
+        check_nonnegative("mpc.velocity_weight", self.velocity_weight)?;
         if self.iterations == 0 {
             return Err(FieldError::new("mpc.iterations", self.iterations, "must be >= 1"));
         }
@@ -109,6 +159,10 @@ impl MpcSettings {
 /// What the MPC controller did over an execution.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MpcStats {
+    /// The model the commands were optimized on.
+    pub model: MpcModel,
+    /// Its sub-steps per trajectory step (1 for the quasi-dynamic model).
+    pub substeps: usize,
     /// Optimizations run (one per MPC step).
     pub solves: usize,
     /// Levenberg-Marquardt iterations over all solves.
@@ -128,6 +182,8 @@ pub struct MpcStats {
 /// The MPC controller of one execution.
 pub(super) struct Mpc<'a> {
     sim: Simulator<'a>,
+    /// The velocity-aware model ([`MpcModel::Momentum`]).
+    momentum: Option<MomentumModel<'a>>,
     p: &'a RefineProblem<'a>,
     s: MpcSettings,
     kappa: f64,
@@ -143,6 +199,8 @@ pub(super) struct Mpc<'a> {
 /// per-step disturbance `g d` added to the model's poses (tangent space).
 struct Horizon {
     targets: Vec<GoalCost>,
+    /// Whether the horizon ends at its segment's last commanded step.
+    ends_segment: bool,
     ubar: Vec<Vec<f64>>,
     offset: Vec<f64>,
 }
@@ -152,6 +210,15 @@ struct Iterate {
     states: Vec<Vec<f64>>,
     u: Vec<Vec<f64>>,
     c: f64,
+    /// The momentum model's rollout (its object velocities and sub-steps).
+    roll: Option<MomentumRollout>,
+}
+
+/// Where a solve starts: the measured configuration, object velocity and the reference.
+struct Start<'s> {
+    q: &'s [f64],
+    v: &'s [f64],
+    r: &'s [f64],
 }
 
 impl<'a> Mpc<'a> {
@@ -159,6 +226,7 @@ impl<'a> Mpc<'a> {
     /// `weights`); `Err` when `traj.h` is not the task's `h` (the model's step).
     pub fn new(
         task: &'a Task,
+        true_mass: &'a Model,
         traj: &Trajectory,
         p: &'a RefineProblem<'a>,
         weights: &'a GoalCost,
@@ -171,11 +239,15 @@ impl<'a> Mpc<'a> {
                 traj.h
             ));
         }
+        let kappa = s.kappa.or(task.refine.kappa).unwrap_or(task.trajopt.kappa);
+        let momentum = (s.model == MpcModel::Momentum)
+            .then(|| MomentumModel::new(true_mass, &task.dynamics, s.substeps, kappa));
         Ok(Mpc {
             sim: Simulator::new(&task.model, task.dynamics.clone()),
+            momentum,
             p,
             s: s.clone(),
-            kappa: s.kappa.or(task.refine.kappa).unwrap_or(task.trajopt.kappa),
+            kappa,
             weights,
             last: None,
             stats: MpcStats::default(),
@@ -195,13 +267,15 @@ impl<'a> Mpc<'a> {
             mean_solve_s: self.solve_s / n,
             mean_initial_cost: self.stats.mean_initial_cost / n,
             mean_final_cost: self.stats.mean_final_cost / n,
+            model: self.s.model,
+            substeps: if self.momentum.is_some() { self.s.substeps } else { 1 },
             ..self.stats.clone()
         }
     }
 
     /// The command for trajectory step `k` (which has a command and is no transition step) from
-    /// the measured configuration `q`.
-    pub fn command(&mut self, traj: &Trajectory, k: usize, q: &[f64]) -> Vec<f64> {
+    /// the measured configuration `q`, velocity `v` (`n_v`) and joint reference `r`.
+    pub fn command(&mut self, traj: &Trajectory, k: usize, q: &[f64], v: &[f64], r: &[f64]) -> Vec<f64> {
         let clock = Instant::now();
         let mut hz = self.horizon(traj, k);
         let t = hz.ubar.len();
@@ -220,7 +294,7 @@ impl<'a> Mpc<'a> {
         };
         let have = u0.len();
         u0.extend(hz.ubar[have..].iter().cloned());
-        let solved = self.solve(q, &hz, u0);
+        let solved = self.solve(&Start { q, v, r }, &hz, u0);
         self.stats.solves += 1;
         let elapsed = clock.elapsed().as_secs_f64();
         self.solve_s += elapsed;
@@ -243,7 +317,7 @@ impl<'a> Mpc<'a> {
     fn horizon(&self, traj: &Trajectory, k: usize) -> Horizon {
         let seg = traj.steps[k].segment;
         let offset = vec![0.0; self.weights.weights.len()];
-        let mut hz = Horizon { targets: Vec::new(), ubar: Vec::new(), offset };
+        let mut hz = Horizon { targets: Vec::new(), ends_segment: false, ubar: Vec::new(), offset };
         for st in traj.steps[k..].iter().take(self.s.horizon) {
             let Some(u) = &st.u else { break };
             if st.segment != seg || st.transition {
@@ -252,6 +326,8 @@ impl<'a> Mpc<'a> {
             hz.targets.push(self.weights.towards(&st.q[..self.weights.goal.len()]));
             hz.ubar.push(u.clone());
         }
+        let next = traj.steps.get(k + hz.ubar.len());
+        hz.ends_segment = next.is_none_or(|st| st.u.is_none() || st.segment != seg || st.transition);
         hz
     }
 
@@ -264,8 +340,49 @@ impl<'a> Mpc<'a> {
         }
     }
 
-    /// `w sum_i e_i' W e_i + rho sum_i |u_i - ubar_i|^2` of a rollout.
-    fn cost(&self, hz: &Horizon, states: &[Vec<f64>], u: &[Vec<f64>]) -> f64 {
+    /// The weights of the velocity residual `sqrt(w_v W_j) h v_j` at a segment's end (the goal
+    /// weights where they are per velocity coordinate, else 1), empty when it has none.
+    fn velocity_weights(&self, hz: &Horizon) -> Vec<f64> {
+        let nvo = self.sim.model().n_v_obj;
+        if self.momentum.is_none() || !hz.ends_segment || self.s.velocity_weight == 0.0 {
+            return Vec::new();
+        }
+        let h = self.sim.settings().h;
+        let w = &self.weights.weights;
+        (0..nvo)
+            .map(|j| (self.s.velocity_weight * if w.len() == nvo { w[j] } else { 1.0 }).sqrt() * h)
+            .collect()
+    }
+
+    /// The rollout of `u` from `start` on the controller's model.
+    fn rollout(&mut self, start: &Start, u: &[Vec<f64>]) -> Option<Iterate> {
+        match &mut self.momentum {
+            Some(m) => {
+                let x = m.rollout(self.p, start.q, start.v, start.r, u)?;
+                Some(Iterate { states: x.states.clone(), u: x.u.clone(), c: 0.0, roll: Some(x) })
+            }
+            None => {
+                let (states, u) = rollout(&mut self.sim, self.p, start.q, u, true)?;
+                Some(Iterate { states, u, c: 0.0, roll: None })
+            }
+        }
+    }
+
+    /// `w sum_i e_i' W e_i + rho sum_i |u_i - ubar_i|^2` of a rollout, plus the velocity term at
+    /// a segment's end ([`MpcSettings::velocity_weight`]).
+    fn cost(&self, hz: &Horizon, x: &Iterate) -> f64 {
+        let vw = self.velocity_weights(hz);
+        let vel = match (&x.roll, vw.is_empty()) {
+            (Some(r), false) => {
+                r.vels.last().map_or(0.0, |v| v.iter().zip(&vw).map(|(v, w)| (v * w).powi(2)).sum())
+            }
+            _ => 0.0,
+        };
+        vel + self.track_cost(hz, &x.states, &x.u)
+    }
+
+    /// The tracking and command terms of [`Mpc::cost`].
+    fn track_cost(&self, hz: &Horizon, states: &[Vec<f64>], u: &[Vec<f64>]) -> f64 {
         let mut e = vec![0.0; hz.offset.len()];
         let mut track = 0.0;
         for (i, x) in states[1..].iter().enumerate() {
@@ -279,18 +396,24 @@ impl<'a> Mpc<'a> {
 
     /// Levenberg-Marquardt from `u0`: the best commands found (clamped as applied) and the
     /// model's object pose after the first, or `None` when the initial rollout fails.
-    fn solve(&mut self, start: &[f64], hz: &Horizon, u0: Vec<Vec<f64>>) -> Option<(Vec<Vec<f64>>, Vec<f64>)> {
-        let (states, u) = rollout(&mut self.sim, self.p, start, &u0, true)?;
-        let c = self.cost(hz, &states, &u);
-        self.stats.mean_initial_cost += c;
-        let mut x = Iterate { states, u, c };
+    fn solve(&mut self, start: &Start, hz: &Horizon, u0: Vec<Vec<f64>>) -> Option<(Vec<Vec<f64>>, Vec<f64>)> {
+        let mut x = self.rollout(start, &u0)?;
+        x.c = self.cost(hz, &x);
+        self.stats.mean_initial_cost += x.c;
         let mut mu = 1e-3;
         let mut warm: Vec<Vec<f64>> = vec![Vec::new(); x.u.len()];
         let mut out = StepOutput::default();
         for _ in 0..self.s.iterations {
             self.stats.iterations += 1;
-            let Some(sens) = self.sensitivities(&x, &mut warm, &mut out) else { break };
+            let sens = match (&mut self.momentum, &x.roll) {
+                (Some(m), Some(r)) => m.sensitivities(r).map(|s| (s.objects, Some(s.velocity))),
+                _ => self.sensitivities(&x, &mut warm, &mut out).map(|s| (s, None)),
+            };
+            let Some((sens, vel)) = sens else { break };
             let (mut hess, mut g) = self.normal_equations(hz, &x, &sens);
+            if let Some(vel) = vel {
+                self.add_velocity_rows(hz, &x, &vel, &mut hess, &mut g);
+            }
             self.hold_capped(&x, &mut hess, &mut g);
             if !self.damped_step(start, hz, &hess, &g, &mut x, &mut mu) {
                 break;
@@ -385,6 +508,23 @@ impl<'a> Mpc<'a> {
         (hess, g)
     }
 
+    /// Adds the velocity residuals `sqrt(w_v W_j) h v_j` at the horizon's end (rows `vel` of
+    /// `dv_obj/dU`) to the Gauss-Newton system.
+    fn add_velocity_rows(&self, hz: &Horizon, x: &Iterate, vel: &[f64], hess: &mut [f64], g: &mut [f64]) {
+        let vw = self.velocity_weights(hz);
+        let Some(v) = x.roll.as_ref().and_then(|r| r.vels.last()) else { return };
+        let n = g.len();
+        for (j, w) in vw.iter().enumerate() {
+            let row: Vec<f64> = vel[j * n..(j + 1) * n].iter().map(|d| w * d).collect();
+            for a in 0..n {
+                g[a] += row[a] * w * v[j];
+                for b in 0..=a {
+                    hess[a * n + b] += row[a] * row[b];
+                }
+            }
+        }
+    }
+
     /// Commands at their cap (`u_max` around the robot, or a joint limit) whose gradient pushes
     /// them further out leave the system (the rollout would clamp them).
     fn hold_capped(&self, x: &Iterate, hess: &mut [f64], g: &mut [f64]) {
@@ -413,7 +553,7 @@ impl<'a> Mpc<'a> {
     /// iterate, or the damping gives up: whether the cost fell by more than `min_decrease`.
     fn damped_step(
         &mut self,
-        start: &[f64],
+        start: &Start,
         hz: &Horizon,
         hess: &[f64],
         g: &[f64],
@@ -438,11 +578,11 @@ impl<'a> Mpc<'a> {
                     .enumerate()
                     .map(|(k, u)| u.iter().enumerate().map(|(d, v)| v + step[k * na + d]).collect())
                     .collect();
-            if let Some((ts, tu)) = rollout(&mut self.sim, self.p, start, &trial, true) {
-                let tc = self.cost(hz, &ts, &tu);
-                if tc < x.c {
-                    let rel = (x.c - tc) / x.c.max(1e-300);
-                    *x = Iterate { states: ts, u: tu, c: tc };
+            if let Some(mut t) = self.rollout(start, &trial) {
+                t.c = self.cost(hz, &t);
+                if t.c < x.c {
+                    let rel = (x.c - t.c) / x.c.max(1e-300);
+                    *x = t;
                     *mu = (*mu / 3.0).max(1e-9);
                     return rel > self.s.min_decrease;
                 }
