@@ -11,7 +11,7 @@
 //! ([`MpcSettings::model`]) is either
 //!
 //! - `momentum` (the default): the measured object velocity carried in, the true object mass and
-//!   sub-steps along the first-order hold ([`super::momentum`]), its Jacobian exact through the
+//!   sub-steps along the first-order hold (`src/execute/momentum.rs`), its Jacobian exact through the
 //!   sub-steps; or
 //! - `quasi_dynamic` (Pang et al.'s iMPC): as in the refinement ([`crate::trajectory::refine`]),
 //!   exact quasi-dynamic steps from the measured configuration (the fast exact step), the
@@ -68,7 +68,7 @@ pub struct MpcSettings {
     pub replans: usize,
     /// The model the commands are optimized on: `quasi_dynamic` (the planner's step: no
     /// velocity, the scaled object mass) or `momentum` (the measured object velocity carried
-    /// in, the true mass, `substeps` sub-steps per step; [`super::momentum`]).
+    /// in, the true mass, `substeps` sub-steps per step; `src/execute/momentum.rs`).
     pub model: MpcModel,
     /// Sub-steps of the `momentum` model per trajectory step, >= 1 (10: the model's one-step
     /// prediction of the Allegro plant is 0.006 rad at the median, 5: 0.012, 1: 0.089).
@@ -88,7 +88,7 @@ pub struct MpcSettings {
 pub enum MpcModel {
     /// The planner's quasi-dynamic step (Pang et al.'s iMPC).
     QuasiDynamic,
-    /// The velocity-aware model of [`super::momentum`].
+    /// The velocity-aware model of `src/execute/momentum.rs`.
     #[default]
     Momentum,
 }
