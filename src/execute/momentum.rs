@@ -31,6 +31,14 @@ use crate::math::DenseMat;
 use crate::model::{Frames, Model};
 use crate::trajectory::refine::RefineProblem;
 
+/// The MPC's sub-steps: the fast exact step ([`StepRequest::fast`]).
+pub(super) const FAST: StepRequest = StepRequest {
+    mode: crate::dynamics::Mode::Exact,
+    gradients: Gradients::None,
+    contacts: false,
+    fast: true,
+};
+
 /// The velocity-aware model of one execution (see the module documentation).
 pub(super) struct MomentumModel<'a> {
     sim: Simulator<'a>,
@@ -95,21 +103,9 @@ impl<'a> MomentumModel<'a> {
     }
 
     /// Rolls `commands` out from `(q0, v0)` with the reference `r0` at the start: each command
-    /// clamped as the refinement's rollouts clamp it (joint limits, `u_max` around the robot at
-    /// its step's start), fast exact sub-steps; `None` when a sub-step fails.
+    /// clamped as the refinement's rollouts clamp it ([`RefineProblem::clamp`]), the sub-steps
+    /// those of `req` (the MPC's: [`FAST`]; the tests': smoothed); `None` when a sub-step fails.
     pub fn rollout(
-        &mut self,
-        p: &RefineProblem<'_>,
-        q0: &[f64],
-        v0: &[f64],
-        r0: &[f64],
-        commands: &[Vec<f64>],
-    ) -> Option<MomentumRollout> {
-        self.rollout_with(p, q0, v0, r0, commands, &StepRequest { fast: true, ..StepRequest::exact() })
-    }
-
-    /// [`MomentumModel::rollout`] with the sub-steps of `req` (the tests' smoothed rollouts).
-    fn rollout_with(
         &mut self,
         p: &RefineProblem<'_>,
         q0: &[f64],
@@ -128,12 +124,7 @@ impl<'a> MomentumModel<'a> {
         };
         let (mut q, mut v, mut r_prev) = (q0.to_vec(), v0[..nvo].to_vec(), r0.to_vec());
         for u in commands {
-            let u: Vec<f64> = u
-                .iter()
-                .zip(&q[no..])
-                .zip(&p.limits)
-                .map(|((u, qa), l)| u.clamp(qa - p.u_max, qa + p.u_max).clamp(l[0], l[1]))
-                .collect();
+            let u = p.clamp(u, &q[no..]);
             for s in 1..=n {
                 let f = s as f64 / n as f64;
                 let r: Vec<f64> = r_prev.iter().zip(&u).map(|(a, b)| a + f * (b - a)).collect();
@@ -277,7 +268,7 @@ mod tests {
             })
             .collect();
         let req = StepRequest::smoothed(kappa, Gradients::None);
-        let x = m.rollout_with(&problem, &q0, &v0, &r0, &u, &req).unwrap();
+        let x = m.rollout(&problem, &q0, &v0, &r0, &u, &req).unwrap();
         let sens = m.sensitivities(&x).unwrap();
         let cols = u.len() * na;
         let eps = 1e-6;
@@ -288,8 +279,8 @@ mod tests {
             let mut um = x.u.clone();
             up[k][d] += eps;
             um[k][d] -= eps;
-            let xp = m.rollout_with(&problem, &q0, &v0, &r0, &up, &req).unwrap();
-            let xm = m.rollout_with(&problem, &q0, &v0, &r0, &um, &req).unwrap();
+            let xp = m.rollout(&problem, &q0, &v0, &r0, &up, &req).unwrap();
+            let xm = m.rollout(&problem, &q0, &v0, &r0, &um, &req).unwrap();
             for step in 0..u.len() {
                 for i in 0..no {
                     let fd = (xp.states[step + 1][i] - xm.states[step + 1][i]) / (2.0 * eps);

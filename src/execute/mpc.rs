@@ -24,7 +24,7 @@
 //! from the previous solution shifted by one step (the plan's command appended). Only the first
 //! command is executed, by the joint PD as in open loop.
 
-use super::momentum::{MomentumModel, MomentumRollout};
+use super::momentum::{FAST, MomentumModel, MomentumRollout};
 use crate::dynamics::{Gradients, Simulator, StepOutput, StepRequest};
 use crate::goal::GoalCost;
 use crate::math::{cholesky_in_place, cholesky_solve_in_place};
@@ -358,7 +358,7 @@ impl<'a> Mpc<'a> {
     fn rollout(&mut self, start: &Start, u: &[Vec<f64>]) -> Option<Iterate> {
         match &mut self.momentum {
             Some(m) => {
-                let x = m.rollout(self.p, start.q, start.v, start.r, u)?;
+                let x = m.rollout(self.p, start.q, start.v, start.r, u, &FAST)?;
                 Some(Iterate { states: x.states.clone(), u: x.u.clone(), c: 0.0, roll: Some(x) })
             }
             None => {

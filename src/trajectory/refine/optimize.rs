@@ -40,12 +40,7 @@ pub(crate) fn rollout(
     let mut applied = Vec::with_capacity(commands.len());
     for u in commands {
         let q = states.last()?;
-        let u: Vec<f64> = u
-            .iter()
-            .zip(&q[no..])
-            .zip(&p.limits)
-            .map(|((u, qa), l)| u.clamp(qa - p.u_max, qa + p.u_max).clamp(l[0], l[1]))
-            .collect();
+        let u = p.clamp(u, &q[no..]);
         let out = sim.step(q, &u, &req).ok()?;
         if !out.status().is_ok() || out.q_next.iter().any(|x| !x.is_finite()) {
             return None;

@@ -166,6 +166,16 @@ pub struct RefineProblem<'a> {
 }
 
 impl RefineProblem<'_> {
+    /// Command `u` clamped to `u_max` around the robot's position `qa`, then to the joint limits:
+    /// what the refinement's and the MPC's rollouts apply.
+    pub fn clamp(&self, u: &[f64], qa: &[f64]) -> Vec<f64> {
+        u.iter()
+            .zip(qa)
+            .zip(&self.limits)
+            .map(|((u, qa), l)| u.clamp(qa - self.u_max, qa + self.u_max).clamp(l[0], l[1]))
+            .collect()
+    }
+
     /// The planner's goal tolerance (weighted distance).
     pub(super) fn tolerance(&self) -> f64 {
         self.planner.tolerance
