@@ -69,23 +69,46 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// not numerically positive definite.
 #[inline]
 pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    // Column by column; each entry's products are subtracted in increasing `k` as in the
+    // textbook loop (so the factor is the same to the bit), but the rows below the diagonal are
+    // done four at a time: independent chains the processor overlaps.
     for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
+        let (head, tail) = a.split_at_mut((j + 1) * n);
+        let rj = &mut head[j * n..(j + 1) * n];
+        let mut d = rj[j];
+        for x in &rj[..j] {
+            d -= x * x;
         }
         if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();
-        a[j * n + j] = d;
+        rj[j] = d;
         let inv = 1.0 / d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
+        let rj = &rj[..j];
+        let mut quads = tail.chunks_exact_mut(4 * n);
+        for quad in quads.by_ref() {
+            let (r0, rest) = quad.split_at_mut(n);
+            let (r1, rest) = rest.split_at_mut(n);
+            let (r2, r3) = rest.split_at_mut(n);
+            let (mut s0, mut s1, mut s2, mut s3) = (r0[j], r1[j], r2[j], r3[j]);
+            for (k, x) in rj.iter().enumerate() {
+                s0 -= r0[k] * x;
+                s1 -= r1[k] * x;
+                s2 -= r2[k] * x;
+                s3 -= r3[k] * x;
             }
-            a[i * n + j] = s * inv;
+            r0[j] = s0 * inv;
+            r1[j] = s1 * inv;
+            r2[j] = s2 * inv;
+            r3[j] = s3 * inv;
+        }
+        for r in quads.into_remainder().chunks_exact_mut(n) {
+            let mut s = r[j];
+            for (y, x) in r[..j].iter().zip(rj) {
+                s -= y * x;
+            }
+            r[j] = s * inv;
         }
     }
     true
@@ -94,12 +117,14 @@ pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
 /// Solves `L L' x = b` in place given the factor from [`cholesky_in_place`].
 #[inline]
 pub fn cholesky_solve_in_place(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
+    // Forward by columns: each `b[i]` has its products subtracted in increasing `k`, as the
+    // row-by-row loop does (the same bits), with the rows' updates independent of each other.
+    for k in 0..n {
+        let bk = b[k] / l[k * n + k];
+        b[k] = bk;
+        for i in k + 1..n {
+            b[i] -= l[i * n + k] * bk;
         }
-        b[i] = s / l[i * n + i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
