@@ -17,8 +17,9 @@ pub enum ControllerArg {
     /// Open loop: each joint's PD tracks the first-order hold of the planned commands.
     Open,
     /// Model-predictive control: every step, a short-horizon Levenberg-Marquardt optimization of
-    /// the commands on the quasi-dynamic model from the measured state tracks the planned object
-    /// trajectory; its first command is tracked as in open loop (transition steps run open loop).
+    /// the commands from the measured state (on the momentum model, or the quasi-dynamic one with
+    /// --mpc-model) tracks the planned object trajectory; its first command is tracked as in open
+    /// loop (transition steps run open loop).
     Mpc,
 }
 

@@ -42,7 +42,7 @@ pub enum Reset {
 pub enum Controller {
     /// The plan's commands (open loop).
     Open,
-    /// Model-predictive control on the smoothed quasi-dynamic model ([`MpcSettings`]).
+    /// Model-predictive control on the momentum model or the quasi-dynamic one ([`MpcSettings`]).
     Mpc(MpcSettings),
 }
 
