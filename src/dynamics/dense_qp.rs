@@ -2,7 +2,7 @@
 //! the exact step: `min 1/2 v'Qv - tau'v  s.t.  G v + c >= 0`, with the unconstrained minimizer
 //! `Q^-1 tau` tried first. Checked against Clarabel in the tests.
 
-use super::problem::{CostMatrix, RowPattern, add_gtdg_sparse, tr_mul_sparse};
+use super::problem::{CostMatrix, RowPattern, add_gtdg_sparse, row_dot, tr_mul_sparse};
 use super::status::StepStatus;
 use crate::math::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
 
@@ -88,7 +88,7 @@ pub fn solve_until<F: FnMut(&[f64]) -> bool>(
     set(&mut ws.lambda, m, 0.0);
     ws.gv.clear();
     for r in 0..m {
-        ws.gv.push(dot(g.row(r), &ws.v));
+        ws.gv.push(row_dot(g, pattern, r, &ws.v));
     }
     if ws.gv.iter().zip(c).all(|(a, b)| a + b >= 0.0) {
         return QpOutcome { status: StepStatus::Solved, iterations: 0 };
@@ -110,7 +110,7 @@ pub fn solve_until<F: FnMut(&[f64]) -> bool>(
         }
         ws.rp.clear();
         for r in 0..m {
-            ws.rp.push(dot(g.row(r), &ws.v) + c[r] - ws.z[r]);
+            ws.rp.push(row_dot(g, pattern, r, &ws.v) + c[r] - ws.z[r]);
         }
         let mu = dot(&ws.z, &ws.lambda) / m as f64;
         let finite = mu.is_finite() && ws.rd.iter().chain(&ws.rp).chain(&ws.v).all(|x| x.is_finite());
@@ -187,7 +187,7 @@ fn direction(g: &DenseMat, pattern: &RowPattern, n: usize, ws: &mut QpWorkspace)
     ws.dl.clear();
     ws.dz.clear();
     for r in 0..m {
-        let gdv = dot(g.row(r), &ws.dv);
+        let gdv = row_dot(g, pattern, r, &ws.dv);
         let dl = ws.d[r] * (-ws.rp[r] - gdv + ws.rc[r] / ws.lambda[r]);
         ws.dl.push(dl);
         ws.dz.push((ws.rc[r] - ws.z[r] * dl) / ws.lambda[r]);

@@ -18,7 +18,7 @@
 //! Clarabel in the tests.
 
 use super::dense_qp::{inf_norm, set};
-use super::problem::{CostMatrix, RowPattern, tr_mul_sparse};
+use super::problem::{CostMatrix, RowPattern, row_dot, tr_mul_sparse};
 use super::status::StepStatus;
 use crate::math::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
 
@@ -373,7 +373,7 @@ fn unconstrained_feasible(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
     cholesky_solve_in_place(&p.cost.q_chol, p.n, &mut ws.v);
     set(&mut ws.z, p.m, 0.0);
     ws.s.clear();
-    ws.s.extend((0..p.m).map(|r| dot(p.g.row(r), &ws.v) + p.c[r]));
+    ws.s.extend((0..p.m).map(|r| row_dot(p.g, p.pattern, r, &ws.v) + p.c[r]));
     ws.s.chunks_exact(p.dim).all(|b| b[0] >= tail_norm(b))
 }
 
@@ -404,7 +404,7 @@ fn cvxopt_start(p: &Problem<'_>, ws: &mut SocpWorkspace) -> bool {
     }
     cholesky_solve_in_place(&sc.k, n, &mut ws.v);
     ws.s.clear();
-    ws.s.extend((0..m).map(|r| dot(p.g.row(r), &ws.v) + p.c[r]));
+    ws.s.extend((0..m).map(|r| row_dot(p.g, p.pattern, r, &ws.v) + p.c[r]));
     ws.z.clear();
     ws.z.extend(ws.s.iter().map(|x| -x));
     shift_inside(&mut ws.s, p.dim);
@@ -425,7 +425,7 @@ fn measure(p: &Problem<'_>, ws: &mut SocpWorkspace, scale_d: f64, scale_p: f64) 
         ws.rd[i] -= p.tau[i] + ws.sc.tn[i];
     }
     ws.rp.clear();
-    ws.rp.extend((0..p.m).map(|r| dot(p.g.row(r), &ws.v) + p.c[r] - ws.s[r]));
+    ws.rp.extend((0..p.m).map(|r| row_dot(p.g, p.pattern, r, &ws.v) + p.c[r] - ws.s[r]));
     let gap = dot(&ws.s, &ws.z);
     let mu = gap / p.n_cones as f64;
     let scale_d = scale_d.max(1.0 + inf_norm(&ws.sc.tn));

@@ -127,6 +127,18 @@ impl RowPattern {
     }
 }
 
+/// Row `r` of `g` times `v` over the row's structural columns: the full dot product's sum, in
+/// the same (ascending) order, without its products with structural zeros.
+#[inline(always)]
+pub fn row_dot(g: &DenseMat, pattern: &RowPattern, r: usize, v: &[f64]) -> f64 {
+    let row = g.row(r);
+    let mut acc = -0.0;
+    for &j in pattern.row(r) {
+        acc += row[j] * v[j];
+    }
+    acc
+}
+
 /// `H += G' diag(d) G` on the lower triangle, visiting only the pattern's columns.
 #[inline]
 pub fn add_gtdg_sparse(g: &DenseMat, pattern: &RowPattern, d: &[f64], h: &mut [f64]) {

@@ -2,7 +2,7 @@
 //! `F(v) = kappa (1/2 v'Qv - tau'v) - sum log(barrier terms)`.
 
 use super::friction::Cone;
-use super::problem::{CostMatrix, RowPattern, mat_vec};
+use super::problem::{CostMatrix, RowPattern, mat_vec, row_dot};
 use super::settings::DynamicsSettings;
 use super::status::StepStatus;
 use crate::math::{DenseMat, cholesky_in_place, cholesky_solve_in_place, dot};
@@ -62,7 +62,7 @@ pub fn strictly_feasible(bar: &BarrierData, v: &[f64], s: &mut Vec<f64>) -> bool
 fn eval_args(bar: &BarrierData, v: &[f64], s: &mut Vec<f64>) {
     s.clear();
     for r in 0..bar.g.rows {
-        s.push(dot(bar.g.row(r), v) + bar.c[r]);
+        s.push(row_dot(&bar.g, &bar.pattern, r, v) + bar.c[r]);
     }
 }
 
@@ -202,7 +202,7 @@ fn newton_linear(
         ws.gdv.clear();
         let mut t_max = f64::INFINITY;
         for r in 0..bar.g.rows {
-            let a = dot(bar.g.row(r), &ws.dv) / ws.s[r];
+            let a = row_dot(&bar.g, &bar.pattern, r, &ws.dv) / ws.s[r];
             if a < 0.0 {
                 t_max = t_max.min(-1.0 / a);
             }
