@@ -281,7 +281,7 @@ impl<'m> Simulator<'m> {
     /// becomes `tau_u + p`, so a step with the true object mass (no `unactuated_mass_scale`) is
     /// the semi-implicit Euler step of the object at `dt = h` with the robot quasi-static (its
     /// joints the task's springs). `None` clears it (the quasi-dynamic step). `A` and `B` are the
-    /// derivatives at fixed `p`; [`Simulator::momentum_gradient`] gives `dq+/dp`.
+    /// derivatives at fixed `p`; [`Simulator::velocity_gradients`] gives `dv*/dp`.
     pub fn set_momentum(&mut self, p: Option<&[f64]>) {
         self.momentum.clear();
         if let Some(p) = p {
@@ -924,28 +924,6 @@ impl<'m> Simulator<'m> {
             }
         }
         b
-    }
-
-    /// `dq+/dp` (`n_q x n_v_obj`): how the momentum carried into the last smoothed step (see
-    /// [`Simulator::set_momentum`]) moves its next configuration, from its factored Hessian
-    /// (call after a smoothed step with gradients).
-    pub fn momentum_gradient(&mut self, q: &[f64], kappa: f64) -> DenseMat {
-        let m = self.model;
-        let (n, nu, h) = (m.n_v, m.n_v_obj, self.settings.h);
-        let mut g = DenseMat::zeros(m.n_q, nu);
-        let zero = vec![0.0; m.n_q];
-        let mut dq = vec![0.0; m.n_q];
-        for k in 0..nu {
-            self.col.clear();
-            self.col.resize(n, 0.0);
-            self.col[k] = kappa;
-            cholesky_solve_in_place(&self.newton.h, n, &mut self.col);
-            m.integrate_derivative(q, &self.newton.v, &zero, &self.col, h, &mut dq);
-            for (i, d) in dq.iter().enumerate() {
-                *g.at_mut(i, k) = *d;
-            }
-        }
-        g
     }
 
     /// The derivatives of the last smoothed step's velocity solution `v*` (call after a smoothed

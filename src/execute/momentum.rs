@@ -29,7 +29,7 @@
 use crate::dynamics::{Gradients, Simulator, StepOutput, StepRequest, VelocityGradients};
 use crate::math::DenseMat;
 use crate::model::{Frames, Model};
-use crate::trajectory::refine::RefineProblem;
+use crate::trajectory::refine::{RefineProblem, Rollout};
 
 /// The MPC's sub-steps: the fast exact step ([`StepRequest::fast`]).
 pub(super) const FAST: StepRequest = StepRequest {
@@ -49,15 +49,11 @@ pub(super) struct MomentumModel<'a> {
     out: StepOutput,
 }
 
-/// A rollout of the model: states at the trajectory steps' ends (the start first), the object
-/// velocities there, the commands applied, and every sub-step's starting state and reference.
+/// What a rollout of the model has beside its states and commands: the object velocities at the
+/// trajectory steps' ends (the start first) and every sub-step's starting state and reference.
 pub(super) struct MomentumRollout {
-    /// Configurations at the step boundaries (`T + 1`).
-    pub states: Vec<Vec<f64>>,
     /// Object velocities at the step boundaries (`T + 1`, `n_v_obj` each).
     pub vels: Vec<Vec<f64>>,
-    /// The commands applied (clamped).
-    pub u: Vec<Vec<f64>>,
     /// `(q, v_obj, r)` at the start of every sub-step (`T n`).
     subs: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>,
 }
@@ -104,7 +100,9 @@ impl<'a> MomentumModel<'a> {
 
     /// Rolls `commands` out from `(q0, v0)` with the reference `r0` at the start: each command
     /// clamped as the refinement's rollouts clamp it ([`RefineProblem::clamp`]), the sub-steps
-    /// those of `req` (the MPC's: [`FAST`]; the tests': smoothed); `None` when a sub-step fails.
+    /// those of `req` (the MPC's: [`FAST`]; the tests': smoothed): the states at the step
+    /// boundaries (the start first) and the commands applied, as the refinement's rollouts give
+    /// them, with the velocities and sub-steps; `None` when a sub-step fails.
     pub fn rollout(
         &mut self,
         p: &RefineProblem<'_>,
@@ -113,15 +111,13 @@ impl<'a> MomentumModel<'a> {
         r0: &[f64],
         commands: &[Vec<f64>],
         req: &StepRequest,
-    ) -> Option<MomentumRollout> {
+    ) -> Option<(Rollout, MomentumRollout)> {
         let (no, nvo) = (self.sim.model().n_u_obj, self.sim.model().n_v_obj);
         let n = self.substeps;
-        let mut x = MomentumRollout {
-            states: vec![q0.to_vec()],
-            vels: vec![v0[..nvo].to_vec()],
-            u: Vec::with_capacity(commands.len()),
-            subs: Vec::with_capacity(commands.len() * n),
-        };
+        let mut states = vec![q0.to_vec()];
+        let mut applied = Vec::with_capacity(commands.len());
+        let mut x =
+            MomentumRollout { vels: vec![v0[..nvo].to_vec()], subs: Vec::with_capacity(commands.len() * n) };
         let (mut q, mut v, mut r_prev) = (q0.to_vec(), v0[..nvo].to_vec(), r0.to_vec());
         for u in commands {
             let u = p.clamp(u, &q[no..]);
@@ -137,12 +133,12 @@ impl<'a> MomentumModel<'a> {
                 q.clone_from(&self.out.q_next);
                 v.copy_from_slice(&self.out.v[..nvo]);
             }
-            x.states.push(q.clone());
+            states.push(q.clone());
             x.vels.push(v.clone());
             r_prev.clone_from(&u);
-            x.u.push(u);
+            applied.push(u);
         }
-        Some(x)
+        Some(((states, applied), x))
     }
 
     /// The rollout's sensitivities to its commands (see [`MomentumSensitivities`]); `None` when a
@@ -150,7 +146,8 @@ impl<'a> MomentumModel<'a> {
     pub fn sensitivities(&mut self, x: &MomentumRollout) -> Option<MomentumSensitivities> {
         let m = self.sim.model();
         let (nq, nv, nvo, na, no) = (m.n_q, m.n_v, m.n_v_obj, m.n_a, m.n_u_obj);
-        let (t, n) = (x.u.len(), self.substeps);
+        let n = self.substeps;
+        let t = x.subs.len() / n;
         let cols = t * na;
         let dt = self.sim.settings().h;
         let req = StepRequest::smoothed(self.kappa, Gradients::B);
@@ -268,22 +265,22 @@ mod tests {
             })
             .collect();
         let req = StepRequest::smoothed(kappa, Gradients::None);
-        let x = m.rollout(&problem, &q0, &v0, &r0, &u, &req).unwrap();
+        let ((_, applied), x) = m.rollout(&problem, &q0, &v0, &r0, &u, &req).unwrap();
         let sens = m.sensitivities(&x).unwrap();
         let cols = u.len() * na;
         let eps = 1e-6;
         let mut worst: f64 = 0.0;
         for c in [0, 5, na + 3, 2 * na - 1] {
             let (k, d) = (c / na, c % na);
-            let mut up = x.u.clone();
-            let mut um = x.u.clone();
+            let mut up = applied.clone();
+            let mut um = applied.clone();
             up[k][d] += eps;
             um[k][d] -= eps;
-            let xp = m.rollout(&problem, &q0, &v0, &r0, &up, &req).unwrap();
-            let xm = m.rollout(&problem, &q0, &v0, &r0, &um, &req).unwrap();
+            let ((sp, _), xp) = m.rollout(&problem, &q0, &v0, &r0, &up, &req).unwrap();
+            let ((sm, _), xm) = m.rollout(&problem, &q0, &v0, &r0, &um, &req).unwrap();
             for step in 0..u.len() {
                 for i in 0..no {
-                    let fd = (xp.states[step + 1][i] - xm.states[step + 1][i]) / (2.0 * eps);
+                    let fd = (sp[step + 1][i] - sm[step + 1][i]) / (2.0 * eps);
                     let an = sens.objects[step][i * cols + c];
                     worst = worst.max((fd - an).abs() / (1.0 + fd.abs()));
                 }

@@ -358,8 +358,8 @@ impl<'a> Mpc<'a> {
     fn rollout(&mut self, start: &Start, u: &[Vec<f64>]) -> Option<Iterate> {
         match &mut self.momentum {
             Some(m) => {
-                let x = m.rollout(self.p, start.q, start.v, start.r, u, &FAST)?;
-                Some(Iterate { states: x.states.clone(), u: x.u.clone(), c: 0.0, roll: Some(x) })
+                let ((states, u), roll) = m.rollout(self.p, start.q, start.v, start.r, u, &FAST)?;
+                Some(Iterate { states, u, c: 0.0, roll: Some(roll) })
             }
             None => {
                 let (states, u) = rollout(&mut self.sim, self.p, start.q, u, true)?;

@@ -74,7 +74,7 @@ mod stall;
 
 pub use optimize::smoothness;
 /// The MPC controller ([`crate::execute`]) rolls out and linearizes as the refinement does.
-pub(crate) use optimize::{error_jacobian, rollout};
+pub(crate) use optimize::{Rollout, error_jacobian, rollout};
 pub use report::{RefineReport, RefineStatus, SegmentReport};
 pub use settings::{RefineProblem, RefineSettings};
 
